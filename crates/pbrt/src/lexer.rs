@@ -2,6 +2,7 @@
 //! bare numbers (`8.65485e-007`, `-.5`, `+1`), bare words (directive names, `true`/`false`),
 //! and `#` comments to the end of the line (skipped; comments may contain any bytes).
 
+use std::borrow::Cow;
 use std::path::PathBuf;
 use std::sync::Arc;
 
@@ -54,7 +55,7 @@ pub struct Token {
 /// A tokenizer over the bytes of one file.
 #[derive(Debug)]
 pub struct Lexer<'a> {
-    src: &'a [u8],
+    src: Cow<'a, [u8]>,
     pos: usize,
     line: u32,
     col: u32,
@@ -68,7 +69,8 @@ fn is_delim(b: u8) -> bool {
 impl<'a> Lexer<'a> {
     /// A lexer over `src`, reporting locations in `file`. A leading UTF-8 byte-order mark is
     /// skipped.
-    pub fn new(src: &'a [u8], file: Arc<PathBuf>) -> Lexer<'a> {
+    pub fn new(src: impl Into<Cow<'a, [u8]>>, file: Arc<PathBuf>) -> Lexer<'a> {
+        let src = src.into();
         let pos = if src.starts_with(&[0xEF, 0xBB, 0xBF]) {
             3
         } else {
