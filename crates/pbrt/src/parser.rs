@@ -827,12 +827,14 @@ impl<'a> Parser<'a> {
                 let kind = match kind.as_str() {
                     "float" => "float",
                     "spectrum" | "color" | "rgb" => "spectrum",
-                    other => return Err(Error::at(
-                        &kloc,
-                        format!(
+                    other => {
+                        return Err(Error::at(
+                            &kloc,
+                            format!(
                             "unknown texture type \"{other}\" (expected \"float\" or \"spectrum\")"
                         ),
-                    )),
+                        ))
+                    }
                 };
                 let idx = self.scene.textures.len();
                 self.scene.textures.push(TextureDesc {

@@ -286,7 +286,7 @@ fn parse_ply(bytes: &[u8]) -> Result<PlyMesh, String> {
         };
         if el.count.saturating_mul(min_size) > r.remaining() as u64 {
             return Err(format!(
-                "element '{}' declares {} entries, more than the {} bytes of data can hold",
+                "truncated file or absurd count: element '{}' declares {} entries, more than the {} bytes of data can hold",
                 el.name,
                 el.count,
                 r.remaining()
@@ -358,7 +358,7 @@ fn parse_ply(bytes: &[u8]) -> Result<PlyMesh, String> {
                             let cnt = r.index(c, "list count")?;
                             if cnt.saturating_mul(t.size() as u64) > r.remaining() as u64 {
                                 return Err(format!(
-                                    "face {face} declares {cnt} vertices, more than the rest of the file holds"
+                                    "truncated file or bad count: face {face} declares {cnt} vertices, more than the rest of the file holds"
                                 ));
                             }
                             poly.clear();
