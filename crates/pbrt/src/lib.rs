@@ -10,6 +10,8 @@
 //!
 //! Errors ([`Error`]) name `file:line:col` and what was expected; nothing panics on bad input.
 
+#![deny(missing_docs)]
+
 pub mod error;
 pub mod lexer;
 pub mod math;
