@@ -5,6 +5,7 @@
 //! over them: a path tracer, bidirectional path tracing and the Metropolis family.
 
 pub mod bsdf;
+pub mod film;
 pub mod geometry;
 pub mod interaction;
 pub mod material;
