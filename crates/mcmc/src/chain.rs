@@ -223,9 +223,9 @@ impl TransitionMatrix {
             let mut stack = vec![s];
             reach_s[s] = true;
             while let Some(u) = stack.pop() {
-                for v in 0..n {
-                    if self.get(u, v) > 0.0 && !reach_s[v] {
-                        reach_s[v] = true;
+                for (v, r) in reach_s.iter_mut().enumerate() {
+                    if self.get(u, v) > 0.0 && !*r {
+                        *r = true;
                         stack.push(v);
                     }
                 }
@@ -383,11 +383,13 @@ fn solve_augmented(mut a: Vec<Vec<f64>>) -> Result<Vec<f64>> {
             return Err(McmcError::Singular { pivot: best });
         }
         a.swap(col, piv);
-        for r in (col + 1)..n {
-            let factor = a[r][col] / a[col][col];
+        let (upper, lower) = a.split_at_mut(col + 1);
+        let pivot_row = &upper[col];
+        for row in lower.iter_mut() {
+            let factor = row[col] / pivot_row[col];
             if factor != 0.0 {
-                for k in col..=n {
-                    a[r][k] -= factor * a[col][k];
+                for (x, p) in row[col..].iter_mut().zip(&pivot_row[col..]) {
+                    *x -= factor * p;
                 }
             }
         }

@@ -295,7 +295,11 @@ pub fn chi_square_test(observed: &[f64], probabilities: &[f64], min_expected: f6
             probabilities.len()
         )));
     }
-    if observed.iter().chain(probabilities).any(|v| !(v.is_finite() && *v >= 0.0)) {
+    if observed
+        .iter()
+        .chain(probabilities)
+        .any(|v| !(v.is_finite() && *v >= 0.0))
+    {
         return Err(McmcError::InvalidArgument(
             "χ² test: counts and probabilities must be finite and ≥ 0".into(),
         ));
@@ -395,7 +399,7 @@ mod tests {
         assert!((ln_gamma(0.5) - std::f64::consts::PI.sqrt().ln()).abs() < 1e-12);
         // Q(1, x) = e^{-x}
         for x in [0.1, 1.0, 3.0, 10.0, 40.0] {
-            assert!((gamma_q(1.0, x) - (-x as f64).exp()).abs() < 1e-13 * (1.0 + (-x).exp()));
+            assert!((gamma_q(1.0, x) - (-x).exp()).abs() < 1e-13 * (1.0 + (-x).exp()));
             assert!((gamma_p(1.0, x) + gamma_q(1.0, x) - 1.0).abs() < 1e-14);
         }
         // Standard χ² critical values: P(χ²₁ ≥ 3.841459) = 0.05, P(χ²₁₀ ≥ 18.307038) = 0.05,

@@ -6,8 +6,7 @@
 
 use crate::chain::{self, TransitionMatrix};
 use crate::diagnostics::{
-    histogram_chi_square, integrated_autocorrelation_time, AutocorrelationTime, ChiSquare,
-    MeanEstimate,
+    histogram_chi_square, integrated_autocorrelation_time, AutocorrelationTime, ChiSquare, MeanEstimate,
 };
 use crate::error::Result;
 use crate::metropolis::{Metropolis, Mixture, Mutation, MutationStats, RecordMode};
@@ -176,10 +175,7 @@ pub fn grid(sizes: &[usize], steps: usize) -> Result<GridExample> {
             .map(|d| chain::total_variation(d, &uniform))
             .collect();
         let pi = m.stationary()?;
-        let stationary_deviation = pi
-            .iter()
-            .map(|p| (p - 1.0 / states as f64).abs())
-            .fold(0.0, f64::max);
+        let stationary_deviation = pi.iter().map(|p| (p - 1.0 / states as f64).abs()).fold(0.0, f64::max);
         out.push(GridConvergence {
             n,
             steps_to_1e_3: tv.iter().position(|&t| t < 1e-3),
@@ -255,12 +251,7 @@ pub fn rejection_example(seed: u64, count: usize, bins: usize) -> Result<Vec<Rej
         &mut rng,
     )?;
     for (label, bound, res, expected) in [
-        (
-            "(a) X ~ U(0,1), Y ~ U(0, f_max)",
-            "f_max = 0.25",
-            a,
-            INTEGRAL_1D / 0.25,
-        ),
+        ("(a) X ~ U(0,1), Y ~ U(0, f_max)", "f_max = 0.25", a, INTEGRAL_1D / 0.25),
         (
             "(b) X ~ g = 4|x-0.5|, accept f/(c g)",
             "c = 1/8, c·g = |x-0.5|/2",
@@ -371,12 +362,7 @@ pub struct Metropolis1dPanel {
 /// The basic and the expected-values histograms come from *the same* chain: the chain is run
 /// twice from the same generator state, and recording draws no random numbers, so both runs
 /// visit exactly the same states.
-pub fn metropolis_1d_panel(
-    panel: Panel1d,
-    samples: u64,
-    bins: usize,
-    rng: &mut Rng,
-) -> Result<Metropolis1dPanel> {
+pub fn metropolis_1d_panel(panel: Panel1d, samples: u64, bins: usize, rng: &mut Rng) -> Result<Metropolis1dPanel> {
     let x0 = rng.uniform_f64();
     let start = rng.clone();
     let mut basic = (Histogram::new(0.0, 1.0, bins)?, TraceRecorder::new(|x: &f64| *x));
@@ -385,8 +371,7 @@ pub fn metropolis_1d_panel(
     chain.run(samples, &mut r, &mut basic, 1.0)?;
     let stats = chain.stats().to_vec();
     let mut expected = Histogram::new(0.0, 1.0, bins)?;
-    let mut chain = Metropolis::new(x0, f1d, panel.mutation())?
-        .with_record_mode(RecordMode::ExpectedValues);
+    let mut chain = Metropolis::new(x0, f1d, panel.mutation())?.with_record_mode(RecordMode::ExpectedValues);
     let mut r2 = start;
     chain.run(samples, &mut r2, &mut expected, 1.0)?;
     *rng = r;
@@ -407,8 +392,7 @@ pub fn metropolis_1d_panel(
         ),
         tau,
         stats,
-        fraction_above_half: trace.values.iter().filter(|&&x| x > 0.5).count() as f64
-            / samples as f64,
+        fraction_above_half: trace.values.iter().filter(|&&x| x > 0.5).count() as f64 / samples as f64,
         basic: hist,
         expected,
     })
@@ -485,24 +469,23 @@ pub fn startup_bias(seed: u64, chains: usize, steps: u64, fixed_start: f64) -> R
     .into_iter()
     .enumerate()
     {
-        let results: Vec<(Histogram, f64)> =
-            run_chains(chains, seed.wrapping_add(m as u64), |_, rng| {
-                let (x0, w) = if candidates == 0 {
-                    (fixed_start, 1.0)
-                } else {
-                    let s = seed_chain(
-                        candidates,
-                        |r: &mut Rng| r.uniform_f64(),
-                        |_: &f64| 1.0,
-                        |x: &f64| target_1d(*x),
-                        rng,
-                    )?;
-                    (s.state, s.weight)
-                };
-                let mut h = Histogram::new(0.0, 1.0, bins)?;
-                Metropolis::new(x0, f1d, mutate2())?.run(steps, rng, &mut h, w)?;
-                Ok::<_, crate::McmcError>((h, w))
-            })?;
+        let results: Vec<(Histogram, f64)> = run_chains(chains, seed.wrapping_add(m as u64), |_, rng| {
+            let (x0, w) = if candidates == 0 {
+                (fixed_start, 1.0)
+            } else {
+                let s = seed_chain(
+                    candidates,
+                    |r: &mut Rng| r.uniform_f64(),
+                    |_: &f64| 1.0,
+                    |x: &f64| target_1d(*x),
+                    rng,
+                )?;
+                (s.state, s.weight)
+            };
+            let mut h = Histogram::new(0.0, 1.0, bins)?;
+            Metropolis::new(x0, f1d, mutate2())?.run(steps, rng, &mut h, w)?;
+            Ok::<_, crate::McmcError>((h, w))
+        })?;
         let mut total = Histogram::new(0.0, 1.0, bins)?;
         for (h, _) in &results {
             total.merge(h)?;
@@ -512,11 +495,7 @@ pub fn startup_bias(seed: u64, chains: usize, steps: u64, fixed_start: f64) -> R
         } else {
             total.scaled_density(1.0 / (chains as f64 * steps as f64))
         };
-        let l1 = f_estimate
-            .iter()
-            .zip(&exact)
-            .map(|(a, b)| (a - b).abs() * width)
-            .sum();
+        let l1 = f_estimate.iter().zip(&exact).map(|(a, b)| (a - b).abs() * width).sum();
         let center_mass = (0..bins)
             .filter(|&i| {
                 let c = total.bin_center(i);
@@ -575,12 +554,7 @@ pub struct IntegralRow {
 /// `∫ f g` by eq. 3.10 with `g(x) = x²`: `chains` independent chains of the 10%/90% mixture,
 /// each seeded with `candidates` uniform candidates, for each of `steps_list` and both record
 /// modes.
-pub fn integral(
-    seed: u64,
-    chains: usize,
-    candidates: usize,
-    steps_list: &[u64],
-) -> Result<Vec<IntegralRow>> {
+pub fn integral(seed: u64, chains: usize, candidates: usize, steps_list: &[u64]) -> Result<Vec<IntegralRow>> {
     let mut rows = Vec::new();
     for &steps in steps_list {
         for mode in [RecordMode::Basic, RecordMode::ExpectedValues] {

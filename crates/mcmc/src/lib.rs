@@ -16,6 +16,7 @@
 //!   integral estimator of eq. 3.10.
 //! * [`diagnostics`]: autocorrelation time, effective sample size, χ² goodness of fit.
 //! * [`examples`]: the computations behind `mlt tutorial` (the notes' examples).
+#![warn(missing_docs)]
 
 pub mod chain;
 pub mod diagnostics;
@@ -31,8 +32,7 @@ pub mod startup;
 pub use chain::TransitionMatrix;
 pub use error::{McmcError, Result};
 pub use metropolis::{
-    Acceptance, Metropolis, Mixture, MixtureDensity, Mutation, MutationStats, Proposal, RecordMode,
-    Tentative,
+    Acceptance, Metropolis, Mixture, MixtureDensity, Mutation, MutationStats, Proposal, RecordMode, Tentative,
 };
 pub use record::{Histogram, MeanRecorder, Recorder};
 pub use rng::Rng;

@@ -161,8 +161,7 @@ impl<S> Mixture<S> {
             return Err(McmcError::InvalidArgument("empty mutation mixture".into()));
         }
         let sum: f64 = components.iter().map(|c| c.0).sum();
-        if components.iter().any(|c| !(c.0.is_finite() && c.0 >= 0.0)) || (sum - 1.0).abs() > 1e-9
-        {
+        if components.iter().any(|c| !(c.0.is_finite() && c.0 >= 0.0)) || (sum - 1.0).abs() > 1e-9 {
             return Err(McmcError::InvalidArgument(format!(
                 "mixture probabilities {:?} must be ≥ 0 and sum to 1",
                 components.iter().map(|c| c.0).collect::<Vec<_>>()
@@ -216,10 +215,7 @@ impl<S> Mutation<S> for Mixture<S> {
         parts.join(" + ")
     }
     fn component_names(&self) -> Vec<String> {
-        self.components
-            .iter()
-            .flat_map(|c| c.component_names())
-            .collect()
+        self.components.iter().flat_map(|c| c.component_names()).collect()
     }
     fn is_symmetric(&self) -> bool {
         self.components.iter().all(|c| c.is_symmetric())
@@ -311,13 +307,7 @@ pub struct StepOutcome {
 
 /// The acceptance probability `a(x→y)` of eq. 3.3 from `f(x)`, `f(y)` and the tentative
 /// densities, with the conventions of the module docs. `mutation` names the mutation in errors.
-pub fn acceptance_probability(
-    fx: f64,
-    fy: f64,
-    tentative: Tentative,
-    rule: Acceptance,
-    mutation: &str,
-) -> Result<f64> {
+pub fn acceptance_probability(fx: f64, fy: f64, tentative: Tentative, rule: Acceptance, mutation: &str) -> Result<f64> {
     let ratio_t = match tentative {
         Tentative::Symmetric => 1.0,
         Tentative::Densities { forward, backward } => {
@@ -437,19 +427,10 @@ where
 
     /// One iteration: propose, compute `a` (eq. 3.3), record (basic or expected values, every
     /// weight times `weight`), accept with probability `a`.
-    pub fn step<R: Recorder<S>>(
-        &mut self,
-        rng: &mut Rng,
-        recorder: &mut R,
-        weight: f64,
-    ) -> Result<StepOutcome> {
+    pub fn step<R: Recorder<S>>(&mut self, rng: &mut Rng, recorder: &mut R, weight: f64) -> Result<StepOutcome> {
         let proposal = self.mutation.propose(&self.current, rng);
         let component = proposal.component;
-        let name = self
-            .names
-            .get(component)
-            .map(String::as_str)
-            .unwrap_or("?");
+        let name = self.names.get(component).map(String::as_str).unwrap_or("?");
         let fy = check_target((self.target)(&proposal.state), || {
             format!("proposal of mutation '{name}'")
         })?;
@@ -483,13 +464,7 @@ where
     }
 
     /// `steps` iterations of [`Metropolis::step`].
-    pub fn run<R: Recorder<S>>(
-        &mut self,
-        steps: u64,
-        rng: &mut Rng,
-        recorder: &mut R,
-        weight: f64,
-    ) -> Result<()> {
+    pub fn run<R: Recorder<S>>(&mut self, steps: u64, rng: &mut Rng, recorder: &mut R, weight: f64) -> Result<()> {
         for _ in 0..steps {
             self.step(rng, recorder, weight)?;
         }

@@ -110,9 +110,7 @@ pub struct IndependentSampler<G, D> {
 
 impl<G, D> std::fmt::Debug for IndependentSampler<G, D> {
     fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
-        f.debug_struct("IndependentSampler")
-            .field("name", &self.name)
-            .finish()
+        f.debug_struct("IndependentSampler").field("name", &self.name).finish()
     }
 }
 

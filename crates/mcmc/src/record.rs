@@ -283,10 +283,7 @@ pub struct TraceRecorder<G> {
 impl<G> TraceRecorder<G> {
     /// A trace of `g(state)`.
     pub fn new(g: G) -> Self {
-        TraceRecorder {
-            g,
-            values: Vec::new(),
-        }
+        TraceRecorder { g, values: Vec::new() }
     }
 }
 
@@ -306,9 +303,7 @@ pub struct StateCounts {
 impl StateCounts {
     /// Zero counts for `n` states.
     pub fn new(n: usize) -> Self {
-        StateCounts {
-            counts: vec![0.0; n],
-        }
+        StateCounts { counts: vec![0.0; n] }
     }
     /// Counts normalised to sum to 1.
     pub fn frequencies(&self) -> Vec<f64> {

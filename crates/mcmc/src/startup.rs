@@ -30,13 +30,7 @@ pub struct Seed<S> {
 ///
 /// Errors: `candidates == 0`; `p(Yᵢ) ≤ 0` or non-finite for a drawn `Yᵢ`; a negative/NaN `f`;
 /// [`McmcError::AllWeightsZero`] when every `wᵢ` is 0.
-pub fn seed_chain<S, P, D, F>(
-    candidates: usize,
-    mut sample_p: P,
-    pdf_p: D,
-    mut f: F,
-    rng: &mut Rng,
-) -> Result<Seed<S>>
+pub fn seed_chain<S, P, D, F>(candidates: usize, mut sample_p: P, pdf_p: D, mut f: F, rng: &mut Rng) -> Result<Seed<S>>
 where
     P: FnMut(&mut Rng) -> S,
     D: Fn(&S) -> f64,

@@ -134,19 +134,9 @@ fn reducible_and_periodic_chains() {
     assert_eq!(c.periods, vec![2]);
     assert_eq!(flip.stationary().unwrap(), vec![0.5, 0.5]);
     // A 3-cycle has period 3; adding a self-loop makes it aperiodic.
-    let cyc = TransitionMatrix::new(vec![
-        vec![0.0, 1.0, 0.0],
-        vec![0.0, 0.0, 1.0],
-        vec![1.0, 0.0, 0.0],
-    ])
-    .unwrap();
+    let cyc = TransitionMatrix::new(vec![vec![0.0, 1.0, 0.0], vec![0.0, 0.0, 1.0], vec![1.0, 0.0, 0.0]]).unwrap();
     assert_eq!(cyc.classify().periods, vec![3]);
-    let lazy = TransitionMatrix::new(vec![
-        vec![0.5, 0.5, 0.0],
-        vec![0.0, 0.0, 1.0],
-        vec![1.0, 0.0, 0.0],
-    ])
-    .unwrap();
+    let lazy = TransitionMatrix::new(vec![vec![0.5, 0.5, 0.0], vec![0.0, 0.0, 1.0], vec![1.0, 0.0, 0.0]]).unwrap();
     assert!(lazy.is_ergodic());
     // A non-reversible chain: the 3-cycle with laziness violates detailed balance.
     let pi = lazy.stationary().unwrap();

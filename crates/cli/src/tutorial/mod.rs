@@ -6,8 +6,8 @@ mod plots;
 use anyhow::{bail, Context, Result};
 use clap::Args;
 use mcmc::examples as ex;
-use plotters::prelude::SeriesLabelPosition;
 use plots::{curve, Hist, HistPanel, BLUE_C, GREEN_C, ORANGE_C, RED_C};
+use plotters::prelude::SeriesLabelPosition;
 use std::path::Path;
 
 /// The example names, in the order `all` runs them.
@@ -47,8 +47,7 @@ pub fn run(args: &TutorialArgs) -> Result<()> {
             EXAMPLES.join(", ")
         );
     };
-    std::fs::create_dir_all(&args.out)
-        .with_context(|| format!("creating output folder {}", args.out.display()))?;
+    std::fs::create_dir_all(&args.out).with_context(|| format!("creating output folder {}", args.out.display()))?;
     for name in names {
         match name {
             "sleep" => sleep(args)?,
@@ -110,10 +109,7 @@ fn sleep(args: &TutorialArgs) -> Result<()> {
             ]
         })
         .collect();
-    table(
-        &["day", "P(early)", "P(late)", "sim early", "sim late"],
-        &rows,
-    );
+    table(&["day", "P(early)", "P(late)", "sim early", "sim late"], &rows);
     println!(
         "  (sim: fraction of {} independent simulated sleepers)",
         r.ensemble_chains
@@ -211,7 +207,15 @@ fn rejection(args: &TutorialArgs) -> Result<()> {
         .collect();
     table(
         &[
-            "variant", "bound", "samples", "proposals", "accept", "exact", "L1", "χ²/dof", "p",
+            "variant",
+            "bound",
+            "samples",
+            "proposals",
+            "accept",
+            "exact",
+            "L1",
+            "χ²/dof",
+            "p",
         ],
         &rows,
     );
@@ -233,10 +237,22 @@ fn rejection(args: &TutorialArgs) -> Result<()> {
                 title: format!("{}  (acceptance {:.3})", r.label, r.acceptance_rate),
                 x_label: "x",
                 y_label: "density",
-                bars: Some(("histogram of 100 000 samples", Hist { lo: 0.0, hi: 1.0, values: dens })),
+                bars: Some((
+                    "histogram of 100 000 samples",
+                    Hist {
+                        lo: 0.0,
+                        hi: 1.0,
+                        values: dens,
+                    },
+                )),
                 steps: vec![],
                 curves: vec![
-                    ("exact 12(x−0.5)²".into(), curve(ex::density_1d, 0.0, 1.0, 200), plots::RED_C, false),
+                    (
+                        "exact 12(x−0.5)²".into(),
+                        curve(ex::density_1d, 0.0, 1.0, 200),
+                        plots::RED_C,
+                        false,
+                    ),
                     (envelope.0, envelope.1, BLACK_C, true),
                 ],
                 y_max: 3.6,
@@ -294,7 +310,9 @@ fn metropolis_1d(args: &TutorialArgs) -> Result<()> {
         ],
         &rows,
     );
-    println!("  χ² naive: 49 dof, counts = samples (ignores autocorrelation); χ² (ESS): counts scaled by ESS/N = 1/τ_int.");
+    println!(
+        "  χ² naive: 49 dof, counts = samples (ignores autocorrelation); χ² (ESS): counts scaled by ESS/N = 1/τ_int."
+    );
     let mut rows = Vec::new();
     for p in &panels {
         for s in &p.stats {
@@ -326,10 +344,21 @@ fn metropolis_1d(args: &TutorialArgs) -> Result<()> {
                 title: p.title.clone(),
                 x_label: "x",
                 y_label: "density",
-                bars: Some(("basic (record X each step)", Hist { lo: 0.0, hi: 1.0, values: b })),
+                bars: Some((
+                    "basic (record X each step)",
+                    Hist {
+                        lo: 0.0,
+                        hi: 1.0,
+                        values: b,
+                    },
+                )),
                 steps: vec![(
                     "expected values (X: 1−a, X': a)",
-                    Hist { lo: 0.0, hi: 1.0, values: e },
+                    Hist {
+                        lo: 0.0,
+                        hi: 1.0,
+                        values: e,
+                    },
                     ORANGE_C,
                 )],
                 curves: vec![(
@@ -392,7 +421,11 @@ fn startup_bias(args: &TutorialArgs) -> Result<()> {
         .map(|(m, c)| {
             (
                 m.label.as_str(),
-                Hist { lo: 0.0, hi: 1.0, values: m.f_estimate.as_slice() },
+                Hist {
+                    lo: 0.0,
+                    hi: 1.0,
+                    values: m.f_estimate.as_slice(),
+                },
                 c,
             )
         })
@@ -451,7 +484,14 @@ fn integral(args: &TutorialArgs) -> Result<()> {
         })
         .collect();
     table(
-        &["steps/chain", "recording", "∫fg estimate ± se", "exact", "z", "∫f estimate (1/12 = 0.08333)"],
+        &[
+            "steps/chain",
+            "recording",
+            "∫fg estimate ± se",
+            "exact",
+            "z",
+            "∫f estimate (1/12 = 0.08333)",
+        ],
         &rows,
     );
     Ok(())

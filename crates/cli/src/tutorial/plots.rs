@@ -68,6 +68,9 @@ impl Hist<'_> {
     }
 }
 
+/// A curve to draw: (legend label, points, colour, dashed).
+pub type Curve = (String, Vec<(f64, f64)>, RGBColor, bool);
+
 /// One panel of histogram plots: filled bars, step outlines and exact curves.
 pub struct HistPanel<'a> {
     /// Caption.
@@ -81,7 +84,7 @@ pub struct HistPanel<'a> {
     /// Step outlines (label, data, colour).
     pub steps: Vec<(&'a str, Hist<'a>, RGBColor)>,
     /// Curves (label, points, colour, dashed).
-    pub curves: Vec<(String, Vec<(f64, f64)>, RGBColor, bool)>,
+    pub curves: Vec<Curve>,
     /// y range top.
     pub y_max: f64,
     /// Legend position.
@@ -175,12 +178,7 @@ pub fn curve(f: impl Fn(f64) -> f64, lo: f64, hi: f64, n: usize) -> Vec<(f64, f6
 }
 
 /// Draws histogram panels into one PNG with `rows × cols` panels.
-pub fn hist_figure(
-    path: &Path,
-    size: (u32, u32),
-    grid: (usize, usize),
-    panels: &[HistPanel<'_>],
-) -> Result<()> {
+pub fn hist_figure(path: &Path, size: (u32, u32), grid: (usize, usize), panels: &[HistPanel<'_>]) -> Result<()> {
     init_fonts()?;
     let root = BitMapBackend::new(path, size).into_drawing_area();
     root.fill(&WHITE).map_err(de)?;
@@ -188,7 +186,9 @@ pub fn hist_figure(
     for (area, p) in areas.iter().zip(panels) {
         draw_hist_panel(area, p)?;
     }
-    root.present().map_err(de).with_context(|| format!("writing {}", path.display()))?;
+    root.present()
+        .map_err(de)
+        .with_context(|| format!("writing {}", path.display()))?;
     Ok(())
 }
 
@@ -210,6 +210,7 @@ pub fn sleep_figure(path: &Path, ex: &mcmc::examples::SleepExample) -> Result<()
     chart
         .configure_mesh()
         .x_desc("day d")
+        .x_label_formatter(&|v| format!("{v:.0}"))
         .y_desc("probability")
         .label_style(("sans-serif", 15))
         .axis_desc_style(("sans-serif", 17))
@@ -230,9 +231,12 @@ pub fn sleep_figure(path: &Path, ex: &mcmc::examples::SleepExample) -> Result<()
             .label(format!("P({name}) exact, [1,0]·P^(d-1)"))
             .legend(move |(x, y)| PathElement::new(vec![(x, y), (x + 20, y)], color.stroke_width(2)));
         chart
-            .draw_series(ex.ensemble.iter().enumerate().map(|(d, p)| {
-                Circle::new(((d + 1) as f64, p[k]), 4, color.stroke_width(1))
-            }))
+            .draw_series(
+                ex.ensemble
+                    .iter()
+                    .enumerate()
+                    .map(|(d, p)| Circle::new(((d + 1) as f64, p[k]), 4, color.stroke_width(1))),
+            )
             .map_err(de)?
             .label(format!("P({name}) simulated, {} sleepers", ex.ensemble_chains))
             .legend(move |(x, y)| Circle::new((x + 10, y), 4, color.stroke_width(1)));
@@ -261,6 +265,7 @@ pub fn sleep_figure(path: &Path, ex: &mcmc::examples::SleepExample) -> Result<()
     let mut chart = ChartBuilder::on(&right)
         .caption("One trajectory: fraction of late nights", ("sans-serif", 22))
         .margin(12)
+        .margin_right(60)
         .x_label_area_size(45)
         .y_label_area_size(60)
         .build_cartesian_2d((1.0..n).log_scale(), 0.0..1.0)
@@ -268,6 +273,7 @@ pub fn sleep_figure(path: &Path, ex: &mcmc::examples::SleepExample) -> Result<()
     chart
         .configure_mesh()
         .x_desc("days simulated (log scale)")
+        .x_label_formatter(&|v| format!("{v:.0}"))
         .y_desc("fraction of days late")
         .label_style(("sans-serif", 15))
         .axis_desc_style(("sans-serif", 17))
@@ -306,7 +312,9 @@ pub fn sleep_figure(path: &Path, ex: &mcmc::examples::SleepExample) -> Result<()
         .label_font(("sans-serif", 14))
         .draw()
         .map_err(de)?;
-    root.present().map_err(de).with_context(|| format!("writing {}", path.display()))?;
+    root.present()
+        .map_err(de)
+        .with_context(|| format!("writing {}", path.display()))?;
     Ok(())
 }
 
@@ -323,6 +331,7 @@ pub fn grid_figure(path: &Path, ex: &mcmc::examples::GridExample) -> Result<()> 
             ("sans-serif", 22),
         )
         .margin(15)
+        .margin_right(30)
         .x_label_area_size(45)
         .y_label_area_size(75)
         .build_cartesian_2d(0.0..steps as f64, (floor..1.0).log_scale())
@@ -330,6 +339,7 @@ pub fn grid_figure(path: &Path, ex: &mcmc::examples::GridExample) -> Result<()> 
     chart
         .configure_mesh()
         .x_desc("step i")
+        .x_label_formatter(&|v| format!("{v:.0}"))
         .y_desc("total variation ||p_i - p*||")
         .y_label_formatter(&|v| format!("{v:.0e}"))
         .label_style(("sans-serif", 15))
@@ -341,13 +351,12 @@ pub fn grid_figure(path: &Path, ex: &mcmc::examples::GridExample) -> Result<()> 
     let colors = [BLUE_C, ORANGE_C, GREEN_C, RED_C, PURPLE_C];
     for (k, s) in ex.sizes.iter().enumerate() {
         let c = colors[k % colors.len()];
-        let pts: Vec<(f64, f64)> = s
-            .tv
-            .iter()
-            .enumerate()
-            .filter(|(_, &t)| t >= floor)
-            .map(|(i, &t)| (i as f64, t))
-            .collect();
+        let pts: Vec<(f64, f64)> =
+            s.tv.iter()
+                .enumerate()
+                .filter(|(_, &t)| t >= floor)
+                .map(|(i, &t)| (i as f64, t))
+                .collect();
         chart
             .draw_series(LineSeries::new(pts, c.stroke_width(2)))
             .map_err(de)?
@@ -362,6 +371,8 @@ pub fn grid_figure(path: &Path, ex: &mcmc::examples::GridExample) -> Result<()> 
         .label_font(("sans-serif", 15))
         .draw()
         .map_err(de)?;
-    root.present().map_err(de).with_context(|| format!("writing {}", path.display()))?;
+    root.present()
+        .map_err(de)
+        .with_context(|| format!("writing {}", path.display()))?;
     Ok(())
 }
