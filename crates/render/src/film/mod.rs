@@ -44,6 +44,7 @@ pub mod compare;
 pub mod filter;
 pub mod image;
 pub mod io;
+pub mod params;
 
 use std::sync::atomic::{AtomicU64, Ordering};
 use std::sync::{Arc, Mutex};
@@ -56,6 +57,7 @@ pub use compare::{block_means, compare, BlockComparison, CompareOptions, Compari
 pub use filter::{Filter, FilterTable, FILTER_TABLE_WIDTH};
 pub use image::Image;
 pub use io::{read_image, write_image, ImageError};
+pub use params::FilmSettings;
 
 /// A half-open rectangle of integer pixel coordinates `[min.x, max.x) × [min.y, max.y)`
 /// (pbrt-v3's `Bounds2i` as used for pixels).
