@@ -32,11 +32,7 @@ impl Frame {
             return Frame::from_normal(n);
         }
         let s = s / len2.sqrt();
-        Frame {
-            s,
-            t: n.cross(s),
-            n,
-        }
+        Frame { s, t: n.cross(s), n }
     }
     /// World → local.
     #[inline]

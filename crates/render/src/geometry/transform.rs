@@ -34,30 +34,10 @@ impl Transform {
     pub fn from_rows_f64(rows: &[[f64; 4]; 4]) -> Option<Transform> {
         let to_mat = |r: &[[f64; 4]; 4]| {
             Mat4::from_cols_array_2d(&[
-                [
-                    r[0][0] as f32,
-                    r[1][0] as f32,
-                    r[2][0] as f32,
-                    r[3][0] as f32,
-                ],
-                [
-                    r[0][1] as f32,
-                    r[1][1] as f32,
-                    r[2][1] as f32,
-                    r[3][1] as f32,
-                ],
-                [
-                    r[0][2] as f32,
-                    r[1][2] as f32,
-                    r[2][2] as f32,
-                    r[3][2] as f32,
-                ],
-                [
-                    r[0][3] as f32,
-                    r[1][3] as f32,
-                    r[2][3] as f32,
-                    r[3][3] as f32,
-                ],
+                [r[0][0] as f32, r[1][0] as f32, r[2][0] as f32, r[3][0] as f32],
+                [r[0][1] as f32, r[1][1] as f32, r[2][1] as f32, r[3][1] as f32],
+                [r[0][2] as f32, r[1][2] as f32, r[2][2] as f32, r[3][2] as f32],
+                [r[0][3] as f32, r[1][3] as f32, r[2][3] as f32, r[3][3] as f32],
             ])
         };
         let m = to_mat(rows);

@@ -39,11 +39,7 @@ impl Distribution1D {
             }
         }
         cdf[n] = 1.0;
-        Distribution1D {
-            func,
-            cdf,
-            func_int,
-        }
+        Distribution1D { func, cdf, func_int }
     }
     /// Number of bins.
     pub fn count(&self) -> usize {
@@ -85,11 +81,7 @@ impl Distribution1D {
     pub fn sample_continuous(&self, u: f32) -> (f32, f32, usize) {
         let i = self.find_bin(u);
         let width = self.cdf[i + 1] - self.cdf[i];
-        let du = if width > 0.0 {
-            (u - self.cdf[i]) / width
-        } else {
-            0.0
-        };
+        let du = if width > 0.0 { (u - self.cdf[i]) / width } else { 0.0 };
         let pdf = if self.func_int > 0.0 {
             self.func[i] / self.func_int
         } else {

@@ -1,0 +1,295 @@
+//! Light-transport integrators and the machinery that drives them over the image.
+//!
+//! Sample-based integrators (path tracing, BDPT) implement [`SampleIntegrator`]: given a camera
+//! ray and a sampler positioned at one pixel sample, return the radiance estimate (and record
+//! splats for light-tracing strategies). [`render_samples`] runs them over tiles in parallel,
+//! passes of whole samples per pixel, deterministically: every pixel sample draws from the
+//! sampler at (seed, pixel, sample index), tiles are merged in a fixed order, so the same seed
+//! gives the same image bit for bit whatever the thread count.
+
+pub mod path;
+
+use crate::film::{Film, PixelBounds};
+use crate::geometry::Vec2;
+use crate::sampler::Sampler;
+use crate::scene::{LocalRayCount, RayCounter, Scene};
+use crate::spectrum::Rgb;
+use rayon::prelude::*;
+use std::sync::atomic::{AtomicBool, Ordering};
+use std::time::Instant;
+
+/// Per-thread state an integrator may use while computing one tile.
+#[derive(Default)]
+pub struct TileContext {
+    /// Rays traced.
+    pub rays: LocalRayCount,
+    /// Splats (raster position, value) recorded by light-tracing strategies, applied to the
+    /// film after the tile, in tile order.
+    pub splats: Vec<(Vec2, Rgb)>,
+    /// Samples whose value was NaN, infinite or negative (not added).
+    pub bad_samples: u64,
+}
+
+/// An integrator that estimates the radiance of one camera ray at a time.
+pub trait SampleIntegrator: Sync {
+    /// The estimate for the camera ray through `p_film`; the sampler is positioned at the pixel
+    /// sample and has already given the camera dimensions.
+    fn li(
+        &self,
+        scene: &Scene,
+        ray: crate::geometry::Ray,
+        p_film: Vec2,
+        sampler: &mut Sampler,
+        ctx: &mut TileContext,
+    ) -> Rgb;
+}
+
+/// How long to render and with what.
+#[derive(Clone, Debug)]
+pub struct RenderOptions {
+    /// Samples per pixel (when no time budget is given, or as the pass budget).
+    pub spp: u32,
+    /// Wall-clock budget in seconds: whole passes until it is spent.
+    pub time: Option<f64>,
+    /// Seed of every random stream.
+    pub seed: u64,
+    /// First sample index (shards render disjoint ranges).
+    pub first_sample: u64,
+}
+
+/// What a render did.
+#[derive(Clone, Debug, Default, serde::Serialize)]
+pub struct RenderStats {
+    /// Camera samples taken (pixel samples).
+    pub samples: u64,
+    /// Samples per pixel completed.
+    pub spp: u64,
+    /// Rays traced (closest hit + occlusion).
+    pub rays: u64,
+    /// Closest-hit rays.
+    pub intersect_rays: u64,
+    /// Occlusion rays.
+    pub shadow_rays: u64,
+    /// Wall time of the sampling, seconds.
+    pub elapsed_seconds: f64,
+    /// Samples that were NaN, infinite or negative and were not added.
+    pub nan_or_inf_samples: u64,
+    /// True if the render stopped early because of an interruption.
+    pub interrupted: bool,
+}
+
+fn tiles(bounds: PixelBounds, size: i32) -> Vec<PixelBounds> {
+    let mut out = Vec::new();
+    let mut y = bounds.min.y;
+    while y < bounds.max.y {
+        let mut x = bounds.min.x;
+        while x < bounds.max.x {
+            out.push(PixelBounds::new(
+                x,
+                y,
+                (x + size).min(bounds.max.x),
+                (y + size).min(bounds.max.y),
+            ));
+            x += size;
+        }
+        y += size;
+    }
+    out
+}
+
+/// Renders with a sample integrator into `film`. `progress(done, total)` is called after each
+/// tile (in units of pixel samples; total is 0 for time-budgeted renders); `stop` interrupts.
+pub fn render_samples<I: SampleIntegrator>(
+    scene: &Scene,
+    integrator: &I,
+    sampler: &Sampler,
+    film: &Film,
+    opts: &RenderOptions,
+    stop: &AtomicBool,
+    progress: &(dyn Fn(u64, u64) + Sync),
+) -> RenderStats {
+    let start = Instant::now();
+    let counter = RayCounter::default();
+    let tile_list = tiles(film.pixel_bounds(), 16);
+    let pixels: u64 = film.pixel_bounds().area() as u64;
+    let total = if opts.time.is_some() {
+        0
+    } else {
+        pixels * opts.spp as u64
+    };
+    let done = std::sync::atomic::AtomicU64::new(0);
+    let mut stats = RenderStats::default();
+    let mut spp_done: u64 = 0;
+    let mut pass_spp: u64 = if opts.time.is_some() { 1 } else { opts.spp.max(1) as u64 };
+    loop {
+        let pass_start = Instant::now();
+        let s0 = opts.first_sample + spp_done;
+        let s1 = s0 + pass_spp;
+        let results: Vec<(crate::film::FilmTile, TileContext)> = tile_list
+            .par_iter()
+            .map(|tb| {
+                let mut ctx = TileContext::default();
+                let mut ft = film.tile(*tb);
+                if stop.load(Ordering::Relaxed) {
+                    return (ft, ctx);
+                }
+                let mut s = sampler.clone();
+                for y in tb.min.y..tb.max.y {
+                    for x in tb.min.x..tb.max.x {
+                        for i in s0..s1 {
+                            s.start_pixel_sample((x, y), i);
+                            let p_film = Vec2::new(x as f32, y as f32) + s.get_pixel_2d();
+                            let _time = s.get_1d();
+                            let u_lens = s.get_2d();
+                            let ray = scene.camera.generate_ray(p_film, u_lens);
+                            let l = integrator.li(scene, ray, p_film, &mut s, &mut ctx);
+                            ft.add_sample(p_film, l, 1.0);
+                        }
+                    }
+                }
+                ctx.rays.flush(&counter);
+                let n = done.fetch_add(tb.area() as u64 * pass_spp, Ordering::Relaxed) + tb.area() as u64 * pass_spp;
+                progress(n, total);
+                (ft, ctx)
+            })
+            .collect();
+        for (ft, ctx) in results {
+            film.merge_tile(ft);
+            for (p, v) in ctx.splats {
+                film.add_splat(p, v);
+            }
+            stats.nan_or_inf_samples += ctx.bad_samples;
+        }
+        if stop.load(Ordering::Relaxed) {
+            stats.interrupted = true;
+            break;
+        }
+        spp_done += pass_spp;
+        match opts.time {
+            None => break,
+            Some(budget) => {
+                let elapsed = start.elapsed().as_secs_f64();
+                let pass_time = pass_start.elapsed().as_secs_f64() / pass_spp as f64;
+                let remaining = budget - elapsed;
+                if remaining < pass_time {
+                    break;
+                }
+                // Grow passes to about a second each (whole samples per pixel) while fitting the budget.
+                pass_spp = ((1.0f64.min(remaining) / pass_time.max(1e-9)).floor() as u64).clamp(1, 1 << 20);
+            }
+        }
+    }
+    stats.spp = spp_done;
+    stats.samples = spp_done * pixels;
+    stats.intersect_rays = counter.intersect.load(Ordering::Relaxed);
+    stats.shadow_rays = counter.occluded.load(Ordering::Relaxed);
+    stats.rays = stats.intersect_rays + stats.shadow_rays;
+    stats.nan_or_inf_samples += film.nan_or_inf_samples();
+    stats.elapsed_seconds = start.elapsed().as_secs_f64();
+    stats
+}
+
+/// What the user asked of one render (each `None` takes the scene's setting).
+#[derive(Clone, Debug, Default)]
+pub struct RenderRequest {
+    /// Integrator name (`path`, ...).
+    pub integrator: Option<String>,
+    /// Samples per pixel.
+    pub spp: Option<u32>,
+    /// Wall-clock budget, seconds.
+    pub time: Option<f64>,
+    /// Seed.
+    pub seed: u64,
+    /// Maximum path depth.
+    pub max_depth: Option<u32>,
+}
+
+/// The result of [`render`].
+pub struct RenderOutput {
+    /// The film with its accumulators.
+    pub film: Film,
+    /// The final image.
+    pub image: crate::film::image::Image,
+    /// What the render did.
+    pub stats: RenderStats,
+    /// The integrator that ran.
+    pub integrator: String,
+    /// The maximum depth used.
+    pub max_depth: u32,
+    /// Integrator-specific statistics (JSON object).
+    pub integrator_stats: serde_json::Value,
+}
+
+/// Names of the integrators [`render`] knows.
+pub const INTEGRATORS: &[&str] = &["path"];
+
+/// Renders `scene` as `req` asks: builds the film, sampler and integrator and runs it.
+pub fn render(
+    scene: &Scene,
+    req: &RenderRequest,
+    stop: &AtomicBool,
+    progress: &(dyn Fn(u64, u64) + Sync),
+) -> crate::error::Result<RenderOutput> {
+    let s = &scene.settings;
+    let integrator = req.integrator.clone().unwrap_or_else(|| s.integrator.clone());
+    let max_depth = req.max_depth.unwrap_or(s.max_depth);
+    let spp = req.spp.unwrap_or(s.pixel_samples).max(1);
+    let film = Film::new(s.resolution, s.crop_window, s.filter.clone(), s.film_scale);
+    let sampler = make_sampler(s, spp, req.seed, &film)?;
+    let opts = RenderOptions {
+        spp,
+        time: req.time,
+        seed: req.seed,
+        first_sample: 0,
+    };
+    let (stats, integrator_stats) = match integrator.as_str() {
+        "path" => {
+            let pt = path::PathIntegrator::new(max_depth);
+            let st = render_samples(scene, &pt, &sampler, &film, &opts, stop, progress);
+            (st, serde_json::json!({ "max_depth": max_depth, "sampler": s.sampler }))
+        }
+        other => {
+            return Err(crate::error::Error::msg(format!(
+                "unknown integrator \"{other}\" (known: {})",
+                INTEGRATORS.join(", ")
+            )))
+        }
+    };
+    let image = film.image(0.0);
+    Ok(RenderOutput {
+        film,
+        image,
+        stats,
+        integrator,
+        max_depth,
+        integrator_stats,
+    })
+}
+
+/// The scene's sampler with `spp` samples per pixel (an unknown sampler name falls back to
+/// `sobol`, pbrt-v3's usual choice, with a warning in the scene's load warnings).
+pub fn make_sampler(
+    s: &crate::scene::SceneSettings,
+    spp: u32,
+    seed: u64,
+    film: &Film,
+) -> crate::error::Result<Sampler> {
+    use crate::sampler::{SamplerConfig, SamplerKind};
+    let mut cfg = match &s.sampler_directive {
+        Some(d) if SamplerKind::from_name(&d.name).is_some() => SamplerConfig::from_params(&d.name, &d.params)?.0,
+        Some(_) => SamplerConfig::new(SamplerKind::Sobol),
+        None => SamplerConfig::new(SamplerKind::Halton),
+    };
+    cfg.pixel_samples = spp as u64;
+    if cfg.kind == SamplerKind::Stratified && cfg.x_samples * cfg.y_samples != spp {
+        // Keep the requested count: the most square factorisation of spp.
+        let mut x = (spp as f64).sqrt() as u32;
+        while x > 1 && spp % x != 0 {
+            x -= 1;
+        }
+        cfg.x_samples = x.max(1);
+        cfg.y_samples = spp / cfg.x_samples.max(1);
+    }
+    let b = film.sample_bounds();
+    Ok(Sampler::new(&cfg, b.min, b.max, seed))
+}

@@ -1,0 +1,156 @@
+//! The path tracer (`--integrator path`): unidirectional path tracing with next-event
+//! estimation, both strategies combined by multiple importance sampling with the power
+//! heuristic (thesis §9.2), and Russian roulette. It is the reference the other integrators are
+//! checked against.
+//!
+//! Unlike pbrt-v3's `PathIntegrator`, which traces a separate BSDF-sampled ray for the MIS'd
+//! direct lighting at each vertex, the BSDF sample that continues the path also serves as the
+//! BSDF strategy of direct lighting (as pbrt-v4 does): the estimator is the same, with one ray
+//! fewer per bounce. Max depth counts scattering events as pbrt-v3 does.
+
+use super::{SampleIntegrator, TileContext};
+use crate::bsdf::TransportMode;
+use crate::geometry::{Ray, Vec2};
+use crate::sampler::Sampler;
+use crate::sampling::power_heuristic;
+use crate::scene::Scene;
+use crate::spectrum::Rgb;
+
+/// The path tracer's settings.
+#[derive(Clone, Debug)]
+pub struct PathIntegrator {
+    /// Maximum number of scattering events (pbrt-v3's `maxdepth`).
+    pub max_depth: u32,
+    /// Russian roulette starts after this many bounces (pbrt-v3: 3).
+    pub rr_depth: u32,
+}
+
+impl PathIntegrator {
+    /// With pbrt-v3's Russian roulette start.
+    pub fn new(max_depth: u32) -> PathIntegrator {
+        PathIntegrator { max_depth, rr_depth: 3 }
+    }
+}
+
+impl SampleIntegrator for PathIntegrator {
+    fn li(&self, scene: &Scene, mut ray: Ray, _p_film: Vec2, sampler: &mut Sampler, ctx: &mut TileContext) -> Rgb {
+        let mut l = Rgb::BLACK;
+        let mut beta = Rgb::WHITE;
+        let mut bounces = 0u32;
+        let mut eta_scale = 1.0f32;
+        // The previous scattering vertex: position and BSDF pdf of the direction taken, for
+        // weighting emission found by the BSDF sample (None: camera or specular bounce).
+        let mut prev: Option<(crate::geometry::Vec3, f32)> = None;
+        loop {
+            ctx.rays.intersect += 1;
+            let hit = scene.intersect(&ray);
+            let Some(si) = hit else {
+                for &li in &scene.infinite_lights {
+                    let light = &scene.lights[li as usize];
+                    let le = light.le(&ray);
+                    if le.is_black() {
+                        continue;
+                    }
+                    let w = match prev {
+                        None => 1.0,
+                        Some((p, pdf_bsdf)) => {
+                            let pdf_light = scene.light_pdf(li) * light.pdf_li(&scene.meshes, p, ray.d, p, p);
+                            power_heuristic(1.0, pdf_bsdf, 1.0, pdf_light)
+                        }
+                    };
+                    l += beta * le * w;
+                }
+                break;
+            };
+            let prim = scene.primitive(&si);
+            if let Some(li) = prim.area_light {
+                let light = &scene.lights[li as usize];
+                let le = light.l(si.n, -ray.d);
+                if !le.is_black() {
+                    let w = match prev {
+                        None => 1.0,
+                        Some((p, pdf_bsdf)) => {
+                            let pdf_light = scene.light_pdf(li) * light.pdf_li(&scene.meshes, p, ray.d, si.p, si.n);
+                            power_heuristic(1.0, pdf_bsdf, 1.0, pdf_light)
+                        }
+                    };
+                    l += beta * le * w;
+                }
+            }
+            let Some(mat) = prim.material else {
+                // A surface without material: continue straight through, not a bounce.
+                ray = Scene::spawn_ray(si.p, si.n, ray.d);
+                continue;
+            };
+            if bounces >= self.max_depth {
+                break;
+            }
+            let Some(bsdf) = scene.materials[mat as usize].bsdf(&si, TransportMode::Radiance) else {
+                ray = Scene::spawn_ray(si.p, si.n, ray.d);
+                continue;
+            };
+            let wo = si.wo;
+            // Next-event estimation: one light chosen by power, weighted against BSDF sampling.
+            let u_select = sampler.get_1d();
+            let u_light = sampler.get_2d();
+            if bsdf.has_non_specular() && !scene.lights.is_empty() {
+                let (li, light_pick_pdf, _) = scene.light_distribution.sample_discrete(u_select);
+                let light = &scene.lights[li];
+                if let Some(ls) = light.sample_li(&scene.meshes, si.p, u_light) {
+                    if !ls.li.is_black() && ls.pdf > 0.0 {
+                        let f = bsdf.f(wo, ls.wi, TransportMode::Radiance) * ls.wi.dot(si.shading.n).abs();
+                        if !f.is_black() {
+                            ctx.rays.occluded += 1;
+                            if scene.unoccluded(si.p, si.n, ls.p, ls.n) {
+                                let pdf_l = light_pick_pdf * ls.pdf;
+                                let w = if light.is_delta() {
+                                    1.0
+                                } else {
+                                    power_heuristic(1.0, pdf_l, 1.0, bsdf.pdf(wo, ls.wi))
+                                };
+                                l += beta * f * ls.li * (w / pdf_l);
+                            }
+                        }
+                    }
+                }
+            }
+            // Continue the path by sampling the BSDF.
+            let u_bsdf = sampler.get_2d();
+            let u_rr = sampler.get_1d();
+            let Some(bs) = bsdf.sample_f(wo, u_bsdf, TransportMode::Radiance) else {
+                break;
+            };
+            if bs.f.is_black() || !(bs.pdf > 0.0) {
+                break;
+            }
+            beta *= bs.f * (bs.wi.dot(si.shading.n).abs() / bs.pdf);
+            let specular = bs.flags.is_specular();
+            if specular && bs.flags.is_transmission() {
+                eta_scale *= if wo.dot(si.n) > 0.0 {
+                    bs.eta * bs.eta
+                } else {
+                    1.0 / (bs.eta * bs.eta)
+                };
+            }
+            prev = if specular { None } else { Some((si.p, bs.pdf)) };
+            ray = Scene::spawn_ray(si.p, si.n, bs.wi);
+            bounces += 1;
+            if !beta.is_finite() {
+                break;
+            }
+            let rr_beta = (beta * eta_scale).max_component();
+            if rr_beta < 1.0 && bounces > self.rr_depth {
+                let q = (1.0 - rr_beta).max(0.05);
+                if u_rr < q {
+                    break;
+                }
+                beta /= 1.0 - q;
+            }
+        }
+        if !l.is_finite() || l.has_negative() {
+            ctx.bad_samples += 1;
+            return Rgb::BLACK;
+        }
+        l
+    }
+}

@@ -1,0 +1,560 @@
+//! From a parsed pbrt-v3 description to a [`Scene`]: shapes into world space, materials,
+//! lights, camera, film and integrator settings, with pbrt-v3's defaults and conventions.
+
+use super::{Primitive, Scene, SceneSettings};
+use crate::accel::{BruteForce, Bvh, RayCaster};
+use crate::camera::Camera;
+use crate::error::{Error, Result};
+use crate::film::filter::Filter;
+use crate::geometry::{Bounds3, Frame, Transform, Vec2, Vec3};
+use crate::light::Light;
+use crate::material::Material;
+use crate::sampling::Distribution1D;
+use crate::shape::{Disk, Shape, Sphere, TriangleMesh};
+use crate::spectrum::Rgb;
+use pbrt::{Loc, ParamSet, SceneDesc};
+use std::path::Path;
+use std::sync::Arc;
+
+/// Which ray-casting back-end to build.
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq)]
+pub enum AccelKind {
+    /// The CWBVH (default).
+    #[default]
+    Bvh,
+    /// Test every primitive (for tests).
+    BruteForce,
+}
+
+/// Options of the loader.
+#[derive(Clone, Debug, Default)]
+pub struct LoadOptions {
+    /// Film resolution override (the camera keeps its framing: fov on the shorter axis).
+    pub resolution: Option<(u32, u32)>,
+    /// Ray-casting back-end.
+    pub accel: AccelKind,
+}
+
+/// Loads a pbrt-v3 scene file.
+pub fn load_scene(path: &Path, opts: &LoadOptions) -> Result<Scene> {
+    let desc = pbrt::parse_file(path)?;
+    build(&desc, opts, path.display().to_string())
+}
+
+/// Loads a scene from text (e.g. the built-in scene); relative paths resolve against
+/// `virtual_path`'s directory.
+pub fn load_scene_str(text: &str, virtual_path: &Path, opts: &LoadOptions) -> Result<Scene> {
+    let desc = pbrt::parse_str(text, virtual_path)?;
+    build(&desc, opts, virtual_path.display().to_string())
+}
+
+fn transform(m: &pbrt::Matrix4, loc: &Loc) -> Result<Transform> {
+    Transform::from_rows_f64(m).ok_or_else(|| Error::at(loc, "singular or non-finite transform"))
+}
+
+fn v3(p: [f64; 3]) -> Vec3 {
+    Vec3::new(p[0] as f32, p[1] as f32, p[2] as f32)
+}
+
+fn warn_unused(params: &ParamSet, what: &str, loc: &Loc, warnings: &mut Vec<String>) {
+    for p in params.unused() {
+        warnings.push(format!("{loc}: {what}: parameter \"{}\" unused (ignored)", p.decl()));
+    }
+}
+
+fn rgb_param(params: &ParamSet, name: &str, default: Rgb) -> Result<Rgb> {
+    Ok(params.rgb(name)?.map(Rgb::from_f64).unwrap_or(default))
+}
+
+/// Builds the scene from a description.
+pub fn build(desc: &SceneDesc, opts: &LoadOptions, name: String) -> Result<Scene> {
+    let mut warnings: Vec<String> = desc.warnings.iter().map(|w| w.to_string()).collect();
+
+    // --- Film, filter, sampler, integrator.
+    let (mut resolution, mut crop_window, mut film_scale, mut filename) =
+        ((640u32, 480u32), [0.0, 1.0, 0.0, 1.0], 1.0f32, None);
+    if let Some(f) = &desc.film {
+        if f.name != "image" && f.name != "rgb" && f.name != "gbuffer" {
+            warnings.push(format!("{}: unknown film \"{}\": using \"image\"", f.loc, f.name));
+        }
+        let xres = f.params.int("xresolution", 640)?;
+        let yres = f.params.int("yresolution", 480)?;
+        if !(1..=65536).contains(&xres) || !(1..=65536).contains(&yres) {
+            return Err(Error::at(
+                &f.loc,
+                format!("film resolution {xres}x{yres} out of range (1..65536)"),
+            ));
+        }
+        resolution = (xres as u32, yres as u32);
+        if let Some(cw) = f.params.floats("cropwindow")? {
+            if cw.len() != 4 {
+                return Err(Error::at(&f.loc, "\"cropwindow\" needs 4 values"));
+            }
+            let c = |i: usize| (cw[i] as f32).clamp(0.0, 1.0);
+            crop_window = [c(0).min(c(1)), c(0).max(c(1)), c(2).min(c(3)), c(2).max(c(3))];
+        }
+        film_scale = f.params.float("scale", 1.0)? as f32;
+        filename = f.params.find_string("filename")?.map(|s| s.to_string());
+        f.params.find_float("diagonal")?;
+        f.params.find_float("maxsampleluminance")?;
+        warn_unused(&f.params, "Film", &f.loc, &mut warnings);
+    }
+    if let Some(r) = opts.resolution {
+        resolution = r;
+    }
+    let filter = match &desc.filter {
+        Some(d) => {
+            let (f, w) = Filter::from_directive(d);
+            warnings.extend(w);
+            f
+        }
+        None => Filter::box_filter(Vec2::splat(0.5)),
+    };
+    let (integrator, max_depth) = match &desc.integrator {
+        Some(d) => {
+            let md = d.params.int("maxdepth", 5)?;
+            if !(0..=100_000).contains(&md) {
+                return Err(Error::at(&d.loc, format!("maxdepth {md} out of range")));
+            }
+            (d.name.clone(), md as u32)
+        }
+        None => ("path".to_string(), 5),
+    };
+    let (sampler, pixel_samples) = match &desc.sampler {
+        Some(d) => {
+            let ps = d.params.int("pixelsamples", 16)?;
+            if !(1..=1 << 24).contains(&ps) {
+                return Err(Error::at(&d.loc, format!("pixelsamples {ps} out of range")));
+            }
+            if crate::sampler::SamplerKind::from_name(&d.name).is_none() {
+                warnings.push(format!("{}: unknown sampler \"{}\": using \"sobol\"", d.loc, d.name));
+            }
+            (d.name.clone(), ps as u32)
+        }
+        None => ("halton".to_string(), 16),
+    };
+
+    // --- Materials.
+    let (materials, default_material) = build_materials(desc, &mut warnings)?;
+
+    // --- Shapes.
+    let mut meshes: Vec<TriangleMesh> = Vec::new();
+    let mut prims: Vec<Primitive> = Vec::new();
+    let mut lights: Vec<Light> = Vec::new();
+    for (shape, o2w) in desc.world_shapes() {
+        let loc = &shape.loc;
+        let t = transform(&o2w, loc)?;
+        let flip = shape.reverse_orientation ^ t.swaps_handedness();
+        let material = match shape.material {
+            Some(i) => {
+                let m = &desc.materials[i];
+                if m.ty.is_empty() || m.ty == "none" || m.ty == "interface" {
+                    None
+                } else {
+                    Some(i as u32)
+                }
+            }
+            None => Some(default_material),
+        };
+        let area = match &shape.area_light {
+            Some(al) => {
+                if al.name != "diffuse" {
+                    warnings.push(format!(
+                        "{}: unknown area light \"{}\": using \"diffuse\"",
+                        al.loc, al.name
+                    ));
+                }
+                let l = rgb_param(&al.params, "L", Rgb::WHITE)?;
+                let scale = rgb_param(&al.params, "scale", Rgb::WHITE)?;
+                let two_sided = al.params.bool("twosided", false)?;
+                al.params.find_int("samples")?;
+                al.params.find_int("nsamples")?;
+                warn_unused(&al.params, "AreaLightSource", &al.loc, &mut warnings);
+                Some((l * scale, two_sided))
+            }
+            None => None,
+        };
+        let mut new_shapes: Vec<Shape> = Vec::new();
+        match shape.name.as_str() {
+            "trianglemesh" | "plymesh" => {
+                let mesh = if shape.name == "trianglemesh" {
+                    triangle_mesh_from_params(&shape.params, loc)?
+                } else {
+                    let file = shape
+                        .params
+                        .find_string("filename")?
+                        .ok_or_else(|| Error::at(loc, "plymesh without \"filename\""))?;
+                    let path = desc.resolve_at(file, loc);
+                    let ply = pbrt::ply::read_ply(&path).map_err(|e| Error::msg(format!("{loc}: {e}")))?;
+                    TriangleMesh {
+                        p: ply.positions.iter().map(|p| Vec3::from(*p)).collect(),
+                        n: ply.normals.map(|n| n.iter().map(|n| Vec3::from(*n)).collect()),
+                        uv: ply.uvs.map(|uv| uv.iter().map(|uv| Vec2::from(*uv)).collect()),
+                        indices: ply.indices,
+                        flip_normals: false,
+                    }
+                };
+                for name in ["alpha", "shadowalpha", "discarddegenerateUVs"] {
+                    shape.params.get(name).map(|p| p.mark_used());
+                }
+                warn_unused(&shape.params, "Shape", loc, &mut warnings);
+                let mut mesh = mesh;
+                mesh.p.iter_mut().for_each(|p| *p = t.point(*p));
+                if let Some(n) = &mut mesh.n {
+                    let mut bad = 0usize;
+                    n.iter_mut().for_each(|n| {
+                        let w = t.normal(*n);
+                        *n = w.normalize_or_zero();
+                        if *n == Vec3::ZERO {
+                            bad += 1;
+                        }
+                    });
+                    if bad > 0 {
+                        warnings.push(format!(
+                            "{loc}: {bad} zero-length normals (the geometric normal is used there)"
+                        ));
+                    }
+                }
+                mesh.flip_normals = flip;
+                let mesh_idx = meshes.len() as u32;
+                let mut degenerate = 0usize;
+                for tri in 0..mesh.triangle_count() {
+                    if !(mesh.area(tri) > 0.0) {
+                        degenerate += 1;
+                        continue;
+                    }
+                    new_shapes.push(Shape::Triangle {
+                        mesh: mesh_idx,
+                        tri: tri as u32,
+                    });
+                }
+                if degenerate > 0 {
+                    warnings.push(format!("{loc}: {degenerate} degenerate (zero-area) triangles skipped"));
+                }
+                meshes.push(mesh);
+            }
+            "sphere" => {
+                let radius = shape.params.float("radius", 1.0)? as f32;
+                let zmin = shape.params.float("zmin", -(radius as f64))?;
+                let zmax = shape.params.float("zmax", radius as f64)?;
+                let phimax = shape.params.float("phimax", 360.0)?;
+                if zmin > -(radius as f64) || zmax < radius as f64 || phimax < 360.0 {
+                    warnings.push(format!(
+                        "{loc}: partial spheres are not supported: rendering the full sphere"
+                    ));
+                }
+                warn_unused(&shape.params, "Shape", loc, &mut warnings);
+                if radius > 0.0 {
+                    new_shapes.push(Shape::Sphere(Sphere::new(t, radius, flip)));
+                } else {
+                    warnings.push(format!("{loc}: sphere with radius {radius} skipped"));
+                }
+            }
+            "disk" => {
+                let height = shape.params.float("height", 0.0)? as f32;
+                let radius = shape.params.float("radius", 1.0)? as f32;
+                let inner_radius = shape.params.float("innerradius", 0.0)? as f32;
+                shape.params.find_float("phimax")?;
+                warn_unused(&shape.params, "Shape", loc, &mut warnings);
+                new_shapes.push(Shape::Disk(Disk {
+                    object_to_world: t,
+                    height,
+                    radius,
+                    inner_radius,
+                    flip_normals: flip,
+                }));
+            }
+            other => {
+                warnings.push(format!("{loc}: unsupported shape \"{other}\" skipped"));
+                shape.params.mark_all_used();
+            }
+        }
+        for s in new_shapes {
+            let area_light = area.map(|(l_emit, two_sided)| {
+                let a = s.area(&meshes);
+                lights.push(Light::Area {
+                    prim: prims.len() as u32,
+                    shape: s.clone(),
+                    l_emit,
+                    two_sided,
+                    area: a,
+                });
+                (lights.len() - 1) as u32
+            });
+            prims.push(Primitive {
+                shape: s,
+                material,
+                area_light,
+            });
+        }
+    }
+    let meshes = Arc::new(meshes);
+    let bounds = prims
+        .iter()
+        .fold(Bounds3::EMPTY, |b, p| b.union(p.shape.bounds(&meshes)));
+
+    // --- Light sources.
+    for ld in &desc.lights {
+        let d = &ld.directive;
+        let t = transform(&ld.light_to_world, &d.loc)?;
+        let scale = rgb_param(&d.params, "scale", Rgb::WHITE)?;
+        let light = match d.name.as_str() {
+            "point" => {
+                let from = d.params.point3("from")?.map(v3).unwrap_or(Vec3::ZERO);
+                Some(Light::Point {
+                    pos: t.point(from),
+                    intensity: rgb_param(&d.params, "I", Rgb::WHITE)? * scale,
+                })
+            }
+            "spot" => {
+                let from = d.params.point3("from")?.map(v3).unwrap_or(Vec3::ZERO);
+                let to = d.params.point3("to")?.map(v3).unwrap_or(Vec3::Z);
+                let cone = d.params.float("coneangle", 30.0)? as f32;
+                let delta = d.params.float("conedelta", 5.0)? as f32;
+                let axis = t.vector(to - from).normalize_or_zero();
+                if axis == Vec3::ZERO {
+                    return Err(Error::at(&d.loc, "spot light with from == to"));
+                }
+                Some(Light::Spot {
+                    pos: t.point(from),
+                    frame: Frame::from_normal(axis),
+                    intensity: rgb_param(&d.params, "I", Rgb::WHITE)? * scale,
+                    cos_total_width: cone.to_radians().cos(),
+                    cos_falloff_start: (cone - delta).to_radians().cos(),
+                })
+            }
+            "distant" => {
+                let from = d.params.point3("from")?.map(v3).unwrap_or(Vec3::ZERO);
+                let to = d.params.point3("to")?.map(v3).unwrap_or(Vec3::Z);
+                let w = t.vector(from - to).normalize_or_zero();
+                if w == Vec3::ZERO {
+                    return Err(Error::at(&d.loc, "distant light with from == to"));
+                }
+                Some(Light::Distant {
+                    w,
+                    l: rgb_param(&d.params, "L", Rgb::WHITE)? * scale,
+                    world: (Vec3::ZERO, 1.0),
+                })
+            }
+            "infinite" => {
+                let l = rgb_param(&d.params, "L", Rgb::WHITE)? * scale;
+                d.params.find_int("samples")?;
+                let map = match d.params.find_string("mapname")? {
+                    Some(file) => {
+                        let path = desc.resolve_at(file, &d.loc);
+                        let img =
+                            crate::film::io::read_image(&path).map_err(|e| Error::msg(format!("{}: {e}", d.loc)))?;
+                        Some(Arc::new(crate::light::EnvMap::new(img.width, img.height, img.pixels)))
+                    }
+                    None => None,
+                };
+                Some(Light::Infinite {
+                    light_to_world: t,
+                    l,
+                    map,
+                    world: (Vec3::ZERO, 1.0),
+                })
+            }
+            other => {
+                warnings.push(format!("{}: unsupported light \"{other}\" skipped", d.loc));
+                d.params.mark_all_used();
+                None
+            }
+        };
+        warn_unused(&d.params, "LightSource", &d.loc, &mut warnings);
+        if let Some(l) = light {
+            lights.push(l);
+        }
+    }
+    let (center, radius) = bounds.bounding_sphere();
+    for l in &mut lights {
+        l.preprocess(center, radius);
+    }
+    let powers: Vec<f32> = lights.iter().map(|l| l.power().luminance()).collect();
+    if lights.is_empty() {
+        warnings.push("the scene has no lights: the image will be black".to_string());
+    } else if powers.iter().all(|&p| !(p > 0.0)) {
+        warnings.push("every light has zero power: the image will be black".to_string());
+    }
+    let light_distribution = Distribution1D::new(&powers);
+    let infinite_lights = lights
+        .iter()
+        .enumerate()
+        .filter(|(_, l)| l.is_infinite())
+        .map(|(i, _)| i as u32)
+        .collect();
+
+    // --- Camera.
+    let camera = build_camera(desc, resolution, crop_window, &mut warnings)?;
+
+    let accel: Box<dyn RayCaster> = match opts.accel {
+        AccelKind::Bvh => Box::new(Bvh::build(
+            &prims.iter().map(|p| p.shape.clone()).collect::<Vec<_>>(),
+            meshes.clone(),
+        )),
+        AccelKind::BruteForce => Box::new(BruteForce::new(
+            &prims.iter().map(|p| p.shape.clone()).collect::<Vec<_>>(),
+            meshes.clone(),
+        )),
+    };
+
+    Ok(Scene {
+        meshes,
+        prims,
+        materials,
+        lights,
+        infinite_lights,
+        light_distribution,
+        camera,
+        accel,
+        bounds,
+        settings: SceneSettings {
+            integrator,
+            max_depth,
+            sampler,
+            pixel_samples,
+            sampler_directive: desc.sampler.clone(),
+            resolution,
+            crop_window,
+            film_scale,
+            filename,
+            filter,
+            integrator_directive: desc.integrator.clone(),
+        },
+        warnings,
+        name,
+    })
+}
+
+fn triangle_mesh_from_params(params: &ParamSet, loc: &Loc) -> Result<TriangleMesh> {
+    let p = params
+        .points3("P")?
+        .ok_or_else(|| Error::at(loc, "trianglemesh without \"P\""))?;
+    let indices = match params.ints("indices")? {
+        Some(i) => i.to_vec(),
+        None if p.len() == 3 => vec![0, 1, 2],
+        None => return Err(Error::at(loc, "trianglemesh without \"indices\"")),
+    };
+    if indices.len() % 3 != 0 {
+        return Err(Error::at(
+            loc,
+            format!(
+                "trianglemesh \"indices\" has {} values, not a multiple of 3",
+                indices.len()
+            ),
+        ));
+    }
+    if let Some(bad) = indices.iter().find(|&&i| i < 0 || i as usize >= p.len()) {
+        return Err(Error::at(
+            loc,
+            format!("trianglemesh index {bad} out of range ({} points)", p.len()),
+        ));
+    }
+    let n = params.normals("N")?;
+    if let Some(n) = &n {
+        if n.len() != p.len() {
+            return Err(Error::at(
+                loc,
+                format!("trianglemesh has {} \"N\" for {} \"P\"", n.len(), p.len()),
+            ));
+        }
+    }
+    let uv = params.uvs()?;
+    if let Some(uv) = &uv {
+        if uv.len() < p.len() {
+            return Err(Error::at(
+                loc,
+                format!("trianglemesh has {} uvs for {} \"P\"", uv.len(), p.len()),
+            ));
+        }
+    }
+    params.get("S").map(|s| s.mark_used());
+    Ok(TriangleMesh {
+        p: p.into_iter().map(v3).collect(),
+        n: n.map(|n| n.into_iter().map(v3).collect()),
+        uv: uv.map(|uv| uv.into_iter().map(|u| Vec2::new(u[0] as f32, u[1] as f32)).collect()),
+        indices: indices.into_iter().map(|i| i as u32).collect(),
+        flip_normals: false,
+    })
+}
+
+fn build_camera(
+    desc: &SceneDesc,
+    resolution: (u32, u32),
+    crop: [f32; 4],
+    warnings: &mut Vec<String>,
+) -> Result<Camera> {
+    let raster_bounds = {
+        let x0 = (resolution.0 as f32 * crop[0]).ceil();
+        let x1 = (resolution.0 as f32 * crop[1]).ceil();
+        let y0 = (resolution.1 as f32 * crop[2]).ceil();
+        let y1 = (resolution.1 as f32 * crop[3]).ceil();
+        (Vec2::new(x0, y0), Vec2::new(x1, y1))
+    };
+    let Some(cd) = &desc.camera else {
+        warnings.push("no Camera: using pbrt-v3's default (perspective, fov 90, at the origin looking down +z)".into());
+        return Ok(Camera::perspective(
+            Transform::IDENTITY,
+            resolution,
+            90.0,
+            None,
+            0.0,
+            1e6,
+            raster_bounds,
+        ));
+    };
+    let d = &cd.directive;
+    if d.name != "perspective" {
+        warnings.push(format!(
+            "{}: camera \"{}\" is not supported: using \"perspective\"",
+            d.loc, d.name
+        ));
+    }
+    let t = transform(&cd.camera_to_world, &d.loc)?;
+    let mut fov = d.params.float("fov", 90.0)? as f32;
+    let halffov = d.params.float("halffov", -1.0)? as f32;
+    if halffov > 0.0 {
+        fov = 2.0 * halffov;
+    }
+    if !(fov > 0.0 && fov < 180.0) {
+        return Err(Error::at(&d.loc, format!("fov {fov} out of range (0, 180)")));
+    }
+    let lens_radius = d.params.float("lensradius", 0.0)? as f32;
+    let focal_distance = d.params.float("focaldistance", 1e6)? as f32;
+    let screen_window = match d.params.floats("screenwindow")? {
+        Some(sw) if sw.len() == 4 => Some([sw[0] as f32, sw[1] as f32, sw[2] as f32, sw[3] as f32]),
+        Some(_) => return Err(Error::at(&d.loc, "\"screenwindow\" needs 4 values")),
+        None => None,
+    };
+    let frame = d.params.find_float("frameaspectratio")?;
+    let screen_window = screen_window.or_else(|| {
+        frame.map(|f| {
+            let f = f as f32;
+            if f > 1.0 {
+                [-f, f, -1.0, 1.0]
+            } else {
+                [-1.0, 1.0, -1.0 / f, 1.0 / f]
+            }
+        })
+    });
+    for n in ["shutteropen", "shutterclose", "lensradius"] {
+        d.params.get(n).map(|p| p.mark_used());
+    }
+    warn_unused(&d.params, "Camera", &d.loc, warnings);
+    Ok(Camera::perspective(
+        t,
+        resolution,
+        fov,
+        screen_window,
+        lens_radius,
+        focal_distance,
+        raster_bounds,
+    ))
+}
+
+/// Builds every material of the description plus pbrt-v3's default (matte, Kd 0.5); returns
+/// them and the index of the default.
+fn build_materials(desc: &SceneDesc, warnings: &mut Vec<String>) -> Result<(Vec<Material>, u32)> {
+    let _ = (desc, warnings);
+    todo!("connect to material::from_desc")
+}

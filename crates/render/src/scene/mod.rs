@@ -1,0 +1,158 @@
+//! The scene as the integrators see it: primitives (shape + material + optional area light),
+//! lights with a power-proportional selection distribution, the camera, the ray-casting
+//! back-end, and the render settings the scene file asked for.
+
+mod load;
+
+pub use load::{load_scene, load_scene_str, LoadOptions};
+
+use crate::accel::RayCaster;
+use crate::camera::Camera;
+use crate::film::filter::Filter;
+use crate::geometry::{offset_ray_origin, spawn_ray_to, Bounds3, Ray, Vec3};
+use crate::interaction::SurfaceInteraction;
+use crate::light::Light;
+use crate::material::Material;
+use crate::sampling::Distribution1D;
+use crate::shape::{Shape, TriangleMesh};
+use std::sync::atomic::{AtomicU64, Ordering};
+use std::sync::Arc;
+
+/// A shape with what is on it.
+#[derive(Clone, Debug)]
+pub struct Primitive {
+    /// Its geometry.
+    pub shape: Shape,
+    /// Index into [`Scene::materials`]; `None` for pbrt-v3's "none" material (a surface that
+    /// only delimits media: rays pass through it).
+    pub material: Option<u32>,
+    /// Index into [`Scene::lights`] if the shape emits.
+    pub area_light: Option<u32>,
+}
+
+/// Settings the scene file gives (each overridable from the command line).
+#[derive(Clone, Debug)]
+pub struct SceneSettings {
+    /// The `Integrator` name (`path`, `bdpt`, `mlt`, ...).
+    pub integrator: String,
+    /// The integrator's `maxdepth` (pbrt-v3 default 5).
+    pub max_depth: u32,
+    /// The `Sampler` name.
+    pub sampler: String,
+    /// `pixelsamples` (pbrt-v3 default 16).
+    pub pixel_samples: u32,
+    /// The whole `Sampler` directive, for sampler-specific parameters.
+    pub sampler_directive: Option<pbrt::Directive>,
+    /// Film resolution.
+    pub resolution: (u32, u32),
+    /// Film crop window `[x0, x1, y0, y1]` in NDC.
+    pub crop_window: [f32; 4],
+    /// Film `scale`.
+    pub film_scale: f32,
+    /// Film `filename`.
+    pub filename: Option<String>,
+    /// The reconstruction filter.
+    pub filter: Filter,
+    /// The `Integrator` directive (for integrator-specific parameters).
+    pub integrator_directive: Option<pbrt::Directive>,
+}
+
+/// Counters of traced rays, shared by all threads.
+#[derive(Debug, Default)]
+pub struct RayCounter {
+    /// Closest-hit queries.
+    pub intersect: AtomicU64,
+    /// Occlusion queries.
+    pub occluded: AtomicU64,
+}
+
+/// A loaded scene.
+pub struct Scene {
+    /// Triangle meshes (world space).
+    pub meshes: Arc<Vec<TriangleMesh>>,
+    /// Primitives, indexed by the ray caster's primitive ids.
+    pub prims: Vec<Primitive>,
+    /// Materials.
+    pub materials: Vec<Material>,
+    /// Lights.
+    pub lights: Vec<Light>,
+    /// Indices of infinite lights (seen by escaping rays).
+    pub infinite_lights: Vec<u32>,
+    /// Light selection proportional to power (pbrt-v3's "power" strategy).
+    pub light_distribution: Distribution1D,
+    /// The camera.
+    pub camera: Camera,
+    /// The ray-casting back-end.
+    pub accel: Box<dyn RayCaster>,
+    /// World bounds.
+    pub bounds: Bounds3,
+    /// What the file asked for.
+    pub settings: SceneSettings,
+    /// Warnings from loading (unknown parameters, ignored directives, fallbacks).
+    pub warnings: Vec<String>,
+    /// Name used in stats (the scene file, or "built-in").
+    pub name: String,
+}
+
+impl Scene {
+    /// The nearest surface hit along `ray`, with its local geometry.
+    #[inline]
+    pub fn intersect(&self, ray: &Ray) -> Option<SurfaceInteraction> {
+        let hit = self.accel.intersect(ray)?;
+        let prim = &self.prims[hit.prim as usize];
+        Some(prim.shape.interaction(&self.meshes, ray, &hit))
+    }
+    /// True if something blocks `ray` within `(0, t_max)`.
+    #[inline]
+    pub fn occluded(&self, ray: &Ray) -> bool {
+        self.accel.occluded(ray)
+    }
+    /// True if nothing blocks the segment between surface points `p0` (normal `n0`) and `p1`
+    /// (normal `n1`; zero for points without a surface).
+    #[inline]
+    pub fn unoccluded(&self, p0: Vec3, n0: Vec3, p1: Vec3, n1: Vec3) -> bool {
+        !self.occluded(&spawn_ray_to(p0, n0, p1, n1))
+    }
+    /// The ray leaving surface point `p` (geometric normal `n`) in direction `d`.
+    #[inline]
+    pub fn spawn_ray(p: Vec3, n: Vec3, d: Vec3) -> Ray {
+        Ray::new(offset_ray_origin(p, n, d), d)
+    }
+    /// The primitive behind a surface interaction.
+    #[inline]
+    pub fn primitive(&self, si: &SurfaceInteraction) -> &Primitive {
+        &self.prims[si.prim as usize]
+    }
+    /// The light index of the area light at `si`, if it emits.
+    #[inline]
+    pub fn area_light(&self, si: &SurfaceInteraction) -> Option<u32> {
+        self.prims[si.prim as usize].area_light
+    }
+    /// Probability of choosing light `i` for next-event estimation.
+    #[inline]
+    pub fn light_pdf(&self, i: u32) -> f32 {
+        self.light_distribution.discrete_pdf(i as usize)
+    }
+    /// Number of triangles.
+    pub fn triangle_count(&self) -> usize {
+        self.meshes.iter().map(|m| m.triangle_count()).sum()
+    }
+}
+
+/// Ray counts of one thread, added to a [`RayCounter`] when the thread's work ends.
+#[derive(Clone, Copy, Debug, Default)]
+pub struct LocalRayCount {
+    /// Closest-hit queries.
+    pub intersect: u64,
+    /// Occlusion queries.
+    pub occluded: u64,
+}
+
+impl LocalRayCount {
+    /// Adds these counts to the shared counter.
+    pub fn flush(&mut self, to: &RayCounter) {
+        to.intersect.fetch_add(self.intersect, Ordering::Relaxed);
+        to.occluded.fetch_add(self.occluded, Ordering::Relaxed);
+        *self = LocalRayCount::default();
+    }
+}

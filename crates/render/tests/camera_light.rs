@@ -1,0 +1,171 @@
+//! Camera importance and light sampling: densities integrate to one, sampled values agree with
+//! the evaluated ones, and projection inverts ray generation.
+//!
+//! Tolerances: Monte Carlo integrals with N uniform sphere directions of an indicator-weighted
+//! density p have standard error ≤ sqrt(E[(4π p)²]/N); we allow 4 standard errors, computed
+//! from the samples themselves.
+
+use render::camera::Camera;
+use render::geometry::{Ray, Transform, Vec2, Vec3};
+use render::light::Light;
+use render::sampling::uniform_sample_sphere;
+use render::shape::{Shape, Sphere, TriangleMesh};
+use render::spectrum::Rgb;
+
+struct Gen(u64);
+impl Gen {
+    fn next(&mut self) -> f32 {
+        self.0 = self.0.wrapping_add(0x9e3779b97f4a7c15);
+        let mut z = self.0;
+        z = (z ^ (z >> 30)).wrapping_mul(0xbf58476d1ce4e5b9);
+        z = (z ^ (z >> 27)).wrapping_mul(0x94d049bb133111eb);
+        ((z ^ (z >> 31)) >> 40) as f32 / (1u64 << 24) as f32
+    }
+    fn v2(&mut self) -> Vec2 {
+        Vec2::new(self.next(), self.next())
+    }
+}
+
+/// Mean and standard error of samples.
+fn mean_se(xs: &[f64]) -> (f64, f64) {
+    let n = xs.len() as f64;
+    let m = xs.iter().sum::<f64>() / n;
+    let v = xs.iter().map(|x| (x - m) * (x - m)).sum::<f64>() / (n - 1.0);
+    (m, (v / n).sqrt())
+}
+
+fn camera(lens_radius: f32) -> Camera {
+    // Camera at (0, 1, -5) looking down +z (pbrt-v3's camera space: x right, y up, z forward).
+    let look = Transform::new(glam::Mat4::from_translation(Vec3::new(0.0, 1.0, -5.0))).unwrap();
+    Camera::perspective(
+        look,
+        (64, 48),
+        40.0,
+        None,
+        lens_radius,
+        5.0,
+        (Vec2::ZERO, Vec2::new(64.0, 48.0)),
+    )
+}
+
+#[test]
+fn projection_inverts_generate_ray() {
+    let cam = camera(0.0);
+    let mut g = Gen(1);
+    for _ in 0..1000 {
+        let p = Vec2::new(g.next() * 64.0, g.next() * 48.0);
+        let ray = cam.generate_ray(p, g.v2());
+        let q = cam.raster_of_ray(&ray).expect("on film");
+        assert!((p - q).length() < 2e-3, "{p} vs {q}");
+    }
+}
+
+#[test]
+fn direction_density_integrates_to_one() {
+    for lens in [0.0, 0.2] {
+        let cam = camera(lens);
+        let mut g = Gen(2);
+        let o = cam.camera_to_world.point(Vec3::ZERO);
+        let xs: Vec<f64> = (0..200_000)
+            .map(|_| {
+                let d = uniform_sample_sphere(g.v2());
+                let (_, pdf_dir) = cam.pdf_we(&Ray::new(o, d));
+                (pdf_dir * 4.0 * std::f32::consts::PI) as f64
+            })
+            .collect();
+        let (m, se) = mean_se(&xs);
+        assert!((m - 1.0).abs() < 4.0 * se + 1e-3, "∫ pdf_dir dω = {m} ± {se}");
+    }
+}
+
+#[test]
+fn sample_wi_agrees_with_we() {
+    let cam = camera(0.1);
+    let mut g = Gen(3);
+    let mut n = 0;
+    for _ in 0..2000 {
+        let p = Vec3::new(g.next() * 2.0 - 1.0, g.next() * 2.0, g.next() * 3.0);
+        if let Some(s) = cam.sample_wi(p, g.v2()) {
+            n += 1;
+            let (we, raster) = cam.we(&Ray::new(s.p_lens, -s.wi)).unwrap();
+            assert!((we.r - s.we.r).abs() <= 1e-4 * we.r);
+            assert!((raster - s.p_raster).length() < 1e-3);
+            assert!(s.pdf > 0.0 && s.pdf.is_finite());
+        }
+    }
+    assert!(n > 500);
+}
+
+fn check_area_light(
+    light: &Light,
+    meshes: &[TriangleMesh],
+    p_ref: Vec3,
+    prim_hit: impl Fn(&Ray) -> Option<(Vec3, Vec3)>,
+) {
+    let mut g = Gen(4);
+    // ∫ pdf_li dω over the directions that hit the light = 1.
+    let xs: Vec<f64> = (0..200_000)
+        .map(|_| {
+            let d = uniform_sample_sphere(g.v2());
+            match prim_hit(&Ray::new(p_ref, d)) {
+                Some((p, n)) => (light.pdf_li(meshes, p_ref, d, p, n) * 4.0 * std::f32::consts::PI) as f64,
+                None => 0.0,
+            }
+        })
+        .collect();
+    let (m, se) = mean_se(&xs);
+    assert!((m - 1.0).abs() < 4.0 * se + 2e-3, "∫ pdf_li dω = {m} ± {se}");
+    // Sampled densities equal evaluated ones.
+    for _ in 0..1000 {
+        let s = light.sample_li(meshes, p_ref, g.v2()).expect("sample");
+        let pdf = light.pdf_li(meshes, p_ref, s.wi, s.p, s.n);
+        assert!((pdf - s.pdf).abs() <= 1e-3 * s.pdf, "{pdf} vs {}", s.pdf);
+    }
+}
+
+#[test]
+fn triangle_light_sampling() {
+    let mesh = TriangleMesh {
+        p: vec![
+            Vec3::new(-1.0, 2.0, -1.0),
+            Vec3::new(1.0, 2.0, -1.0),
+            Vec3::new(0.0, 2.0, 1.0),
+        ],
+        indices: vec![0, 1, 2],
+        ..Default::default()
+    };
+    let meshes = vec![mesh];
+    let shape = Shape::Triangle { mesh: 0, tri: 0 };
+    let light = Light::Area {
+        prim: 0,
+        shape: shape.clone(),
+        l_emit: Rgb::WHITE,
+        two_sided: true,
+        area: shape.area(&meshes),
+    };
+    let ms = meshes.clone();
+    check_area_light(&light, &meshes, Vec3::new(0.2, 0.0, 0.1), move |r| {
+        shape.intersect(&ms, r).map(|(t, _)| (r.at(t), Vec3::Y))
+    });
+}
+
+#[test]
+fn sphere_light_sampling() {
+    let t = Transform::new(glam::Mat4::from_translation(Vec3::new(0.5, 3.0, 0.0))).unwrap();
+    let sphere = Sphere::new(t, 0.7, false);
+    let shape = Shape::Sphere(sphere.clone());
+    let meshes: Vec<TriangleMesh> = vec![];
+    let light = Light::Area {
+        prim: 0,
+        shape: shape.clone(),
+        l_emit: Rgb::WHITE,
+        two_sided: false,
+        area: shape.area(&meshes),
+    };
+    check_area_light(&light, &meshes, Vec3::ZERO, move |r| {
+        sphere.intersect(r).map(|(t, _)| {
+            let p = r.at(t);
+            (p, (p - sphere.center()).normalize())
+        })
+    });
+}
