@@ -59,8 +59,10 @@ fn same_inputs_give_same_values() {
             (5, IVec2::new(36, 22)),
             (40, IVec2::new(0, 0)),
         ] {
-            assert_eq!(draw(&mut a, p, i, 30), draw(&mut b, p, i, 30), "{:?}", c.kind);
+            assert_eq!(draw(&mut a, p, i, 800), draw(&mut b, p, i, 800), "{:?}", c.kind);
         }
+        a.start_pixel_sample((2, 3), 9);
+        assert_eq!((a.current_pixel(), a.current_sample_index()), (IVec2::new(2, 3), 9));
         // A different seed changes the values.
         let mut d = make(&c, 12);
         assert_ne!(
@@ -103,6 +105,40 @@ fn shards_by_sample_index_match_a_single_run() {
             }
         }
         assert_eq!(whole, shards, "{:?}", c.kind);
+    }
+}
+
+#[test]
+fn threads_with_cloned_samplers_match_one_thread() {
+    for c in configs() {
+        let base = make(&c, 21);
+        let pixels: Vec<IVec2> = (0..RES.y)
+            .flat_map(|y| (0..RES.x).map(move |x| IVec2::new(x, y)))
+            .collect();
+        let run = |s: &mut Sampler, ps: &[IVec2]| -> Vec<(IVec2, u64, Vec<f32>)> {
+            let mut out = Vec::new();
+            for &p in ps {
+                for i in 0..6 {
+                    out.push((p, i, draw(s, p, i, 6)));
+                }
+            }
+            out
+        };
+        let mut single = run(&mut base.clone(), &pixels);
+        let mut multi: Vec<_> = std::thread::scope(|scope| {
+            let handles: Vec<_> = pixels
+                .chunks(97)
+                .map(|chunk| {
+                    let mut s = base.clone();
+                    scope.spawn(move || run(&mut s, chunk))
+                })
+                .collect();
+            handles.into_iter().flat_map(|h| h.join().unwrap()).collect()
+        });
+        let key = |e: &(IVec2, u64, Vec<f32>)| (e.0.y, e.0.x, e.1);
+        single.sort_by_key(key);
+        multi.sort_by_key(key);
+        assert_eq!(single, multi, "{:?}", c.kind);
     }
 }
 
@@ -238,6 +274,38 @@ fn from_desc_reads_pbrt_parameters() {
     let (x, y, z) = (a.get_1d(), b.get_1d(), c.get_1d());
     assert_eq!(x, y);
     assert_ne!(x, z);
+}
+
+#[test]
+fn from_directive_attaches_the_location() {
+    let loc = Loc::new(Arc::new(PathBuf::from("scene.pbrt")), 12, 3);
+    let d = pbrt::scene::Directive {
+        name: "02sequence".to_string(),
+        params: params(vec![param("pixelsamples", ParamValue::Int(vec![6]))]),
+        loc: loc.clone(),
+    };
+    let (s, w) = Sampler::from_directive(&d, IVec2::ZERO, RES, 0).unwrap();
+    assert_eq!(s.samples_per_pixel(), 8);
+    assert_eq!(w.len(), 1);
+    assert_eq!(w[0].loc, loc);
+    let bad = pbrt::scene::Directive {
+        name: "bogus".to_string(),
+        ..d
+    };
+    let e = Sampler::from_directive(&bad, IVec2::ZERO, RES, 0).unwrap_err();
+    assert_eq!(e.loc, Some(loc));
+}
+
+#[test]
+fn samplers_are_send_sync_and_cheap_to_clone() {
+    fn check<T: Send + Sync + Clone>() {}
+    check::<Sampler>();
+    // Cloning shares the large tables (Halton's digit permutations) instead of copying them.
+    assert!(
+        std::mem::size_of::<Sampler>() <= 128,
+        "{}",
+        std::mem::size_of::<Sampler>()
+    );
 }
 
 #[test]
@@ -396,21 +464,25 @@ fn bench_ns_per_sample() {
         let mut s = Sampler::new(&c, IVec2::ZERO, IVec2::new(1920, 1080), 1);
         let n_pixels = 20_000;
         let spp = 16u64;
-        let t = std::time::Instant::now();
         let mut acc = 0.0f32;
-        for p in 0..n_pixels {
-            let pixel = IVec2::new(p % 1920, p / 1920);
-            for i in 0..spp {
-                s.start_pixel_sample(pixel, i);
-                let cs = s.get_camera_sample();
-                acc += cs.p_film.x + cs.time + cs.p_lens.y;
-                for _ in 0..8 {
-                    acc += s.get_2d().x + s.get_1d();
+        let mut best = f64::INFINITY;
+        for _ in 0..3 {
+            let t = std::time::Instant::now();
+            for p in 0..n_pixels {
+                let pixel = IVec2::new(p % 1920, p / 1920);
+                for i in 0..spp {
+                    s.start_pixel_sample(pixel, i);
+                    let cs = s.get_camera_sample();
+                    acc += cs.p_film.x + cs.time + cs.p_lens.y;
+                    for _ in 0..8 {
+                        acc += s.get_2d().x + s.get_1d();
+                    }
                 }
             }
+            best = best.min(t.elapsed().as_nanos() as f64);
         }
         let samples = n_pixels as f64 * spp as f64;
-        let ns = t.elapsed().as_nanos() as f64 / samples;
+        let ns = best / samples;
         println!(
             "{:?}: {ns:.1} ns per pixel sample (camera sample + 8 × (2D + 1D) = 29 dims) [{acc}]",
             c.kind

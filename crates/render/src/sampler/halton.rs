@@ -175,4 +175,9 @@ impl HaltonSampler {
     pub fn pixel(&self) -> IVec2 {
         self.pixel
     }
+
+    /// The index of the current sample within its pixel.
+    pub fn sample_index(&self) -> u64 {
+        self.sample_index
+    }
 }

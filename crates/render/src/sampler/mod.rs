@@ -18,6 +18,10 @@
 //! }
 //! ```
 //!
+//! A parsed `Sampler` directive goes through [`Sampler::from_directive`] (or
+//! [`Sampler::from_desc`] with a name and a [`ParamSet`]); [`SamplerConfig`] holds the
+//! parameters for building samplers without a scene file.
+//!
 //! # Dimensions
 //!
 //! After [`Sampler::start_pixel_sample`], [`Sampler::get_pixel_2d`] returns the film position
@@ -61,17 +65,23 @@ pub use zerotwo::ZeroTwoSequenceSampler;
 use glam::{IVec2, Vec2};
 use pbrt::{Error, ParamSet};
 
-/// A uniform value in `[0, 1)` that is a pure function of its arguments: the samplers' answer
-/// for dimensions their structured part does not cover.
+/// The hash key of one pixel sample, for [`fallback_value`].
+#[inline]
+pub(crate) fn sample_key(seed: u64, pixel: IVec2, sample_index: u64) -> u64 {
+    rng::hash_words(&[seed ^ 0xfa11_bac4, rng::pixel_word(pixel.x, pixel.y), sample_index])
+}
+
+/// Uniform value number `counter` in `[0, 1)` of the sample with key `key`: the samplers'
+/// answer for dimensions their structured part does not cover.
+#[inline]
+pub(crate) fn fallback_value(key: u64, counter: u64) -> f32 {
+    rng::unit_f32((rng::hash_combine(key, counter) >> 32) as u32)
+}
+
+/// A uniform value in `[0, 1)` that is a pure function of its arguments.
 #[inline]
 pub(crate) fn uniform_fallback(seed: u64, pixel: IVec2, sample_index: u64, counter: u64) -> f32 {
-    let h = rng::hash_words(&[
-        seed ^ 0xfa11_bac4,
-        rng::pixel_word(pixel.x, pixel.y),
-        sample_index,
-        counter,
-    ]);
-    rng::unit_f32((h >> 32) as u32)
+    fallback_value(sample_key(seed, pixel, sample_index), counter)
 }
 
 /// The kinds of sampler of pbrt-v3's `Sampler` directive.
@@ -361,6 +371,30 @@ impl Sampler {
         Ok((Sampler::new(&config, bounds_min, bounds_max, seed), warnings))
     }
 
+    /// [`Sampler::from_desc`] for a parsed `Sampler` directive: errors and warnings carry the
+    /// directive's location.
+    pub fn from_directive(
+        directive: &pbrt::scene::Directive,
+        bounds_min: IVec2,
+        bounds_max: IVec2,
+        seed: u64,
+    ) -> Result<(Sampler, Vec<pbrt::Warning>), Error> {
+        let d = directive;
+        let (sampler, warnings) =
+            Sampler::from_desc(&d.name, &d.params, bounds_min, bounds_max, seed).map_err(|e| match e.loc {
+                Some(_) => e,
+                None => Error::at(&d.loc, e.message),
+            })?;
+        let warnings = warnings
+            .into_iter()
+            .map(|message| pbrt::Warning {
+                loc: d.loc.clone(),
+                message,
+            })
+            .collect();
+        Ok((sampler, warnings))
+    }
+
     /// Which kind of sampler this is.
     pub fn kind(&self) -> SamplerKind {
         match self {
@@ -421,14 +455,13 @@ impl Sampler {
         }
     }
 
+    /// The sample index given to the last [`Sampler::start_pixel_sample`].
+    pub fn current_sample_index(&self) -> u64 {
+        dispatch!(self, s => s.sample_index())
+    }
+
     /// The pixel given to the last [`Sampler::start_pixel_sample`].
     pub fn current_pixel(&self) -> IVec2 {
-        match self {
-            Sampler::Random(s) => s.pixel(),
-            Sampler::Stratified(s) => s.pixel(),
-            Sampler::Halton(s) => s.pixel(),
-            Sampler::Sobol(s) => s.pixel(),
-            Sampler::ZeroTwoSequence(s) => s.pixel(),
-        }
+        dispatch!(self, s => s.pixel())
     }
 }

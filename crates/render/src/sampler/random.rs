@@ -14,6 +14,7 @@ pub struct RandomSampler {
     spp: u64,
     seed: u64,
     pixel: IVec2,
+    sample_index: u64,
     start: Pcg32,
     rng: Pcg32,
 }
@@ -26,6 +27,7 @@ impl RandomSampler {
             spp: spp.max(1),
             seed,
             pixel: IVec2::ZERO,
+            sample_index: 0,
             rng: start.clone(),
             start,
         }
@@ -40,6 +42,7 @@ impl RandomSampler {
     #[inline]
     pub fn start_pixel_sample(&mut self, pixel: IVec2, sample_index: u64) {
         self.pixel = pixel;
+        self.sample_index = sample_index;
         self.start = Pcg32::from_key(hash_words(&[self.seed, pixel_word(pixel.x, pixel.y), sample_index]));
         self.rng = self.start.clone();
         // Outputs 0 and 1 are the film position (`pixel_2d`).
@@ -75,5 +78,10 @@ impl RandomSampler {
     /// The pixel of the current sample.
     pub fn pixel(&self) -> IVec2 {
         self.pixel
+    }
+
+    /// The index of the current sample within its pixel.
+    pub fn sample_index(&self) -> u64 {
+        self.sample_index
     }
 }

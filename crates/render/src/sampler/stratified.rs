@@ -1,7 +1,7 @@
 //! pbrt-v3's `stratified` sampler: jittered strata, shuffled independently per dimension.
 
 use super::rng::{hash_combine, hash_words, permute, pixel_word, stratum_value, unit_f32};
-use super::uniform_fallback;
+use super::{fallback_value, sample_key};
 use glam::{IVec2, Vec2};
 
 const TAG_1D: u64 = 0x1d00_0000;
@@ -35,6 +35,7 @@ pub struct StratifiedSampler {
     dim1: u32,
     dim2: u32,
     extra: u32,
+    sample_key: u64,
 }
 
 impl StratifiedSampler {
@@ -54,6 +55,7 @@ impl StratifiedSampler {
             dim1: 0,
             dim2: 1,
             extra: 0,
+            sample_key: 0,
         }
     }
 
@@ -74,10 +76,11 @@ impl StratifiedSampler {
         self.dim1 = 0;
         self.dim2 = 1;
         self.extra = 0;
+        self.sample_key = sample_key(self.seed, pixel, sample_index);
     }
 
     fn fallback(&mut self) -> f32 {
-        let v = uniform_fallback(self.seed, self.pixel, self.sample_index, self.extra as u64);
+        let v = fallback_value(self.sample_key, self.extra as u64);
         self.extra += 1;
         v
     }
@@ -146,5 +149,10 @@ impl StratifiedSampler {
     /// The pixel of the current sample.
     pub fn pixel(&self) -> IVec2 {
         self.pixel
+    }
+
+    /// The index of the current sample within its pixel.
+    pub fn sample_index(&self) -> u64 {
+        self.sample_index
     }
 }

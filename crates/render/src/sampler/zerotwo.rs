@@ -2,7 +2,7 @@
 
 use super::lowdiscrepancy::{multiply_generator, SobolMatrices};
 use super::rng::{hash_combine, hash_words, permute, pixel_word, unit_f32};
-use super::uniform_fallback;
+use super::{fallback_value, sample_key};
 use glam::{IVec2, Vec2};
 
 const TAG_1D: u64 = 0x1d00_0000;
@@ -36,6 +36,7 @@ pub struct ZeroTwoSequenceSampler {
     dim1: u32,
     dim2: u32,
     extra: u32,
+    sample_key: u64,
 }
 
 impl ZeroTwoSequenceSampler {
@@ -55,6 +56,7 @@ impl ZeroTwoSequenceSampler {
             dim1: 0,
             dim2: 1,
             extra: 0,
+            sample_key: 0,
         }
     }
 
@@ -76,6 +78,7 @@ impl ZeroTwoSequenceSampler {
         self.dim1 = 0;
         self.dim2 = 1;
         self.extra = 0;
+        self.sample_key = sample_key(self.seed, pixel, sample_index);
     }
 
     /// The index into the pixel's sequence for dimension key `key`.
@@ -103,7 +106,7 @@ impl ZeroTwoSequenceSampler {
     }
 
     fn fallback(&mut self) -> f32 {
-        let v = uniform_fallback(self.seed, self.pixel, self.sample_index, self.extra as u64);
+        let v = fallback_value(self.sample_key, self.extra as u64);
         self.extra += 1;
         v
     }
@@ -145,5 +148,10 @@ impl ZeroTwoSequenceSampler {
     /// The pixel of the current sample.
     pub fn pixel(&self) -> IVec2 {
         self.pixel
+    }
+
+    /// The index of the current sample within its pixel.
+    pub fn sample_index(&self) -> u64 {
+        self.sample_index
     }
 }
