@@ -185,6 +185,20 @@ fn all_values_are_in_unit_interval() {
 }
 
 #[test]
+fn film_positions_stay_inside_their_pixel_at_large_coordinates() {
+    for c in configs() {
+        let mut s = Sampler::new(&c, IVec2::ZERO, IVec2::new(1 << 21, 1 << 21), 4);
+        for p in [IVec2::new((1 << 20) - 1, 3), IVec2::new(-(1 << 20), (1 << 21) - 1)] {
+            for i in 0..256 {
+                s.start_pixel_sample(p, i);
+                let f = s.get_camera_sample().p_film;
+                assert_eq!(f.floor(), p.as_vec2(), "{:?} {p} {i}", c.kind);
+            }
+        }
+    }
+}
+
+#[test]
 fn samples_per_pixel_follow_pbrt_rounding() {
     let b = (IVec2::ZERO, RES);
     let spp = |c: SamplerConfig| Sampler::new(&c, b.0, b.1, 0).samples_per_pixel();

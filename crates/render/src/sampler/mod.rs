@@ -84,6 +84,25 @@ pub(crate) fn uniform_fallback(seed: u64, pixel: IVec2, sample_index: u64, count
     fallback_value(sample_key(seed, pixel, sample_index), counter)
 }
 
+/// `pixel + offset` in f32, kept below `pixel + 1` (for large coordinates the sum can round
+/// up to the next pixel).
+#[inline]
+fn raster_coordinate(pixel: i32, offset: f32) -> f32 {
+    let v = pixel as f32 + offset;
+    let next = (pixel as f64 + 1.0) as f32;
+    if v >= next {
+        f32::from_bits(if next > 0.0 {
+            next.to_bits() - 1
+        } else if next == 0.0 {
+            (-0.0f32).to_bits() + 1
+        } else {
+            next.to_bits() + 1
+        })
+    } else {
+        v
+    }
+}
+
 /// The kinds of sampler of pbrt-v3's `Sampler` directive.
 #[derive(Clone, Copy, Debug, PartialEq, Eq, Hash)]
 pub enum SamplerKind {
@@ -440,8 +459,8 @@ impl Sampler {
     }
 
     /// pbrt-v3's `GetCameraSample` for the current pixel sample: film position (pixel +
-    /// [`Sampler::get_pixel_2d`]), then time ([`Sampler::get_1d`]), then lens
-    /// ([`Sampler::get_2d`]).
+    /// [`Sampler::get_pixel_2d`], always inside the pixel), then time ([`Sampler::get_1d`]),
+    /// then lens ([`Sampler::get_2d`]).
     #[inline]
     pub fn get_camera_sample(&mut self) -> CameraSample {
         let pixel = self.current_pixel();
@@ -449,7 +468,10 @@ impl Sampler {
         let time = self.get_1d();
         let p_lens = self.get_2d();
         CameraSample {
-            p_film: pixel.as_vec2() + offset,
+            p_film: Vec2::new(
+                raster_coordinate(pixel.x, offset.x),
+                raster_coordinate(pixel.y, offset.y),
+            ),
             time,
             p_lens,
         }
