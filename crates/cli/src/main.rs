@@ -1,6 +1,8 @@
 //! `mlt`: the command-line front end. Argument parsing and output only; the logic lives in the
 //! `mcmc` and `render` libraries.
 
+mod diff_cmd;
+mod render_cmd;
 mod tutorial;
 
 use clap::{Parser, Subcommand};
@@ -15,6 +17,12 @@ struct Cli {
 
 #[derive(Subcommand)]
 enum Command {
+    /// Render a pbrt-v3 scene (or the built-in Cornell box).
+    Render(render_cmd::RenderArgs),
+    /// Compare two float images: RMSE, relMSE, means.
+    Diff(diff_cmd::DiffArgs),
+    /// Show what a scene contains.
+    Info(render_cmd::InfoArgs),
     /// Run the examples of the seed notes (Markov chains, rejection sampling, Metropolis).
     Tutorial(tutorial::TutorialArgs),
 }
@@ -22,6 +30,9 @@ enum Command {
 fn main() {
     let cli = Cli::parse();
     let result = match &cli.command {
+        Command::Render(args) => render_cmd::run(args),
+        Command::Diff(args) => diff_cmd::run(args),
+        Command::Info(args) => render_cmd::info(args),
         Command::Tutorial(args) => tutorial::run(args),
     };
     if let Err(err) = result {

@@ -26,12 +26,7 @@ fn main() {
     let mut files = 0;
     for (shape, _) in scene.world_shapes() {
         if shape.name == "plymesh" {
-            let f = shape
-                .params
-                .find_string("filename")
-                .ok()
-                .flatten()
-                .unwrap_or("");
+            let f = shape.params.find_string("filename").ok().flatten().unwrap_or("");
             match pbrt::ply::read_ply(&scene.resolve_at(f, &shape.loc)) {
                 Ok(m) => {
                     tris += m.triangle_count();

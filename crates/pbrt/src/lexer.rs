@@ -71,11 +71,7 @@ impl<'a> Lexer<'a> {
     /// skipped.
     pub fn new(src: impl Into<Cow<'a, [u8]>>, file: Arc<PathBuf>) -> Lexer<'a> {
         let src = src.into();
-        let pos = if src.starts_with(&[0xEF, 0xBB, 0xBF]) {
-            3
-        } else {
-            0
-        };
+        let pos = if src.starts_with(&[0xEF, 0xBB, 0xBF]) { 3 } else { 0 };
         Lexer {
             src,
             pos,
@@ -155,8 +151,8 @@ impl<'a> Lexer<'a> {
                     self.bump();
                 }
                 let bytes = &self.src[start..self.pos];
-                let word = std::str::from_utf8(bytes)
-                    .map_err(|_| Error::at(&loc, "invalid UTF-8 in the scene text"))?;
+                let word =
+                    std::str::from_utf8(bytes).map_err(|_| Error::at(&loc, "invalid UTF-8 in the scene text"))?;
                 if word
                     .bytes()
                     .next()
@@ -187,12 +183,7 @@ impl<'a> Lexer<'a> {
                         "unterminated string: end of file before the closing '\"'",
                     ))
                 }
-                Some(b'\n') => {
-                    return Err(Error::at(
-                        start,
-                        "unterminated string: newline before the closing '\"'",
-                    ))
-                }
+                Some(b'\n') => return Err(Error::at(start, "unterminated string: newline before the closing '\"'")),
                 Some(b'"') => break,
                 Some(b'\\') => {
                     let c = match self.bump() {

@@ -27,8 +27,7 @@ pub use error::{Error, Loc, Warning};
 pub use math::Matrix4;
 pub use params::{FloatParam, Param, ParamSet, ParamType, ParamValue, SpectrumParam};
 pub use scene::{
-    CameraDesc, Directive, InstanceDesc, LightDesc, MaterialDesc, SceneDesc, ShapeDesc,
-    TextureDesc, TextureScope,
+    CameraDesc, Directive, InstanceDesc, LightDesc, MaterialDesc, SceneDesc, ShapeDesc, TextureDesc, TextureScope,
 };
 
 /// Reads and parses the scene file at `path` (and the files it includes).

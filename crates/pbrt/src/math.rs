@@ -115,24 +115,9 @@ pub fn rotate(theta_deg: f64, axis: [f64; 3]) -> Option<Matrix4> {
     let (s, c) = theta_deg.to_radians().sin_cos();
     let t = 1.0 - c;
     Some([
-        [
-            x * x + (1.0 - x * x) * c,
-            x * y * t - z * s,
-            x * z * t + y * s,
-            0.0,
-        ],
-        [
-            x * y * t + z * s,
-            y * y + (1.0 - y * y) * c,
-            y * z * t - x * s,
-            0.0,
-        ],
-        [
-            x * z * t - y * s,
-            y * z * t + x * s,
-            z * z + (1.0 - z * z) * c,
-            0.0,
-        ],
+        [x * x + (1.0 - x * x) * c, x * y * t - z * s, x * z * t + y * s, 0.0],
+        [x * y * t + z * s, y * y + (1.0 - y * y) * c, y * z * t - x * s, 0.0],
+        [x * z * t - y * s, y * z * t + x * s, z * z + (1.0 - z * z) * c, 0.0],
         [0.0, 0.0, 0.0, 1.0],
     ])
 }
@@ -222,7 +207,6 @@ pub fn transform_normal(m: &Matrix4, n: [f64; 3]) -> Option<[f64; 3]> {
 /// The determinant of the upper-left 3×3 block; negative if `m` flips handedness (pbrt-v3's
 /// `SwapsHandedness`).
 pub fn det3(m: &Matrix4) -> f64 {
-    m[0][0] * (m[1][1] * m[2][2] - m[1][2] * m[2][1])
-        - m[0][1] * (m[1][0] * m[2][2] - m[1][2] * m[2][0])
+    m[0][0] * (m[1][1] * m[2][2] - m[1][2] * m[2][1]) - m[0][1] * (m[1][0] * m[2][2] - m[1][2] * m[2][0])
         + m[0][2] * (m[1][0] * m[2][1] - m[1][1] * m[2][0])
 }

@@ -90,14 +90,8 @@ impl ParamType {
     /// How many numbers make one element of this type (3 for points, 2 for blackbody pairs...).
     pub fn arity(self) -> usize {
         match self {
-            ParamType::Point2 | ParamType::Vector2 | ParamType::Blackbody | ParamType::Spectrum => {
-                2
-            }
-            ParamType::Point3
-            | ParamType::Vector3
-            | ParamType::Normal
-            | ParamType::Rgb
-            | ParamType::Xyz => 3,
+            ParamType::Point2 | ParamType::Vector2 | ParamType::Blackbody | ParamType::Spectrum => 2,
+            ParamType::Point3 | ParamType::Vector3 | ParamType::Normal | ParamType::Rgb | ParamType::Xyz => 3,
             _ => 1,
         }
     }
@@ -231,9 +225,7 @@ impl Param {
             ParamType::Xyz => v
                 .get(3 * i..3 * i + 3)
                 .map(|s| spectrum::xyz_to_rgb([s[0], s[1], s[2]])),
-            ParamType::Blackbody => v
-                .get(2 * i..2 * i + 2)
-                .map(|s| spectrum::blackbody_rgb(s[0], s[1])),
+            ParamType::Blackbody => v.get(2 * i..2 * i + 2).map(|s| spectrum::blackbody_rgb(s[0], s[1])),
             ParamType::Spectrum => {
                 if v.is_empty() {
                     None
@@ -318,12 +310,7 @@ impl ParamSet {
         }
     }
 
-    fn typed(
-        &self,
-        name: &str,
-        types: &[ParamType],
-        wanted: &str,
-    ) -> Result<Option<&Param>, Error> {
+    fn typed(&self, name: &str, types: &[ParamType], wanted: &str) -> Result<Option<&Param>, Error> {
         match self.get(name) {
             None => Ok(None),
             Some(p) if types.contains(&p.ty) => {
@@ -334,12 +321,7 @@ impl ParamSet {
         }
     }
 
-    fn one<'a>(
-        &'a self,
-        name: &str,
-        ty: ParamType,
-        wanted: &str,
-    ) -> Result<Option<&'a Param>, Error> {
+    fn one<'a>(&'a self, name: &str, ty: ParamType, wanted: &str) -> Result<Option<&'a Param>, Error> {
         match self.typed(name, &[ty], wanted)? {
             Some(p) if p.value.len() != ty.arity() => Err(p.count_error(1)),
             r => Ok(r),
@@ -348,9 +330,7 @@ impl ParamSet {
 
     /// A single `float` (`Ok(None)` if absent).
     pub fn find_float(&self, name: &str) -> Result<Option<f64>, Error> {
-        Ok(self
-            .one(name, ParamType::Float, "a float")?
-            .map(|p| p.floats()[0]))
+        Ok(self.one(name, ParamType::Float, "a float")?.map(|p| p.floats()[0]))
     }
 
     /// A single `float`, or `default` if absent.
@@ -375,12 +355,10 @@ impl ParamSet {
 
     /// A single `bool` (`Ok(None)` if absent).
     pub fn find_bool(&self, name: &str) -> Result<Option<bool>, Error> {
-        Ok(self
-            .one(name, ParamType::Bool, "a bool")?
-            .and_then(|p| match &p.value {
-                ParamValue::Bool(v) => v.first().copied(),
-                _ => None,
-            }))
+        Ok(self.one(name, ParamType::Bool, "a bool")?.and_then(|p| match &p.value {
+            ParamValue::Bool(v) => v.first().copied(),
+            _ => None,
+        }))
     }
 
     /// A single `bool`, or `default` if absent.
@@ -402,9 +380,7 @@ impl ParamSet {
 
     /// All values of a `float` parameter.
     pub fn floats(&self, name: &str) -> Result<Option<&[f64]>, Error> {
-        Ok(self
-            .typed(name, &[ParamType::Float], "floats")?
-            .map(|p| p.floats()))
+        Ok(self.typed(name, &[ParamType::Float], "floats")?.map(|p| p.floats()))
     }
 
     /// All values of an `integer` parameter.
@@ -419,41 +395,24 @@ impl ParamSet {
 
     /// All values of a `bool` parameter.
     pub fn bools(&self, name: &str) -> Result<Option<&[bool]>, Error> {
-        Ok(self
-            .typed(name, &[ParamType::Bool], "bools")?
-            .map(|p| match &p.value {
-                ParamValue::Bool(v) => v.as_slice(),
-                _ => &[],
-            }))
+        Ok(self.typed(name, &[ParamType::Bool], "bools")?.map(|p| match &p.value {
+            ParamValue::Bool(v) => v.as_slice(),
+            _ => &[],
+        }))
     }
 
     /// All values of a `string` parameter.
     pub fn strings(&self, name: &str) -> Result<Option<&[String]>, Error> {
+        Ok(self.typed(name, &[ParamType::String], "strings")?.map(|p| p.strs()))
+    }
+
+    fn triples(&self, name: &str, ty: ParamType, wanted: &str) -> Result<Option<Vec<[f64; 3]>>, Error> {
         Ok(self
-            .typed(name, &[ParamType::String], "strings")?
-            .map(|p| p.strs()))
+            .typed(name, &[ty], wanted)?
+            .map(|p| p.floats().chunks_exact(3).map(|c| [c[0], c[1], c[2]]).collect()))
     }
 
-    fn triples(
-        &self,
-        name: &str,
-        ty: ParamType,
-        wanted: &str,
-    ) -> Result<Option<Vec<[f64; 3]>>, Error> {
-        Ok(self.typed(name, &[ty], wanted)?.map(|p| {
-            p.floats()
-                .chunks_exact(3)
-                .map(|c| [c[0], c[1], c[2]])
-                .collect()
-        }))
-    }
-
-    fn single_triple(
-        &self,
-        name: &str,
-        ty: ParamType,
-        wanted: &str,
-    ) -> Result<Option<[f64; 3]>, Error> {
+    fn single_triple(&self, name: &str, ty: ParamType, wanted: &str) -> Result<Option<[f64; 3]>, Error> {
         Ok(self.one(name, ty, wanted)?.map(|p| {
             let v = p.floats();
             [v[0], v[1], v[2]]
@@ -488,11 +447,7 @@ impl ParamSet {
     /// All pairs of a `point2` parameter, or of a `float` parameter read as pairs (the old
     /// pbrt-v3 spelling `"float uv"`); a `float` array of odd length is an error.
     pub fn points2(&self, name: &str) -> Result<Option<Vec<[f64; 2]>>, Error> {
-        let p = match self.typed(
-            name,
-            &[ParamType::Point2, ParamType::Float],
-            "point2 values",
-        )? {
+        let p = match self.typed(name, &[ParamType::Point2, ParamType::Float], "point2 values")? {
             None => return Ok(None),
             Some(p) => p,
         };

@@ -9,8 +9,7 @@ use crate::lexer::{Lexer, Token, TokenKind};
 use crate::math::{self, Matrix4, IDENTITY};
 use crate::params::{Param, ParamSet, ParamType, ParamValue};
 use crate::scene::{
-    CameraDesc, Directive, InstanceDesc, LightDesc, MaterialDesc, SceneDesc, ShapeDesc,
-    TextureDesc, TextureScope,
+    CameraDesc, Directive, InstanceDesc, LightDesc, MaterialDesc, SceneDesc, ShapeDesc, TextureDesc, TextureScope,
 };
 
 /// Deepest `Include` nesting accepted (loops are detected separately).
@@ -386,13 +385,7 @@ impl<'a> Parser<'a> {
         Ok(())
     }
 
-    fn convert(
-        &mut self,
-        ty: ParamType,
-        shown: &str,
-        raw: Raw,
-        loc: &Loc,
-    ) -> Result<ParamValue, Error> {
+    fn convert(&mut self, ty: ParamType, shown: &str, raw: Raw, loc: &Loc) -> Result<ParamValue, Error> {
         let want_strings = matches!(ty, ParamType::String | ParamType::Texture | ParamType::Bool);
         match (&raw, want_strings, ty) {
             (Raw::Strs(_), false, t) if t != ParamType::Spectrum => {
@@ -419,9 +412,7 @@ impl<'a> Parser<'a> {
                 if v.iter().any(|x| x.fract() != 0.0) {
                     self.warn(
                         loc,
-                        format!(
-                            "non-integer value for parameter '{shown}' truncated (as pbrt-v3 does)"
-                        ),
+                        format!("non-integer value for parameter '{shown}' truncated (as pbrt-v3 does)"),
                     );
                 }
                 ParamValue::Int(v.iter().map(|x| x.trunc() as i64).collect())
@@ -439,7 +430,9 @@ impl<'a> Parser<'a> {
                         other => {
                             return Err(Error::at(
                                 loc,
-                                format!("invalid value \"{other}\" for parameter '{shown}' (expected \"true\" or \"false\")"),
+                                format!(
+                                "invalid value \"{other}\" for parameter '{shown}' (expected \"true\" or \"false\")"
+                            ),
                             ))
                         }
                     }
@@ -458,10 +451,7 @@ impl<'a> Parser<'a> {
                 if v.len() != 1 {
                     return Err(Error::at(
                         loc,
-                        format!(
-                            "parameter '{shown}' needs exactly one texture name, found {}",
-                            v.len()
-                        ),
+                        format!("parameter '{shown}' needs exactly one texture name, found {}", v.len()),
                     ));
                 }
                 ParamValue::Str(v)
@@ -493,10 +483,7 @@ impl<'a> Parser<'a> {
                     };
                     return Err(Error::at(
                         loc,
-                        format!(
-                            "parameter '{shown}' has {} values, which is not {what}",
-                            v.len()
-                        ),
+                        format!("parameter '{shown}' has {} values, which is not {what}", v.len()),
                     ));
                 }
                 ParamValue::Float(v)
@@ -532,12 +519,7 @@ impl<'a> Parser<'a> {
         }
     }
 
-    fn named_directive(
-        &mut self,
-        keyword: &str,
-        what: &str,
-        loc: &Loc,
-    ) -> Result<Directive, Error> {
+    fn named_directive(&mut self, keyword: &str, what: &str, loc: &Loc) -> Result<Directive, Error> {
         let (name, _) = self.expect_string(what, keyword)?;
         let params = self.param_list()?;
         Ok(Directive {
@@ -565,7 +547,9 @@ impl<'a> Parser<'a> {
             if self.ended {
                 self.warn(
                     &loc,
-                    format!("'{word}' after WorldEnd: the rest of the input is ignored (multiple frames are not supported)"),
+                    format!(
+                        "'{word}' after WorldEnd: the rest of the input is ignored (multiple frames are not supported)"
+                    ),
                 );
                 return Ok(());
             }
@@ -669,7 +653,10 @@ impl<'a> Parser<'a> {
                     Some(k) => {
                         return Err(Error::at(
                             &t.as_ref().map(|t| t.loc.clone()).unwrap_or(loc),
-                            format!("expected StartTime, EndTime or All after 'ActiveTransform' but found {}", k.describe()),
+                            format!(
+                                "expected StartTime, EndTime or All after 'ActiveTransform' but found {}",
+                                k.describe()
+                            ),
                         ))
                     }
                     None => return Err(self.unexpected_eof("StartTime, EndTime or All after 'ActiveTransform'")),
@@ -706,12 +693,8 @@ impl<'a> Parser<'a> {
             "Camera" => {
                 let d = directive!("the camera type");
                 self.require_options(word, &loc)?;
-                let camera_to_world = math::inverse(&self.ctm).ok_or_else(|| {
-                    Error::at(
-                        &loc,
-                        "the current transform at Camera (world to camera) is singular",
-                    )
-                })?;
+                let camera_to_world = math::inverse(&self.ctm)
+                    .ok_or_else(|| Error::at(&loc, "the current transform at Camera (world to camera) is singular"))?;
                 self.scene
                     .named_coordinate_systems
                     .insert("camera".to_string(), camera_to_world);
@@ -735,7 +718,10 @@ impl<'a> Parser<'a> {
             }
             "ColorSpace" => {
                 let (name, _) = self.expect_string("a colour space name", word)?;
-                self.warn(&loc, format!("ColorSpace \"{name}\" ignored (pbrt-v4 directive; colours are linear sRGB)"));
+                self.warn(
+                    &loc,
+                    format!("ColorSpace \"{name}\" ignored (pbrt-v4 directive; colours are linear sRGB)"),
+                );
             }
             "Option" => {
                 let ps = self.param_list()?;
@@ -765,11 +751,7 @@ impl<'a> Parser<'a> {
                 for f in std::mem::take(&mut self.frames) {
                     self.warn(
                         &f.loc,
-                        format!(
-                            "{} is never closed by {} before WorldEnd",
-                            f.kind.begin(),
-                            f.kind.end()
-                        ),
+                        format!("{} is never closed by {} before WorldEnd", f.kind.begin(), f.kind.end()),
                     );
                 }
                 self.ended = true;
@@ -788,10 +770,7 @@ impl<'a> Parser<'a> {
                     None => {
                         return Err(Error::at(
                             &loc,
-                            format!(
-                                "MakeNamedMaterial \"{}\" has no \"string type\" parameter",
-                                d.name
-                            ),
+                            format!("MakeNamedMaterial \"{}\" has no \"string type\" parameter", d.name),
                         ))
                     }
                 };
@@ -810,18 +789,14 @@ impl<'a> Parser<'a> {
                     None => {
                         return Err(Error::at(
                             &loc,
-                            format!(
-                                "NamedMaterial \"{name}\" is not defined{}",
-                                self.known_materials()
-                            ),
+                            format!("NamedMaterial \"{name}\" is not defined{}", self.known_materials()),
                         ))
                     }
                 }
             }
             "Texture" => {
                 let (name, _) = self.expect_string("the texture name", word)?;
-                let (kind, kloc) =
-                    self.expect_string("the texture type, \"float\" or \"spectrum\"", word)?;
+                let (kind, kloc) = self.expect_string("the texture type, \"float\" or \"spectrum\"", word)?;
                 let d = directive!("the texture class");
                 self.require_world(word, &loc)?;
                 let kind = match kind.as_str() {
@@ -830,9 +805,7 @@ impl<'a> Parser<'a> {
                     other => {
                         return Err(Error::at(
                             &kloc,
-                            format!(
-                            "unknown texture type \"{other}\" (expected \"float\" or \"spectrum\")"
-                        ),
+                            format!("unknown texture type \"{other}\" (expected \"float\" or \"spectrum\")"),
                         ))
                     }
                 };
@@ -926,16 +899,11 @@ impl<'a> Parser<'a> {
                 if let Some((cur, _)) = &self.current_object {
                     return Err(Error::at(
                         &loc,
-                        format!(
-                            "ObjectInstance \"{name}\" inside the definition of object \"{cur}\""
-                        ),
+                        format!("ObjectInstance \"{name}\" inside the definition of object \"{cur}\""),
                     ));
                 }
                 if !self.scene.objects.contains_key(&name) {
-                    return Err(Error::at(
-                        &loc,
-                        format!("ObjectInstance: no object named \"{name}\""),
-                    ));
+                    return Err(Error::at(&loc, format!("ObjectInstance: no object named \"{name}\"")));
                 }
                 self.scene.instances.push(InstanceDesc {
                     name,
@@ -990,22 +958,13 @@ impl<'a> Parser<'a> {
         )
     }
 
-    fn add_material(
-        &mut self,
-        ty: String,
-        name: Option<String>,
-        params: ParamSet,
-        loc: Loc,
-    ) -> Result<usize, Error> {
+    fn add_material(&mut self, ty: String, name: Option<String>, params: ParamSet, loc: Loc) -> Result<usize, Error> {
         let mix = if ty == "mix" {
             let mut idx = [0usize; 2];
             for (i, key) in ["namedmaterial1", "namedmaterial2"].iter().enumerate() {
-                let n = params.find_string(key)?.ok_or_else(|| {
-                    Error::at(
-                        &loc,
-                        format!("mix material needs a \"string {key}\" parameter"),
-                    )
-                })?;
+                let n = params
+                    .find_string(key)?
+                    .ok_or_else(|| Error::at(&loc, format!("mix material needs a \"string {key}\" parameter")))?;
                 idx[i] = *self.gs.named_materials.get(n).ok_or_else(|| {
                     Error::at(
                         &loc,
@@ -1105,12 +1064,8 @@ impl<'a> Parser<'a> {
                 format!("includes nested more than {MAX_INCLUDE_DEPTH} deep"),
             ));
         }
-        let bytes = std::fs::read(&path).map_err(|e| {
-            Error::at(
-                loc,
-                format!("cannot read included file '{}': {e}", path.display()),
-            )
-        })?;
+        let bytes = std::fs::read(&path)
+            .map_err(|e| Error::at(loc, format!("cannot read included file '{}': {e}", path.display())))?;
         self.scene.files.push(path.clone());
         // A token peeked before the include belongs to the including file: keep it first.
         let peeked = self.toks.peeked.take();

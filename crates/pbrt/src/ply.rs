@@ -146,8 +146,7 @@ impl<'a> Reader<'a> {
         if start == self.pos {
             return Err("truncated file: fewer values than the header declares".to_string());
         }
-        std::str::from_utf8(&d[start..self.pos])
-            .map_err(|_| format!("invalid bytes in ASCII data at byte {start}"))
+        std::str::from_utf8(&d[start..self.pos]).map_err(|_| format!("invalid bytes in ASCII data at byte {start}"))
     }
 
     /// Reads one value as f64 (exact for every type except 64-bit integers beyond 2^53).
@@ -239,9 +238,10 @@ fn parse_header(bytes: &[u8]) -> Result<(Format, Vec<Element>, usize), String> {
                     }
                     PropKind::List(c, i)
                 } else {
-                    PropKind::Scalar(Scalar::parse(t).ok_or_else(|| {
-                        format!("header line {line_no}: unknown property type '{t}'")
-                    })?)
+                    PropKind::Scalar(
+                        Scalar::parse(t)
+                            .ok_or_else(|| format!("header line {line_no}: unknown property type '{t}'"))?,
+                    )
                 };
                 let name = w.next().ok_or_else(bad)?.to_string();
                 el.props.push(Prop { name, kind });
@@ -326,8 +326,7 @@ fn parse_ply(bytes: &[u8]) -> Result<PlyMesh, String> {
                         PropKind::List(c, t) => skip_list(&mut r, c, t)?,
                     }
                 }
-                mesh.positions
-                    .push([vals[ix] as f32, vals[iy] as f32, vals[iz] as f32]);
+                mesh.positions.push([vals[ix] as f32, vals[iy] as f32, vals[iz] as f32]);
                 if let Some([a, b, c]) = normal {
                     normals.push([vals[a] as f32, vals[b] as f32, vals[c] as f32]);
                 }
@@ -340,8 +339,7 @@ fn parse_ply(bytes: &[u8]) -> Result<PlyMesh, String> {
         } else if el.name == "face" && !have_faces {
             have_faces = true;
             let list = el.props.iter().position(|p| {
-                (p.name == "vertex_indices" || p.name == "vertex_index")
-                    && matches!(p.kind, PropKind::List(..))
+                (p.name == "vertex_indices" || p.name == "vertex_index") && matches!(p.kind, PropKind::List(..))
             });
             let Some(list) = list else {
                 return Err("the face element has no 'vertex_indices' list property".to_string());
@@ -373,9 +371,10 @@ fn parse_ply(bytes: &[u8]) -> Result<PlyMesh, String> {
                                 }
                                 for j in 1..poly.len() - 1 {
                                     for &v in &[poly[0], poly[j], poly[j + 1]] {
-                                        faces_raw.push(u32::try_from(v).map_err(|_| {
-                                            format!("face {face}: vertex index {v} is too large")
-                                        })?);
+                                        faces_raw.push(
+                                            u32::try_from(v)
+                                                .map_err(|_| format!("face {face}: vertex index {v} is too large"))?,
+                                        );
                                     }
                                 }
                             }
@@ -416,9 +415,7 @@ fn skip_list(r: &mut Reader<'_>, c: Scalar, t: Scalar) -> Result<(), String> {
     let cnt = r.index(c, "list count")?;
     if r.format == Format::Ascii {
         if cnt > r.remaining() as u64 {
-            return Err(format!(
-                "list of {cnt} values is longer than the rest of the file"
-            ));
+            return Err(format!("list of {cnt} values is longer than the rest of the file"));
         }
         for _ in 0..cnt {
             r.value(t)?;
@@ -426,9 +423,7 @@ fn skip_list(r: &mut Reader<'_>, c: Scalar, t: Scalar) -> Result<(), String> {
     } else {
         let len = cnt.saturating_mul(t.size() as u64);
         if len > r.remaining() as u64 {
-            return Err(format!(
-                "truncated file: a list of {cnt} values runs past the end"
-            ));
+            return Err(format!("truncated file: a list of {cnt} values runs past the end"));
         }
         r.pos += len as usize;
     }

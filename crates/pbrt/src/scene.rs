@@ -218,15 +218,11 @@ impl SceneDesc {
     /// All shapes that end up in the world, with their final object→world matrix: the
     /// top-level shapes, then each instance's shapes (instance_to_world · object_to_world).
     pub fn world_shapes(&self) -> Vec<(&ShapeDesc, Matrix4)> {
-        let mut out: Vec<(&ShapeDesc, Matrix4)> =
-            self.shapes.iter().map(|s| (s, s.object_to_world)).collect();
+        let mut out: Vec<(&ShapeDesc, Matrix4)> = self.shapes.iter().map(|s| (s, s.object_to_world)).collect();
         for inst in &self.instances {
             if let Some(shapes) = self.objects.get(&inst.name) {
                 for s in shapes {
-                    out.push((
-                        s,
-                        crate::math::mul(&inst.instance_to_world, &s.object_to_world),
-                    ));
+                    out.push((s, crate::math::mul(&inst.instance_to_world, &s.object_to_world)));
                 }
             }
         }

@@ -54,10 +54,7 @@ fn numbers_comments_strings_and_bools() {
         &[8.65485e-7, -0.5, 1.0, 2.0, 1000.0]
     );
     assert_eq!(f.params.int("n", 0).unwrap(), 3);
-    assert_eq!(
-        f.params.string("s", "").unwrap(),
-        "tab\there \"q\" back\\slash"
-    );
+    assert_eq!(f.params.string("s", "").unwrap(), "tab\there \"q\" back\\slash");
     assert!(f.params.bool("b1", false).unwrap());
     assert!(!f.params.bool("b2", true).unwrap());
     assert!(f.params.bool("b3", false).unwrap());
@@ -79,10 +76,7 @@ fn typed_lookups_and_unused() {
     assert_eq!(a.points3("P").unwrap().unwrap()[1], [1.0, 0.0, 0.0]);
     assert_eq!(a.ints("indices").unwrap().unwrap(), &[0, 1, 2]);
     assert_eq!(a.normals("N").unwrap().unwrap().len(), 3);
-    assert_eq!(
-        a.uvs().unwrap().unwrap(),
-        vec![[0.0, 0.0], [1.0, 0.0], [1.0, 1.0]]
-    );
+    assert_eq!(a.uvs().unwrap().unwrap(), vec![[0.0, 0.0], [1.0, 0.0], [1.0, 1.0]]);
     let unused: Vec<&str> = a.unused().iter().map(|p| p.name.as_str()).collect();
     assert_eq!(unused, vec!["extra"]);
     let b = &s.shapes[1].params;
@@ -139,10 +133,7 @@ fn colours_blackbody_spectrum_xyz() {
     );
     assert!(mn > 0.0 && mx / mn < 1.15, "6500 K is near white: {bb:?}");
     let warm = m[2].params.rgb("Kd").unwrap().unwrap();
-    assert!(
-        warm[0] > warm[1] && warm[1] > warm[2],
-        "2700 K is orange: {warm:?}"
-    );
+    assert!(warm[0] > warm[1] && warm[1] > warm[2], "2700 K is orange: {warm:?}");
     // Scale 2 doubles the colour.
     let warm1 = pbrt::spectrum::blackbody_rgb(2700.0, 1.0);
     assert!((warm[0] - 2.0 * warm1[0]).abs() < 1e-12);
@@ -178,11 +169,10 @@ fn colours_blackbody_spectrum_xyz() {
 
 #[test]
 fn integer_params_truncate_with_warning() {
-    let s = parse("Sampler \"random\" \"integer pixelsamples\" [ 64.0 ]\nFilm \"image\" \"integer x\" 2.5\nWorldBegin WorldEnd");
-    assert_eq!(
-        s.sampler.unwrap().params.int("pixelsamples", 0).unwrap(),
-        64
+    let s = parse(
+        "Sampler \"random\" \"integer pixelsamples\" [ 64.0 ]\nFilm \"image\" \"integer x\" 2.5\nWorldBegin WorldEnd",
     );
+    assert_eq!(s.sampler.unwrap().params.int("pixelsamples", 0).unwrap(), 64);
     assert_eq!(s.film.unwrap().params.int("x", 0).unwrap(), 2);
     assert_eq!(s.warnings.len(), 1);
 }
@@ -210,10 +200,7 @@ fn transform_is_transposed_and_replaces() {
 fn concat_transform_post_multiplies_transposed() {
     // CTM = T(1,2,3) · S(2): (1,1,1) -> (2,2,2) -> (3,4,5).
     let m = shape_ctm("Translate 1 2 3\nConcatTransform [2 0 0 0 0 2 0 0 0 0 2 0 0 0 0 1]");
-    assert!(close3(
-        transform_point(&m, [1.0, 1.0, 1.0]),
-        [3.0, 4.0, 5.0]
-    ));
+    assert!(close3(transform_point(&m, [1.0, 1.0, 1.0]), [3.0, 4.0, 5.0]));
     // A translation inside ConcatTransform is in the last row as written.
     let m = shape_ctm("Scale 2 2 2\nConcatTransform [1 0 0 0 0 1 0 0 0 0 1 0 1 0 0 1]");
     assert!(close3(transform_point(&m, [0.0; 3]), [2.0, 0.0, 0.0]));
@@ -224,20 +211,11 @@ fn translate_scale_rotate_identity() {
     let m = shape_ctm("Scale 2 2 2\nTranslate 1 0 0");
     assert!(close3(transform_point(&m, [0.0; 3]), [2.0, 0.0, 0.0]));
     let m = shape_ctm("Rotate 90 0 0 1");
-    assert!(close3(
-        transform_point(&m, [1.0, 0.0, 0.0]),
-        [0.0, 1.0, 0.0]
-    ));
+    assert!(close3(transform_point(&m, [1.0, 0.0, 0.0]), [0.0, 1.0, 0.0]));
     let m = shape_ctm("Rotate 90 1 0 0");
-    assert!(close3(
-        transform_point(&m, [0.0, 1.0, 0.0]),
-        [0.0, 0.0, 1.0]
-    ));
+    assert!(close3(transform_point(&m, [0.0, 1.0, 0.0]), [0.0, 0.0, 1.0]));
     let m = shape_ctm("Rotate 120 1 1 1");
-    assert!(close3(
-        transform_point(&m, [1.0, 0.0, 0.0]),
-        [0.0, 1.0, 0.0]
-    ));
+    assert!(close3(transform_point(&m, [1.0, 0.0, 0.0]), [0.0, 1.0, 0.0]));
     let m = shape_ctm("Translate 1 2 3 Rotate 30 0 1 0 Identity");
     assert_eq!(m, IDENTITY);
 }
@@ -254,11 +232,7 @@ fn look_at_matches_hand_computed_matrix() {
         [0.0, 1.0, 0.0, 3.0],
         [0.0, 0.0, 0.0, 1.0],
     ];
-    assert!(
-        close(&cam.camera_to_world, &c2w),
-        "{:?}",
-        cam.camera_to_world
-    );
+    assert!(close(&cam.camera_to_world, &c2w), "{:?}", cam.camera_to_world);
     assert!(close3(
         transform_point(&cam.world_to_camera, [4.0, 6.0, 3.0]),
         [0.0, 0.0, 5.0]
@@ -286,10 +260,7 @@ fn camera_stores_inverse_of_ctm_and_world_begin_resets() {
         transform_point(&cam.camera_to_world, [0.0; 3]),
         [0.0, 0.0, 10.0]
     ));
-    assert!(close(
-        &math::mul(&cam.camera_to_world, &cam.world_to_camera),
-        &IDENTITY
-    ));
+    assert!(close(&math::mul(&cam.camera_to_world, &cam.world_to_camera), &IDENTITY));
     assert_eq!(s.shapes[0].object_to_world, IDENTITY);
 }
 
@@ -303,14 +274,8 @@ fn matrix_helpers() {
     assert!(close(&math::mul(&m, &inv), &IDENTITY));
     assert!(math::inverse(&math::scale([1.0, 0.0, 1.0])).is_none());
     let p = math::perspective(90.0, 1.0, 11.0);
-    assert!(close3(
-        transform_point(&p, [1.0, 1.0, 1.0]),
-        [1.0, 1.0, 0.0]
-    ));
-    assert!(close3(
-        transform_point(&p, [0.0, 0.0, 11.0]),
-        [0.0, 0.0, 1.0]
-    ));
+    assert!(close3(transform_point(&p, [1.0, 1.0, 1.0]), [1.0, 1.0, 0.0]));
+    assert!(close3(transform_point(&p, [0.0, 0.0, 11.0]), [0.0, 0.0, 1.0]));
     assert!(math::det3(&math::scale([-1.0, 1.0, 1.0])) < 0.0);
     let n = math::transform_normal(&math::scale([2.0, 1.0, 1.0]), [1.0, 1.0, 0.0]).unwrap();
     assert!(close3(n, [0.5, 1.0, 0.0]));
@@ -323,14 +288,8 @@ fn coordinate_systems() {
          Identity\nCoordSysTransform \"mine\"\nShape \"sphere\"\nCoordSysTransform \"camera\"\nShape \"sphere\"\n\
          CoordSysTransform \"nope\"\nWorldEnd",
     );
-    assert_eq!(
-        s.shapes[0].object_to_world,
-        math::translate([1.0, 0.0, 0.0])
-    );
-    assert!(close(
-        &s.shapes[1].object_to_world,
-        &math::translate([0.0, 0.0, 4.0])
-    ));
+    assert_eq!(s.shapes[0].object_to_world, math::translate([1.0, 0.0, 0.0]));
+    assert!(close(&s.shapes[1].object_to_world, &math::translate([0.0, 0.0, 4.0])));
     assert_eq!(s.warnings.len(), 1);
     assert!(s.warnings[0].message.contains("nope"));
 }
@@ -338,10 +297,7 @@ fn coordinate_systems() {
 #[test]
 fn active_transform_keeps_start_transform() {
     let s = world("ActiveTransform EndTime\nTranslate 5 0 0\nActiveTransform All\nTranslate 0 1 0\nShape \"sphere\"");
-    assert_eq!(
-        s.shapes[0].object_to_world,
-        math::translate([0.0, 1.0, 0.0])
-    );
+    assert_eq!(s.shapes[0].object_to_world, math::translate([0.0, 1.0, 0.0]));
     assert_eq!(s.warnings.len(), 1);
     assert!(s.warnings[0].message.contains("motion blur"));
 }
@@ -403,9 +359,7 @@ fn named_materials_textures_and_mix_are_scoped() {
     let inner = &s.materials[s0.material.unwrap()];
     assert_eq!(inner.ty, "plastic");
     assert_eq!(
-        inner
-            .texture_scope
-            .spectrum(inner.params.texture("Kd").unwrap()),
+        inner.texture_scope.spectrum(inner.params.texture("Kd").unwrap()),
         Some(2)
     );
     let outer = &s.materials[s2.material.unwrap()];
@@ -437,10 +391,7 @@ fn object_instancing() {
          Translate 10 0 0\nObjectInstance \"thing\"\nTranslate 10 0 0\nObjectInstance \"thing\"",
     );
     assert_eq!(s.shapes.len(), 1);
-    assert_eq!(
-        s.shapes[0].material, None,
-        "ObjectEnd restores the material"
-    );
+    assert_eq!(s.shapes[0].material, None, "ObjectEnd restores the material");
     assert_eq!(
         s.shapes[0].object_to_world, IDENTITY,
         "ObjectEnd restores the transform"
@@ -450,10 +401,7 @@ fn object_instancing() {
     assert!(obj.iter().all(|x| x.area_light.is_none()));
     assert_eq!(s.warnings.len(), 1);
     assert_eq!(s.instances.len(), 2);
-    assert_eq!(
-        s.instances[1].instance_to_world,
-        math::translate([20.0, 0.0, 0.0])
-    );
+    assert_eq!(s.instances[1].instance_to_world, math::translate([20.0, 0.0, 0.0]));
     let all = s.world_shapes();
     assert_eq!(all.len(), 5);
     assert_eq!(all[4].1, math::translate([20.0, 0.0, 1.0]));
@@ -548,50 +496,162 @@ fn include_relative_to_main_file_and_loops() {
 #[test]
 fn malformed_input_catalogue() {
     let cases: &[(&str, (u32, u32), &str)] = &[
-        ("WorldBegin\nShape \"sphere\" \"float radius\" [ 1 ", (2, 31), "unterminated array"),
-        ("WorldBegin\nShape \"sphere\" \"float radius\" [ 1 \nShape \"disk\"", (3, 1), "expected a number, a string or ']'"),
-        ("Film \"image\" \"integer xresolution\" [ 10 \"a\" ]", (1, 41), "mixed numbers and strings"),
+        (
+            "WorldBegin\nShape \"sphere\" \"float radius\" [ 1 ",
+            (2, 31),
+            "unterminated array",
+        ),
+        (
+            "WorldBegin\nShape \"sphere\" \"float radius\" [ 1 \nShape \"disk\"",
+            (3, 1),
+            "expected a number, a string or ']'",
+        ),
+        (
+            "Film \"image\" \"integer xresolution\" [ 10 \"a\" ]",
+            (1, 41),
+            "mixed numbers and strings",
+        ),
         ("Camera \"perspective\" \"float\" 45", (1, 22), "has no name"),
-        ("Camera \"perspective\" \"floaty fov\" 45", (1, 22), "unknown parameter type 'floaty'"),
-        ("Camera \"perspective\" \"float fov\" \"abc\"", (1, 22), "expects numbers"),
-        ("Camera \"perspective\" \"string s\" 1", (1, 22), "expects quoted strings"),
-        ("Camera \"perspective\" \"float fov\"", (1, 33), "expected a value for parameter 'float fov'"),
+        (
+            "Camera \"perspective\" \"floaty fov\" 45",
+            (1, 22),
+            "unknown parameter type 'floaty'",
+        ),
+        (
+            "Camera \"perspective\" \"float fov\" \"abc\"",
+            (1, 22),
+            "expects numbers",
+        ),
+        (
+            "Camera \"perspective\" \"string s\" 1",
+            (1, 22),
+            "expects quoted strings",
+        ),
+        (
+            "Camera \"perspective\" \"float fov\"",
+            (1, 33),
+            "expected a value for parameter 'float fov'",
+        ),
         ("Camera \"perspective\" \"float fov\" ]", (1, 34), "expected a value"),
-        ("Camera \"perspective\" \"bool b\" \"maybe\"", (1, 22), "expected \"true\" or \"false\""),
+        (
+            "Camera \"perspective\" \"bool b\" \"maybe\"",
+            (1, 22),
+            "expected \"true\" or \"false\"",
+        ),
         ("\n\n  Foo \"bar\"", (3, 3), "unknown directive 'Foo'"),
-        ("WorldBegin\nAttributeEnd", (2, 1), "AttributeEnd without a matching AttributeBegin"),
-        ("WorldBegin\nAttributeBegin\nTransformEnd", (3, 1), "does not match the open AttributeBegin at 2:1"),
-        ("WorldBegin\nObjectEnd", (2, 1), "ObjectEnd without a matching ObjectBegin"),
-        ("WorldBegin\nNamedMaterial \"nope\"", (2, 1), "NamedMaterial \"nope\" is not defined"),
+        (
+            "WorldBegin\nAttributeEnd",
+            (2, 1),
+            "AttributeEnd without a matching AttributeBegin",
+        ),
+        (
+            "WorldBegin\nAttributeBegin\nTransformEnd",
+            (3, 1),
+            "does not match the open AttributeBegin at 2:1",
+        ),
+        (
+            "WorldBegin\nObjectEnd",
+            (2, 1),
+            "ObjectEnd without a matching ObjectBegin",
+        ),
+        (
+            "WorldBegin\nNamedMaterial \"nope\"",
+            (2, 1),
+            "NamedMaterial \"nope\" is not defined",
+        ),
         ("Film \"image", (1, 6), "unterminated string"),
         ("Film \"ima\nge\"", (1, 6), "newline"),
-        ("Film \"image\" \"string filename\" \"a\\qb\"", (1, 34), "unknown escape"),
+        (
+            "Film \"image\" \"string filename\" \"a\\qb\"",
+            (1, 34),
+            "unknown escape",
+        ),
         ("Translate 1 2", (1, 14), "end of the file"),
-        ("Translate 1 x 3", (1, 13), "expected a number (argument of 'Translate') but found 'x'"),
+        (
+            "Translate 1 x 3",
+            (1, 13),
+            "expected a number (argument of 'Translate') but found 'x'",
+        ),
         ("Transform [ 1 2 3 ]", (1, 19), "expected a number"),
-        ("Transform [ 1 0 0 0 0 1 0 0 0 0 1 0 0 0 0 1 1 ]", (1, 45), "expected ']'"),
-        ("Film \"image\" \"integer xresolution\" [ 1.5e ]", (1, 38), "invalid number"),
+        (
+            "Transform [ 1 0 0 0 0 1 0 0 0 0 1 0 0 0 0 1 1 ]",
+            (1, 45),
+            "expected ']'",
+        ),
+        (
+            "Film \"image\" \"integer xresolution\" [ 1.5e ]",
+            (1, 38),
+            "invalid number",
+        ),
         ("\"float fov\" 1", (1, 1), "expected a directive"),
         ("[ 1 ]", (1, 1), "expected a directive"),
-        ("WorldBegin\nShape \"trianglemesh\" \"point3 P\" [ 1 2 3 4 ]", (2, 22), "not a multiple of 3"),
-        ("WorldBegin\nMaterial \"matte\" \"rgb Kd\" [ 1 2 ]", (2, 18), "not a multiple of 3"),
-        ("WorldBegin\nLightSource \"spot\" \"blackbody I\" [ 3000 ]", (2, 20), "(temperature, scale) pairs"),
-        ("WorldBegin\nMaterial \"matte\" \"texture Kd\" [ \"a\" \"b\" ]", (2, 18), "exactly one texture name"),
-        ("WorldBegin\nCamera \"perspective\"", (2, 1), "only allowed before WorldBegin"),
+        (
+            "WorldBegin\nShape \"trianglemesh\" \"point3 P\" [ 1 2 3 4 ]",
+            (2, 22),
+            "not a multiple of 3",
+        ),
+        (
+            "WorldBegin\nMaterial \"matte\" \"rgb Kd\" [ 1 2 ]",
+            (2, 18),
+            "not a multiple of 3",
+        ),
+        (
+            "WorldBegin\nLightSource \"spot\" \"blackbody I\" [ 3000 ]",
+            (2, 20),
+            "(temperature, scale) pairs",
+        ),
+        (
+            "WorldBegin\nMaterial \"matte\" \"texture Kd\" [ \"a\" \"b\" ]",
+            (2, 18),
+            "exactly one texture name",
+        ),
+        (
+            "WorldBegin\nCamera \"perspective\"",
+            (2, 1),
+            "only allowed before WorldBegin",
+        ),
         ("Shape \"sphere\"", (1, 1), "only allowed inside the world block"),
         ("WorldBegin\nWorldBegin", (2, 1), "second WorldBegin"),
         ("WorldBegin\nObjectInstance \"x\"", (2, 1), "no object named \"x\""),
-        ("WorldBegin\nObjectBegin \"a\"\nObjectBegin \"b\"", (3, 1), "inside the definition of object \"a\""),
-        ("WorldBegin\nMakeNamedMaterial \"a\" \"float x\" 1", (2, 1), "has no \"string type\""),
-        ("WorldBegin\nMaterial \"mix\" \"string namedmaterial1\" \"q\" \"string namedmaterial2\" \"q\"", (2, 1), "\"q\""),
-        ("WorldBegin\nTexture \"t\" \"colour\" \"imagemap\"", (2, 13), "unknown texture type \"colour\""),
+        (
+            "WorldBegin\nObjectBegin \"a\"\nObjectBegin \"b\"",
+            (3, 1),
+            "inside the definition of object \"a\"",
+        ),
+        (
+            "WorldBegin\nMakeNamedMaterial \"a\" \"float x\" 1",
+            (2, 1),
+            "has no \"string type\"",
+        ),
+        (
+            "WorldBegin\nMaterial \"mix\" \"string namedmaterial1\" \"q\" \"string namedmaterial2\" \"q\"",
+            (2, 1),
+            "\"q\"",
+        ),
+        (
+            "WorldBegin\nTexture \"t\" \"colour\" \"imagemap\"",
+            (2, 13),
+            "unknown texture type \"colour\"",
+        ),
         ("WorldBegin\nTexture \"t\" \"float\"", (2, 20), "texture class"),
-        ("Shape 1", (1, 7), "expected a quoted string (the shape type) after 'Shape'"),
+        (
+            "Shape 1",
+            (1, 7),
+            "expected a quoted string (the shape type) after 'Shape'",
+        ),
         ("Rotate 10 0 0 0", (1, 1), "axis is zero"),
         ("LookAt 0 0 0 0 0 0 0 1 0", (1, 1), "LookAt"),
         ("Scale 0 1 1 Camera \"perspective\"", (1, 13), "singular"),
-        ("ActiveTransform Sometimes", (1, 17), "expected StartTime, EndTime or All"),
-        ("Film \"\u{e9}\u{e9}\" \"floaty x\" 1", (1, 11), "unknown parameter type"),
+        (
+            "ActiveTransform Sometimes",
+            (1, 17),
+            "expected StartTime, EndTime or All",
+        ),
+        (
+            "Film \"\u{e9}\u{e9}\" \"floaty x\" 1",
+            (1, 11),
+            "unknown parameter type",
+        ),
         ("# caf\u{e9}\nFilm \"\u{e9}\" \"float\" 1", (2, 10), "has no name"),
         ("Film \"image\" \"float x\" [ 1 2 \"3\" ]", (1, 30), "mixed"),
         ("Film \"image\" \"float x\" 1e999", (1, 24), "invalid number"),
@@ -604,13 +664,9 @@ fn malformed_input_catalogue() {
             .as_ref()
             .unwrap_or_else(|| panic!("no location for {text:?}: {e}"));
         assert_eq!((loc.line, loc.col), (*line, *col), "{text:?}: {e}");
+        assert!(e.message.contains(needle), "{text:?}: {e} (wanted {needle:?})");
         assert!(
-            e.message.contains(needle),
-            "{text:?}: {e} (wanted {needle:?})"
-        );
-        assert!(
-            e.to_string()
-                .starts_with(&format!("/virtual/test.pbrt:{line}:{col}: ")),
+            e.to_string().starts_with(&format!("/virtual/test.pbrt:{line}:{col}: ")),
             "{e}"
         );
     }

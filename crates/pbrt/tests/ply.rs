@@ -20,12 +20,7 @@ fn ascii_quad_with_normals_st_and_extras() {
     let m = read_ply(&p).unwrap_or_else(|e| panic!("{e}"));
     assert_eq!(
         m.positions,
-        vec![
-            [0.0, 0.0, 0.0],
-            [1.0, 0.0, 0.0],
-            [1.0, 1.0, 0.0],
-            [0.0, 1.0, 0.0]
-        ]
+        vec![[0.0, 0.0, 0.0], [1.0, 0.0, 0.0], [1.0, 1.0, 0.0], [0.0, 1.0, 0.0]]
     );
     assert_eq!(m.normals.as_ref().unwrap()[2], [0.0, 0.0, 1.0]);
     assert_eq!(m.uvs.as_ref().unwrap()[2], [1.0, 1.0]);
@@ -77,10 +72,8 @@ fn binary_pentagon(big: bool) -> Vec<u8> {
 #[test]
 fn binary_both_endians_agree() {
     let dir = common::temp_dir("ply");
-    let le = read_ply(&common::write(&dir, "le.ply", &binary_pentagon(false)))
-        .unwrap_or_else(|e| panic!("{e}"));
-    let be = read_ply(&common::write(&dir, "be.ply", &binary_pentagon(true)))
-        .unwrap_or_else(|e| panic!("{e}"));
+    let le = read_ply(&common::write(&dir, "le.ply", &binary_pentagon(false))).unwrap_or_else(|e| panic!("{e}"));
+    let be = read_ply(&common::write(&dir, "be.ply", &binary_pentagon(true))).unwrap_or_else(|e| panic!("{e}"));
     assert_eq!(le, be);
     assert_eq!(le.positions.len(), 5);
     assert!((le.positions[1][0] - (0.4 * std::f32::consts::PI).cos()).abs() < 1e-6);
@@ -111,8 +104,7 @@ fn errors_name_the_path() {
     check("trunc.ply", &full[..full.len() - 3], "truncated");
     let header_end = full.windows(11).position(|w| w == b"end_header\n").unwrap() + 11;
     check("trunc2.ply", &full[..header_end + 10], "truncated");
-    let absurd =
-        String::from_utf8_lossy(&full).replace("element vertex 5", "element vertex 4000000000");
+    let absurd = String::from_utf8_lossy(&full).replace("element vertex 5", "element vertex 4000000000");
     check("absurd.ply", absurd.as_bytes(), "more than the");
     let huge_list = ASCII_QUAD.replace("4 0 1 2 3 7", "4000000000 0 1 2 3 7");
     check("list.ply", huge_list.as_bytes(), "more than the rest");
@@ -122,11 +114,7 @@ fn errors_name_the_path() {
         "no 'end_header'",
     );
     check("notply.ply", b"solid cube\n", "not a PLY file");
-    check(
-        "noformat.ply",
-        b"ply\nelement vertex 0\nend_header\n",
-        "no 'format'",
-    );
+    check("noformat.ply", b"ply\nelement vertex 0\nend_header\n", "no 'format'");
     check(
         "badtype.ply",
         b"ply\nformat ascii 1.0\nelement vertex 1\nproperty quad x\nend_header\n",

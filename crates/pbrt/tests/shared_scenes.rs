@@ -85,27 +85,13 @@ fn cornell_box() {
     let film = s.film.as_ref().unwrap();
     assert_eq!(film.params.int("xresolution", 0).unwrap(), 1024);
     assert_eq!(film.params.int("yresolution", 0).unwrap(), 1024);
-    assert_eq!(
-        film.params.string("filename", "").unwrap(),
-        "cornell-box.png"
-    );
+    assert_eq!(film.params.string("filename", "").unwrap(), "cornell-box.png");
     let integ = s.integrator.as_ref().unwrap();
     assert_eq!(
-        (
-            integ.name.as_str(),
-            integ.params.int("maxdepth", 5).unwrap()
-        ),
+        (integ.name.as_str(), integ.params.int("maxdepth", 5).unwrap()),
         ("path", 65)
     );
-    assert_eq!(
-        s.sampler
-            .as_ref()
-            .unwrap()
-            .params
-            .int("pixelsamples", 0)
-            .unwrap(),
-        64
-    );
+    assert_eq!(s.sampler.as_ref().unwrap().params.int("pixelsamples", 0).unwrap(), 64);
     let f = s.filter.as_ref().unwrap();
     assert_eq!(
         (f.name.as_str(), f.params.float("xwidth", 2.0).unwrap()),
@@ -131,15 +117,9 @@ fn cornell_box() {
     let al = light.area_light.as_ref().unwrap();
     assert_eq!(al.name, "diffuse");
     assert_eq!(al.params.rgb("L").unwrap().unwrap(), [17.0, 12.0, 4.0]);
+    assert_eq!(s.materials[light.material.unwrap()].name.as_deref(), Some("Light"));
     assert_eq!(
-        s.materials[light.material.unwrap()].name.as_deref(),
-        Some("Light")
-    );
-    assert_eq!(
-        s.materials[s.named_materials["LeftWall"]]
-            .params
-            .rgb("Kd")
-            .unwrap(),
+        s.materials[s.named_materials["LeftWall"]].params.rgb("Kd").unwrap(),
         Some([0.63, 0.065, 0.05])
     );
 }
@@ -151,10 +131,7 @@ fn veach_mis() {
     assert_eq!(summary(&s), (9, 3, 0, 6));
     let spheres: Vec<_> = s.shapes.iter().filter(|x| x.name == "sphere").collect();
     assert_eq!(spheres.len(), 3);
-    let radii: Vec<f64> = spheres
-        .iter()
-        .map(|x| x.params.float("radius", 1.0).unwrap())
-        .collect();
+    let radii: Vec<f64> = spheres.iter().map(|x| x.params.float("radius", 1.0).unwrap()).collect();
     assert_eq!(radii, vec![1.0, 0.5, 0.05]);
     // Sphere centres come from Transform (column-major): translation (0, 6.5, -2.8) etc.
     let c: Vec<[f64; 3]> = spheres
@@ -170,35 +147,13 @@ fn veach_mis() {
     assert_eq!(c, vec![[0.0, 6.5, -2.8], [0.0, 6.5, 0.0], [0.0, 6.5, 2.7]]);
     for sp in &spheres {
         assert!(sp.area_light.is_some());
-        assert_eq!(
-            s.materials[sp.material.unwrap()].name.as_deref(),
-            Some("Null")
-        );
+        assert_eq!(s.materials[sp.material.unwrap()].name.as_deref(), Some("Null"));
     }
     let film = s.film.as_ref().unwrap();
     assert_eq!(film.params.int("xresolution", 0).unwrap(), 1280);
     assert_eq!(film.params.int("yresolution", 0).unwrap(), 720);
-    assert_eq!(
-        s.integrator
-            .as_ref()
-            .unwrap()
-            .params
-            .int("maxdepth", 5)
-            .unwrap(),
-        3
-    );
-    assert!(
-        (s.camera
-            .as_ref()
-            .unwrap()
-            .directive
-            .params
-            .float("fov", 0.0)
-            .unwrap()
-            - 20.114292)
-            .abs()
-            < 1e-12
-    );
+    assert_eq!(s.integrator.as_ref().unwrap().params.int("maxdepth", 5).unwrap(), 3);
+    assert!((s.camera.as_ref().unwrap().directive.params.float("fov", 0.0).unwrap() - 20.114292).abs() < 1e-12);
     let smooth = &s.materials[s.named_materials["Smooth"]];
     assert_eq!(smooth.ty, "metal");
     assert!(!smooth.params.bool("remaproughness", true).unwrap());
@@ -229,15 +184,7 @@ fn veach_ajar() {
     assert_eq!(tris, EXPECTED_AJAR_TRIANGLES);
     let film = s.film.as_ref().unwrap();
     assert_eq!(film.params.int("xresolution", 0).unwrap(), 1280);
-    assert_eq!(
-        s.integrator
-            .as_ref()
-            .unwrap()
-            .params
-            .int("maxdepth", 5)
-            .unwrap(),
-        13
-    );
+    assert_eq!(s.integrator.as_ref().unwrap().params.int("maxdepth", 5).unwrap(), 13);
     // The floor is scaled by 1.8 in x and moved by 2.3.
     let floor = s
         .shapes
@@ -263,22 +210,11 @@ fn veach_bidir() {
     no_unused_after_reads(&s);
     assert_eq!(summary(&s), (14, 2, 12, 4));
     assert_eq!(s.integrator.as_ref().unwrap().name, "bdpt");
-    assert_eq!(
-        s.integrator
-            .as_ref()
-            .unwrap()
-            .params
-            .int("maxdepth", 5)
-            .unwrap(),
-        7
-    );
+    assert_eq!(s.integrator.as_ref().unwrap().params.int("maxdepth", 5).unwrap(), 7);
     assert_eq!(s.sampler.as_ref().unwrap().name, "random");
     // The two light quads inherit the current material "Diffuse".
     for l in s.shapes.iter().filter(|x| x.area_light.is_some()) {
-        assert_eq!(
-            s.materials[l.material.unwrap()].name.as_deref(),
-            Some("Diffuse")
-        );
+        assert_eq!(s.materials[l.material.unwrap()].name.as_deref(), Some("Diffuse"));
     }
     let (files, tris) = ply_totals(&s);
     println!("veach-bidir: {files} PLY files, {tris} triangles");

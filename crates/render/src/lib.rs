@@ -4,19 +4,24 @@
 //! materials and lights, a perspective camera and a film, and runs light-transport integrators
 //! over them: a path tracer, bidirectional path tracing and the Metropolis family.
 
+// `!(x > 0.0)` is how the renderer rejects NaN together with non-positive values in one test;
+// the lint's suggested `partial_cmp` spelling is harder to read for exactly that purpose.
+#![allow(clippy::neg_cmp_op_on_partial_ord)]
+
 pub mod accel;
 pub mod bsdf;
-pub mod error;
 pub mod camera;
+pub mod error;
 pub mod film;
 pub mod geometry;
-// pub mod integrators; (connected once the sampler and material APIs land)
+pub mod integrators;
 pub mod interaction;
 pub mod light;
 pub mod material;
+pub mod path;
 pub mod sampler;
 pub mod sampling;
-// pub mod scene;
+pub mod scene;
 pub mod shape;
 pub mod spectrum;
 pub mod texture;

@@ -43,7 +43,7 @@ impl EnvMap {
             distribution,
         }
     }
-    /// Bilinear lookup at (s, t) ∈ [0,1]² (s wraps).
+    /// Bilinear lookup at (s, t) in the unit square (s wraps).
     pub fn lookup(&self, st: Vec2) -> Rgb {
         let x = st.x * self.width as f32 - 0.5;
         let y = st.y * self.height as f32 - 0.5;

@@ -148,7 +148,7 @@ pub fn spherical_phi(v: Vec3) -> f32 {
 /// `w`, far enough to avoid self-intersection (scaled by the magnitude of `p`).
 #[inline]
 pub fn offset_ray_origin(p: Vec3, n: Vec3, w: Vec3) -> Vec3 {
-    let scale = 1e-4 * (1.0 + p.abs().max_element());
+    let scale = 4e-6 * (1.0 + p.abs().max_element());
     let off = n * scale;
     if w.dot(n) < 0.0 {
         p - off

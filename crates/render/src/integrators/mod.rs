@@ -7,12 +7,13 @@
 //! sampler at (seed, pixel, sample index), tiles are merged in a fixed order, so the same seed
 //! gives the same image bit for bit whatever the thread count.
 
+pub mod bdpt;
 pub mod path;
 
 use crate::film::{Film, PixelBounds};
 use crate::geometry::Vec2;
 use crate::sampler::Sampler;
-use crate::scene::{LocalRayCount, RayCounter, Scene};
+use crate::scene::{LocalRayCount, RayCounter, Scene, MAX_PIXEL_SAMPLES};
 use crate::spectrum::Rgb;
 use rayon::prelude::*;
 use std::sync::atomic::{AtomicBool, Ordering};
@@ -28,6 +29,10 @@ pub struct TileContext {
     pub splats: Vec<(Vec2, Rgb)>,
     /// Samples whose value was NaN, infinite or negative (not added).
     pub bad_samples: u64,
+    /// Scratch subpaths reused from sample to sample (BDPT).
+    pub camera_path: Vec<crate::path::Vertex>,
+    /// Scratch subpaths reused from sample to sample (BDPT).
+    pub light_path: Vec<crate::path::Vertex>,
 }
 
 /// An integrator that estimates the radiance of one camera ray at a time.
@@ -221,7 +226,7 @@ pub struct RenderOutput {
 }
 
 /// Names of the integrators [`render`] knows.
-pub const INTEGRATORS: &[&str] = &["path"];
+pub const INTEGRATORS: &[&str] = &["path", "bdpt"];
 
 /// Renders `scene` as `req` asks: builds the film, sampler and integrator and runs it.
 pub fn render(
@@ -233,9 +238,9 @@ pub fn render(
     let s = &scene.settings;
     let integrator = req.integrator.clone().unwrap_or_else(|| s.integrator.clone());
     let max_depth = req.max_depth.unwrap_or(s.max_depth);
-    let spp = req.spp.unwrap_or(s.pixel_samples).max(1);
-    let film = Film::new(s.resolution, s.crop_window, s.filter.clone(), s.film_scale);
-    let sampler = make_sampler(s, spp, req.seed, &film)?;
+    let film = Film::new(s.resolution, s.crop_window, s.filter, s.film_scale);
+    let sampler = make_sampler(s, req.spp, req.seed, &film);
+    let spp = sampler.samples_per_pixel().min(MAX_PIXEL_SAMPLES) as u32;
     let opts = RenderOptions {
         spp,
         time: req.time,
@@ -246,7 +251,18 @@ pub fn render(
         "path" => {
             let pt = path::PathIntegrator::new(max_depth);
             let st = render_samples(scene, &pt, &sampler, &film, &opts, stop, progress);
-            (st, serde_json::json!({ "max_depth": max_depth, "sampler": s.sampler }))
+            (
+                st,
+                serde_json::json!({ "max_depth": max_depth, "sampler": sampler.kind().name() }),
+            )
+        }
+        "bdpt" => {
+            let bd = bdpt::BdptIntegrator::new(max_depth);
+            let st = render_samples(scene, &bd, &sampler, &film, &opts, stop, progress);
+            (
+                st,
+                serde_json::json!({ "max_depth": max_depth, "sampler": sampler.kind().name(), "mis": "power" }),
+            )
         }
         other => {
             return Err(crate::error::Error::msg(format!(
@@ -255,7 +271,8 @@ pub fn render(
             )))
         }
     };
-    let image = film.image(0.0);
+    // Splats (light tracing) are sums over all samples: divide by the samples per pixel.
+    let image = film.image(if stats.spp > 0 { 1.0 / stats.spp as f64 } else { 0.0 });
     Ok(RenderOutput {
         film,
         image,
@@ -266,30 +283,22 @@ pub fn render(
     })
 }
 
-/// The scene's sampler with `spp` samples per pixel (an unknown sampler name falls back to
-/// `sobol`, pbrt-v3's usual choice, with a warning in the scene's load warnings).
-pub fn make_sampler(
-    s: &crate::scene::SceneSettings,
-    spp: u32,
-    seed: u64,
-    film: &Film,
-) -> crate::error::Result<Sampler> {
-    use crate::sampler::{SamplerConfig, SamplerKind};
-    let mut cfg = match &s.sampler_directive {
-        Some(d) if SamplerKind::from_name(&d.name).is_some() => SamplerConfig::from_params(&d.name, &d.params)?.0,
-        Some(_) => SamplerConfig::new(SamplerKind::Sobol),
-        None => SamplerConfig::new(SamplerKind::Halton),
-    };
-    cfg.pixel_samples = spp as u64;
-    if cfg.kind == SamplerKind::Stratified && cfg.x_samples * cfg.y_samples != spp {
-        // Keep the requested count: the most square factorisation of spp.
-        let mut x = (spp as f64).sqrt() as u32;
-        while x > 1 && spp % x != 0 {
-            x -= 1;
+/// The scene's sampler, with `spp` samples per pixel when the user overrides the count (for
+/// `stratified`, the most square `xsamples × ysamples` factorisation of it).
+pub fn make_sampler(s: &crate::scene::SceneSettings, spp: Option<u32>, seed: u64, film: &Film) -> Sampler {
+    use crate::sampler::SamplerKind;
+    let mut cfg = s.sampler_config.clone();
+    if let Some(spp) = spp {
+        cfg.pixel_samples = spp as u64;
+        if cfg.kind == SamplerKind::Stratified && cfg.x_samples * cfg.y_samples != spp {
+            let mut x = (spp as f64).sqrt() as u32;
+            while x > 1 && spp % x != 0 {
+                x -= 1;
+            }
+            cfg.x_samples = x.max(1);
+            cfg.y_samples = spp / cfg.x_samples.max(1);
         }
-        cfg.x_samples = x.max(1);
-        cfg.y_samples = spp / cfg.x_samples.max(1);
     }
     let b = film.sample_bounds();
-    Ok(Sampler::new(&cfg, b.min, b.max, seed))
+    Sampler::new(&cfg, b.min, b.max, seed)
 }

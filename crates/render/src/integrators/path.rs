@@ -126,14 +126,13 @@ impl SampleIntegrator for PathIntegrator {
             beta *= bs.f * (bs.wi.dot(si.shading.n).abs() / bs.pdf);
             let specular = bs.flags.is_specular();
             if specular && bs.flags.is_transmission() {
-                eta_scale *= if wo.dot(si.n) > 0.0 {
-                    bs.eta * bs.eta
-                } else {
-                    1.0 / (bs.eta * bs.eta)
-                };
+                // bs.eta is the relative index crossed (η_t/η_i): this is pbrt-v3's η² or 1/η².
+                eta_scale *= bs.eta * bs.eta;
             }
-            prev = if specular { None } else { Some((si.p, bs.pdf)) };
             ray = Scene::spawn_ray(si.p, si.n, bs.wi);
+            // The light density of the BSDF-sampled direction is evaluated from the ray's actual
+            // origin, so that it describes the very ray that found the emitter.
+            prev = if specular { None } else { Some((ray.o, bs.pdf)) };
             bounces += 1;
             if !beta.is_finite() {
                 break;

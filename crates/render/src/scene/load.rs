@@ -6,15 +6,23 @@ use crate::accel::{BruteForce, Bvh, RayCaster};
 use crate::camera::Camera;
 use crate::error::{Error, Result};
 use crate::film::filter::Filter;
+use crate::film::params::FilmSettings;
 use crate::geometry::{Bounds3, Frame, Transform, Vec2, Vec3};
 use crate::light::Light;
 use crate::material::Material;
+use crate::sampler::{SamplerConfig, SamplerKind};
 use crate::sampling::Distribution1D;
 use crate::shape::{Disk, Shape, Sphere, TriangleMesh};
 use crate::spectrum::Rgb;
 use pbrt::{Loc, ParamSet, SceneDesc};
 use std::path::Path;
 use std::sync::Arc;
+
+/// The largest film side accepted (a larger one is surely a typo and would exhaust memory).
+pub const MAX_RESOLUTION: u32 = 65536;
+
+/// The largest samples-per-pixel count accepted from a scene or the command line.
+pub const MAX_PIXEL_SAMPLES: u64 = 1 << 24;
 
 /// Which ray-casting back-end to build.
 #[derive(Clone, Copy, Debug, Default, PartialEq, Eq)]
@@ -71,45 +79,22 @@ pub fn build(desc: &SceneDesc, opts: &LoadOptions, name: String) -> Result<Scene
     let mut warnings: Vec<String> = desc.warnings.iter().map(|w| w.to_string()).collect();
 
     // --- Film, filter, sampler, integrator.
-    let (mut resolution, mut crop_window, mut film_scale, mut filename) =
-        ((640u32, 480u32), [0.0, 1.0, 0.0, 1.0], 1.0f32, None);
-    if let Some(f) = &desc.film {
-        if f.name != "image" && f.name != "rgb" && f.name != "gbuffer" {
-            warnings.push(format!("{}: unknown film \"{}\": using \"image\"", f.loc, f.name));
-        }
-        let xres = f.params.int("xresolution", 640)?;
-        let yres = f.params.int("yresolution", 480)?;
-        if !(1..=65536).contains(&xres) || !(1..=65536).contains(&yres) {
-            return Err(Error::at(
-                &f.loc,
-                format!("film resolution {xres}x{yres} out of range (1..65536)"),
-            ));
-        }
-        resolution = (xres as u32, yres as u32);
-        if let Some(cw) = f.params.floats("cropwindow")? {
-            if cw.len() != 4 {
-                return Err(Error::at(&f.loc, "\"cropwindow\" needs 4 values"));
-            }
-            let c = |i: usize| (cw[i] as f32).clamp(0.0, 1.0);
-            crop_window = [c(0).min(c(1)), c(0).max(c(1)), c(2).min(c(3)), c(2).max(c(3))];
-        }
-        film_scale = f.params.float("scale", 1.0)? as f32;
-        filename = f.params.find_string("filename")?.map(|s| s.to_string());
-        f.params.find_float("diagonal")?;
-        f.params.find_float("maxsampleluminance")?;
-        warn_unused(&f.params, "Film", &f.loc, &mut warnings);
-    }
+    let (film, film_warnings) = FilmSettings::from_directive(desc.film.as_ref())?;
+    warnings.extend(film_warnings.iter().map(|w| w.to_string()));
+    let mut resolution = film.full_resolution;
     if let Some(r) = opts.resolution {
         resolution = r;
     }
-    let filter = match &desc.filter {
-        Some(d) => {
-            let (f, w) = Filter::from_directive(d);
-            warnings.extend(w);
-            f
-        }
-        None => Filter::box_filter(Vec2::splat(0.5)),
-    };
+    if resolution.0 > MAX_RESOLUTION || resolution.1 > MAX_RESOLUTION {
+        let at = desc.film.as_ref().map(|f| format!("{}: ", f.loc)).unwrap_or_default();
+        return Err(Error::msg(format!(
+            "{at}film resolution {}x{} is larger than the limit {MAX_RESOLUTION}x{MAX_RESOLUTION}",
+            resolution.0, resolution.1
+        )));
+    }
+    let (crop_window, film_scale, filename) = (film.crop_window, film.scale, Some(film.filename.clone()));
+    let (filter, filter_warning) = Filter::from_directive(desc.filter.as_ref())?;
+    warnings.extend(filter_warning.map(|w| w.to_string()));
     let (integrator, max_depth) = match &desc.integrator {
         Some(d) => {
             let md = d.params.int("maxdepth", 5)?;
@@ -120,19 +105,32 @@ pub fn build(desc: &SceneDesc, opts: &LoadOptions, name: String) -> Result<Scene
         }
         None => ("path".to_string(), 5),
     };
-    let (sampler, pixel_samples) = match &desc.sampler {
-        Some(d) => {
-            let ps = d.params.int("pixelsamples", 16)?;
-            if !(1..=1 << 24).contains(&ps) {
-                return Err(Error::at(&d.loc, format!("pixelsamples {ps} out of range")));
+    let sampler_config = match &desc.sampler {
+        Some(d) => match SamplerConfig::from_params(&d.name, &d.params) {
+            Ok((cfg, w)) => {
+                warnings.extend(w.into_iter().map(|w| format!("{}: {w}", d.loc)));
+                cfg
             }
-            if crate::sampler::SamplerKind::from_name(&d.name).is_none() {
-                warnings.push(format!("{}: unknown sampler \"{}\": using \"sobol\"", d.loc, d.name));
+            Err(e) if SamplerKind::from_name(&d.name).is_none() => {
+                warnings.push(format!("{}: {}: using \"sobol\"", d.loc, e.message));
+                let mut cfg = SamplerConfig::new(SamplerKind::Sobol);
+                cfg.pixel_samples = d.params.int("pixelsamples", 16)?.max(1) as u64;
+                cfg
             }
-            (d.name.clone(), ps as u32)
-        }
-        None => ("halton".to_string(), 16),
+            Err(e) => return Err(e.into()),
+        },
+        None => SamplerConfig::new(SamplerKind::Halton),
     };
+    let pixel_samples = match sampler_config.kind {
+        SamplerKind::Stratified => sampler_config.x_samples as u64 * sampler_config.y_samples as u64,
+        _ => sampler_config.pixel_samples,
+    };
+    if pixel_samples > MAX_PIXEL_SAMPLES {
+        return Err(Error::msg(format!(
+            "{pixel_samples} samples per pixel is more than the limit {MAX_PIXEL_SAMPLES}"
+        )));
+    }
+    let pixel_samples = pixel_samples as u32;
 
     // --- Materials.
     let (materials, default_material) = build_materials(desc, &mut warnings)?;
@@ -195,7 +193,9 @@ pub fn build(desc: &SceneDesc, opts: &LoadOptions, name: String) -> Result<Scene
                     }
                 };
                 for name in ["alpha", "shadowalpha", "discarddegenerateUVs"] {
-                    shape.params.get(name).map(|p| p.mark_used());
+                    if let Some(p) = shape.params.get(name) {
+                        p.mark_used();
+                    }
                 }
                 warn_unused(&shape.params, "Shape", loc, &mut warnings);
                 let mut mesh = mesh;
@@ -411,9 +411,8 @@ pub fn build(desc: &SceneDesc, opts: &LoadOptions, name: String) -> Result<Scene
         settings: SceneSettings {
             integrator,
             max_depth,
-            sampler,
+            sampler_config,
             pixel_samples,
-            sampler_directive: desc.sampler.clone(),
             resolution,
             crop_window,
             film_scale,
@@ -468,7 +467,9 @@ fn triangle_mesh_from_params(params: &ParamSet, loc: &Loc) -> Result<TriangleMes
             ));
         }
     }
-    params.get("S").map(|s| s.mark_used());
+    if let Some(s) = params.get("S") {
+        s.mark_used();
+    }
     Ok(TriangleMesh {
         p: p.into_iter().map(v3).collect(),
         n: n.map(|n| n.into_iter().map(v3).collect()),
@@ -538,7 +539,9 @@ fn build_camera(
         })
     });
     for n in ["shutteropen", "shutterclose", "lensradius"] {
-        d.params.get(n).map(|p| p.mark_used());
+        if let Some(p) = d.params.get(n) {
+            p.mark_used();
+        }
     }
     warn_unused(&d.params, "Camera", &d.loc, warnings);
     Ok(Camera::perspective(
@@ -555,6 +558,11 @@ fn build_camera(
 /// Builds every material of the description plus pbrt-v3's default (matte, Kd 0.5); returns
 /// them and the index of the default.
 fn build_materials(desc: &SceneDesc, warnings: &mut Vec<String>) -> Result<(Vec<Material>, u32)> {
-    let _ = (desc, warnings);
-    todo!("connect to material::from_desc")
+    let mut cache = crate::texture::ImageCache::new();
+    let mut w = Vec::new();
+    let mut materials = crate::material::build_all(desc, &mut cache, &mut w)?;
+    warnings.extend(w.iter().map(|w| w.to_string()));
+    materials.push(Material::default_matte());
+    let default = (materials.len() - 1) as u32;
+    Ok((materials, default))
 }

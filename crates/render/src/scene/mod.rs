@@ -4,7 +4,7 @@
 
 mod load;
 
-pub use load::{load_scene, load_scene_str, LoadOptions};
+pub use load::{load_scene, load_scene_str, AccelKind, LoadOptions, MAX_PIXEL_SAMPLES, MAX_RESOLUTION};
 
 use crate::accel::RayCaster;
 use crate::camera::Camera;
@@ -37,12 +37,10 @@ pub struct SceneSettings {
     pub integrator: String,
     /// The integrator's `maxdepth` (pbrt-v3 default 5).
     pub max_depth: u32,
-    /// The `Sampler` name.
-    pub sampler: String,
-    /// `pixelsamples` (pbrt-v3 default 16).
+    /// The sampler the file asks for (pbrt-v3's default: halton, 16 spp).
+    pub sampler_config: crate::sampler::SamplerConfig,
+    /// Samples per pixel of that sampler (`xsamples × ysamples` for stratified).
     pub pixel_samples: u32,
-    /// The whole `Sampler` directive, for sampler-specific parameters.
-    pub sampler_directive: Option<pbrt::Directive>,
     /// Film resolution.
     pub resolution: (u32, u32),
     /// Film crop window `[x0, x1, y0, y1]` in NDC.

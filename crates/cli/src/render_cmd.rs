@@ -1,0 +1,277 @@
+//! `mlt render`, `mlt info`: argument parsing, progress and output around the `render` library.
+
+use anyhow::{bail, Context, Result};
+use clap::Args;
+use indicatif::{ProgressBar, ProgressDrawTarget, ProgressStyle};
+use render::integrators::{self, RenderRequest};
+use render::scene::{load_scene, load_scene_str, LoadOptions, Scene};
+use std::io::IsTerminal;
+use std::path::{Path, PathBuf};
+use std::sync::atomic::AtomicBool;
+use std::time::Instant;
+
+/// The built-in scene: Bitterli's Cornell box (CC0; see scenes/cornell-box/ATTRIBUTION.md).
+const BUILTIN_SCENE: &str = include_str!("../scenes/cornell-box/scene.pbrt");
+/// Built-in defaults that keep `mlt render` well under a minute on 2 cores.
+const BUILTIN_RESOLUTION: (u32, u32) = (512, 512);
+const BUILTIN_SPP: u32 = 16;
+const BUILTIN_OUTPUT: &str = "mlt.png";
+
+/// Arguments of `mlt render`.
+#[derive(Args, Debug)]
+pub struct RenderArgs {
+    /// A pbrt-v3 scene file; without it, the built-in Cornell box.
+    pub scene: Option<PathBuf>,
+    /// Output image (.exr, .pfm or .png); default: the scene's Film filename, or mlt.png.
+    #[arg(short = 'o', long = "output")]
+    pub output: Option<PathBuf>,
+    /// Integrator: path (default: the scene's).
+    #[arg(long)]
+    pub integrator: Option<String>,
+    /// Samples per pixel (default: the scene's pixelsamples).
+    #[arg(long)]
+    pub spp: Option<u32>,
+    /// Render for this many seconds of wall-clock time (whole passes).
+    #[arg(long)]
+    pub time: Option<f64>,
+    /// Worker threads (default: all cores).
+    #[arg(long)]
+    pub threads: Option<usize>,
+    /// Seed of every random stream.
+    #[arg(long, default_value_t = 0)]
+    pub seed: u64,
+    /// Maximum path depth (default: the scene's maxdepth).
+    #[arg(long = "max-depth")]
+    pub max_depth: Option<u32>,
+    /// Film resolution WxH (keeps the camera's framing).
+    #[arg(long, value_parser = parse_resolution)]
+    pub resolution: Option<(u32, u32)>,
+    /// Write statistics as JSON here.
+    #[arg(long)]
+    pub stats: Option<PathBuf>,
+    /// No progress bar or summary.
+    #[arg(long, short = 'q')]
+    pub quiet: bool,
+}
+
+fn parse_resolution(s: &str) -> std::result::Result<(u32, u32), String> {
+    let (w, h) = s
+        .split_once(['x', 'X'])
+        .ok_or_else(|| format!("expected WxH, got \"{s}\""))?;
+    let w: u32 = w.trim().parse().map_err(|_| format!("bad width in \"{s}\""))?;
+    let h: u32 = h.trim().parse().map_err(|_| format!("bad height in \"{s}\""))?;
+    if w == 0 || h == 0 || w > 65536 || h > 65536 {
+        return Err(format!("resolution {w}x{h} out of range (1..65536)"));
+    }
+    Ok((w, h))
+}
+
+/// Loads the scene named on the command line, or the built-in one.
+pub fn load(scene: Option<&Path>, opts: &LoadOptions) -> Result<Scene> {
+    Ok(match scene {
+        Some(p) => {
+            if !p.exists() {
+                bail!("scene file {} not found", p.display());
+            }
+            load_scene(p, opts)?
+        }
+        None => {
+            let mut opts = opts.clone();
+            opts.resolution = opts.resolution.or(Some(BUILTIN_RESOLUTION));
+            let mut s = load_scene_str(BUILTIN_SCENE, Path::new("built-in/cornell-box.pbrt"), &opts)?;
+            s.name = "built-in cornell-box".to_string();
+            s
+        }
+    })
+}
+
+fn thread_pool(threads: Option<usize>) -> Result<rayon::ThreadPool> {
+    let mut b = rayon::ThreadPoolBuilder::new();
+    if let Some(n) = threads {
+        if n == 0 {
+            bail!("--threads must be at least 1");
+        }
+        b = b.num_threads(n);
+    }
+    b.build().context("creating the thread pool")
+}
+
+/// `mlt render`.
+pub fn run(args: &RenderArgs) -> Result<()> {
+    let t_load = Instant::now();
+    let scene = load(
+        args.scene.as_deref(),
+        &LoadOptions {
+            resolution: args.resolution,
+            ..Default::default()
+        },
+    )?;
+    let load_seconds = t_load.elapsed().as_secs_f64();
+    if !args.quiet {
+        for w in &scene.warnings {
+            eprintln!("warning: {w}");
+        }
+    }
+    let output = match (&args.output, &scene.settings.filename, &args.scene) {
+        (Some(o), _, _) => o.clone(),
+        (None, Some(f), Some(_)) => PathBuf::from(f),
+        _ => PathBuf::from(BUILTIN_OUTPUT),
+    };
+    render::film::io::ImageFormat::from_path(&output)?;
+    let spp = args.spp.or(if args.scene.is_none() { Some(BUILTIN_SPP) } else { None });
+    let req = RenderRequest {
+        integrator: args.integrator.clone(),
+        spp,
+        time: args.time,
+        seed: args.seed,
+        max_depth: args.max_depth,
+    };
+    if let Some(n) = args.spp {
+        if n == 0 || n as u64 > render::scene::MAX_PIXEL_SAMPLES {
+            bail!("--spp must be between 1 and {}", render::scene::MAX_PIXEL_SAMPLES);
+        }
+    }
+    if let Some(t) = args.time {
+        if !(t > 0.0 && t.is_finite()) {
+            bail!("--time must be a positive number of seconds");
+        }
+    }
+    let pool = thread_pool(args.threads)?;
+    let threads = pool.current_num_threads();
+    let show = !args.quiet && std::io::stderr().is_terminal();
+    let bar = if show {
+        ProgressBar::new(0)
+    } else {
+        ProgressBar::hidden()
+    };
+    if show {
+        bar.set_draw_target(ProgressDrawTarget::stderr());
+        let style = if args.time.is_some() {
+            ProgressStyle::with_template("{spinner} [{elapsed_precise}] {pos} samples ({per_sec})").unwrap()
+        } else {
+            ProgressStyle::with_template("[{elapsed_precise}] {wide_bar} {percent}% ETA {eta} ({per_sec} samples)")
+                .unwrap()
+        };
+        bar.set_style(style);
+    }
+    let stop = AtomicBool::new(false);
+    let progress = |done: u64, total: u64| {
+        if total > 0 && bar.length() != Some(total) {
+            bar.set_length(total);
+        }
+        bar.set_position(done);
+    };
+    let out = pool.install(|| integrators::render(&scene, &req, &stop, &progress))?;
+    bar.finish_and_clear();
+    render::film::io::write_image(&output, &out.image).with_context(|| format!("writing {}", output.display()))?;
+    let st = &out.stats;
+    if !args.quiet {
+        eprintln!(
+            "{}: {} {}x{}, {} spp, {:.2} s, {:.0} samples/s, {:.2} Mrays/s -> {}",
+            scene.name,
+            out.integrator,
+            scene.settings.resolution.0,
+            scene.settings.resolution.1,
+            st.spp,
+            st.elapsed_seconds,
+            st.samples as f64 / st.elapsed_seconds.max(1e-9),
+            st.rays as f64 / st.elapsed_seconds.max(1e-9) / 1e6,
+            output.display()
+        );
+        if st.nan_or_inf_samples > 0 {
+            eprintln!(
+                "warning: {} NaN/Inf/negative samples were dropped",
+                st.nan_or_inf_samples
+            );
+        }
+    }
+    if let Some(path) = &args.stats {
+        let json = serde_json::json!({
+            "integrator": out.integrator,
+            "scene": scene.name,
+            "resolution": [scene.settings.resolution.0, scene.settings.resolution.1],
+            "threads": threads,
+            "seed": args.seed,
+            "max_depth": out.max_depth,
+            "spp": st.spp,
+            "elapsed_seconds": st.elapsed_seconds,
+            "load_seconds": load_seconds,
+            "samples": st.samples,
+            "samples_per_second": st.samples as f64 / st.elapsed_seconds.max(1e-9),
+            "rays": st.rays,
+            "rays_per_second": st.rays as f64 / st.elapsed_seconds.max(1e-9),
+            "intersect_rays": st.intersect_rays,
+            "shadow_rays": st.shadow_rays,
+            "nan_or_inf_samples": st.nan_or_inf_samples,
+            "interrupted": st.interrupted,
+            "output": output.display().to_string(),
+            out.integrator.clone(): out.integrator_stats,
+        });
+        std::fs::write(path, serde_json::to_string_pretty(&json)? + "\n")
+            .with_context(|| format!("writing {}", path.display()))?;
+    }
+    Ok(())
+}
+
+/// Arguments of `mlt info`.
+#[derive(Args, Debug)]
+pub struct InfoArgs {
+    /// A pbrt-v3 scene file; without it, the built-in scene.
+    pub scene: Option<PathBuf>,
+}
+
+/// `mlt info`: what was loaded.
+pub fn info(args: &InfoArgs) -> Result<()> {
+    let t = Instant::now();
+    let scene = load(args.scene.as_deref(), &LoadOptions::default())?;
+    let s = &scene.settings;
+    let mut shapes = std::collections::BTreeMap::<&str, usize>::new();
+    for p in &scene.prims {
+        let k = match p.shape {
+            render::shape::Shape::Triangle { .. } => "triangle",
+            render::shape::Shape::Sphere(_) => "sphere",
+            render::shape::Shape::Disk(_) => "disk",
+        };
+        *shapes.entry(k).or_default() += 1;
+    }
+    println!("scene:        {}", scene.name);
+    println!("loaded in:    {:.3} s", t.elapsed().as_secs_f64());
+    println!(
+        "primitives:   {} ({})",
+        scene.prims.len(),
+        shapes
+            .iter()
+            .map(|(k, v)| format!("{v} {k}"))
+            .collect::<Vec<_>>()
+            .join(", ")
+    );
+    println!(
+        "meshes:       {} ({} triangles)",
+        scene.meshes.len(),
+        scene.triangle_count()
+    );
+    println!(
+        "lights:       {} ({} area, {} infinite)",
+        scene.lights.len(),
+        scene
+            .lights
+            .iter()
+            .filter(|l| matches!(l, render::light::Light::Area { .. }))
+            .count(),
+        scene.infinite_lights.len()
+    );
+    println!("materials:    {}", scene.materials.len());
+    println!("camera:       {}x{}", s.resolution.0, s.resolution.1);
+    println!("integrator:   {} (maxdepth {})", s.integrator, s.max_depth);
+    println!(
+        "sampler:      {} ({} spp)",
+        s.sampler_config.kind.name(),
+        s.pixel_samples
+    );
+    println!("filter:       {}", s.filter.name());
+    println!("warnings:     {}", scene.warnings.len());
+    for w in &scene.warnings {
+        println!("  {w}");
+    }
+    Ok(())
+}

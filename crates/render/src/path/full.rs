@@ -1,0 +1,228 @@
+//! A complete path x̄ = x₀ … x_k (light to eye) with its measurement contribution f(x̄), the
+//! area-measure density of generating it with each (s, t) strategy, and its MIS weights — all
+//! computed from the vertices alone (thesis eq. 8.7, 10.6, 10.9), without the subpaths that
+//! produced it. Metropolis light transport evaluates mutated paths with it; BDPT's incremental
+//! weights are tested against it.
+
+use super::{visible, MisHeuristic, Vertex, VertexKind};
+use crate::bsdf::TransportMode;
+use crate::geometry::Ray;
+use crate::scene::{LocalRayCount, Scene};
+use crate::spectrum::Rgb;
+
+/// A complete light transport path, stored light → eye: `vertices[0]` emits (a light vertex or
+/// a surface of an area light or an escaped-ray endpoint), `vertices[k]` is the camera.
+#[derive(Clone, Debug, Default)]
+pub struct FullPath {
+    /// The vertices x₀ … x_k.
+    pub vertices: Vec<Vertex>,
+}
+
+/// Per-vertex densities of a full path (area measure; directions for points at infinity).
+#[derive(Clone, Debug, Default)]
+pub struct PathDensities {
+    /// `fwd[i]`: density of x_i when sampled from x_{i−1} (light direction); `fwd[0]` is the
+    /// density of choosing x₀ as a light subpath origin.
+    pub fwd: Vec<f32>,
+    /// `rev[i]`: density of x_i when sampled from x_{i+1} (eye direction); `rev[k]` is unused.
+    pub rev: Vec<f32>,
+}
+
+impl FullPath {
+    /// The path of strategy (s, t): `light[..s]` followed by `camera[..t]` reversed.
+    pub fn from_subpaths(light: &[Vertex], camera: &[Vertex], s: usize, t: usize) -> FullPath {
+        let mut vertices = Vec::with_capacity(s + t);
+        vertices.extend_from_slice(&light[..s]);
+        vertices.extend(camera[..t].iter().rev().copied());
+        FullPath { vertices }
+    }
+
+    /// Number of edges k.
+    pub fn edges(&self) -> usize {
+        self.vertices.len().saturating_sub(1)
+    }
+
+    /// The vertex densities in both directions (thesis §10.2's p→ and p←).
+    pub fn densities(&self, scene: &Scene) -> PathDensities {
+        let x = &self.vertices;
+        let n = x.len();
+        let mut fwd = vec![0.0f32; n];
+        let mut rev = vec![0.0f32; n];
+        if n < 2 {
+            return PathDensities { fwd, rev };
+        }
+        // Light direction: x₀ is chosen as an origin, x₁ by the emission distribution, the
+        // rest by BSDF sampling.
+        fwd[0] = x[0].pdf_light_origin(scene, &x[1]);
+        fwd[1] = x[0].pdf_light(scene, &x[1]);
+        for i in 2..n {
+            fwd[i] = if x[i - 1].delta {
+                0.0
+            } else {
+                x[i - 1].pdf(scene, Some(&x[i - 2]), &x[i])
+            };
+        }
+        // Eye direction: x_{k−1} from the camera, the rest by BSDF sampling (x₀ included: the
+        // camera subpath hitting the light).
+        let k = n - 1;
+        rev[k - 1] = x[k].pdf(scene, None, &x[k - 1]);
+        for i in (0..k - 1).rev() {
+            rev[i] = if x[i + 1].delta {
+                0.0
+            } else {
+                x[i + 1].pdf(scene, Some(&x[i + 2]), &x[i])
+            };
+        }
+        PathDensities { fwd, rev }
+    }
+
+    /// True if strategy `s` (s light vertices, t = k + 1 − s camera vertices) can generate this
+    /// path: its connection does not pass through a delta vertex, a point light cannot be hit
+    /// by the camera subpath, and lights at infinity cannot be connected to (pbrt-v3's rules).
+    pub fn strategy_possible(&self, scene: &Scene, s: usize) -> bool {
+        let x = &self.vertices;
+        let k = x.len() - 1;
+        if s > k || (s == 1 && k == 1) {
+            // t ≥ 1: the camera is always sampled by the camera subpath; and a light point
+            // joined directly to the lens (s = t = 1) is not a strategy BDPT uses.
+            return false;
+        }
+        if s == 0 {
+            return !x[0].is_delta_light(scene) && x[0].is_light(scene);
+        }
+        // Connection edge x_{s−1} — x_s.
+        let a = &x[s - 1];
+        let b = &x[s];
+        let a_ok = if s - 1 == 0 {
+            !x[0].is_infinite_light(scene) || s == 1
+        } else {
+            !a.delta
+        };
+        a_ok && !b.delta
+    }
+
+    /// The density p_s(x̄) of generating this path with s light vertices (thesis eq. 10.6),
+    /// remapping delta vertices' zero densities to one as the ratios do.
+    pub fn strategy_pdf(&self, d: &PathDensities, s: usize) -> f32 {
+        let remap = |f: f32| if f != 0.0 { f } else { 1.0 };
+        let k = self.vertices.len() - 1;
+        let mut p = 1.0f32;
+        for i in 0..s {
+            p *= remap(d.fwd[i]);
+        }
+        for i in s..k {
+            p *= remap(d.rev[i]);
+        }
+        p
+    }
+
+    /// The MIS weight of strategy `s` for this path: p_s^β / Σ_i p_i^β over the possible
+    /// strategies (thesis eq. 10.9), computed with ratios as pbrt-v3 does.
+    pub fn mis_weight(&self, scene: &Scene, d: &PathDensities, s: usize, heuristic: MisHeuristic) -> f32 {
+        let k = self.vertices.len() - 1;
+        if k + 1 == 2 {
+            return 1.0;
+        }
+        let remap = |f: f32| if f != 0.0 { f } else { 1.0 };
+        let h = |r: f32| match heuristic {
+            MisHeuristic::Balance => r,
+            MisHeuristic::Power => r * r,
+        };
+        let mut sum = 0.0f32;
+        // Fewer light vertices: x_i moves from the light subpath to the camera subpath.
+        let mut r = 1.0f32;
+        for i in (0..s).rev() {
+            r *= remap(d.rev[i]) / remap(d.fwd[i]);
+            if self.strategy_possible(scene, i) {
+                sum += h(r);
+            }
+        }
+        // More light vertices.
+        let mut r = 1.0f32;
+        for i in s + 1..=k {
+            r *= remap(d.fwd[i - 1]) / remap(d.rev[i - 1]);
+            if self.strategy_possible(scene, i) {
+                sum += h(r);
+            }
+        }
+        let w = 1.0 / (1.0 + sum);
+        if w.is_finite() {
+            w
+        } else {
+            0.0
+        }
+    }
+
+    /// The measurement contribution f(x̄) (thesis eq. 8.7): emitted radiance × geometric terms
+    /// × BSDFs × importance, with visibility of every edge tested, and the raster position of
+    /// the path. `None` if the camera does not see x_{k−1} or any factor is zero — which
+    /// includes every path through a specular (delta) vertex: its f is a Dirac distribution in
+    /// area measure, evaluated only as a ratio to the sampling density of the specular chain.
+    pub fn contribution(&self, scene: &Scene, rays: &mut LocalRayCount) -> Option<(Rgb, crate::geometry::Vec2)> {
+        let x = &self.vertices;
+        let n = x.len();
+        if n < 2 || x[n - 1].kind != VertexKind::Camera {
+            return None;
+        }
+        let k = n - 1;
+        let (we, p_raster) = scene
+            .camera
+            .we(&Ray::new(x[k].p, (x[k - 1].p - x[k].p).normalize_or_zero()))?;
+        let mut f = x[0].le(scene, &x[1]) * we;
+        if f.is_black() {
+            return None;
+        }
+        if x[1..k].iter().any(|v| v.delta) {
+            return None;
+        }
+        for i in 1..k {
+            // x_i scatters light arriving from x_{i−1} towards x_{i+1}: with wo = towards the
+            // eye, this is the BSDF f(x_{i+1} → x_i → x_{i−1}) in radiance mode.
+            let v = &x[i];
+            let (Some(si), Some(bsdf)) = (&v.si, &v.bsdf) else {
+                return None;
+            };
+            let wo = (x[i + 1].p - v.p).normalize_or_zero();
+            let wi = (x[i - 1].p - v.p).normalize_or_zero();
+            let _ = si;
+            f *= bsdf.f(wo, wi, TransportMode::Radiance);
+            if f.is_black() {
+                return None;
+            }
+        }
+        // Edge factors in pbrt-v3's convention (which BDPT's estimates follow, the adjoint BSDF
+        // of light subpaths included, thesis §5.3): at a surface vertex, the cosine towards the
+        // light side uses the shading normal and the one towards the eye side the geometric
+        // normal; lights use their surface normal, the camera its viewing direction.
+        for i in 0..k {
+            let (a, b) = (&x[i], &x[i + 1]);
+            let d = b.p - a.p;
+            let d2 = d.length_squared();
+            if d2 == 0.0 {
+                return None;
+            }
+            let w = d / d2.sqrt();
+            let mut g = if a.is_infinite_light(scene) { 1.0 } else { 1.0 / d2 };
+            if a.on_surface() && !a.is_infinite_light(scene) {
+                g *= a.ng.dot(w).abs();
+            }
+            if b.kind == VertexKind::Camera {
+                // The lens is a surface facing the view direction: We is defined per unit lens
+                // area and projected solid angle (pbrt-v3 eq. 16.3).
+                g *= scene.camera.forward().dot(w).abs();
+            } else if b.on_surface() {
+                g *= b.ns.dot(w).abs();
+            }
+            f *= g;
+            if f.is_black() {
+                return None;
+            }
+        }
+        for i in 0..k {
+            if !visible(scene, &x[i], &x[i + 1], rays) {
+                return None;
+            }
+        }
+        Some((f, p_raster))
+    }
+}

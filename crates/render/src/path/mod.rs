@@ -1,0 +1,745 @@
+//! The shared path core (thesis ch. 8–10): path vertices with their area-measure densities,
+//! light and camera subpaths by random walks, the connection of a light and a camera subpath
+//! with its visibility test, the measurement contribution, and the MIS weight of an (s, t)
+//! strategy computed from per-vertex density ratios without re-tracing (pbrt-v3 §16.3).
+//!
+//! Conventions. A light subpath `y₀ … y_{s−1}` starts on a light; a camera subpath
+//! `z₀ … z_{t−1}` starts at the camera. The complete path of strategy (s, t) is, light to eye,
+//! `x̄ = y₀ … y_{s−1} z_{t−1} … z₀` with k + 1 = s + t vertices. Every vertex stores
+//! `pdf_fwd`, the area density of sampling it from its predecessor along its own subpath, and
+//! `pdf_rev`, the area density of sampling it from its successor (i.e. by the other subpath's
+//! direction); with both, the density of any strategy of the same path is a product of the
+//! vertex densities (thesis eq. 10.6). Depth counts scattering vertices, as pbrt-v3's maxdepth.
+
+pub mod full;
+
+use crate::bsdf::{Bsdf, TransportMode};
+use crate::camera::Camera;
+use crate::geometry::{Ray, Vec2, Vec3};
+use crate::interaction::SurfaceInteraction;
+use crate::sampler::Sampler;
+use crate::sampling::Distribution1D;
+use crate::scene::{LocalRayCount, Scene};
+use crate::spectrum::Rgb;
+
+/// What kind of point a vertex is.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum VertexKind {
+    /// The camera (lens point).
+    Camera,
+    /// A point on a light, or (with `light == None`) the endpoint of a ray that escaped the
+    /// scene, standing for every infinite light at once.
+    Light {
+        /// Index into [`Scene::lights`], `None` for an escaped ray.
+        light: Option<u32>,
+    },
+    /// A scattering point on a surface.
+    Surface,
+}
+
+/// A vertex of a subpath.
+#[derive(Clone, Copy, Debug)]
+pub struct Vertex {
+    /// Its kind.
+    pub kind: VertexKind,
+    /// Position (for an escaped ray, a point one unit along the ray).
+    pub p: Vec3,
+    /// Geometric normal (zero for points without a surface: pinhole camera, point light).
+    pub ng: Vec3,
+    /// Shading normal (zero where there is no surface).
+    pub ns: Vec3,
+    /// The surface geometry (for surface vertices).
+    pub si: Option<SurfaceInteraction>,
+    /// The BSDF (for surface vertices).
+    pub bsdf: Option<Bsdf>,
+    /// Throughput of the subpath up to and including this vertex (thesis α_i, eq. 10.3/10.4).
+    pub beta: Rgb,
+    /// True if the vertex scatters by a delta distribution (no connection through it).
+    pub delta: bool,
+    /// Area density of this vertex sampled from its predecessor on its own subpath.
+    pub pdf_fwd: f32,
+    /// Area density of this vertex sampled from its successor (from the other end).
+    pub pdf_rev: f32,
+}
+
+impl Vertex {
+    fn new(kind: VertexKind, p: Vec3, ng: Vec3, beta: Rgb, pdf_fwd: f32) -> Vertex {
+        Vertex {
+            kind,
+            p,
+            ng,
+            ns: ng,
+            si: None,
+            bsdf: None,
+            beta,
+            delta: false,
+            pdf_fwd,
+            pdf_rev: 0.0,
+        }
+    }
+    /// The camera vertex at the lens point `p` (normal: the viewing direction for a thin lens,
+    /// none for a pinhole, as in pbrt-v3 where the camera is not "on a surface").
+    pub fn camera(p: Vec3, beta: Rgb) -> Vertex {
+        Vertex::new(VertexKind::Camera, p, Vec3::ZERO, beta, 0.0)
+    }
+    /// A vertex on light `light` (or an escaped-ray endpoint when `None`).
+    pub fn light(light: Option<u32>, p: Vec3, n: Vec3, beta: Rgb, pdf_fwd: f32) -> Vertex {
+        Vertex::new(VertexKind::Light { light }, p, n, beta, pdf_fwd)
+    }
+    /// A surface vertex.
+    pub fn surface(si: SurfaceInteraction, bsdf: Bsdf, beta: Rgb, pdf_fwd: f32) -> Vertex {
+        Vertex {
+            kind: VertexKind::Surface,
+            p: si.p,
+            ng: si.n,
+            ns: si.shading.n,
+            si: Some(si),
+            bsdf: Some(bsdf),
+            beta,
+            delta: false,
+            pdf_fwd,
+            pdf_rev: 0.0,
+        }
+    }
+    /// True if the point lies on a surface (its density conversions include a cosine).
+    #[inline]
+    pub fn on_surface(&self) -> bool {
+        self.ng != Vec3::ZERO
+    }
+    /// The light this vertex emits from, if any (a light vertex or a surface on an area light).
+    #[inline]
+    pub fn light_index(&self, scene: &Scene) -> Option<u32> {
+        match self.kind {
+            VertexKind::Light { light } => light,
+            VertexKind::Surface => self.si.and_then(|si| scene.area_light(&si)),
+            VertexKind::Camera => None,
+        }
+    }
+    /// True if the vertex emits light (light vertices and surfaces of area lights).
+    pub fn is_light(&self, scene: &Scene) -> bool {
+        match self.kind {
+            VertexKind::Light { .. } => true,
+            VertexKind::Surface => self.si.map(|si| scene.area_light(&si).is_some()).unwrap_or(false),
+            VertexKind::Camera => false,
+        }
+    }
+    /// True for a light vertex whose position is a delta distribution (point, spot).
+    pub fn is_delta_light(&self, scene: &Scene) -> bool {
+        match self.kind {
+            VertexKind::Light { light: Some(l) } => scene.lights[l as usize].is_delta_position(),
+            _ => false,
+        }
+    }
+    /// True for lights "at infinity": escaped rays, infinite and distant lights (pbrt-v3's
+    /// `IsInfiniteLight`).
+    pub fn is_infinite_light(&self, scene: &Scene) -> bool {
+        match self.kind {
+            VertexKind::Light { light: None } => true,
+            VertexKind::Light { light: Some(l) } => {
+                let light = &scene.lights[l as usize];
+                light.is_infinite() || light.is_delta_direction()
+            }
+            _ => false,
+        }
+    }
+    /// True if a connection can be made through this vertex (its scattering is not a delta).
+    pub fn is_connectible(&self, scene: &Scene) -> bool {
+        match self.kind {
+            VertexKind::Light { light: Some(l) } => !scene.lights[l as usize].is_delta_direction(),
+            VertexKind::Light { light: None } => false,
+            VertexKind::Camera => true,
+            VertexKind::Surface => self.bsdf.map(|b| b.has_non_specular()).unwrap_or(false),
+        }
+    }
+
+    /// The BSDF value for scattering from the direction of `prev`… towards `next`: this is
+    /// `f(wo = towards the predecessor, wi = towards next)` with the vertex's own `wo`.
+    #[inline]
+    pub fn f(&self, next: &Vertex, mode: TransportMode) -> Rgb {
+        let (Some(si), Some(bsdf)) = (&self.si, &self.bsdf) else {
+            return Rgb::BLACK;
+        };
+        let wi = (next.p - self.p).normalize_or_zero();
+        if wi == Vec3::ZERO {
+            return Rgb::BLACK;
+        }
+        bsdf.f(si.wo, wi, mode)
+    }
+
+    /// Converts a solid-angle density at this vertex towards `next` into an area density at
+    /// `next` (thesis eq. 8.10; directions to infinite lights stay in solid angle).
+    #[inline]
+    pub fn convert_density(&self, pdf: f32, next: &Vertex, scene: &Scene) -> f32 {
+        if next.is_infinite_light(scene) {
+            return pdf;
+        }
+        let w = next.p - self.p;
+        let d2 = w.length_squared();
+        if d2 == 0.0 {
+            return 0.0;
+        }
+        let inv = 1.0 / d2;
+        let mut pdf = pdf * inv;
+        if next.on_surface() {
+            pdf *= next.ng.dot(w * inv.sqrt()).abs();
+        }
+        pdf
+    }
+
+    /// The area density at `next` of sampling it from this vertex, given the predecessor
+    /// `prev` (needed by BSDFs; `None` for path endpoints). Lights use [`Self::pdf_light`].
+    pub fn pdf(&self, scene: &Scene, prev: Option<&Vertex>, next: &Vertex) -> f32 {
+        if let VertexKind::Light { .. } = self.kind {
+            return self.pdf_light(scene, next);
+        }
+        let wn = (next.p - self.p).normalize_or_zero();
+        if wn == Vec3::ZERO {
+            return 0.0;
+        }
+        let pdf = match self.kind {
+            VertexKind::Camera => scene.camera.pdf_we(&Ray::new(self.p, wn)).1,
+            VertexKind::Surface => {
+                let Some(prev) = prev else { return 0.0 };
+                let wp = (prev.p - self.p).normalize_or_zero();
+                if wp == Vec3::ZERO {
+                    return 0.0;
+                }
+                match &self.bsdf {
+                    Some(b) => b.pdf(wp, wn),
+                    None => 0.0,
+                }
+            }
+            VertexKind::Light { .. } => unreachable!(),
+        };
+        self.convert_density(pdf, next, scene)
+    }
+
+    /// The area density at `v` of a direction emitted from this light vertex (pbrt-v3's
+    /// `PdfLight`).
+    pub fn pdf_light(&self, scene: &Scene, v: &Vertex) -> f32 {
+        let w = v.p - self.p;
+        let d2 = w.length_squared();
+        if d2 == 0.0 {
+            return 0.0;
+        }
+        let inv = 1.0 / d2;
+        let w = w * inv.sqrt();
+        let mut pdf = if self.is_infinite_light(scene) {
+            let r = scene.bounds.bounding_sphere().1.max(1e-3);
+            1.0 / (std::f32::consts::PI * r * r)
+        } else {
+            let Some(l) = self.light_index(scene) else { return 0.0 };
+            let (_, pdf_dir) = scene.lights[l as usize].pdf_le(&scene.meshes, &Ray::new(self.p, w), self.ng);
+            pdf_dir * inv
+        };
+        if v.on_surface() {
+            pdf *= v.ng.dot(w).abs();
+        }
+        pdf
+    }
+
+    /// The density of choosing this light vertex as a light subpath origin (light selection ×
+    /// area density; for infinite lights, the solid-angle density of the direction towards
+    /// `v`) — pbrt-v3's `PdfLightOrigin`.
+    pub fn pdf_light_origin(&self, scene: &Scene, v: &Vertex) -> f32 {
+        let w = (v.p - self.p).normalize_or_zero();
+        if w == Vec3::ZERO {
+            return 0.0;
+        }
+        if self.is_infinite_light(scene) {
+            return infinite_light_density(scene, w);
+        }
+        let Some(l) = self.light_index(scene) else { return 0.0 };
+        let (pdf_pos, _) = scene.lights[l as usize].pdf_le(&scene.meshes, &Ray::new(self.p, w), self.ng);
+        pdf_pos * scene.light_pdf(l)
+    }
+
+    /// Radiance emitted from this vertex towards `v` (area lights and escaped rays).
+    pub fn le(&self, scene: &Scene, v: &Vertex) -> Rgb {
+        if !self.is_light(scene) {
+            return Rgb::BLACK;
+        }
+        let w = (v.p - self.p).normalize_or_zero();
+        if w == Vec3::ZERO {
+            return Rgb::BLACK;
+        }
+        if self.is_infinite_light(scene) {
+            let mut l = Rgb::BLACK;
+            let ray = Ray::new(v.p, -w);
+            for &i in &scene.infinite_lights {
+                l += scene.lights[i as usize].le(&ray);
+            }
+            return l;
+        }
+        match self.light_index(scene) {
+            Some(i) => scene.lights[i as usize].l(self.ng, w),
+            None => Rgb::BLACK,
+        }
+    }
+}
+
+/// The density of sampling direction `w` (pointing away from the scene towards the light) by
+/// choosing one infinite light and sampling its emitted direction.
+pub fn infinite_light_density(scene: &Scene, w: Vec3) -> f32 {
+    let mut pdf = 0.0;
+    for &i in &scene.infinite_lights {
+        pdf +=
+            scene.lights[i as usize].pdf_li(&scene.meshes, Vec3::ZERO, -w, Vec3::ZERO, Vec3::ZERO) * scene.light_pdf(i);
+    }
+    pdf
+}
+
+/// The geometric term G between two vertices (with shading-normal cosines, as the subpath
+/// throughputs use them), without visibility.
+#[inline]
+pub fn geometry_term(v0: &Vertex, v1: &Vertex) -> f32 {
+    let d = v0.p - v1.p;
+    let d2 = d.length_squared();
+    if d2 == 0.0 {
+        return 0.0;
+    }
+    let mut g = 1.0 / d2;
+    let d = d * g.sqrt();
+    if v0.on_surface() {
+        g *= v0.ns.dot(d).abs();
+    }
+    if v1.on_surface() {
+        g *= v1.ns.dot(d).abs();
+    }
+    g
+}
+
+/// True if the segment between two vertices is unblocked.
+#[inline]
+pub fn visible(scene: &Scene, a: &Vertex, b: &Vertex, rays: &mut LocalRayCount) -> bool {
+    rays.occluded += 1;
+    if b.is_infinite_light(scene) {
+        let d = (b.p - a.p).normalize_or_zero();
+        return !scene.occluded(&Scene::spawn_ray(a.p, a.ng, d));
+    }
+    if a.is_infinite_light(scene) {
+        let d = (a.p - b.p).normalize_or_zero();
+        return !scene.occluded(&Scene::spawn_ray(b.p, b.ng, d));
+    }
+    scene.unoccluded(a.p, a.ng, b.p, b.ng)
+}
+
+/// Extends a subpath by a random walk from `ray` (pbrt-v3's `RandomWalk`): appends up to
+/// `max_vertices` vertices to `path`, whose last vertex is the walk's origin. Surfaces without
+/// a material are passed through. In radiance mode an escaping ray ends in an escaped-ray light
+/// vertex.
+///
+/// The throughput `beta` follows the directions actually sampled, but the stored densities
+/// (`pdf_fwd`, `pdf_rev`) are recomputed from the vertex positions, exactly as
+/// [`full::FullPath::densities`] computes them: the MIS weights of all strategies are then
+/// functions of the path alone and sum to one to round-off, instead of differing by the ray
+/// origins' offsets (which matters for vertices a few millimetres apart in a corner).
+#[allow(clippy::too_many_arguments)]
+pub fn random_walk(
+    scene: &Scene,
+    mut ray: Ray,
+    sampler: &mut Sampler,
+    mut beta: Rgb,
+    max_vertices: usize,
+    mode: TransportMode,
+    path: &mut Vec<Vertex>,
+    rays: &mut LocalRayCount,
+) {
+    let mut added = 0usize;
+    while added < max_vertices {
+        rays.intersect += 1;
+        let hit = scene.intersect(&ray);
+        let v = match hit {
+            None if mode == TransportMode::Radiance => Vertex::light(None, ray.o + ray.d, -ray.d, beta, 0.0),
+            None => break,
+            Some(si) => {
+                let prim = scene.primitive(&si);
+                match prim.material.and_then(|m| scene.materials[m as usize].bsdf(&si, mode)) {
+                    Some(bsdf) => Vertex::surface(si, bsdf, beta, 0.0),
+                    None => {
+                        ray = Scene::spawn_ray(si.p, si.n, ray.d);
+                        continue;
+                    }
+                }
+            }
+        };
+        push_with_densities(scene, path, v);
+        added += 1;
+        if hit.is_none() || added >= max_vertices {
+            break;
+        }
+        let cur = path.len() - 1;
+        let (Some(si), Some(bsdf)) = (&path[cur].si, &path[cur].bsdf) else {
+            break;
+        };
+        let Some(bs) = bsdf.sample_f(si.wo, sampler.get_2d(), mode) else {
+            break;
+        };
+        if bs.f.is_black() || !(bs.pdf > 0.0) {
+            break;
+        }
+        let (p, n) = (si.p, si.n);
+        beta *= bs.f * (bs.wi.dot(si.shading.n).abs() / bs.pdf);
+        if !beta.is_finite() || beta.is_black() {
+            break;
+        }
+        if bs.is_specular() {
+            path[cur].delta = true;
+        }
+        ray = Scene::spawn_ray(p, n, bs.wi);
+    }
+}
+
+/// Appends `v` to a subpath and sets its forward density and its predecessor's reverse density
+/// from the vertex positions (zero across delta vertices).
+fn push_with_densities(scene: &Scene, path: &mut Vec<Vertex>, mut v: Vertex) {
+    let n = path.len();
+    let prev = &path[n - 1];
+    v.pdf_fwd = if prev.delta {
+        0.0
+    } else {
+        prev.pdf(scene, if n >= 2 { Some(&path[n - 2]) } else { None }, &v)
+    };
+    if n >= 2 {
+        path[n - 2].pdf_rev = if prev.delta {
+            0.0
+        } else {
+            prev.pdf(scene, Some(&v), &path[n - 2])
+        };
+    }
+    path.push(v);
+}
+
+/// Generates a camera subpath of at most `max_vertices` vertices (camera included) for the
+/// camera ray through `p_film`.
+pub fn camera_subpath(
+    scene: &Scene,
+    ray: Ray,
+    sampler: &mut Sampler,
+    max_vertices: usize,
+    path: &mut Vec<Vertex>,
+    rays: &mut LocalRayCount,
+) {
+    path.clear();
+    if max_vertices == 0 {
+        return;
+    }
+    path.push(Vertex::camera(ray.o, Rgb::WHITE));
+    random_walk(
+        scene,
+        ray,
+        sampler,
+        Rgb::WHITE,
+        max_vertices - 1,
+        TransportMode::Radiance,
+        path,
+        rays,
+    );
+}
+
+/// Generates a light subpath of at most `max_vertices` vertices (light vertex included): a
+/// light chosen by power, an emitted ray, then a random walk in importance mode.
+pub fn light_subpath(
+    scene: &Scene,
+    sampler: &mut Sampler,
+    max_vertices: usize,
+    path: &mut Vec<Vertex>,
+    rays: &mut LocalRayCount,
+) {
+    path.clear();
+    if max_vertices == 0 || scene.lights.is_empty() {
+        return;
+    }
+    let (li, light_pdf, _) = scene.light_distribution.sample_discrete(sampler.get_1d());
+    let u1 = sampler.get_2d();
+    let u2 = sampler.get_2d();
+    let light = &scene.lights[li];
+    let Some(le) = light.sample_le(&scene.meshes, u1, u2) else {
+        return;
+    };
+    if le.pdf_pos == 0.0 || le.pdf_dir == 0.0 || le.le.is_black() || light_pdf == 0.0 {
+        return;
+    }
+    path.push(Vertex::light(
+        Some(li as u32),
+        le.ray.o,
+        le.n,
+        le.le,
+        le.pdf_pos * light_pdf,
+    ));
+    let cos = if le.n == Vec3::ZERO {
+        1.0
+    } else {
+        le.n.dot(le.ray.d).abs()
+    };
+    let beta = le.le * (cos / (light_pdf * le.pdf_pos * le.pdf_dir));
+    let ray = Ray::new(crate::geometry::offset_ray_origin(le.ray.o, le.n, le.ray.d), le.ray.d);
+    random_walk(
+        scene,
+        ray,
+        sampler,
+        beta,
+        max_vertices - 1,
+        TransportMode::Importance,
+        path,
+        rays,
+    );
+    // Lights at infinity: the origin's density is one of directions (pbrt-v3's special case;
+    // the first surface's forward density, the positional one, is what `pdf_light` gives).
+    if path[0].is_infinite_light(scene) {
+        path[0].pdf_fwd = infinite_light_density(scene, le.ray.d);
+    }
+}
+
+/// Which MIS heuristic combines the strategies.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Default)]
+pub enum MisHeuristic {
+    /// Balance heuristic (thesis eq. 9.10; pbrt-v3's choice).
+    Balance,
+    /// Power heuristic with β = 2 (thesis eq. 9.13).
+    #[default]
+    Power,
+}
+
+/// The MIS weight of strategy (s, t) for the path formed by `light[..s]` and `camera[..t]`,
+/// where the connection vertices have been replaced by `sampled` for s = 1 or t = 1 (pbrt-v3's
+/// `MISWeight`, thesis §10.2: ratios p_i/p_s of the other strategies' densities, computed from
+/// the stored per-vertex densities after updating those the connection changes).
+pub fn mis_weight(
+    scene: &Scene,
+    light: &mut [Vertex],
+    camera: &mut [Vertex],
+    sampled: Option<Vertex>,
+    s: usize,
+    t: usize,
+    heuristic: MisHeuristic,
+) -> f32 {
+    if s + t == 2 {
+        return 1.0;
+    }
+    let remap = |f: f32| if f != 0.0 { f } else { 1.0 };
+    let h = |r: f32| match heuristic {
+        MisHeuristic::Balance => r,
+        MisHeuristic::Power => r * r,
+    };
+    // The connection changes the densities and delta flags of at most four vertices (and
+    // replaces one endpoint for s = 1 or t = 1): save just those and restore them after.
+    let (l0, c0) = (s.saturating_sub(2), t.saturating_sub(2));
+    let mut saved_l = [(0.0f32, false); 2];
+    let mut saved_c = [(0.0f32, false); 2];
+    for (k, v) in light[l0..s].iter().enumerate() {
+        saved_l[k] = (v.pdf_rev, v.delta);
+    }
+    for (k, v) in camera[c0..t].iter().enumerate() {
+        saved_c[k] = (v.pdf_rev, v.delta);
+    }
+    let replaced = match sampled {
+        Some(v) if s == 1 => Some(std::mem::replace(&mut light[0], v)),
+        Some(v) if t == 1 => Some(std::mem::replace(&mut camera[0], v)),
+        _ => None,
+    };
+    // pt = camera[t-1], qs = light[s-1].
+    if t > 0 {
+        camera[t - 1].delta = false;
+    }
+    if s > 0 {
+        light[s - 1].delta = false;
+    }
+    if t > 0 {
+        let pt_rev = if s > 0 {
+            let qs_minus = if s > 1 { Some(light[s - 2]) } else { None };
+            light[s - 1].pdf(scene, qs_minus.as_ref(), &camera[t - 1])
+        } else {
+            camera[t - 1].pdf_light_origin(scene, &camera[t - 2])
+        };
+        camera[t - 1].pdf_rev = pt_rev;
+        if t > 1 {
+            let pt_minus_rev = if s > 0 {
+                camera[t - 1].pdf(scene, Some(&light[s - 1]), &camera[t - 2])
+            } else {
+                camera[t - 1].pdf_light(scene, &camera[t - 2])
+            };
+            camera[t - 2].pdf_rev = pt_minus_rev;
+        }
+    }
+    if s > 0 {
+        let pt_minus = if t > 1 { Some(camera[t - 2]) } else { None };
+        light[s - 1].pdf_rev = camera[t - 1].pdf(scene, pt_minus.as_ref(), &light[s - 1]);
+        if s > 1 {
+            light[s - 2].pdf_rev = light[s - 1].pdf(scene, Some(&camera[t - 1]), &light[s - 2]);
+        }
+    }
+    let mut sum = 0.0f32;
+    let mut ri = 1.0f32;
+    for i in (1..t).rev() {
+        ri *= remap(camera[i].pdf_rev) / remap(camera[i].pdf_fwd);
+        if !camera[i].delta && !camera[i - 1].delta {
+            sum += h(ri);
+        }
+    }
+    ri = 1.0;
+    for i in (0..s).rev() {
+        ri *= remap(light[i].pdf_rev) / remap(light[i].pdf_fwd);
+        let delta_prev = if i > 0 {
+            light[i - 1].delta
+        } else {
+            light[0].is_delta_light(scene)
+        };
+        if !light[i].delta && !delta_prev {
+            sum += h(ri);
+        }
+    }
+    // Restore.
+    if let Some(v) = replaced {
+        if s == 1 {
+            light[0] = v;
+        } else {
+            camera[0] = v;
+        }
+    }
+    for (k, v) in light[l0..s].iter_mut().enumerate() {
+        (v.pdf_rev, v.delta) = saved_l[k];
+    }
+    for (k, v) in camera[c0..t].iter_mut().enumerate() {
+        (v.pdf_rev, v.delta) = saved_c[k];
+    }
+    let w = 1.0 / (1.0 + sum);
+    if w.is_finite() {
+        w
+    } else {
+        0.0
+    }
+}
+
+/// The result of connecting two subpaths.
+#[derive(Clone, Copy, Debug)]
+pub struct Connection {
+    /// Unweighted contribution f(x̄)/p_{s,t}(x̄).
+    pub l: Rgb,
+    /// MIS weight.
+    pub weight: f32,
+    /// For t = 1, the raster position to splat at.
+    pub p_raster: Option<Vec2>,
+    /// The vertex sampled by the connection itself (the light point for s = 1, the lens point
+    /// for t = 1), which replaces the subpath's end vertex in the full path.
+    pub sampled: Option<Vertex>,
+}
+
+/// Connects the first `s` light and first `t` camera vertices (pbrt-v3's `ConnectBDPT`,
+/// thesis §10.2): s = 0 uses the camera subpath's emitter hit, s = 1 samples a fresh light
+/// point, t = 1 samples the lens and splats, otherwise the two end vertices are joined with a
+/// visibility test. Returns `None` when the strategy contributes nothing.
+#[allow(clippy::too_many_arguments)]
+pub fn connect(
+    scene: &Scene,
+    light: &mut [Vertex],
+    camera: &mut [Vertex],
+    s: usize,
+    t: usize,
+    sampler: &mut Sampler,
+    heuristic: MisHeuristic,
+    rays: &mut LocalRayCount,
+) -> Option<Connection> {
+    if t > 1 && s != 0 && matches!(camera[t - 1].kind, VertexKind::Light { .. }) {
+        return None;
+    }
+    let mut sampled: Option<Vertex> = None;
+    let mut p_raster = None;
+    let l = if s == 0 {
+        let pt = &camera[t - 1];
+        if !pt.is_light(scene) {
+            return None;
+        }
+        pt.le(scene, &camera[t - 2]) * pt.beta
+    } else if t == 1 {
+        let qs = &light[s - 1];
+        if !qs.is_connectible(scene) {
+            return None;
+        }
+        let cs = scene.camera.sample_wi(qs.p, sampler.get_2d())?;
+        if !(cs.pdf > 0.0) || cs.we.is_black() {
+            return None;
+        }
+        let cam = Vertex::camera(cs.p_lens, cs.we / cs.pdf);
+        let mut l = qs.beta * qs.f(&cam, TransportMode::Importance) * cam.beta;
+        if qs.on_surface() {
+            l *= cs.wi.dot(qs.ns).abs();
+        }
+        if l.is_black() || !visible(scene, qs, &cam, rays) {
+            return None;
+        }
+        p_raster = Some(cs.p_raster);
+        sampled = Some(cam);
+        l
+    } else if s == 1 {
+        let pt = &camera[t - 1];
+        if !pt.is_connectible(scene) || scene.lights.is_empty() {
+            return None;
+        }
+        let (li, light_pdf, _) = scene.light_distribution.sample_discrete(sampler.get_1d());
+        let ls = scene.lights[li].sample_li(&scene.meshes, pt.p, sampler.get_2d())?;
+        if !(ls.pdf > 0.0) || ls.li.is_black() || light_pdf == 0.0 {
+            return None;
+        }
+        let mut v = Vertex::light(Some(li as u32), ls.p, ls.n, ls.li / (ls.pdf * light_pdf), 0.0);
+        if scene.lights[li].is_infinite() || scene.lights[li].is_delta_direction() {
+            // Store the direction's far point so that `p − pt.p` points at the light.
+            v.p = pt.p + ls.wi;
+            v.ng = -ls.wi;
+        }
+        v.pdf_fwd = v.pdf_light_origin(scene, pt);
+        let mut l = pt.beta * pt.f(&v, TransportMode::Radiance) * v.beta;
+        if pt.on_surface() {
+            l *= ls.wi.dot(pt.ns).abs();
+        }
+        if l.is_black() {
+            return None;
+        }
+        rays.occluded += 1;
+        let vis = if v.is_infinite_light(scene) {
+            !scene.occluded(&Scene::spawn_ray(pt.p, pt.ng, ls.wi))
+        } else {
+            scene.unoccluded(pt.p, pt.ng, ls.p, ls.n)
+        };
+        if !vis {
+            return None;
+        }
+        sampled = Some(v);
+        l
+    } else {
+        let (qs, pt) = (&light[s - 1], &camera[t - 1]);
+        if !qs.is_connectible(scene) || !pt.is_connectible(scene) {
+            return None;
+        }
+        let mut l = qs.beta * qs.f(pt, TransportMode::Importance) * pt.f(qs, TransportMode::Radiance) * pt.beta;
+        if l.is_black() {
+            return None;
+        }
+        l *= geometry_term(qs, pt);
+        if l.is_black() || !visible(scene, qs, pt, rays) {
+            return None;
+        }
+        l
+    };
+    if l.is_black() || !l.is_finite() {
+        return None;
+    }
+    let weight = mis_weight(scene, light, camera, sampled, s, t, heuristic);
+    Some(Connection {
+        l,
+        weight,
+        p_raster,
+        sampled,
+    })
+}
+
+/// A helper for the light-selection distribution's probability (re-exported for callers that
+/// hold only the distribution).
+pub fn light_choice_pdf(d: &Distribution1D, i: u32) -> f32 {
+    d.discrete_pdf(i as usize)
+}
+
+/// The camera of a scene (for symmetry with the lights in callers).
+pub fn camera(scene: &Scene) -> &Camera {
+    &scene.camera
+}

@@ -1,0 +1,152 @@
+//! The shared path core against itself: for many random BDPT samples, every (s, t) connection's
+//! unweighted estimate equals f(x̄)/p_{s,t}(x̄) computed from the full path alone, its
+//! incremental MIS weight equals the full-path weight, and the weights of all strategies that
+//! can produce the path sum to one (thesis eq. 10.9). Runs on the built-in Cornell box and, when
+//! present, on the shared scenes (glossy metals, glass, sphere lights).
+//!
+//! Tolerances: the MIS weights are functions of the vertex positions on both sides, so they
+//! agree to f32 round-off (2e-3 relative, products of up to ~20 factors). The estimate's
+//! throughput follows the directions actually sampled, which leave from origins offset by
+//! 4e-6·(1 + |p|) along the normal, while f/p is evaluated between the vertex positions: on
+//! diffuse scenes the two agree to round-off, but a metal of roughness 0.01 (veach-mis) turns
+//! a 1e-6 change of direction into a ~1e-3 change of f/pdf, so the shared scenes allow 1e-2.
+
+mod common;
+use common::*;
+use render::geometry::Vec2;
+use render::integrators::make_sampler;
+use render::path::full::FullPath;
+use render::path::{camera_subpath, connect, light_subpath, MisHeuristic, VertexKind};
+use render::scene::{LocalRayCount, Scene};
+use render::shape::Shape;
+
+fn rel(a: f32, b: f32) -> f32 {
+    (a - b).abs() / a.abs().max(b.abs()).max(1e-20)
+}
+
+fn check_scene(scene: &Scene, max_depth: usize, samples: usize, tol: f32) -> (usize, usize) {
+    let film = render::film::Film::new(scene.settings.resolution, [0.0, 1.0, 0.0, 1.0], Default::default(), 1.0);
+    let mut sampler = make_sampler(&scene.settings, Some(64), 7, &film);
+    let mut rays = LocalRayCount::default();
+    let (mut light, mut camera) = (Vec::new(), Vec::new());
+    let (w, h) = scene.settings.resolution;
+    let (mut checked, mut sums) = (0, 0);
+    for i in 0..samples {
+        let px = ((i * 7919) % w as usize) as i32;
+        let py = ((i * 104729 / 13) % h as usize) as i32;
+        sampler.start_pixel_sample((px, py), i as u64);
+        let p_film = Vec2::new(px as f32, py as f32) + sampler.get_pixel_2d();
+        let _ = sampler.get_1d();
+        let ray = scene.camera.generate_ray(p_film, sampler.get_2d());
+        camera_subpath(scene, ray, &mut sampler, max_depth + 2, &mut camera, &mut rays);
+        light_subpath(scene, &mut sampler, max_depth + 1, &mut light, &mut rays);
+        for t in 1..=camera.len() {
+            for s in 0..=light.len() {
+                let depth = s as isize + t as isize - 2;
+                if (s == 1 && t == 1) || depth < 0 || depth > max_depth as isize {
+                    continue;
+                }
+                let Some(c) = connect(
+                    scene,
+                    &mut light,
+                    &mut camera,
+                    s,
+                    t,
+                    &mut sampler,
+                    MisHeuristic::Power,
+                    &mut rays,
+                ) else {
+                    continue;
+                };
+                let mut lv = light.clone();
+                let mut cv = camera.clone();
+                if let Some(v) = c.sampled {
+                    if s == 1 {
+                        lv[0] = v;
+                    } else if t == 1 {
+                        cv[0] = v;
+                    }
+                }
+                // The connection vertices scatter non-specularly by construction.
+                if s > 0 {
+                    lv[s - 1].delta = false;
+                }
+                cv[t - 1].delta = false;
+                let path = FullPath::from_subpaths(&lv, &cv, s, t);
+                if path.vertices[0].is_infinite_light(scene) || matches!(path.vertices[0].kind, VertexKind::Camera) {
+                    continue;
+                }
+                let d = path.densities(scene);
+                let w_full = path.mis_weight(scene, &d, s, MisHeuristic::Power);
+                assert!(
+                    rel(c.weight, w_full) < 2e-3,
+                    "(s={s}, t={t}): incremental weight {} vs full-path {w_full}",
+                    c.weight
+                );
+                // Sphere lights are sampled by the cone they subtend for s = 1, which the MIS
+                // densities (area measure, as pbrt-v3) do not describe: skip that ratio there.
+                let cone = s == 1
+                    && matches!(
+                        path.vertices[0].light_index(scene).map(|l| &scene.lights[l as usize]),
+                        Some(render::light::Light::Area {
+                            shape: Shape::Sphere(_),
+                            ..
+                        })
+                    );
+                if !cone {
+                    // (f/p is checked on paths without specular vertices; see FullPath::contribution.)
+                    let Some((f, _)) = path.contribution(scene, &mut rays) else {
+                        // Paths through specular vertices have no finite f in area measure.
+                        assert!(path.vertices.iter().any(|v| v.delta), "(s={s}, t={t}): no contribution");
+                        continue;
+                    };
+                    let p = path.strategy_pdf(&d, s);
+                    let expect = f.luminance() / p;
+                    assert!(
+                        rel(c.l.luminance(), expect) < tol,
+                        "(s={s}, t={t}): estimate {} vs f/p {expect}",
+                        c.l.luminance()
+                    );
+                }
+                checked += 1;
+                // All strategies of this path: weights sum to one.
+                let total: f32 = (0..path.vertices.len())
+                    .filter(|&i| path.strategy_possible(scene, i))
+                    .map(|i| path.mis_weight(scene, &d, i, MisHeuristic::Power))
+                    .sum();
+                assert!((total - 1.0).abs() < 2e-3, "(s={s}, t={t}): weights sum to {total}");
+                sums += 1;
+            }
+        }
+    }
+    (checked, sums)
+}
+
+#[test]
+fn path_core_cornell_box() {
+    let text = include_str!("../../cli/scenes/cornell-box/scene.pbrt");
+    let scene = render::scene::load_scene_str(
+        text,
+        std::path::Path::new("cornell.pbrt"),
+        &render::scene::LoadOptions {
+            resolution: Some((64, 64)),
+            ..Default::default()
+        },
+    )
+    .unwrap();
+    let (checked, _) = check_scene(&scene, 6, 400, 2e-3);
+    assert!(checked > 1000, "only {checked} connections checked");
+}
+
+#[test]
+fn path_core_shared_scenes() {
+    let Some(shared) = shared_dir("path_core_shared_scenes") else {
+        return;
+    };
+    for (name, depth) in [("veach-mis", 3), ("veach-bidir", 7), ("veach-ajar", 6)] {
+        let scene = shared_scene(&shared, name, Some((64, 36)));
+        let (checked, _) = check_scene(&scene, depth, 300, 1e-2);
+        eprintln!("{name}: {checked} connections checked");
+        assert!(checked > 200, "{name}: only {checked} connections checked");
+    }
+}

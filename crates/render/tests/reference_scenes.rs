@@ -1,0 +1,105 @@
+//! The four shared scenes against pbrt-v3's own renders (`../shared/references`), with the path
+//! tracer and BDPT at the references' resolutions and short budgets.
+//!
+//! Criteria (issue #3/#4): the image mean within 2% of the reference's; and 16×16 block means
+//! (blocks of at least a tenth of the mean luminance) close to the reference's up to our own
+//! noise. Two independent renders A and A' of the same budget estimate that noise: for an
+//! unbiased A, E|A_b − R_b| ≈ σ_b (plus the reference's own noise) while E|A_b − A'_b| ≈ √2 σ_b.
+//! So the median over blocks of |A_b − R_b| / R_b must stay below 1.5 × the median of
+//! |A_b − A'_b| / (√2 R_b) plus 1% (the reference is a Monte Carlo estimate too, and its
+//! fireflies in veach-bidir's caustic and veach-ajar's indirect light are not ours). A wrong
+//! material, light or camera convention moves most blocks by far more than the noise; a
+//! converged scene (cornell-box) leaves only the 1%.
+//! Skipped when ../shared is absent.
+
+mod common;
+use common::*;
+use render::film::compare::block_means;
+use render::film::io::read_image;
+
+fn check(name: &str, res: (u32, u32), integrator: &str, spp: u32) {
+    let Some(shared) = shared_dir(&format!("reference {name} {integrator}")) else {
+        return;
+    };
+    let scene = shared_scene(&shared, name, Some(res));
+    let img = render_image(&scene, integrator, spp, 1, None);
+    let img2 = render_image(&scene, integrator, spp, 2, None);
+    let reference = read_image(
+        shared
+            .join("references")
+            .join(format!("{name}-{}x{}.pfm", res.0, res.1)),
+    )
+    .unwrap();
+    let (m, r) = (img.mean_luminance(), reference.mean_luminance());
+    let ratio = m / r;
+    let (a, a2, b) = (
+        block_means(&img, 16),
+        block_means(&img2, 16),
+        block_means(&reference, 16),
+    );
+    let threshold = 0.1 * r;
+    let median = |mut v: Vec<f64>| {
+        v.sort_by(|x, y| x.partial_cmp(y).unwrap());
+        v[v.len() / 2]
+    };
+    let bright: Vec<usize> = (0..b.len()).filter(|&i| b[i].luminance() as f64 > threshold).collect();
+    let lum = |c: &render::Rgb| c.luminance() as f64;
+    let to_ref = median(
+        bright
+            .iter()
+            .map(|&i| ((lum(&a[i]) - lum(&b[i])) / lum(&b[i])).abs())
+            .collect(),
+    );
+    let noise = median(
+        bright
+            .iter()
+            .map(|&i| ((lum(&a[i]) - lum(&a2[i])) / lum(&b[i])).abs() / 2f64.sqrt())
+            .collect(),
+    );
+    eprintln!(
+        "{name} {integrator} {spp} spp: mean ratio {ratio:.4} (second run {:.4}); {} blocks: median |A−R|/R {to_ref:.4}, noise {noise:.4}",
+        img2.mean_luminance() / r,
+        bright.len()
+    );
+    assert!(
+        (ratio - 1.0).abs() < 0.02,
+        "{name} {integrator}: mean {m} vs reference {r} (ratio {ratio})"
+    );
+    assert!(
+        to_ref < 1.5 * noise + 0.01,
+        "{name} {integrator}: median block difference {to_ref} is more than our noise {noise} explains"
+    );
+}
+
+#[test]
+fn cornell_box_path() {
+    check("cornell-box", (256, 256), "path", 32);
+}
+#[test]
+fn cornell_box_bdpt() {
+    check("cornell-box", (256, 256), "bdpt", 8);
+}
+#[test]
+fn veach_mis_path() {
+    check("veach-mis", (320, 180), "path", 64);
+}
+#[test]
+fn veach_mis_bdpt() {
+    check("veach-mis", (320, 180), "bdpt", 16);
+}
+#[test]
+fn veach_ajar_path() {
+    check("veach-ajar", (320, 180), "path", 32);
+}
+#[test]
+fn veach_ajar_bdpt() {
+    check("veach-ajar", (320, 180), "bdpt", 8);
+}
+#[test]
+fn veach_bidir_path() {
+    check("veach-bidir", (256, 256), "path", 64);
+}
+#[test]
+fn veach_bidir_bdpt() {
+    check("veach-bidir", (256, 256), "bdpt", 16);
+}
