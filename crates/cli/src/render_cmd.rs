@@ -52,6 +52,10 @@ pub struct RenderArgs {
     /// No progress bar or summary.
     #[arg(long, short = 'q')]
     pub quiet: bool,
+    /// BDPT: write one image per (s, t) strategy, MIS-weighted and unweighted, into DIR
+    /// (strategies of depth ≤ 6; for short renders).
+    #[arg(long = "bdpt-strategies", value_name = "DIR")]
+    pub bdpt_strategies: Option<PathBuf>,
 }
 
 fn parse_resolution(s: &str) -> std::result::Result<(u32, u32), String> {
@@ -125,6 +129,7 @@ pub fn run(args: &RenderArgs) -> Result<()> {
         time: args.time,
         seed: args.seed,
         max_depth: args.max_depth,
+        bdpt_strategies: args.bdpt_strategies.clone(),
     };
     if let Some(n) = args.spp {
         if n == 0 || n as u64 > render::scene::MAX_PIXEL_SAMPLES {
@@ -204,6 +209,7 @@ pub fn run(args: &RenderArgs) -> Result<()> {
             "shadow_rays": st.shadow_rays,
             "nan_or_inf_samples": st.nan_or_inf_samples,
             "interrupted": st.interrupted,
+            "path_depth_share": st.depth_share,
             "output": output.display().to_string(),
             out.integrator.clone(): out.integrator_stats,
         });

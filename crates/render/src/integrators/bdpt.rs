@@ -4,14 +4,70 @@
 //! pbrt-v3 does, so renders compare directly with pbrt-v3's.
 
 use super::{SampleIntegrator, TileContext};
+use crate::film::Film;
 use crate::geometry::{Ray, Vec2};
 use crate::path::{camera_subpath, connect, light_subpath, MisHeuristic};
 use crate::sampler::Sampler;
 use crate::scene::Scene;
 use crate::spectrum::Rgb;
+use std::sync::Arc;
+
+/// Per-(s, t) images (pbrt-v3's `visualizestrategies` / `visualizeweights`): for every strategy
+/// of depth ≤ `max_depth`, the MIS-weighted contributions and the unweighted estimates f/p,
+/// splatted unfiltered at each path's raster position.
+pub struct StrategyImages {
+    /// Largest depth kept.
+    pub max_depth: usize,
+    /// `(s, t, weighted, unweighted)`.
+    pub films: Vec<(usize, usize, Film, Film)>,
+}
+
+impl StrategyImages {
+    /// Images for every (s, t) with s + t − 2 ≤ `max_depth` (and not s = t = 1), shaped like `film`.
+    pub fn new(film: &Film, max_depth: usize) -> StrategyImages {
+        let mut films = Vec::new();
+        let make = || {
+            Film::new(
+                film.full_resolution(),
+                film.crop_window(),
+                film.filter().clone(),
+                film.scale(),
+            )
+        };
+        for depth in 0..=max_depth {
+            for t in 1..=depth + 2 {
+                let s = depth + 2 - t;
+                if s == 1 && t == 1 {
+                    continue;
+                }
+                films.push((s, t, make(), make()));
+            }
+        }
+        StrategyImages { max_depth, films }
+    }
+    fn add(&self, s: usize, t: usize, p: Vec2, weighted: Rgb, unweighted: Rgb) {
+        if let Some((_, _, w, u)) = self.films.iter().find(|(fs, ft, _, _)| *fs == s && *ft == t) {
+            w.add_splat(p, weighted);
+            u.add_splat(p, unweighted);
+        }
+    }
+    /// Writes `s{s}_t{t}_weighted.exr` and `s{s}_t{t}_unweighted.exr` into `dir`.
+    pub fn write(&self, dir: &std::path::Path, spp: u64) -> crate::error::Result<()> {
+        std::fs::create_dir_all(dir).map_err(|e| crate::error::Error::msg(format!("{}: {e}", dir.display())))?;
+        let scale = if spp > 0 { 1.0 / spp as f64 } else { 0.0 };
+        for (s, t, w, u) in &self.films {
+            for (film, kind) in [(w, "weighted"), (u, "unweighted")] {
+                let path = dir.join(format!("s{s}_t{t}_{kind}.exr"));
+                crate::film::io::write_image(&path, &film.image(scale))
+                    .map_err(|e| crate::error::Error::msg(e.to_string()))?;
+            }
+        }
+        Ok(())
+    }
+}
 
 /// BDPT settings.
-#[derive(Clone, Debug)]
+#[derive(Clone)]
 pub struct BdptIntegrator {
     /// Maximum number of scattering vertices (pbrt-v3's `maxdepth`).
     pub max_depth: u32,
@@ -19,6 +75,8 @@ pub struct BdptIntegrator {
     pub heuristic: MisHeuristic,
     /// Which strategies run.
     pub strategies: Strategies,
+    /// Per-strategy debug images, if asked for.
+    pub strategy_images: Option<Arc<StrategyImages>>,
 }
 
 /// A restriction of the strategies, for debugging and tests.
@@ -39,12 +97,17 @@ impl BdptIntegrator {
             max_depth,
             heuristic: MisHeuristic::Power,
             strategies: Strategies::All,
+            strategy_images: None,
         }
     }
 }
 
 impl SampleIntegrator for BdptIntegrator {
-    fn li(&self, scene: &Scene, ray: Ray, _p_film: Vec2, sampler: &mut Sampler, ctx: &mut TileContext) -> Rgb {
+    fn strategy_images(&self) -> Option<Arc<StrategyImages>> {
+        self.strategy_images.clone()
+    }
+
+    fn li(&self, scene: &Scene, ray: Ray, p_film: Vec2, sampler: &mut Sampler, ctx: &mut TileContext) -> Rgb {
         let max_depth = self.max_depth as usize;
         let mut camera = std::mem::take(&mut ctx.camera_path);
         let mut light = std::mem::take(&mut ctx.light_path);
@@ -77,6 +140,10 @@ impl SampleIntegrator for BdptIntegrator {
                 if !v.is_finite() || v.has_negative() {
                     ctx.bad_samples += 1;
                     continue;
+                }
+                ctx.record_depth(depth as usize, v);
+                if let Some(images) = &ctx.strategies {
+                    images.add(s, t, c.p_raster.unwrap_or(p_film), v, c.l);
                 }
                 match c.p_raster {
                     Some(p) if t == 1 => ctx.splats.push((p, v)),

@@ -22,6 +22,8 @@ use std::time::Instant;
 /// Per-thread state an integrator may use while computing one tile.
 #[derive(Default)]
 pub struct TileContext {
+    /// Per-(s, t) images for `--bdpt-strategies` (shared by all tiles; atomic splats).
+    pub strategies: Option<std::sync::Arc<crate::integrators::bdpt::StrategyImages>>,
     /// Rays traced.
     pub rays: LocalRayCount,
     /// Splats (raster position, value) recorded by light-tracing strategies, applied to the
@@ -29,6 +31,8 @@ pub struct TileContext {
     pub splats: Vec<(Vec2, Rgb)>,
     /// Samples whose value was NaN, infinite or negative (not added).
     pub bad_samples: u64,
+    /// Luminance contributed by paths of each depth (number of scattering vertices).
+    pub depth_luminance: Vec<f64>,
     /// Scratch subpaths reused from sample to sample (BDPT).
     pub camera_path: Vec<crate::path::Vertex>,
     /// Scratch subpaths reused from sample to sample (BDPT).
@@ -47,6 +51,11 @@ pub trait SampleIntegrator: Sync {
         sampler: &mut Sampler,
         ctx: &mut TileContext,
     ) -> Rgb;
+
+    /// The per-strategy images to fill, if the integrator keeps them (BDPT's debug output).
+    fn strategy_images(&self) -> Option<std::sync::Arc<bdpt::StrategyImages>> {
+        None
+    }
 }
 
 /// How long to render and with what.
@@ -81,6 +90,20 @@ pub struct RenderStats {
     pub nan_or_inf_samples: u64,
     /// True if the render stopped early because of an interruption.
     pub interrupted: bool,
+    /// Share of the image's luminance carried by paths of each depth (index = number of
+    /// scattering vertices, pbrt-v3's depth).
+    pub depth_share: Vec<f64>,
+}
+
+impl TileContext {
+    /// Records that a path of `depth` scattering vertices contributed `v`.
+    #[inline]
+    pub fn record_depth(&mut self, depth: usize, v: Rgb) {
+        if self.depth_luminance.len() <= depth {
+            self.depth_luminance.resize(depth + 1, 0.0);
+        }
+        self.depth_luminance[depth] += v.luminance() as f64;
+    }
 }
 
 fn tiles(bounds: PixelBounds, size: i32) -> Vec<PixelBounds> {
@@ -124,6 +147,7 @@ pub fn render_samples<I: SampleIntegrator>(
     };
     let done = std::sync::atomic::AtomicU64::new(0);
     let mut stats = RenderStats::default();
+    let mut depth_total: Vec<f64> = Vec::new();
     let mut spp_done: u64 = 0;
     let mut pass_spp: u64 = if opts.time.is_some() { 1 } else { opts.spp.max(1) as u64 };
     loop {
@@ -133,7 +157,10 @@ pub fn render_samples<I: SampleIntegrator>(
         let results: Vec<(crate::film::FilmTile, TileContext)> = tile_list
             .par_iter()
             .map(|tb| {
-                let mut ctx = TileContext::default();
+                let mut ctx = TileContext {
+                    strategies: integrator.strategy_images(),
+                    ..Default::default()
+                };
                 let mut ft = film.tile(*tb);
                 if stop.load(Ordering::Relaxed) {
                     return (ft, ctx);
@@ -164,6 +191,12 @@ pub fn render_samples<I: SampleIntegrator>(
                 film.add_splat(p, v);
             }
             stats.nan_or_inf_samples += ctx.bad_samples;
+            if depth_total.len() < ctx.depth_luminance.len() {
+                depth_total.resize(ctx.depth_luminance.len(), 0.0);
+            }
+            for (t, d) in depth_total.iter_mut().zip(&ctx.depth_luminance) {
+                *t += d;
+            }
         }
         if stop.load(Ordering::Relaxed) {
             stats.interrupted = true;
@@ -184,6 +217,11 @@ pub fn render_samples<I: SampleIntegrator>(
             }
         }
     }
+    let sum: f64 = depth_total.iter().sum();
+    stats.depth_share = depth_total
+        .iter()
+        .map(|d| if sum > 0.0 { d / sum } else { 0.0 })
+        .collect();
     stats.spp = spp_done;
     stats.samples = spp_done * pixels;
     stats.intersect_rays = counter.intersect.load(Ordering::Relaxed);
@@ -207,6 +245,8 @@ pub struct RenderRequest {
     pub seed: u64,
     /// Maximum path depth.
     pub max_depth: Option<u32>,
+    /// BDPT: write per-(s, t) images (weighted and unweighted) into this folder.
+    pub bdpt_strategies: Option<std::path::PathBuf>,
 }
 
 /// The result of [`render`].
@@ -257,8 +297,17 @@ pub fn render(
             )
         }
         "bdpt" => {
-            let bd = bdpt::BdptIntegrator::new(max_depth);
+            let mut bd = bdpt::BdptIntegrator::new(max_depth);
+            if req.bdpt_strategies.is_some() {
+                bd.strategy_images = Some(std::sync::Arc::new(bdpt::StrategyImages::new(
+                    &film,
+                    (max_depth as usize).min(6),
+                )));
+            }
             let st = render_samples(scene, &bd, &sampler, &film, &opts, stop, progress);
+            if let (Some(dir), Some(images)) = (&req.bdpt_strategies, &bd.strategy_images) {
+                images.write(dir, st.spp)?;
+            }
             (
                 st,
                 serde_json::json!({ "max_depth": max_depth, "sampler": sampler.kind().name(), "mis": "power" }),

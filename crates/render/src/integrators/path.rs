@@ -59,6 +59,7 @@ impl SampleIntegrator for PathIntegrator {
                         }
                     };
                     l += beta * le * w;
+                    ctx.record_depth(bounces as usize, beta * le * w);
                 }
                 break;
             };
@@ -75,6 +76,7 @@ impl SampleIntegrator for PathIntegrator {
                         }
                     };
                     l += beta * le * w;
+                    ctx.record_depth(bounces as usize, beta * le * w);
                 }
             }
             let Some(mat) = prim.material else {
@@ -108,7 +110,9 @@ impl SampleIntegrator for PathIntegrator {
                                 } else {
                                     power_heuristic(1.0, pdf_l, 1.0, bsdf.pdf(wo, ls.wi))
                                 };
-                                l += beta * f * ls.li * (w / pdf_l);
+                                let v = beta * f * ls.li * (w / pdf_l);
+                                l += v;
+                                ctx.record_depth(bounces as usize + 1, v);
                             }
                         }
                     }

@@ -1,0 +1,119 @@
+//! Integrators agree on the same scene: the path tracer, BDPT (all strategies, MIS) and light
+//! tracing alone (every (s, 1) plus (0, 2), unweighted: a test of camera importance We and of
+//! splatting) on the built-in Cornell box, within their error bars.
+//!
+//! Error bars: K independent seeds per integrator give per-block means and their standard
+//! errors; two integrators agree on a block if the difference is within 5 combined standard
+//! errors (5σ since 16 blocks × 2 comparisons are tested: a false alarm rate below 1e-4 for
+//! the whole test), and on the image mean within 4.
+
+mod common;
+use common::*;
+use render::film::compare::block_means;
+use render::film::image::Image;
+use render::film::Film;
+use render::integrators::bdpt::{BdptIntegrator, Strategies};
+use render::integrators::{make_sampler, render_samples, RenderOptions};
+use render::scene::{load_scene_str, LoadOptions, Scene};
+use std::sync::atomic::AtomicBool;
+
+/// The built-in Cornell box at 32×32 with a box filter of radius ½: every sample lands in its
+/// own pixel whether it is filtered (camera strategies) or splatted (light tracing), so the
+/// integrators estimate exactly the same pixel integrals (with the scene's triangle filter,
+/// camera samples are blurred over a pixel more than pbrt-v3's unfiltered splats, which moves
+/// block means near high-contrast edges by several percent at this resolution).
+fn cornell() -> Scene {
+    let mut scene = load_scene_str(
+        include_str!("../../cli/scenes/cornell-box/scene.pbrt"),
+        std::path::Path::new("cornell.pbrt"),
+        &LoadOptions {
+            resolution: Some((32, 32)),
+            ..Default::default()
+        },
+    )
+    .unwrap();
+    scene.settings.filter = render::film::filter::Filter::box_filter(render::geometry::Vec2::splat(0.5));
+    scene
+}
+
+fn light_tracing(scene: &Scene, spp: u32, seed: u64, max_depth: u32) -> Image {
+    let s = &scene.settings;
+    let film = Film::new(s.resolution, s.crop_window, s.filter, s.film_scale);
+    let sampler = make_sampler(s, Some(spp), seed, &film);
+    let mut bd = BdptIntegrator::new(max_depth);
+    bd.strategies = Strategies::LightTracing;
+    let opts = RenderOptions {
+        spp,
+        time: None,
+        seed,
+        first_sample: 0,
+    };
+    let st = render_samples(scene, &bd, &sampler, &film, &opts, &AtomicBool::new(false), &|_, _| {});
+    film.image(1.0 / st.spp as f64)
+}
+
+/// Per-block means and standard errors over independent images.
+fn blocks(imgs: &[Image]) -> (Vec<f64>, Vec<f64>) {
+    let per: Vec<Vec<f64>> = imgs
+        .iter()
+        .map(|i| block_means(i, 8).iter().map(|c| c.luminance() as f64).collect())
+        .collect();
+    let n = per[0].len();
+    (0..n)
+        .map(|b| mean_se(&per.iter().map(|p| p[b]).collect::<Vec<_>>()))
+        .unzip()
+}
+
+fn agree(name: &str, a: &[Image], b: &[Image]) {
+    let (ma, sa) = mean_se(&a.iter().map(mean_lum).collect::<Vec<_>>());
+    let (mb, sb) = mean_se(&b.iter().map(mean_lum).collect::<Vec<_>>());
+    let s = (sa * sa + sb * sb).sqrt();
+    eprintln!("{name}: image means {ma:.5} ± {sa:.5} vs {mb:.5} ± {sb:.5}");
+    assert!(
+        (ma - mb).abs() < 4.0 * s,
+        "{name}: image means {ma} ± {sa} vs {mb} ± {sb}"
+    );
+    let (ba, bsa) = blocks(a);
+    let (bb, bsb) = blocks(b);
+    for i in 0..ba.len() {
+        let s = (bsa[i] * bsa[i] + bsb[i] * bsb[i]).sqrt();
+        assert!(
+            (ba[i] - bb[i]).abs() < 5.0 * s,
+            "{name}: block {i}: {} ± {} vs {} ± {}",
+            ba[i],
+            bsa[i],
+            bb[i],
+            bsb[i]
+        );
+    }
+}
+
+#[test]
+fn path_bdpt_and_light_tracing_agree() {
+    let scene = cornell();
+    let depth = 5;
+    let k = 8;
+    let pt: Vec<Image> = (0..k)
+        .map(|s| render_image(&scene, "path", 64, s, Some(depth)))
+        .collect();
+    let bd: Vec<Image> = (0..k)
+        .map(|s| render_image(&scene, "bdpt", 16, 100 + s, Some(depth)))
+        .collect();
+    let lt: Vec<Image> = (0..k).map(|s| light_tracing(&scene, 64, 200 + s, depth)).collect();
+    agree("path vs bdpt", &pt, &bd);
+    agree("path vs light tracing", &pt, &lt);
+}
+
+/// Negative control: the same comparison sees a 3% error in one integrator's estimate (as a
+/// wrong density or a lost strategy would make), so the test above is not vacuous.
+#[test]
+#[should_panic(expected = "image means")]
+fn agreement_test_sees_a_three_percent_error() {
+    let scene = cornell();
+    let k = 8;
+    let pt: Vec<Image> = (0..k).map(|s| render_image(&scene, "path", 64, s, Some(5))).collect();
+    let wrong: Vec<Image> = (0..k)
+        .map(|s| render_image(&scene, "bdpt", 16, 100 + s, Some(5)).scaled(1.03))
+        .collect();
+    agree("path vs 1.03 × bdpt", &pt, &wrong);
+}
