@@ -12,6 +12,11 @@ use obvhs::aabb::Aabb;
 use obvhs::cwbvh::CwBvh;
 use obvhs::BvhBuildParams;
 
+#[cfg(feature = "embree")]
+mod embree;
+#[cfg(feature = "embree")]
+pub use embree::Embree;
+
 /// What the integrators need from a ray-casting back-end.
 pub trait RayCaster: Send + Sync {
     /// The nearest hit in `(0, ray.t_max)`.

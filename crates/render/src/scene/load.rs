@@ -32,6 +32,10 @@ pub enum AccelKind {
     Bvh,
     /// Test every primitive (for tests).
     BruteForce,
+    /// Intel Embree 3 ([`crate::accel::Embree`]; cargo feature `embree`, needs the system's
+    /// libembree3): faster than the CWBVH on every ray type measured.
+    #[cfg(feature = "embree")]
+    Embree,
 }
 
 /// Options of the loader.
@@ -396,6 +400,11 @@ pub fn build(desc: &SceneDesc, opts: &LoadOptions, name: String) -> Result<Scene
             &prims.iter().map(|p| p.shape.clone()).collect::<Vec<_>>(),
             meshes.clone(),
         )),
+        #[cfg(feature = "embree")]
+        AccelKind::Embree => Box::new(crate::accel::Embree::build(
+            &prims.iter().map(|p| p.shape.clone()).collect::<Vec<_>>(),
+            meshes.clone(),
+        )?),
     };
 
     Ok(Scene {
