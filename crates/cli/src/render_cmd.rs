@@ -4,7 +4,7 @@ use anyhow::{bail, Context, Result};
 use clap::Args;
 use indicatif::{ProgressBar, ProgressDrawTarget, ProgressStyle};
 use render::integrators::{self, RenderRequest};
-use render::scene::{load_scene, load_scene_str, LoadOptions, Scene};
+use render::scene::{load_scene, load_scene_str, AccelKind, LoadOptions, Scene};
 use std::io::IsTerminal;
 use std::path::{Path, PathBuf};
 use std::sync::atomic::AtomicBool;
@@ -52,10 +52,26 @@ pub struct RenderArgs {
     /// No progress bar or summary.
     #[arg(long, short = 'q')]
     pub quiet: bool,
+    /// Ray-casting back-end: bvh (the default CWBVH), embree (with the `embree` feature), brute
+    /// (test every primitive; for debugging tiny scenes).
+    #[arg(long, default_value = "bvh", value_parser = parse_accel)]
+    pub accel: AccelKind,
     /// BDPT: write one image per (s, t) strategy, MIS-weighted and unweighted, into DIR
     /// (strategies of depth ≤ 6; for short renders).
     #[arg(long = "bdpt-strategies", value_name = "DIR")]
     pub bdpt_strategies: Option<PathBuf>,
+}
+
+fn parse_accel(s: &str) -> std::result::Result<AccelKind, String> {
+    match s {
+        "bvh" => Ok(AccelKind::Bvh),
+        "brute" => Ok(AccelKind::BruteForce),
+        #[cfg(feature = "embree")]
+        "embree" => Ok(AccelKind::Embree),
+        #[cfg(not(feature = "embree"))]
+        "embree" => Err("this mlt was built without the `embree` feature (cargo build --features embree)".into()),
+        other => Err(format!("unknown back-end \"{other}\" (bvh, embree, brute)")),
+    }
 }
 
 fn parse_resolution(s: &str) -> std::result::Result<(u32, u32), String> {

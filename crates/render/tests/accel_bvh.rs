@@ -1,29 +1,12 @@
 //! The BVH against brute force on random scenes: same nearest primitive, same distance, same
 //! occlusion answer, for rays from random origins in random directions.
 
+mod common;
+use common::Gen;
 use render::accel::{BruteForce, Bvh, RayCaster};
 use render::geometry::{Ray, Transform, Vec3};
 use render::shape::{Shape, Sphere, TriangleMesh};
 use std::sync::Arc;
-
-/// A tiny deterministic generator for test data (splitmix64).
-struct Gen(u64);
-impl Gen {
-    fn next(&mut self) -> f32 {
-        self.0 = self.0.wrapping_add(0x9e3779b97f4a7c15);
-        let mut z = self.0;
-        z = (z ^ (z >> 30)).wrapping_mul(0xbf58476d1ce4e5b9);
-        z = (z ^ (z >> 27)).wrapping_mul(0x94d049bb133111eb);
-        ((z ^ (z >> 31)) >> 40) as f32 / (1u64 << 24) as f32
-    }
-    fn v(&mut self, s: f32) -> Vec3 {
-        Vec3::new(
-            self.next() * 2.0 - 1.0,
-            self.next() * 2.0 - 1.0,
-            self.next() * 2.0 - 1.0,
-        ) * s
-    }
-}
 
 fn random_scene(g: &mut Gen, tris: usize, spheres: usize) -> (Vec<Shape>, Arc<Vec<TriangleMesh>>) {
     let mut mesh = TriangleMesh::default();

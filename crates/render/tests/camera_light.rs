@@ -5,26 +5,14 @@
 //! density p have standard error ≤ sqrt(E[(4π p)²]/N); we allow 4 standard errors, computed
 //! from the samples themselves.
 
+mod common;
+use common::Gen;
 use render::camera::Camera;
 use render::geometry::{Ray, Transform, Vec2, Vec3};
 use render::light::Light;
 use render::sampling::uniform_sample_sphere;
 use render::shape::{Shape, Sphere, TriangleMesh};
 use render::spectrum::Rgb;
-
-struct Gen(u64);
-impl Gen {
-    fn next(&mut self) -> f32 {
-        self.0 = self.0.wrapping_add(0x9e3779b97f4a7c15);
-        let mut z = self.0;
-        z = (z ^ (z >> 30)).wrapping_mul(0xbf58476d1ce4e5b9);
-        z = (z ^ (z >> 27)).wrapping_mul(0x94d049bb133111eb);
-        ((z ^ (z >> 31)) >> 40) as f32 / (1u64 << 24) as f32
-    }
-    fn v2(&mut self) -> Vec2 {
-        Vec2::new(self.next(), self.next())
-    }
-}
 
 /// Mean and standard error of samples.
 fn mean_se(xs: &[f64]) -> (f64, f64) {

@@ -26,14 +26,7 @@ impl StrategyImages {
     /// Images for every (s, t) with s + t − 2 ≤ `max_depth` (and not s = t = 1), shaped like `film`.
     pub fn new(film: &Film, max_depth: usize) -> StrategyImages {
         let mut films = Vec::new();
-        let make = || {
-            Film::new(
-                film.full_resolution(),
-                film.crop_window(),
-                film.filter().clone(),
-                film.scale(),
-            )
-        };
+        let make = || Film::new(film.full_resolution(), film.crop_window(), *film.filter(), film.scale());
         for depth in 0..=max_depth {
             for t in 1..=depth + 2 {
                 let s = depth + 2 - t;

@@ -2,6 +2,10 @@
 //! statistics over independent runs.
 #![allow(dead_code)]
 
+mod gen;
+#[allow(unused_imports)]
+pub use gen::Gen;
+
 use render::film::image::Image;
 use render::integrators::{render, RenderRequest};
 use render::scene::{load_scene, load_scene_str, LoadOptions, Scene};
