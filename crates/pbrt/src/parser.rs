@@ -938,7 +938,26 @@ impl<'a> Parser<'a> {
                 );
             }
             other => {
-                return Err(Error::at(&loc, format!("unknown directive '{other}'")));
+                // pbrt-v3 stops here; we skip the directive and its arguments (strings, numbers,
+                // brackets, bare booleans) up to the next directive, so that a scene written
+                // for a newer pbrt still renders, and say so.
+                let other = other.to_string();
+                let mut skipped = 0usize;
+                while let Some(t) = self.toks.peek()? {
+                    let is_arg = match &t.kind {
+                        TokenKind::Str(_) | TokenKind::Num(_) | TokenKind::LBracket | TokenKind::RBracket => true,
+                        TokenKind::Word(w) => w == "true" || w == "false",
+                    };
+                    if !is_arg {
+                        break;
+                    }
+                    self.toks.next()?;
+                    skipped += 1;
+                }
+                self.warn(
+                    &loc,
+                    format!("unknown directive '{other}' ignored (with its {skipped} argument tokens)"),
+                );
             }
         }
         Ok(())

@@ -538,7 +538,6 @@ fn malformed_input_catalogue() {
             (1, 22),
             "expected \"true\" or \"false\"",
         ),
-        ("\n\n  Foo \"bar\"", (3, 3), "unknown directive 'Foo'"),
         (
             "WorldBegin\nAttributeEnd",
             (2, 1),
@@ -685,4 +684,17 @@ fn invalid_utf8_is_an_error_with_location() {
     assert!(s.warnings.is_empty());
     // A UTF-8 byte-order mark is skipped.
     assert!(parse_bytes(b"\xef\xbb\xbfWorldBegin WorldEnd", p).is_ok());
+}
+
+#[test]
+fn unknown_directive_is_a_located_warning_and_skipped() {
+    let text = "WorldBegin\n  Foo \"bar\" \"float x\" [ 1 2 ] true\n  Shape \"sphere\"\nWorldEnd\n";
+    let d = pbrt::parse_str(text, std::path::Path::new("w.pbrt")).expect("parses");
+    assert_eq!(d.shapes.len(), 1, "the directive after the unknown one is read");
+    let w = d
+        .warnings
+        .iter()
+        .find(|w| w.message.contains("unknown directive 'Foo'"))
+        .expect("a warning");
+    assert_eq!((w.loc.line, w.loc.col), (2, 3));
 }
