@@ -45,7 +45,6 @@ fn light_tracing(scene: &Scene, spp: u32, seed: u64, max_depth: u32) -> Image {
     let opts = RenderOptions {
         spp,
         time: None,
-        seed,
         first_sample: 0,
     };
     let st = render_samples(scene, &bd, &sampler, &film, &opts, &AtomicBool::new(false), &|_, _| {});

@@ -65,9 +65,7 @@ pub struct RenderOptions {
     pub spp: u32,
     /// Wall-clock budget in seconds: whole passes until it is spent.
     pub time: Option<f64>,
-    /// Seed of every random stream.
-    pub seed: u64,
-    /// First sample index (shards render disjoint ranges).
+    /// First sample index (shards render disjoint ranges). The seed lives in the sampler.
     pub first_sample: u64,
 }
 
@@ -284,7 +282,6 @@ pub fn render(
     let opts = RenderOptions {
         spp,
         time: req.time,
-        seed: req.seed,
         first_sample: 0,
     };
     let (stats, integrator_stats) = match integrator.as_str() {

@@ -14,11 +14,9 @@
 pub mod full;
 
 use crate::bsdf::{Bsdf, TransportMode};
-use crate::camera::Camera;
 use crate::geometry::{Ray, Vec2, Vec3};
 use crate::interaction::SurfaceInteraction;
 use crate::sampler::Sampler;
-use crate::sampling::Distribution1D;
 use crate::scene::{LocalRayCount, Scene};
 use crate::spectrum::Rgb;
 
@@ -731,15 +729,4 @@ pub fn connect(
         p_raster,
         sampled,
     })
-}
-
-/// A helper for the light-selection distribution's probability (re-exported for callers that
-/// hold only the distribution).
-pub fn light_choice_pdf(d: &Distribution1D, i: u32) -> f32 {
-    d.discrete_pdf(i as usize)
-}
-
-/// The camera of a scene (for symmetry with the lights in callers).
-pub fn camera(scene: &Scene) -> &Camera {
-    &scene.camera
 }

@@ -2,6 +2,7 @@
 //! statistics over independent runs.
 #![allow(dead_code)]
 
+pub mod accel;
 mod gen;
 #[allow(unused_imports)]
 pub use gen::Gen;

@@ -1,0 +1,131 @@
+//! Shared by the ray-casting tests: random scenes and the comparison of a back-end with the
+//! brute-force oracle.
+#![allow(dead_code)]
+
+use super::Gen;
+use render::accel::{BruteForce, RayCaster};
+use render::geometry::{Ray, Transform, Vec3};
+use render::shape::{Disk, Shape, Sphere, TriangleMesh};
+use std::sync::Arc;
+
+/// Random triangles (split over two meshes, so that vertex offsets between meshes are
+/// exercised), a shared-edge strip, spheres and disks.
+pub fn random_scene(g: &mut Gen, tris: usize, spheres: usize) -> (Vec<Shape>, Arc<Vec<TriangleMesh>>) {
+    let mut meshes = vec![TriangleMesh::default(), TriangleMesh::default()];
+    for i in 0..tris {
+        let mesh = &mut meshes[i % 2];
+        let c = g.v(5.0);
+        let size = 0.05 + 0.5 * g.next();
+        let b = mesh.p.len() as u32;
+        for _ in 0..3 {
+            mesh.p.push(c + g.v(size));
+        }
+        mesh.indices.extend_from_slice(&[b, b + 1, b + 2]);
+    }
+    // A shared-edge strip: rays through the common edges must hit exactly one triangle.
+    let mesh = &mut meshes[1];
+    let base = mesh.p.len() as u32;
+    for k in 0..20 {
+        mesh.p.push(Vec3::new(-5.0 + k as f32 * 0.5, -6.0, -2.0));
+        mesh.p.push(Vec3::new(-5.0 + k as f32 * 0.5, -6.0, 2.0));
+    }
+    for k in 0..19u32 {
+        let a = base + 2 * k;
+        mesh.indices.extend_from_slice(&[a, a + 1, a + 2, a + 1, a + 3, a + 2]);
+    }
+    let mut shapes: Vec<Shape> = Vec::new();
+    // Interleave the meshes' triangles and the quadrics so that primitive ids are not sorted
+    // by kind.
+    let counts = [meshes[0].triangle_count(), meshes[1].triangle_count()];
+    for t in 0..counts[0].max(counts[1]) {
+        for (m, &n) in counts.iter().enumerate() {
+            if t < n {
+                shapes.push(Shape::Triangle {
+                    mesh: m as u32,
+                    tri: t as u32,
+                });
+            }
+        }
+        if t % 7 == 3 && spheres > 0 {
+            let at = g.v(5.0);
+            let m = glam::Mat4::from_translation(at) * glam::Mat4::from_rotation_x(3.0 * g.next());
+            shapes.push(Shape::Disk(Disk {
+                object_to_world: Transform::new(m).unwrap(),
+                height: 0.0,
+                radius: 0.2 + 0.5 * g.next(),
+                inner_radius: 0.0,
+                flip_normals: false,
+            }));
+        }
+    }
+    for _ in 0..spheres {
+        let t = Transform::new(glam::Mat4::from_translation(g.v(5.0))).unwrap();
+        shapes.push(Shape::Sphere(Sphere::new(t, 0.1 + 0.6 * g.next(), false)));
+    }
+    (shapes, Arc::new(meshes))
+}
+
+/// Compares `caster` with brute force on random scenes built by `build`: the same nearest
+/// primitive (ties allowed), distance, barycentrics and occlusion answer for 4000 rays each.
+pub fn matches_brute_force(
+    name: &str,
+    seed: u64,
+    build: impl Fn(&[Shape], Arc<Vec<TriangleMesh>>) -> Box<dyn RayCaster>,
+) {
+    let mut g = Gen(seed);
+    for &(tris, spheres) in &[(1, 0), (0, 1), (10, 3), (500, 20), (3000, 50)] {
+        let (shapes, meshes) = random_scene(&mut g, tris, spheres);
+        let caster = build(&shapes, meshes.clone());
+        let brute = BruteForce::new(&shapes, meshes.clone());
+        let (mut hits, mut quadric_hits) = (0, 0);
+        for i in 0..4000 {
+            let o = g.v(8.0);
+            let d = g.v(1.0).normalize_or_zero();
+            if d == Vec3::ZERO {
+                continue;
+            }
+            let mut ray = Ray::new(o, d);
+            if i % 3 == 0 {
+                ray.t_max = 4.0 * g.next();
+            }
+            let a = caster.intersect(&ray);
+            let b = brute.intersect(&ray);
+            match (a, b) {
+                (None, None) => {}
+                (Some(a), Some(b)) => {
+                    hits += 1;
+                    assert!(
+                        (a.t - b.t).abs() <= 1e-5 * (1.0 + b.t),
+                        "t {} vs {} (ray {i})",
+                        a.t,
+                        b.t
+                    );
+                    // Equal t at different primitives is a tie (coplanar or shared edges).
+                    if a.prim != b.prim {
+                        assert!((a.t - b.t).abs() <= 1e-6 * (1.0 + b.t), "{a:?} vs {b:?} (ray {i})");
+                    } else {
+                        // Same triangle: same barycentrics (up to the two tests' rounding).
+                        if let Shape::Triangle { .. } = shapes[a.prim as usize] {
+                            assert!((a.uv - b.uv).abs().max_element() < 1e-4, "{a:?} vs {b:?}");
+                        } else {
+                            quadric_hits += 1;
+                            assert_eq!(a.uv, b.uv);
+                        }
+                    }
+                }
+                (a, b) => panic!("{name} {a:?} vs brute force {b:?} for ray {i} ({tris} triangles)"),
+            }
+            assert_eq!(
+                caster.occluded(&ray),
+                brute.occluded(&ray),
+                "occlusion differs for ray {i}"
+            );
+        }
+        if tris + spheres > 5 {
+            assert!(hits > 100, "too few hits ({hits}) for a meaningful test");
+        }
+        if spheres > 5 {
+            assert!(quadric_hits > 10, "too few sphere/disk hits ({quadric_hits})");
+        }
+    }
+}
