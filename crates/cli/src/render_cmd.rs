@@ -167,12 +167,17 @@ pub fn run(args: &RenderArgs) -> Result<()> {
     };
     if show {
         bar.set_draw_target(ProgressDrawTarget::stderr());
-        let style = if args.time.is_some() {
-            ProgressStyle::with_template("{spinner} [{elapsed_precise}] {pos} samples ({per_sec})").unwrap()
+        let template = if args.time.is_some() {
+            "{spinner} [{elapsed_precise}] {human_pos} samples, {rate}"
         } else {
-            ProgressStyle::with_template("[{elapsed_precise}] {wide_bar} {percent}% ETA {eta} ({per_sec} samples)")
-                .unwrap()
+            "[{elapsed_precise}] {wide_bar} {percent}%  ETA {eta}  {human_pos}/{human_len} samples, {rate}"
         };
+        let style = ProgressStyle::with_template(template).unwrap().with_key(
+            "rate",
+            |state: &indicatif::ProgressState, w: &mut dyn std::fmt::Write| {
+                let _ = write!(w, "{:.0} k samples/s", state.per_sec() / 1e3);
+            },
+        );
         bar.set_style(style);
     }
     let stop = AtomicBool::new(false);
