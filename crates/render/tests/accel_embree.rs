@@ -107,40 +107,5 @@ fn concurrent_queries_agree() {
 
 #[test]
 fn shared_edges_are_watertight() {
-    // A fan of triangles around a vertex: rays through edges and the vertex itself must hit.
-    let mut mesh = TriangleMesh::default();
-    let n = 12;
-    mesh.p.push(Vec3::ZERO);
-    for k in 0..n {
-        let a = k as f32 / n as f32 * std::f32::consts::TAU;
-        mesh.p.push(Vec3::new(a.cos(), a.sin(), 0.0));
-    }
-    for k in 0..n {
-        mesh.indices.extend_from_slice(&[0, 1 + k, 1 + (k + 1) % n]);
-    }
-    let shapes: Vec<Shape> = (0..n).map(|t| Shape::Triangle { mesh: 0, tri: t }).collect();
-    let meshes = Arc::new(vec![mesh]);
-    let embree = Embree::build(&shapes, meshes.clone()).unwrap();
-    for k in 0..n {
-        let a = k as f32 / n as f32 * std::f32::consts::TAU;
-        for r in [0.0f32, 0.1, 0.5, 0.9] {
-            let o = Vec3::new(r * a.cos(), r * a.sin(), 1.0);
-            let ray = Ray::new(o, Vec3::new(0.0, 0.0, -1.0));
-            assert!(embree.intersect(&ray).is_some(), "crack at edge {k}, r = {r}");
-            assert!(embree.occluded(&ray), "occlusion crack at edge {k}, r = {r}");
-        }
-    }
-    // Oblique rays through the shared vertex and along the edges, from many directions.
-    let mut g = Gen(5);
-    for i in 0..2000 {
-        let k = i % n;
-        let a = k as f32 / n as f32 * std::f32::consts::TAU;
-        let target = Vec3::new(a.cos(), a.sin(), 0.0) * (g.next() * 0.95);
-        let o = target + Vec3::new(g.next() - 0.5, g.next() - 0.5, 1.0);
-        let ray = Ray::new(o, (target - o).normalize());
-        assert!(
-            embree.intersect(&ray).is_some(),
-            "crack at edge {k} for oblique ray {i}"
-        );
-    }
+    common::accel::fan_is_watertight("Embree", |s, m| Box::new(Embree::build(s, m).unwrap()));
 }

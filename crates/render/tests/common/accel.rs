@@ -129,3 +129,42 @@ pub fn matches_brute_force(
         }
     }
 }
+
+/// Watertightness at a shared vertex: a fan of 12 triangles around the origin, hit by rays
+/// straight down through its edges and vertex (closest hit and occlusion) and by 2000 oblique
+/// rays aimed at points of its edges.
+pub fn fan_is_watertight(name: &str, build: impl Fn(&[Shape], Arc<Vec<TriangleMesh>>) -> Box<dyn RayCaster>) {
+    let mut mesh = TriangleMesh::default();
+    let n = 12;
+    mesh.p.push(Vec3::ZERO);
+    for k in 0..n {
+        let a = k as f32 / n as f32 * std::f32::consts::TAU;
+        mesh.p.push(Vec3::new(a.cos(), a.sin(), 0.0));
+    }
+    for k in 0..n {
+        mesh.indices.extend_from_slice(&[0, 1 + k, 1 + (k + 1) % n]);
+    }
+    let shapes: Vec<Shape> = (0..n).map(|t| Shape::Triangle { mesh: 0, tri: t }).collect();
+    let caster = build(&shapes, Arc::new(vec![mesh]));
+    for k in 0..n {
+        let a = k as f32 / n as f32 * std::f32::consts::TAU;
+        for r in [0.0f32, 0.1, 0.5, 0.9] {
+            let o = Vec3::new(r * a.cos(), r * a.sin(), 1.0);
+            let ray = Ray::new(o, Vec3::new(0.0, 0.0, -1.0));
+            assert!(caster.intersect(&ray).is_some(), "{name}: crack at edge {k}, r = {r}");
+            assert!(caster.occluded(&ray), "{name}: occlusion crack at edge {k}, r = {r}");
+        }
+    }
+    let mut g = Gen(5);
+    for i in 0..2000 {
+        let k = i % n as usize;
+        let a = k as f32 / n as f32 * std::f32::consts::TAU;
+        let target = Vec3::new(a.cos(), a.sin(), 0.0) * (g.next() * 0.95);
+        let o = target + Vec3::new(g.next() - 0.5, g.next() - 0.5, 1.0);
+        let ray = Ray::new(o, (target - o).normalize());
+        assert!(
+            caster.intersect(&ray).is_some(),
+            "{name}: crack at edge {k} for oblique ray {i}"
+        );
+    }
+}
