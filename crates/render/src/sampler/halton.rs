@@ -4,7 +4,7 @@ use super::lowdiscrepancy::{
     inverse_radical_inverse, radical_inverse, scrambled_radical_inverse, DigitPermutations, PRIME_TABLE_SIZE,
 };
 use super::uniform_fallback;
-use glam::{IVec2, Vec2};
+use glam::IVec2;
 use std::sync::Arc;
 
 /// pbrt-v3's limit on the pixel-area scale: the sequence's pixel pattern repeats every 128
@@ -146,28 +146,6 @@ impl HaltonSampler {
             d => uniform_fallback(self.seed, self.pixel, self.sample_index, d as u64),
         }
     }
-
-    /// The next dimension.
-    #[inline]
-    pub fn get_1d(&mut self) -> f32 {
-        let v = self.sample_dimension(self.dim);
-        self.dim += 1;
-        v
-    }
-
-    /// The next two dimensions.
-    #[inline]
-    pub fn get_2d(&mut self) -> Vec2 {
-        let v = Vec2::new(self.sample_dimension(self.dim), self.sample_dimension(self.dim + 1));
-        self.dim += 2;
-        v
-    }
-
-    /// The film position: dimensions 0 and 1 (offsets inside the pixel).
-    #[inline]
-    pub fn pixel_2d(&self) -> Vec2 {
-        Vec2::new(self.sample_dimension(0), self.sample_dimension(1))
-    }
 }
 
 impl HaltonSampler {
@@ -179,5 +157,17 @@ impl HaltonSampler {
     /// The index of the current sample within its pixel.
     pub fn sample_index(&self) -> u64 {
         self.sample_index
+    }
+}
+
+impl super::GlobalSampler for HaltonSampler {
+    #[inline]
+    fn dimension(&self, dim: u32) -> f32 {
+        self.sample_dimension(dim)
+    }
+    #[inline]
+    fn take_dimensions(&mut self, n: u32) -> u32 {
+        self.dim += n;
+        self.dim - n
     }
 }

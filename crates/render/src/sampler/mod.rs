@@ -57,6 +57,33 @@ mod stratified;
 mod zerotwo;
 
 pub use halton::HaltonSampler;
+
+/// pbrt-v3's `GlobalSampler`: every dimension of a pixel sample is a pure function of its
+/// index (halton, sobol), so 1D and 2D requests just walk the dimensions in order; 0 and 1 are
+/// the film position, requests start at 2.
+pub trait GlobalSampler {
+    /// Dimension `dim` of the current pixel sample, in [0, 1).
+    fn dimension(&self, dim: u32) -> f32;
+    /// The next unused dimension, reserving `n` of them.
+    fn take_dimensions(&mut self, n: u32) -> u32;
+    /// The next dimension.
+    #[inline]
+    fn get_1d(&mut self) -> f32 {
+        let d = self.take_dimensions(1);
+        self.dimension(d)
+    }
+    /// The next two dimensions.
+    #[inline]
+    fn get_2d(&mut self) -> Vec2 {
+        let d = self.take_dimensions(2);
+        Vec2::new(self.dimension(d), self.dimension(d + 1))
+    }
+    /// The film position: dimensions 0 and 1 (offsets inside the pixel).
+    #[inline]
+    fn pixel_2d(&self) -> Vec2 {
+        Vec2::new(self.dimension(0), self.dimension(1))
+    }
+}
 pub use random::RandomSampler;
 pub use sobol::SobolSampler;
 pub use stratified::StratifiedSampler;
@@ -76,6 +103,70 @@ pub(crate) fn sample_key(seed: u64, pixel: IVec2, sample_index: u64) -> u64 {
 #[inline]
 pub(crate) fn fallback_value(key: u64, counter: u64) -> f32 {
     rng::unit_f32((rng::hash_combine(key, counter) >> 32) as u32)
+}
+
+/// The dimension bookkeeping of pbrt-v3's per-pixel samplers (`stratified`, `02sequence`): 1D
+/// and 2D requests are counted separately, the first `dims` of each come from the sampler's
+/// own pattern (2D dimension 0 is the film position, so 2D requests start at 1), and later
+/// requests fall back to uniform values keyed by the pixel sample.
+#[derive(Clone, Debug)]
+pub(crate) struct PixelDimensions {
+    dims: u32,
+    dim1: u32,
+    dim2: u32,
+    extra: u32,
+    sample_key: u64,
+}
+
+impl PixelDimensions {
+    /// Bookkeeping that stratifies the first `dims` 1D and 2D requests.
+    pub(crate) fn new(dims: u32) -> PixelDimensions {
+        PixelDimensions {
+            dims,
+            dim1: 0,
+            dim2: 1,
+            extra: 0,
+            sample_key: 0,
+        }
+    }
+    /// Restarts the counters for the pixel sample with key `sample_key`.
+    #[inline]
+    pub(crate) fn start(&mut self, sample_key: u64) {
+        self.dim1 = 0;
+        self.dim2 = 1;
+        self.extra = 0;
+        self.sample_key = sample_key;
+    }
+    /// The pattern dimension of the next 1D request, or `None` if it falls back.
+    #[inline]
+    pub(crate) fn take_1d(&mut self) -> Option<u32> {
+        (self.dim1 < self.dims).then(|| {
+            self.dim1 += 1;
+            self.dim1 - 1
+        })
+    }
+    /// The pattern dimension of the next 2D request, or `None` if it falls back.
+    #[inline]
+    pub(crate) fn take_2d(&mut self) -> Option<u32> {
+        (self.dim2 < self.dims).then(|| {
+            self.dim2 += 1;
+            self.dim2 - 1
+        })
+    }
+    /// The next uniform fallback value.
+    #[inline]
+    pub(crate) fn fallback(&mut self) -> f32 {
+        let v = fallback_value(self.sample_key, self.extra as u64);
+        self.extra += 1;
+        v
+    }
+    /// Two fallback values.
+    #[inline]
+    pub(crate) fn fallback_2d(&mut self) -> glam::Vec2 {
+        let x = self.fallback();
+        let y = self.fallback();
+        glam::Vec2::new(x, y)
+    }
 }
 
 /// A uniform value in `[0, 1)` that is a pure function of its arguments.

@@ -3,7 +3,7 @@
 use super::lowdiscrepancy::{SobolMatrices, NUM_SOBOL_DIMENSIONS, SOBOL_MATRIX_COLUMNS};
 use super::rng::{hash_combine, hash_words, unit_f32};
 use super::uniform_fallback;
-use glam::{IVec2, Vec2};
+use glam::IVec2;
 use std::sync::Arc;
 
 /// The image-wide Sobol' sequence (pbrt-v3's `SobolSampler`), with a random-digit scramble.
@@ -219,28 +219,6 @@ impl SobolSampler {
             uniform_fallback(self.seed, self.pixel, self.sample_index, hash_combine(d as u64, 1))
         }
     }
-
-    /// The next dimension.
-    #[inline]
-    pub fn get_1d(&mut self) -> f32 {
-        let v = self.sample_dimension(self.dim);
-        self.dim += 1;
-        v
-    }
-
-    /// The next two dimensions.
-    #[inline]
-    pub fn get_2d(&mut self) -> Vec2 {
-        let v = Vec2::new(self.sample_dimension(self.dim), self.sample_dimension(self.dim + 1));
-        self.dim += 2;
-        v
-    }
-
-    /// The film position: dimensions 0 and 1 (offsets inside the pixel).
-    #[inline]
-    pub fn pixel_2d(&self) -> Vec2 {
-        Vec2::new(self.sample_dimension(0), self.sample_dimension(1))
-    }
 }
 
 impl SobolSampler {
@@ -252,5 +230,17 @@ impl SobolSampler {
     /// The index of the current sample within its pixel.
     pub fn sample_index(&self) -> u64 {
         self.sample_index
+    }
+}
+
+impl super::GlobalSampler for SobolSampler {
+    #[inline]
+    fn dimension(&self, dim: u32) -> f32 {
+        self.sample_dimension(dim)
+    }
+    #[inline]
+    fn take_dimensions(&mut self, n: u32) -> u32 {
+        self.dim += n;
+        self.dim - n
     }
 }

@@ -1,7 +1,7 @@
 //! pbrt-v3's `stratified` sampler: jittered strata, shuffled independently per dimension.
 
 use super::rng::{hash_combine, hash_words, permute, pixel_word, stratum_value, unit_f32};
-use super::{fallback_value, sample_key};
+use super::{sample_key, PixelDimensions};
 use glam::{IVec2, Vec2};
 
 const TAG_1D: u64 = 0x1d00_0000;
@@ -26,16 +26,12 @@ pub struct StratifiedSampler {
     xs: u32,
     ys: u32,
     jitter: bool,
-    dims: u32,
     seed: u64,
     pixel: IVec2,
     sample_index: u64,
     block_key: u64,
     j: u32,
-    dim1: u32,
-    dim2: u32,
-    extra: u32,
-    sample_key: u64,
+    dims: PixelDimensions,
 }
 
 impl StratifiedSampler {
@@ -46,16 +42,12 @@ impl StratifiedSampler {
             xs: xsamples.max(1),
             ys: ysamples.max(1),
             jitter,
-            dims: dimensions,
             seed,
             pixel: IVec2::ZERO,
             sample_index: 0,
             block_key: 0,
             j: 0,
-            dim1: 0,
-            dim2: 1,
-            extra: 0,
-            sample_key: 0,
+            dims: PixelDimensions::new(dimensions),
         }
     }
 
@@ -73,16 +65,7 @@ impl StratifiedSampler {
         self.sample_index = sample_index;
         self.j = (sample_index % n) as u32;
         self.block_key = hash_words(&[self.seed, pixel_word(pixel.x, pixel.y), block]);
-        self.dim1 = 0;
-        self.dim2 = 1;
-        self.extra = 0;
-        self.sample_key = sample_key(self.seed, pixel, sample_index);
-    }
-
-    fn fallback(&mut self) -> f32 {
-        let v = fallback_value(self.sample_key, self.extra as u64);
-        self.extra += 1;
-        v
+        self.dims.start(sample_key(self.seed, pixel, sample_index));
     }
 
     fn stratified_1d(&self, k: u32) -> f32 {
@@ -114,26 +97,18 @@ impl StratifiedSampler {
     /// The next 1D dimension.
     #[inline]
     pub fn get_1d(&mut self) -> f32 {
-        if self.dim1 < self.dims {
-            let v = self.stratified_1d(self.dim1);
-            self.dim1 += 1;
-            v
-        } else {
-            self.fallback()
+        match self.dims.take_1d() {
+            Some(k) => self.stratified_1d(k),
+            None => self.dims.fallback(),
         }
     }
 
     /// The next 2D dimension.
     #[inline]
     pub fn get_2d(&mut self) -> Vec2 {
-        if self.dim2 < self.dims {
-            let v = self.stratified_2d(self.dim2);
-            self.dim2 += 1;
-            v
-        } else {
-            let x = self.fallback();
-            let y = self.fallback();
-            Vec2::new(x, y)
+        match self.dims.take_2d() {
+            Some(k) => self.stratified_2d(k),
+            None => self.dims.fallback_2d(),
         }
     }
 

@@ -2,7 +2,7 @@
 
 use super::lowdiscrepancy::{multiply_generator, SobolMatrices};
 use super::rng::{hash_combine, hash_words, permute, pixel_word, unit_f32};
-use super::{fallback_value, sample_key};
+use super::{sample_key, PixelDimensions};
 use glam::{IVec2, Vec2};
 
 const TAG_1D: u64 = 0x1d00_0000;
@@ -26,17 +26,13 @@ const TAG_2D: u64 = 0x2d00_0000;
 #[derive(Clone, Debug)]
 pub struct ZeroTwoSequenceSampler {
     log2_spp: u32,
-    dims: u32,
     seed: u64,
     pixel: IVec2,
     sample_index: u64,
     pixel_key: u64,
     block: u64,
     j: u32,
-    dim1: u32,
-    dim2: u32,
-    extra: u32,
-    sample_key: u64,
+    dims: PixelDimensions,
 }
 
 impl ZeroTwoSequenceSampler {
@@ -46,17 +42,13 @@ impl ZeroTwoSequenceSampler {
         let spp = spp.max(1).next_power_of_two().min(1 << 31);
         ZeroTwoSequenceSampler {
             log2_spp: spp.trailing_zeros(),
-            dims: dimensions,
             seed,
             pixel: IVec2::ZERO,
             sample_index: 0,
             pixel_key: 0,
             block: 0,
             j: 0,
-            dim1: 0,
-            dim2: 1,
-            extra: 0,
-            sample_key: 0,
+            dims: PixelDimensions::new(dimensions),
         }
     }
 
@@ -75,10 +67,7 @@ impl ZeroTwoSequenceSampler {
         self.sample_index = sample_index;
         self.block = sample_index >> self.log2_spp;
         self.j = (sample_index & (self.samples_per_pixel() - 1)) as u32;
-        self.dim1 = 0;
-        self.dim2 = 1;
-        self.extra = 0;
-        self.sample_key = sample_key(self.seed, pixel, sample_index);
+        self.dims.start(sample_key(self.seed, pixel, sample_index));
     }
 
     /// The index into the pixel's sequence for dimension key `key`.
@@ -105,35 +94,21 @@ impl ZeroTwoSequenceSampler {
         Vec2::new(unit_f32(x), unit_f32(y))
     }
 
-    fn fallback(&mut self) -> f32 {
-        let v = fallback_value(self.sample_key, self.extra as u64);
-        self.extra += 1;
-        v
-    }
-
     /// The next 1D dimension.
     #[inline]
     pub fn get_1d(&mut self) -> f32 {
-        if self.dim1 < self.dims {
-            let v = self.sequence_1d(self.dim1);
-            self.dim1 += 1;
-            v
-        } else {
-            self.fallback()
+        match self.dims.take_1d() {
+            Some(k) => self.sequence_1d(k),
+            None => self.dims.fallback(),
         }
     }
 
     /// The next 2D dimension.
     #[inline]
     pub fn get_2d(&mut self) -> Vec2 {
-        if self.dim2 < self.dims {
-            let v = self.sequence_2d(self.dim2);
-            self.dim2 += 1;
-            v
-        } else {
-            let x = self.fallback();
-            let y = self.fallback();
-            Vec2::new(x, y)
+        match self.dims.take_2d() {
+            Some(k) => self.sequence_2d(k),
+            None => self.dims.fallback_2d(),
         }
     }
 
