@@ -35,3 +35,21 @@ pub struct SurfaceInteraction {
     /// Index of the primitive in the scene.
     pub prim: u32,
 }
+
+impl SurfaceInteraction {
+    /// The geometry at `p` of a shape (geometric normal `n`, shading normal `ns`), before a ray
+    /// is known: `wo`, `t` and `prim` are filled in by [`crate::shape::Shape::interaction`].
+    pub fn on_surface(p: Vec3, n: Vec3, ns: Vec3, uv: Vec2, dpdu: Vec3, dpdv: Vec3) -> SurfaceInteraction {
+        SurfaceInteraction {
+            p,
+            n,
+            uv,
+            dpdu,
+            dpdv,
+            shading: Shading { n: ns, dpdu },
+            wo: Vec3::ZERO,
+            t: 0.0,
+            prim: 0,
+        }
+    }
+}

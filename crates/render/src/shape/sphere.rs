@@ -2,7 +2,7 @@
 
 use super::ShapeSample;
 use crate::geometry::{spherical_phi, Bounds3, Frame, Ray, Transform, Vec2, Vec3};
-use crate::interaction::{Shading, SurfaceInteraction};
+use crate::interaction::SurfaceInteraction;
 use crate::sampling::{concentric_sample_disk, uniform_cone_pdf, uniform_sample_cone, uniform_sample_sphere};
 use std::f32::consts::PI;
 
@@ -111,17 +111,7 @@ impl Sphere {
         let n = self.oriented(self.object_to_world.normal(p).normalize());
         let dpdu = self.object_to_world.vector(dpdu_o);
         let dpdv = self.object_to_world.vector(dpdv_o);
-        SurfaceInteraction {
-            p: self.object_to_world.point(p),
-            n,
-            uv: Vec2::new(u, v),
-            dpdu,
-            dpdv,
-            shading: Shading { n, dpdu },
-            wo: Vec3::ZERO,
-            t: 0.0,
-            prim: 0,
-        }
+        SurfaceInteraction::on_surface(self.object_to_world.point(p), n, n, Vec2::new(u, v), dpdu, dpdv)
     }
     /// Uniform point by area.
     pub fn sample_area(&self, u: Vec2) -> ShapeSample {
@@ -251,17 +241,7 @@ impl Disk {
             .object_to_world
             .vector(Vec3::new(p.x, p.y, 0.0) * (self.inner_radius - self.radius) / r_hit);
         let n = self.normal();
-        SurfaceInteraction {
-            p: self.object_to_world.point(p),
-            n,
-            uv: Vec2::new(u, v),
-            dpdu,
-            dpdv,
-            shading: Shading { n, dpdu },
-            wo: Vec3::ZERO,
-            t: 0.0,
-            prim: 0,
-        }
+        SurfaceInteraction::on_surface(self.object_to_world.point(p), n, n, Vec2::new(u, v), dpdu, dpdv)
     }
     /// Uniform point by area (the inner radius is ignored, as in pbrt-v3).
     pub fn sample_area(&self, u: Vec2) -> ShapeSample {

@@ -3,7 +3,7 @@
 
 use super::ShapeSample;
 use crate::geometry::{Frame, Ray, Vec2, Vec3};
-use crate::interaction::{Shading, SurfaceInteraction};
+use crate::interaction::SurfaceInteraction;
 use crate::sampling::uniform_sample_triangle;
 
 /// A triangle mesh in world space.
@@ -109,17 +109,7 @@ impl TriangleMesh {
         }
         let p = b0 * p0 + b1 * p1 + b2 * p2;
         let uv = b0 * uv0 + b1 * uv1 + b2 * uv2;
-        SurfaceInteraction {
-            p,
-            n: ng,
-            uv,
-            dpdu,
-            dpdv,
-            shading: Shading { n: ns, dpdu },
-            wo: Vec3::ZERO,
-            t: 0.0,
-            prim: 0,
-        }
+        SurfaceInteraction::on_surface(p, ng, ns, uv, dpdu, dpdv)
     }
     /// Samples a point of triangle `tri` uniformly by area.
     pub fn sample(&self, tri: usize, u: Vec2) -> ShapeSample {
