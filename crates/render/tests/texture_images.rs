@@ -182,6 +182,16 @@ fn pfm_is_linear_and_bottom_up() {
     let img = cache.get::<Rgb>(&p, false, 1.0, false).unwrap();
     assert_eq!((img.width, img.height), (2, 1));
     assert_eq!(img.texels[0], Rgb::new(0.5, 2.0, 3.0));
+    // 1×2: PFM stores the bottom row first, which must stay row 0 (uv v = 0 at the bottom).
+    let p = d.join("b.pfm");
+    let mut b = b"PF\n1 2\n-1.0\n".to_vec();
+    for v in [1.0f32, 1.0, 1.0, 7.0, 7.0, 7.0] {
+        b.extend_from_slice(&v.to_le_bytes());
+    }
+    std::fs::write(&p, b).unwrap();
+    let img = cache.get::<Rgb>(&p, false, 1.0, false).unwrap();
+    assert_eq!(img.texels[0], Rgb::splat(1.0), "bottom row");
+    assert_eq!(img.texels[1], Rgb::splat(7.0), "top row");
 }
 
 #[test]

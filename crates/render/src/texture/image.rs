@@ -157,15 +157,10 @@ pub fn read_image(path: &Path) -> Result<RawImage, String> {
         .map(|e| e.to_ascii_lowercase())
         .unwrap_or_default();
     let (w, h, mut texels) = match ext.as_str() {
-        "exr" => read_exr(path)?,
-        "pfm" => {
-            let (w, h, t) = read_pfm(path)?;
-            // PFM rows run bottom to top already.
-            return Ok(RawImage {
-                width: w,
-                height: h,
-                texels: t,
-            });
+        // Float formats: the film's readers (row 0 at the top, like the 8-bit path below).
+        "exr" | "pfm" => {
+            let img = crate::film::io::read_image(path).map_err(|e| format!("cannot read image {e}"))?;
+            (img.width, img.height, img.pixels)
         }
         _ => {
             let img = ::image::open(path).map_err(|e| format!("cannot read image '{}': {e}", path.display()))?;
@@ -189,76 +184,4 @@ pub fn read_image(path: &Path) -> Result<RawImage, String> {
         height: h,
         texels,
     })
-}
-
-fn read_exr(path: &Path) -> Result<(usize, usize, Vec<Rgb>), String> {
-    use exr::prelude::*;
-    let img = read_first_rgba_layer_from_file(
-        path,
-        |res, _| (res.width(), res.height(), vec![Rgb::BLACK; res.width() * res.height()]),
-        |(w, _h, px): &mut (usize, usize, Vec<Rgb>), pos, (r, g, b, _a): (f32, f32, f32, f32)| {
-            px[pos.y() * *w + pos.x()] = Rgb::new(r, g, b);
-        },
-    )
-    .map_err(|e| format!("cannot read EXR image '{}': {e}", path.display()))?;
-    let (w, h, px) = img.layer_data.channel_data.pixels;
-    Ok((w, h, px))
-}
-
-fn read_pfm(path: &Path) -> Result<(usize, usize, Vec<Rgb>), String> {
-    let bad = |m: &str| format!("cannot read PFM image '{}': {m}", path.display());
-    let data = std::fs::read(path).map_err(|e| bad(&e.to_string()))?;
-    // Header: three whitespace-separated words after the magic, then one whitespace byte.
-    let mut pos = 0;
-    let mut words = Vec::new();
-    while words.len() < 4 {
-        while pos < data.len() && data[pos].is_ascii_whitespace() {
-            pos += 1;
-        }
-        let start = pos;
-        while pos < data.len() && !data[pos].is_ascii_whitespace() {
-            pos += 1;
-        }
-        if start == pos {
-            return Err(bad("truncated header"));
-        }
-        words.push(String::from_utf8_lossy(&data[start..pos]).to_string());
-    }
-    pos += 1;
-    let channels = match words[0].as_str() {
-        "PF" => 3,
-        "Pf" => 1,
-        _ => return Err(bad("not a PFM file")),
-    };
-    let w: usize = words[1].parse().map_err(|_| bad("bad width"))?;
-    let h: usize = words[2].parse().map_err(|_| bad("bad height"))?;
-    let scale: f32 = words[3].parse().map_err(|_| bad("bad scale"))?;
-    let little = scale < 0.0;
-    let n = w * h * channels;
-    if data.len() < pos + 4 * n {
-        return Err(bad("truncated data"));
-    }
-    let s = scale.abs();
-    let vals: Vec<f32> = data[pos..pos + 4 * n]
-        .chunks_exact(4)
-        .map(|b| {
-            let a = [b[0], b[1], b[2], b[3]];
-            let v = if little {
-                f32::from_le_bytes(a)
-            } else {
-                f32::from_be_bytes(a)
-            };
-            if s != 1.0 {
-                v * s
-            } else {
-                v
-            }
-        })
-        .collect();
-    let texels = if channels == 3 {
-        vals.chunks_exact(3).map(|c| Rgb::new(c[0], c[1], c[2])).collect()
-    } else {
-        vals.into_iter().map(Rgb::splat).collect()
-    };
-    Ok((w, h, texels))
 }
