@@ -223,7 +223,7 @@ impl Vertex {
         let inv = 1.0 / d2;
         let w = w * inv.sqrt();
         let mut pdf = if self.is_infinite_light(scene) {
-            let r = scene.bounds.bounding_sphere().1.max(1e-3);
+            let r = scene.world_radius;
             1.0 / (std::f32::consts::PI * r * r)
         } else {
             let Some(l) = self.light_index(scene) else { return 0.0 };

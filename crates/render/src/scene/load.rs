@@ -417,6 +417,7 @@ pub fn build(desc: &SceneDesc, opts: &LoadOptions, name: String) -> Result<Scene
         camera,
         accel,
         bounds,
+        world_radius: radius.max(1e-3),
         settings: SceneSettings {
             integrator,
             max_depth,

@@ -84,6 +84,9 @@ pub struct Scene {
     pub accel: Box<dyn RayCaster>,
     /// World bounds.
     pub bounds: Bounds3,
+    /// Radius of the world's bounding sphere (at least 1e-3): the disk through which lights at
+    /// infinity emit.
+    pub world_radius: f32,
     /// What the file asked for.
     pub settings: SceneSettings,
     /// Warnings from loading (unknown parameters, ignored directives, fallbacks).
