@@ -8,6 +8,7 @@
 //! gives the same image bit for bit whatever the thread count.
 
 pub mod bdpt;
+pub mod chains;
 pub mod path;
 
 use crate::film::{Film, PixelBounds};
