@@ -60,6 +60,23 @@ pub struct RenderArgs {
     /// (strategies of depth ≤ 6; for short renders).
     #[arg(long = "bdpt-strategies", value_name = "DIR")]
     pub bdpt_strategies: Option<PathBuf>,
+    /// Metropolis integrators: mutations per pixel (default 16; with --time, the time decides).
+    #[arg(long)]
+    pub mpp: Option<u64>,
+    /// Metropolis integrators: bootstrap candidates that estimate b and seed the chains
+    /// (default 100000).
+    #[arg(long)]
+    pub bootstrap: Option<usize>,
+    /// Metropolis integrators: number of chains (default 128).
+    #[arg(long)]
+    pub chains: Option<usize>,
+    /// MLT: samples per pixel of the Monte Carlo pass for direct lighting (default 16; 0 hands
+    /// direct lighting to the chains).
+    #[arg(long = "direct-spp")]
+    pub direct_spp: Option<u32>,
+    /// Metropolis integrators: write the image so far to the output path every SECONDS.
+    #[arg(long = "preview-every", value_name = "SECONDS")]
+    pub preview_every: Option<f64>,
 }
 
 fn parse_accel(s: &str) -> std::result::Result<AccelKind, String> {
@@ -146,6 +163,12 @@ pub fn run(args: &RenderArgs) -> Result<()> {
         seed: args.seed,
         max_depth: args.max_depth,
         bdpt_strategies: args.bdpt_strategies.clone(),
+        mpp: args.mpp,
+        bootstrap: args.bootstrap,
+        chains: args.chains,
+        direct_spp: args.direct_spp,
+        preview_every: args.preview_every,
+        preview_path: args.preview_every.map(|_| output.clone()),
     };
     if let Some(n) = args.spp {
         if n == 0 || n as u64 > render::scene::MAX_PIXEL_SAMPLES {

@@ -9,6 +9,7 @@
 
 pub mod bdpt;
 pub mod chains;
+pub mod mlt;
 pub mod path;
 
 use crate::film::{Film, PixelBounds};
@@ -246,6 +247,18 @@ pub struct RenderRequest {
     pub max_depth: Option<u32>,
     /// BDPT: write per-(s, t) images (weighted and unweighted) into this folder.
     pub bdpt_strategies: Option<std::path::PathBuf>,
+    /// Metropolis integrators: mutations per pixel.
+    pub mpp: Option<u64>,
+    /// Metropolis integrators: bootstrap candidates.
+    pub bootstrap: Option<usize>,
+    /// Metropolis integrators: number of chains.
+    pub chains: Option<usize>,
+    /// MLT: samples per pixel of the Monte Carlo pass (direct lighting); 0 hands it to MLT.
+    pub direct_spp: Option<u32>,
+    /// Write the image so far about every this many seconds (Metropolis integrators) …
+    pub preview_every: Option<f64>,
+    /// … to this path.
+    pub preview_path: Option<std::path::PathBuf>,
 }
 
 /// The result of [`render`].
@@ -265,7 +278,7 @@ pub struct RenderOutput {
 }
 
 /// Names of the integrators [`render`] knows.
-pub const INTEGRATORS: &[&str] = &["path", "bdpt"];
+pub const INTEGRATORS: &[&str] = &["path", "bdpt", "mlt"];
 
 /// Renders `scene` as `req` asks: builds the film, sampler and integrator and runs it.
 pub fn render(
@@ -311,6 +324,7 @@ pub fn render(
                 serde_json::json!({ "max_depth": max_depth, "sampler": sampler.kind().name(), "mis": "power" }),
             )
         }
+        "mlt" => return render_mlt_request(scene, req, max_depth, stop, progress),
         other => {
             return Err(crate::error::Error::msg(format!(
                 "unknown integrator \"{other}\" (known: {})",
@@ -328,6 +342,101 @@ pub fn render(
         max_depth,
         integrator_stats,
     })
+}
+
+/// [`render`] for `mlt`: the Monte Carlo pass and the chains, their images summed.
+fn render_mlt_request(
+    scene: &Scene,
+    req: &RenderRequest,
+    max_depth: u32,
+    stop: &AtomicBool,
+    progress: &(dyn Fn(u64, u64) + Sync),
+) -> crate::error::Result<RenderOutput> {
+    let s = &scene.settings;
+    let film = Film::new(s.resolution, s.crop_window, s.filter, s.film_scale);
+    let direct_film = Film::new(s.resolution, s.crop_window, s.filter, s.film_scale);
+    let mut settings = mlt::MltSettings::new(max_depth, s.resolution);
+    settings.seed = req.seed;
+    if let Some(m) = req.mpp {
+        settings.mpp = m as f64;
+    }
+    if let Some(b) = req.bootstrap {
+        settings.bootstrap = b.max(1);
+    }
+    if let Some(c) = req.chains {
+        settings.chains = c.max(1);
+    }
+    if let Some(d) = req.direct_spp {
+        settings.direct_spp = d;
+    }
+    let start = std::time::Instant::now();
+    // The preview is the Monte Carlo pass's image plus the chains' so far.
+    let mut direct_image: Option<crate::film::image::Image> = None;
+    let mut preview = |f: &Film, scale: f64| {
+        let Some(path) = &req.preview_path else { return };
+        let d = direct_image.get_or_insert_with(|| direct_film.image(1.0 / settings.direct_spp.max(1) as f64));
+        let img = add_images(d, &f.image(scale));
+        let _ = crate::film::io::write_image(path, &img);
+    };
+    let time = req.time.map(|t| (t - start.elapsed().as_secs_f64()).max(0.0));
+    let (stats, scale, direct_spp) = mlt::render_mlt(
+        scene,
+        &settings,
+        &film,
+        &direct_film,
+        time,
+        req.preview_every,
+        stop,
+        progress,
+        &mut preview,
+    );
+    let direct = direct_film.image(if direct_spp > 0 { 1.0 / direct_spp as f64 } else { 0.0 });
+    let image = add_images(&direct, &film.image(scale));
+    let d = stats.direct.clone().unwrap_or_default();
+    let render_stats = RenderStats {
+        samples: d.samples + stats.mutations,
+        spp: d.spp,
+        rays: d.rays,
+        intersect_rays: d.intersect_rays,
+        shadow_rays: d.shadow_rays,
+        elapsed_seconds: start.elapsed().as_secs_f64(),
+        nan_or_inf_samples: d.nan_or_inf_samples + stats.nan_or_inf_samples,
+        interrupted: stats.interrupted || d.interrupted,
+        depth_share: Vec::new(),
+    };
+    let integrator_stats = serde_json::json!({
+        "max_depth": max_depth,
+        "b": stats.b,
+        "b_std_error": stats.b_std_error,
+        "bootstrap_samples": stats.bootstrap_samples,
+        "chains": stats.chains,
+        "mutations": stats.mutation_counts.iter().map(|(n, c)| (n.clone(), serde_json::json!({
+            "proposed": c.proposed, "accepted": c.accepted,
+            "acceptance_rate": if c.proposed > 0 { c.accepted as f64 / c.proposed as f64 } else { 0.0 },
+        }))).collect::<serde_json::Map<_, _>>(),
+        "total_mutations": stats.mutations,
+        "mutations_per_pixel": stats.mutations as f64 / film.pixel_bounds().area().max(1) as f64,
+        "path_lengths": stats.path_lengths,
+        "seed_failures": stats.seed_failures,
+        "nan_or_inf_samples": stats.nan_or_inf_samples,
+        "chain_seconds": stats.chain_seconds,
+        "direct_spp": direct_spp,
+        "message": stats.message,
+    });
+    Ok(RenderOutput {
+        film: direct_film,
+        image,
+        stats: render_stats,
+        integrator: "mlt".into(),
+        max_depth,
+        integrator_stats,
+    })
+}
+
+/// The pixelwise sum of two images of the same size.
+fn add_images(a: &crate::film::image::Image, b: &crate::film::image::Image) -> crate::film::image::Image {
+    let pixels = a.pixels.iter().zip(&b.pixels).map(|(x, y)| *x + *y).collect();
+    crate::film::image::Image::from_pixels(a.width, a.height, pixels)
 }
 
 /// The scene's sampler, with `spp` samples per pixel when the user overrides the count (for

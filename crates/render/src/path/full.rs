@@ -159,6 +159,20 @@ impl FullPath {
     /// includes every path through a specular (delta) vertex: its f is a Dirac distribution in
     /// area measure, evaluated only as a ratio to the sampling density of the specular chain.
     pub fn contribution(&self, scene: &Scene, rays: &mut LocalRayCount) -> Option<(Rgb, crate::geometry::Vec2)> {
+        let k = self.edges();
+        let c = self.unoccluded_contribution(scene)?;
+        self.edges_visible(scene, 0..k, rays).then_some(c)
+    }
+
+    /// True if every edge (x_i, x_{i+1}) for i in `edges` is unblocked.
+    pub fn edges_visible(&self, scene: &Scene, edges: std::ops::Range<usize>, rays: &mut LocalRayCount) -> bool {
+        let x = &self.vertices;
+        edges.into_iter().all(|i| visible(scene, &x[i], &x[i + 1], rays))
+    }
+
+    /// [`Self::contribution`] without the visibility tests (for callers that know which edges
+    /// are unblocked already and test the others with [`Self::edges_visible`]).
+    pub fn unoccluded_contribution(&self, scene: &Scene) -> Option<(Rgb, crate::geometry::Vec2)> {
         let x = &self.vertices;
         let n = x.len();
         if n < 2 || x[n - 1].kind != VertexKind::Camera {
@@ -215,11 +229,6 @@ impl FullPath {
             }
             f *= g;
             if f.is_black() {
-                return None;
-            }
-        }
-        for i in 0..k {
-            if !visible(scene, &x[i], &x[i + 1], rays) {
                 return None;
             }
         }

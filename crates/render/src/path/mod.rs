@@ -345,25 +345,13 @@ pub fn random_walk(
 ) {
     let mut added = 0usize;
     while added < max_vertices {
-        rays.intersect += 1;
-        let hit = scene.intersect(&ray);
-        let v = match hit {
-            None if mode == TransportMode::Radiance => Vertex::light(None, ray.o + ray.d, -ray.d, beta, 0.0),
-            None => break,
-            Some(si) => {
-                let prim = scene.primitive(&si);
-                match prim.material.and_then(|m| scene.materials[m as usize].bsdf(&si, mode)) {
-                    Some(bsdf) => Vertex::surface(si, bsdf, beta, 0.0),
-                    None => {
-                        ray = Scene::spawn_ray(si.p, si.n, ray.d);
-                        continue;
-                    }
-                }
-            }
+        let Some(v) = trace_vertex(scene, ray, beta, mode, rays) else {
+            break;
         };
+        let escaped = matches!(v.kind, VertexKind::Light { light: None });
         push_with_densities(scene, path, v);
         added += 1;
-        if hit.is_none() || added >= max_vertices {
+        if escaped || added >= max_vertices {
             break;
         }
         let cur = path.len() - 1;
@@ -385,6 +373,35 @@ pub fn random_walk(
             path[cur].delta = true;
         }
         ray = Scene::spawn_ray(p, n, bs.wi);
+    }
+}
+
+/// The vertex a ray finds: the first surface with a material (surfaces without one are passed
+/// through), or, in radiance mode, an escaped-ray light vertex one unit along the ray when it
+/// leaves the scene (`None` in importance mode). Its densities are left zero and its throughput
+/// is `beta`.
+pub fn trace_vertex(
+    scene: &Scene,
+    mut ray: Ray,
+    beta: Rgb,
+    mode: TransportMode,
+    rays: &mut LocalRayCount,
+) -> Option<Vertex> {
+    loop {
+        rays.intersect += 1;
+        match scene.intersect(&ray) {
+            None if mode == TransportMode::Radiance => {
+                return Some(Vertex::light(None, ray.o + ray.d, -ray.d, beta, 0.0))
+            }
+            None => return None,
+            Some(si) => {
+                let prim = scene.primitive(&si);
+                match prim.material.and_then(|m| scene.materials[m as usize].bsdf(&si, mode)) {
+                    Some(bsdf) => return Some(Vertex::surface(si, bsdf, beta, 0.0)),
+                    None => ray = Scene::spawn_ray(si.p, si.n, ray.d),
+                }
+            }
+        }
     }
 }
 
@@ -445,33 +462,17 @@ pub fn light_subpath(
     rays: &mut LocalRayCount,
 ) {
     path.clear();
-    if max_vertices == 0 || scene.lights.is_empty() {
+    if max_vertices == 0 {
         return;
     }
-    let (li, light_pdf, _) = scene.light_distribution.sample_discrete(sampler.get_1d());
+    let u = sampler.get_1d();
     let u1 = sampler.get_2d();
     let u2 = sampler.get_2d();
-    let light = &scene.lights[li];
-    let Some(le) = light.sample_le(&scene.meshes, u1, u2) else {
+    let Some((origin, ray, beta)) = sample_light_origin(scene, u, u1, u2) else {
         return;
     };
-    if le.pdf_pos == 0.0 || le.pdf_dir == 0.0 || le.le.is_black() || light_pdf == 0.0 {
-        return;
-    }
-    path.push(Vertex::light(
-        Some(li as u32),
-        le.ray.o,
-        le.n,
-        le.le,
-        le.pdf_pos * light_pdf,
-    ));
-    let cos = if le.n == Vec3::ZERO {
-        1.0
-    } else {
-        le.n.dot(le.ray.d).abs()
-    };
-    let beta = le.le * (cos / (light_pdf * le.pdf_pos * le.pdf_dir));
-    let ray = Ray::new(crate::geometry::offset_ray_origin(le.ray.o, le.n, le.ray.d), le.ray.d);
+    let le_dir = ray.d;
+    path.push(origin);
     random_walk(
         scene,
         ray,
@@ -485,8 +486,38 @@ pub fn light_subpath(
     // Lights at infinity: the origin's density is one of directions (pbrt-v3's special case;
     // the first surface's forward density, the positional one, is what `pdf_light` gives).
     if path[0].is_infinite_light(scene) {
-        path[0].pdf_fwd = infinite_light_density(scene, le.ray.d);
+        path[0].pdf_fwd = infinite_light_density(scene, le_dir);
     }
+}
+
+/// The start of a light subpath: a light chosen by power (`u`), a point and direction emitted
+/// from it (`u1`, `u2`). Returns the light vertex (its `pdf_fwd` the light-selection × area
+/// density), the emitted ray (origin offset off the surface) and the throughput after the
+/// emission, Le·cos / (p_light · p_pos · p_dir). `None` if the light emits nothing there.
+pub fn sample_light_origin(scene: &Scene, u: f32, u1: Vec2, u2: Vec2) -> Option<(Vertex, Ray, Rgb)> {
+    if scene.lights.is_empty() {
+        return None;
+    }
+    let (li, light_pdf, _) = scene.light_distribution.sample_discrete(u);
+    let le = scene.lights[li].sample_le(&scene.meshes, u1, u2)?;
+    if le.pdf_pos == 0.0 || le.pdf_dir == 0.0 || le.le.is_black() || light_pdf == 0.0 {
+        return None;
+    }
+    let v = Vertex::light(Some(li as u32), le.ray.o, le.n, le.le, le.pdf_pos * light_pdf);
+    let cos = if le.n == Vec3::ZERO {
+        1.0
+    } else {
+        le.n.dot(le.ray.d).abs()
+    };
+    let beta = le.le * (cos / (light_pdf * le.pdf_pos * le.pdf_dir));
+    let ray = Ray::new(crate::geometry::offset_ray_origin(le.ray.o, le.n, le.ray.d), le.ray.d);
+    Some((v, ray, beta))
+}
+
+/// True if the path of strategy (s, t) scatters by a delta distribution at one of its vertices
+/// (the connection vertices never do: they are joined by evaluating their BSDFs).
+pub fn strategy_has_delta(light: &[Vertex], camera: &[Vertex], s: usize, t: usize) -> bool {
+    light[..s.saturating_sub(1)].iter().any(|v| v.delta) || camera[..t.saturating_sub(1)].iter().any(|v| v.delta)
 }
 
 /// Which MIS heuristic combines the strategies.

@@ -1,0 +1,307 @@
+//! The bidirectional mutation (thesis §11.4.2): delete a subpath of x̄, whose length is drawn
+//! from a distribution favouring short deletions, and replace it by a new one of a length near
+//! it, generated partly from its light end and partly from its eye end and joined by a
+//! deterministic connection. Its tentative density T(x̄→ȳ) sums the densities of every split of
+//! the new subpath between the two ends that could have produced ȳ (eq. 11.6–11.8), so T is a
+//! function of the two paths alone; this is the mutation that makes the chain ergodic.
+//!
+//! Indices follow the thesis: the deleted subpath is the kd edges between the kept vertices
+//! x_l and x_m (m = l + kd), with l = −1 standing for "the light end too" (the new subpath then
+//! starts with a fresh light point). The camera vertex is always kept (m ≤ k).
+
+use super::state::{MltPath, PathDomain};
+use super::{MutationContext, Proposal};
+use crate::bsdf::TransportMode;
+use crate::geometry::{Ray, Vec2};
+use crate::path::full::{FullPath, PathDensities};
+use crate::path::{sample_light_origin, trace_vertex, Vertex, VertexKind};
+use crate::scene::{LocalRayCount, Scene};
+use crate::spectrum::Rgb;
+use mcmc::Rng;
+
+/// Unnormalised P_d(kd): deletions of 1 and 2 edges are the most likely (Veach's choice), then
+/// geometrically fewer.
+fn deletion_weight(kd: usize) -> f64 {
+    match kd {
+        1 => 0.25,
+        2 => 0.5,
+        j => 0.5f64.powi(j as i32),
+    }
+}
+
+/// P_d(kd | k): the probability of deleting kd edges (1 ≤ kd ≤ k + 1, the extra one being the
+/// virtual edge from the light source to x₀).
+pub fn deletion_probability(kd: usize, k: usize) -> f64 {
+    if kd == 0 || kd > k + 1 {
+        return 0.0;
+    }
+    deletion_weight(kd) / (1..=k + 1).map(deletion_weight).sum::<f64>()
+}
+
+/// Unnormalised P_a(ka | kd): the same length half the time, one more or one fewer 15% each.
+fn addition_weight(ka: usize, kd: usize) -> f64 {
+    match ka.abs_diff(kd) {
+        0 => 0.5,
+        1 => 0.15,
+        j => 0.2 * 0.5f64.powi(j as i32),
+    }
+}
+
+/// The range of added lengths ka that keep the new path (kept + ka edges) in the domain.
+fn addition_range(kept: usize, domain: &PathDomain) -> Option<(usize, usize)> {
+    let lo = domain.min_edges.saturating_sub(kept).max(1);
+    let hi = domain.max_edges.checked_sub(kept)?;
+    (lo <= hi).then_some((lo, hi))
+}
+
+/// P_a(ka | kd, kept): the probability of adding ka edges, normalised over the lengths the
+/// domain allows.
+pub fn addition_probability(ka: usize, kd: usize, kept: usize, domain: &PathDomain) -> f64 {
+    let Some((lo, hi)) = addition_range(kept, domain) else {
+        return 0.0;
+    };
+    if ka < lo || ka > hi {
+        return 0.0;
+    }
+    addition_weight(ka, kd) / (lo..=hi).map(|j| addition_weight(j, kd)).sum::<f64>()
+}
+
+/// True if the split with `la` new vertices from the light end and `ma` from the eye end may be
+/// chosen: a kept light vertex x₀ cannot emit a new direction by itself (no light-side
+/// extension from l = 0), and a thin-lens camera cannot be re-aimed from its kept lens point.
+fn split_allowed(l: isize, m: usize, k: usize, la: usize, ma: usize, pinhole: bool) -> bool {
+    !((l == 0 && la > 0) || (m == k && ma > 0 && !pinhole))
+}
+
+/// T restricted to one deletion: P_d · P(l) · P_a · Σ_splits P(split) · p_split(ȳ), for the
+/// path `y` whose new vertices are y[l+1 .. l+ka] (indices in ȳ), given that `x` had k edges.
+#[allow(clippy::too_many_arguments)]
+fn density_of(
+    scene: &Scene,
+    k: usize,
+    l: isize,
+    kd: usize,
+    ka: usize,
+    y: &FullPath,
+    dy: &PathDensities,
+    domain: &PathDomain,
+) -> f64 {
+    let pinhole = scene.camera.lens_radius == 0.0;
+    let m = (l + kd as isize) as usize;
+    let p = deletion_probability(kd, k) * (1.0 / (k - kd + 2) as f64) * addition_probability(ka, kd, k - kd, domain);
+    if p == 0.0 {
+        return 0.0;
+    }
+    let splits: Vec<usize> = (0..ka)
+        .filter(|&la| split_allowed(l, m, k, la, ka - 1 - la, pinhole))
+        .collect();
+    if splits.is_empty() {
+        return 0.0;
+    }
+    let first = (l + 1) as usize; // first new vertex in ȳ
+    let end = first + ka - 1; // one past the last new vertex
+    let mut sum = 0.0f64;
+    for &la in &splits {
+        // The connection joins ȳ[c] and ȳ[c+1], c = l + la: strategy s = c + 1.
+        let s = (l + la as isize + 1) as usize;
+        if !y.strategy_possible(scene, s) {
+            continue;
+        }
+        let mut ps = 1.0f64;
+        for i in first..first + la {
+            ps *= dy.fwd[i] as f64;
+        }
+        for i in first + la..end {
+            ps *= dy.rev[i] as f64;
+        }
+        sum += ps;
+    }
+    p * sum / splits.len() as f64
+}
+
+/// Draws an index from unnormalised weights by inversion.
+fn draw(weights: impl Iterator<Item = (usize, f64)> + Clone, u: f64) -> Option<usize> {
+    let total: f64 = weights.clone().map(|(_, w)| w).sum();
+    if !(total > 0.0) {
+        return None;
+    }
+    let mut acc = 0.0;
+    let mut last = None;
+    for (i, w) in weights {
+        if w <= 0.0 {
+            continue;
+        }
+        acc += w;
+        last = Some(i);
+        if u * total < acc {
+            return Some(i);
+        }
+    }
+    last
+}
+
+/// The first ray leaving the kept vertex `v` by sampling its BSDF, `wo` pointing at its other
+/// neighbour. `None` if the sample fails or is specular (outside the chains' domain).
+fn scatter(v: &Vertex, other: &Vertex, mode: TransportMode, u: Vec2) -> Option<Ray> {
+    let (Some(si), Some(bsdf)) = (&v.si, &v.bsdf) else {
+        return None;
+    };
+    let wo = (other.p - v.p).normalize_or_zero();
+    let bs = bsdf.sample_f(wo, u, mode)?;
+    if bs.is_specular() || !(bs.pdf > 0.0) || bs.f.is_black() {
+        return None;
+    }
+    Some(Scene::spawn_ray(si.p, si.n, bs.wi))
+}
+
+/// Traces `n` new vertices from `ray` by BSDF sampling in `mode` (non-specular samples only),
+/// appending them to `out`. False if the walk ends early.
+pub(super) fn walk(
+    scene: &Scene,
+    mut ray: Ray,
+    n: usize,
+    mode: TransportMode,
+    rng: &mut Rng,
+    rays: &mut LocalRayCount,
+    out: &mut Vec<Vertex>,
+) -> bool {
+    for j in 0..n {
+        let Some(v) = trace_vertex(scene, ray, Rgb::WHITE, mode, rays) else {
+            return false;
+        };
+        let escaped = matches!(v.kind, VertexKind::Light { light: None });
+        out.push(v);
+        if j + 1 == n {
+            break;
+        }
+        if escaped {
+            return false;
+        }
+        let (Some(si), Some(bsdf)) = (&v.si, &v.bsdf) else {
+            return false;
+        };
+        let Some(bs) = bsdf.sample_f(si.wo, rng_2d(rng), mode) else {
+            return false;
+        };
+        if bs.is_specular() || !(bs.pdf > 0.0) || bs.f.is_black() {
+            return false;
+        }
+        ray = Scene::spawn_ray(si.p, si.n, bs.wi);
+    }
+    true
+}
+
+/// Two uniform numbers in [0, 1).
+pub(super) fn rng_2d(rng: &mut Rng) -> Vec2 {
+    Vec2::new(rng.uniform_f32(), rng.uniform_f32())
+}
+
+/// The camera ray through a uniformly chosen point of the whole raster (the density the
+/// path densities assume for the vertex the camera sees).
+pub(super) fn camera_ray(scene: &Scene, rng: &mut Rng) -> (Ray, Vec2) {
+    let (w, h) = scene.camera.resolution;
+    let p = Vec2::new(rng.uniform_f32() * w as f32, rng.uniform_f32() * h as f32);
+    (scene.camera.generate_ray(p, rng_2d(rng)), p)
+}
+
+/// Proposes ȳ from x̄ by a bidirectional mutation, with T(x̄→ȳ) and T(ȳ→x̄).
+pub fn propose(cx: &mut MutationContext, x: &MltPath) -> Option<Proposal> {
+    let (scene, domain) = (cx.scene, cx.domain);
+    let (rng, rays) = (&mut *cx.rng, &mut *cx.rays);
+    let xv = x.vertices();
+    let k = x.edges();
+    let pinhole = scene.camera.lens_radius == 0.0;
+    // Deletion: kd edges, then its position l ∈ [−1, k − kd].
+    let kd = draw((1..=k + 1).map(|j| (j, deletion_weight(j))), rng.uniform_f64())?;
+    let l = rng.below((k - kd + 2) as u32) as isize - 1;
+    let m = (l + kd as isize) as usize;
+    // Addition: ka edges (ka − 1 new vertices), split la from the light end, ma from the eye.
+    let kept = k - kd;
+    let (lo, hi) = addition_range(kept, domain)?;
+    let ka = draw((lo..=hi).map(|j| (j, addition_weight(j, kd))), rng.uniform_f64())?;
+    let splits: Vec<usize> = (0..ka)
+        .filter(|&la| split_allowed(l, m, k, la, ka - 1 - la, pinhole))
+        .collect();
+    if splits.is_empty() {
+        return None;
+    }
+    let la = splits[rng.below(splits.len() as u32) as usize];
+    let ma = ka - 1 - la;
+
+    // The light end: kept x₀ … x_l, then la new vertices.
+    let mut light: Vec<Vertex> = if l >= 0 { xv[..=l as usize].to_vec() } else { Vec::new() };
+    if la > 0 {
+        let ray = if l < 0 {
+            let (origin, ray, _) = sample_light_origin(scene, rng.uniform_f32(), rng_2d(rng), rng_2d(rng))?;
+            if origin.is_infinite_light(scene) {
+                return None;
+            }
+            light.push(origin);
+            ray
+        } else {
+            let l = l as usize;
+            scatter(&xv[l], &xv[l - 1], TransportMode::Importance, rng_2d(rng))?
+        };
+        let n = if l < 0 { la - 1 } else { la };
+        if !walk(scene, ray, n, TransportMode::Importance, rng, rays, &mut light) {
+            return None;
+        }
+    }
+    // The eye end: ma new vertices from x_m, in order of generation (towards the light).
+    let mut eye: Vec<Vertex> = Vec::new();
+    if ma > 0 {
+        let ray = if m == k {
+            camera_ray(scene, rng).0
+        } else {
+            scatter(&xv[m], &xv[m + 1], TransportMode::Radiance, rng_2d(rng))?
+        };
+        if !walk(scene, ray, ma, TransportMode::Radiance, rng, rays, &mut eye) {
+            return None;
+        }
+    }
+    let mut vertices = light;
+    vertices.extend(eye.into_iter().rev());
+    vertices.extend_from_slice(&xv[m..]);
+    let y = FullPath { vertices };
+    // Only the connection edge is untested: traced edges and kept edges are unblocked.
+    let c = l + la as isize;
+    let test: Vec<usize> = if c >= 0 { vec![c as usize] } else { Vec::new() };
+    if !y.strategy_possible(scene, (c + 1) as usize) {
+        return None;
+    }
+    let y = MltPath::evaluate(scene, y, domain, &test, rays)?;
+    let dx = x.densities(scene);
+    let dy = y.densities(scene);
+    let forward = density_of(scene, k, l, kd, ka, &y.path, &dy, domain);
+    let backward = density_of(scene, y.edges(), l, ka, kd, &x.path, &dx, domain);
+    Some(Proposal { y, forward, backward })
+}
+
+/// T(x̄→ȳ) for any two paths: the sum over every deletion (l, kd) and addition ka that maps x̄
+/// to ȳ (the kept prefix and suffix must be the same vertices) of its probability. Used by the
+/// tests to check the proposal's own bookkeeping.
+pub fn density(scene: &Scene, x: &MltPath, y: &MltPath, domain: &PathDomain) -> f64 {
+    let (xv, yv) = (x.vertices(), y.vertices());
+    let (k, ky) = (x.edges(), y.edges());
+    let dy = y.densities(scene);
+    let same = |a: &Vertex, b: &Vertex| a.p == b.p && a.kind == b.kind;
+    let mut total = 0.0;
+    for kd in 1..=k + 1 {
+        for l in -1..=(k - kd) as isize {
+            let m = (l + kd as isize) as usize;
+            let kept_prefix = (l + 1) as usize;
+            let suffix = k + 1 - m;
+            if ky + 1 < kept_prefix + suffix {
+                continue;
+            }
+            let ka = ky + 1 - kept_prefix - suffix + 1;
+            if (0..kept_prefix).any(|i| !same(&xv[i], &yv[i]))
+                || (0..suffix).any(|i| !same(&xv[m + i], &yv[ky + 1 - suffix + i]))
+            {
+                continue;
+            }
+            total += density_of(scene, k, l, kd, ka, &y.path, &dy, domain);
+        }
+    }
+    total
+}

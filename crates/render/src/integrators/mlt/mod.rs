@@ -1,0 +1,553 @@
+//! Metropolis light transport in Veach's path space (`--integrator mlt`; thesis ch. 11).
+//!
+//! The chains' states are whole paths x̄ = x₀ … x_k; their target is f*(x̄) = luminance of the
+//! measurement contribution f(x̄) over all pixels. Each step picks a mutation among those
+//! suitable for the current path (the choice probability enters T, as in Mitsuba), proposes ȳ
+//! with its tentative densities T(x̄→ȳ), T(ȳ→x̄), accepts with
+//! a = min(1, f*(ȳ)T(ȳ→x̄) / f*(x̄)T(x̄→ȳ)) (eq. 11.4, through `mcmc`'s acceptance), and records
+//! the expected values: ȳ with weight a, x̄ with 1 − a, each splatting f/f* at its raster
+//! position. The image is the splat sum × b · pixels / mutations, b = ∫f* from the start-up
+//! bootstrap (§11.3), whose resampled candidates also seed the chains: no start-up bias.
+//!
+//! The Monte Carlo part (§11.5): direct lighting (paths of one or two edges) is rendered by
+//! BDPT restricted to those paths when `direct_spp > 0`; so are, for now, the paths with a
+//! vertex scattering by a delta distribution (glass, mirrors), which the caustic and
+//! multi-chain perturbations will bring into the chains. The chains sample the rest.
+
+pub mod bidirectional;
+pub mod lens;
+pub mod state;
+
+use self::lens::LensPerturbation;
+use self::state::{MltPath, PathDomain};
+use super::bdpt::{BdptIntegrator, PathFilter};
+use super::chains::{run_chains, Bootstrap, ChainBudget, MarkovChain, Splats};
+use super::{render_samples, RenderOptions, RenderStats};
+use crate::film::Film;
+use crate::geometry::Vec2;
+use crate::path::full::FullPath;
+use crate::path::{camera_subpath, connect, light_subpath, strategy_has_delta, MisHeuristic};
+use crate::sampler::{Sampler, SamplerConfig};
+use crate::scene::{LocalRayCount, Scene};
+use glam::IVec2;
+use mcmc::metropolis::{acceptance_probability, Acceptance, Tentative};
+use mcmc::Rng;
+use std::sync::atomic::AtomicBool;
+
+/// What every mutation works with: the scene, the chains' domain, the chain's random stream
+/// and its ray counter.
+pub struct MutationContext<'a> {
+    /// The scene.
+    pub scene: &'a Scene,
+    /// Which paths the chains sample.
+    pub domain: &'a PathDomain,
+    /// The chain's random stream.
+    pub rng: &'a mut Rng,
+    /// Rays traced.
+    pub rays: &'a mut LocalRayCount,
+}
+
+/// A proposal with its tentative densities (mutation choice not included).
+pub struct Proposal {
+    /// The proposed path ȳ.
+    pub y: MltPath,
+    /// T(x̄→ȳ).
+    pub forward: f64,
+    /// T(ȳ→x̄).
+    pub backward: f64,
+}
+
+/// The mutation families of thesis §11.4.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum MutationKind {
+    /// §11.4.2.
+    Bidirectional,
+    /// §11.4.4.
+    LensSubpath,
+    /// §11.4.3.
+    LensPerturbation,
+    /// §11.4.3, paths …(L|D) S⁺ D E.
+    CausticPerturbation,
+    /// §11.4.3, paths … D S⁺ D S⁺ E.
+    MultiChainPerturbation,
+}
+
+impl MutationKind {
+    /// All of them, in the order of [`MltSettings::weights`].
+    pub const ALL: [MutationKind; 5] = [
+        MutationKind::Bidirectional,
+        MutationKind::LensSubpath,
+        MutationKind::LensPerturbation,
+        MutationKind::CausticPerturbation,
+        MutationKind::MultiChainPerturbation,
+    ];
+    /// The name used in `--stats` and on the command line.
+    pub fn name(self) -> &'static str {
+        match self {
+            MutationKind::Bidirectional => "bidirectional",
+            MutationKind::LensSubpath => "lens_subpath",
+            MutationKind::LensPerturbation => "lens_perturbation",
+            MutationKind::CausticPerturbation => "caustic_perturbation",
+            MutationKind::MultiChainPerturbation => "multi_chain_perturbation",
+        }
+    }
+}
+
+/// Settings of the MLT integrator.
+#[derive(Clone, Debug)]
+pub struct MltSettings {
+    /// pbrt-v3's maxdepth (scattering vertices).
+    pub max_depth: u32,
+    /// Relative selection weights of the mutations, in [`MutationKind::ALL`] order. Defaults:
+    /// bidirectional 0.4, lens subpath 0.1, lens perturbation 0.3, caustic 0.1, multi-chain 0.1
+    /// (Veach's mix: mostly small perturbations, enough large moves for ergodicity).
+    pub weights: [f64; 5],
+    /// Lens perturbation offsets.
+    pub lens: LensPerturbation,
+    /// Bootstrap candidates (BDPT samples).
+    pub bootstrap: usize,
+    /// Number of chains.
+    pub chains: usize,
+    /// Mutations per pixel.
+    pub mpp: f64,
+    /// Samples per pixel of the Monte Carlo pass (direct lighting and delta paths); 0 hands
+    /// direct lighting to the chains (the pass then still renders the delta paths, at 16 spp).
+    pub direct_spp: u32,
+    /// Splat through the reconstruction filter.
+    pub filtered: bool,
+    /// The acceptance rule (`IgnoreTransitionDensities` only as a negative control).
+    pub acceptance: Acceptance,
+    /// Seed.
+    pub seed: u64,
+}
+
+impl MltSettings {
+    /// Defaults for an image of `resolution` (r₂ = 10% of its larger side).
+    pub fn new(max_depth: u32, resolution: (u32, u32)) -> MltSettings {
+        MltSettings {
+            max_depth,
+            weights: [0.4, 0.1, 0.3, 0.1, 0.1],
+            lens: LensPerturbation {
+                r1: 0.1,
+                r2: 0.1 * resolution.0.max(resolution.1) as f32,
+            },
+            bootstrap: 100_000,
+            chains: 128,
+            mpp: 16.0,
+            direct_spp: 16,
+            filtered: false,
+            acceptance: Acceptance::MetropolisHastings,
+            seed: 0,
+        }
+    }
+
+    fn domain(&self, film: &Film) -> PathDomain {
+        let b = film.pixel_bounds();
+        PathDomain {
+            max_edges: self.max_depth as usize + 1,
+            min_edges: if self.direct_spp > 0 { 3 } else { 1 },
+            raster: (b.min.as_vec2(), b.max.as_vec2()),
+        }
+    }
+}
+
+/// Proposal and acceptance counts of one mutation.
+#[derive(Clone, Copy, Debug, Default, serde::Serialize)]
+pub struct MutationCounts {
+    /// Proposals made (including those that failed to build a path).
+    pub proposed: u64,
+    /// Proposals accepted.
+    pub accepted: u64,
+    /// Sum of the acceptance probabilities.
+    pub acceptance_sum: f64,
+}
+
+/// True if `kind` can mutate `x` (its suitability, which enters T).
+fn suitable(scene: &Scene, kind: MutationKind, x: &MltPath) -> bool {
+    match kind {
+        MutationKind::Bidirectional | MutationKind::LensSubpath => true,
+        MutationKind::LensPerturbation => LensPerturbation::suitable(scene, x),
+        // Paths with specular chains are not yet chain states (see the module docs).
+        MutationKind::CausticPerturbation | MutationKind::MultiChainPerturbation => false,
+    }
+}
+
+/// The probability of choosing `kind` at `x`: its weight over the suitable mutations' weights.
+fn choice_probability(scene: &Scene, settings: &MltSettings, kind: MutationKind, x: &MltPath) -> f64 {
+    let total: f64 = MutationKind::ALL
+        .iter()
+        .zip(settings.weights)
+        .filter(|(k, _)| suitable(scene, **k, x))
+        .map(|(_, w)| w)
+        .sum();
+    let w = settings.weights[kind as usize];
+    if total > 0.0 && suitable(scene, kind, x) {
+        w / total
+    } else {
+        0.0
+    }
+}
+
+/// Proposes with one mutation (`u_image`: the lens subpath mutation's next image point).
+pub fn propose(
+    cx: &mut MutationContext,
+    settings: &MltSettings,
+    kind: MutationKind,
+    x: &MltPath,
+    u_image: Vec2,
+) -> Option<Proposal> {
+    match kind {
+        MutationKind::Bidirectional => bidirectional::propose(cx, x),
+        MutationKind::LensSubpath => lens::propose_lens_subpath(cx, x, u_image),
+        MutationKind::LensPerturbation => settings.lens.propose(cx, x),
+        MutationKind::CausticPerturbation | MutationKind::MultiChainPerturbation => None,
+    }
+}
+
+/// One path-space Markov chain.
+pub struct MltChain<'a> {
+    settings: &'a MltSettings,
+    domain: PathDomain,
+    /// The current path.
+    pub state: MltPath,
+    rng: Rng,
+    /// Per-mutation counts, in [`MutationKind::ALL`] order.
+    pub counts: [MutationCounts; 5],
+    /// Mutations spent at each path length (edges).
+    pub lengths: Vec<u64>,
+    /// Rays traced.
+    pub rays: LocalRayCount,
+    /// Next index of the lens subpath mutation's image sequence.
+    image_index: u64,
+    image_offset: Vec2,
+}
+
+/// The R2 sequence (Roberts' generalised golden ratio): the lens subpath mutation's image
+/// points, a different rotation for each chain, so every region of the image gets its share.
+fn r2_point(i: u64, offset: Vec2) -> Vec2 {
+    const A1: f64 = 0.754_877_666_246_692_8;
+    const A2: f64 = 0.569_840_290_998_053_3;
+    let x = (offset.x as f64 + A1 * i as f64).fract();
+    let y = (offset.y as f64 + A2 * i as f64).fract();
+    Vec2::new(x as f32, y as f32)
+}
+
+impl<'a> MltChain<'a> {
+    /// A chain starting at `state` with random stream `stream`.
+    pub fn new(settings: &'a MltSettings, domain: PathDomain, state: MltPath, stream: u64) -> MltChain<'a> {
+        let mut rng = Rng::new(settings.seed, 0x4D4C_5400_0000 + stream);
+        let image_offset = Vec2::new(rng.uniform_f32(), rng.uniform_f32());
+        MltChain {
+            settings,
+            domain,
+            state,
+            rng,
+            counts: Default::default(),
+            lengths: Vec::new(),
+            rays: LocalRayCount::default(),
+            image_index: 0,
+            image_offset,
+        }
+    }
+}
+
+impl MarkovChain for MltChain<'_> {
+    fn step(&mut self, scene: &Scene, splats: &mut Splats) {
+        let s = self.settings;
+        let x = &self.state;
+        let weights: Vec<f64> = MutationKind::ALL
+            .iter()
+            .zip(s.weights)
+            .map(|(k, w)| if suitable(scene, *k, x) { w } else { 0.0 })
+            .collect();
+        let total: f64 = weights.iter().sum();
+        let mut u = self.rng.uniform_f64() * total;
+        let mut kind = MutationKind::Bidirectional;
+        for (k, w) in MutationKind::ALL.iter().zip(&weights) {
+            if *w > 0.0 {
+                kind = *k;
+                if u < *w {
+                    break;
+                }
+                u -= w;
+            }
+        }
+        let u_image = if kind == MutationKind::LensSubpath {
+            self.image_index += 1;
+            r2_point(self.image_index, self.image_offset)
+        } else {
+            Vec2::ZERO
+        };
+        let mut cx = MutationContext {
+            scene,
+            domain: &self.domain,
+            rng: &mut self.rng,
+            rays: &mut self.rays,
+        };
+        let proposal = propose(&mut cx, s, kind, x, u_image);
+        let counts = &mut self.counts[kind as usize];
+        counts.proposed += 1;
+        let a = match &proposal {
+            None => 0.0,
+            Some(p) => {
+                let forward = choice_probability(scene, s, kind, x) * p.forward;
+                let backward = choice_probability(scene, s, kind, &p.y) * p.backward;
+                let t = Tentative::Densities { forward, backward };
+                acceptance_probability(x.fstar, p.y.fstar, t, s.acceptance, kind.name()).unwrap_or(0.0)
+            }
+        };
+        counts.acceptance_sum += a;
+        if let Some(p) = &proposal {
+            if a > 0.0 {
+                splats.add(p.y.p_raster, p.y.splat_value(a));
+            }
+        }
+        if a < 1.0 {
+            splats.add(x.p_raster, x.splat_value(1.0 - a));
+        }
+        if let Some(p) = proposal {
+            if self.rng.uniform_f64() < a {
+                self.state = p.y;
+                counts.accepted += 1;
+            }
+        }
+        let k = self.state.edges();
+        if self.lengths.len() <= k {
+            self.lengths.resize(k + 1, 0);
+        }
+        self.lengths[k] += 1;
+    }
+}
+
+/// One bootstrap candidate: the BDPT sample with index `i` through a uniformly chosen point of
+/// the film, and for each of its (s, t) paths inside the chains' domain the MIS-weighted
+/// f*/p with the path itself.
+fn bootstrap_sample(
+    scene: &Scene,
+    settings: &MltSettings,
+    domain: &PathDomain,
+    film: &Film,
+    i: usize,
+    keep_paths: bool,
+    rays: &mut LocalRayCount,
+) -> Vec<(f64, Option<FullPath>)> {
+    let max_depth = settings.max_depth as usize;
+    let mut sampler = Sampler::new(
+        &SamplerConfig::random(1),
+        IVec2::ZERO,
+        IVec2::ONE,
+        settings.seed ^ 0xB0075,
+    );
+    sampler.start_pixel_sample((0, 0), i as u64);
+    let b = film.pixel_bounds();
+    let u = sampler.get_2d();
+    let p_film = b.min.as_vec2() + u * (b.max - b.min).as_vec2();
+    let ray = scene.camera.generate_ray(p_film, sampler.get_2d());
+    let (mut camera, mut light) = (Vec::new(), Vec::new());
+    camera_subpath(scene, ray, &mut sampler, max_depth + 2, &mut camera, rays);
+    light_subpath(scene, &mut sampler, max_depth + 1, &mut light, rays);
+    let mut out = Vec::new();
+    for t in 1..=camera.len() {
+        for s in 0..=light.len() {
+            let k = s + t;
+            if (s == 1 && t == 1) || k < 2 || k - 1 < domain.min_edges || k - 1 > domain.max_edges {
+                continue;
+            }
+            if strategy_has_delta(&light, &camera, s, t) {
+                continue;
+            }
+            let Some(c) = connect(
+                scene,
+                &mut light,
+                &mut camera,
+                s,
+                t,
+                &mut sampler,
+                MisHeuristic::Power,
+                rays,
+            ) else {
+                continue;
+            };
+            let w = (c.l * c.weight).luminance() as f64;
+            if !(w > 0.0) || !w.is_finite() {
+                continue;
+            }
+            let path = keep_paths.then(|| {
+                let (mut lv, mut cv) = (light[..s].to_vec(), camera[..t].to_vec());
+                if let Some(v) = c.sampled {
+                    if s == 1 {
+                        lv[0] = v;
+                    } else if t == 1 {
+                        cv[0] = v;
+                    }
+                }
+                if s > 0 {
+                    lv[s - 1].delta = false;
+                }
+                cv[t - 1].delta = false;
+                FullPath::from_subpaths(&lv, &cv, s, t)
+            });
+            out.push((w, path));
+        }
+    }
+    out
+}
+
+/// What an MLT render did (for `--stats`).
+#[derive(Clone, Debug, Default, serde::Serialize)]
+pub struct MltStats {
+    /// b = ∫f* (mean image luminance of the chains' part, from the bootstrap).
+    pub b: f64,
+    /// Standard error of b.
+    pub b_std_error: f64,
+    /// Bootstrap candidates (BDPT samples).
+    pub bootstrap_samples: usize,
+    /// Chains run.
+    pub chains: usize,
+    /// Mutations made.
+    pub mutations: u64,
+    /// Seeds whose path could not be rebuilt from its bootstrap sample (should be 0).
+    pub seed_failures: u64,
+    /// Per mutation: proposed, accepted.
+    pub mutation_counts: Vec<(String, MutationCounts)>,
+    /// Mutations spent at each path length (index = edges).
+    pub path_lengths: Vec<u64>,
+    /// Splats dropped for being NaN, infinite or negative.
+    pub nan_or_inf_samples: u64,
+    /// The Monte Carlo pass.
+    pub direct: Option<RenderStats>,
+    /// Wall time of the chains, seconds.
+    pub chain_seconds: f64,
+    /// True if stopped early.
+    pub interrupted: bool,
+    /// A message when no bootstrap path carried light.
+    pub message: Option<String>,
+}
+
+/// Renders with MLT: the Monte Carlo pass into `direct_film`, the chains into `film`; the
+/// caller adds `direct_film.image(1/spp)` and `film.image(scale)` with the returned scale.
+/// `time` is the wall-clock budget of the chains.
+#[allow(clippy::too_many_arguments)]
+pub fn render_mlt(
+    scene: &Scene,
+    settings: &MltSettings,
+    film: &Film,
+    direct_film: &Film,
+    time: Option<f64>,
+    preview_every: Option<f64>,
+    stop: &AtomicBool,
+    progress: &(dyn Fn(u64, u64) + Sync),
+    preview: &mut dyn FnMut(&Film, f64),
+) -> (MltStats, f64, u64) {
+    let mut stats = MltStats::default();
+    let domain = settings.domain(film);
+    // The Monte Carlo pass: BDPT restricted to direct lighting and paths with delta vertices.
+    let direct_spp = if settings.direct_spp > 0 {
+        settings.direct_spp
+    } else {
+        16
+    };
+    let mut bd = BdptIntegrator::new(settings.max_depth);
+    bd.filter = PathFilter::DeltaOrShort {
+        max_short_edges: if settings.direct_spp > 0 { 2 } else { 0 },
+    };
+    let sampler = Sampler::new(
+        &SamplerConfig::random(direct_spp as u64),
+        film.sample_bounds().min,
+        film.sample_bounds().max,
+        settings.seed,
+    );
+    let opts = RenderOptions {
+        spp: direct_spp,
+        time: None,
+        first_sample: 0,
+    };
+    let dstats = render_samples(scene, &bd, &sampler, direct_film, &opts, stop, &|_, _| {});
+    let direct_spp_done = dstats.spp;
+    stats.direct = Some(dstats);
+
+    // Start-up: the bootstrap estimates b and seeds the chains.
+    let boot = Bootstrap::run(settings.bootstrap, |i| {
+        let mut rays = LocalRayCount::default();
+        bootstrap_sample(scene, settings, &domain, film, i, false, &mut rays)
+            .iter()
+            .map(|(w, _)| w)
+            .sum()
+    });
+    stats.b = boot.b;
+    stats.b_std_error = boot.b_std_error;
+    stats.bootstrap_samples = settings.bootstrap;
+    let seeds = boot.select(settings.chains, settings.seed);
+    if seeds.is_empty() {
+        stats.message = Some(
+            "no bootstrap path outside the Monte Carlo pass carried light: the chains' part of the image is black"
+                .into(),
+        );
+        return (stats, 0.0, direct_spp_done);
+    }
+    let mut chains = Vec::with_capacity(seeds.len());
+    for (c, &i) in seeds.iter().enumerate() {
+        let mut rays = LocalRayCount::default();
+        let cands = bootstrap_sample(scene, settings, &domain, film, i, true, &mut rays);
+        let total: f64 = cands.iter().map(|(w, _)| w).sum();
+        let mut rng = Rng::new(settings.seed, 0x5EED_0000 + c as u64);
+        let mut u = rng.uniform_f64() * total;
+        let mut chosen = None;
+        for (w, p) in cands {
+            chosen = p;
+            if u < w {
+                break;
+            }
+            u -= w;
+        }
+        let state = chosen.and_then(|p| MltPath::evaluate(scene, p, &domain, &[], &mut rays));
+        match state {
+            Some(state) => chains.push(MltChain::new(settings, domain, state, c as u64)),
+            None => stats.seed_failures += 1,
+        }
+    }
+    let pixels = film.pixel_bounds().area() as f64;
+    let total = (settings.mpp * pixels).round() as u64;
+    let budget = ChainBudget {
+        mutations: if time.is_some() { u64::MAX / 2 } else { total },
+        time,
+        preview_every,
+        filtered: settings.filtered,
+    };
+    let b = boot.b;
+    let run = run_chains(scene, &mut chains, film, &budget, stop, progress, &mut |f, done| {
+        preview(f, b * pixels / done.max(1) as f64)
+    });
+    stats.chains = chains.len();
+    stats.mutations = run.mutations;
+    stats.chain_seconds = run.elapsed_seconds;
+    stats.interrupted = run.interrupted;
+    stats.nan_or_inf_samples = run.bad_samples;
+    let mut counts = [MutationCounts::default(); 5];
+    let mut lengths: Vec<u64> = Vec::new();
+    for ch in &chains {
+        for (t, c) in counts.iter_mut().zip(&ch.counts) {
+            t.proposed += c.proposed;
+            t.accepted += c.accepted;
+            t.acceptance_sum += c.acceptance_sum;
+        }
+        if lengths.len() < ch.lengths.len() {
+            lengths.resize(ch.lengths.len(), 0);
+        }
+        for (t, l) in lengths.iter_mut().zip(&ch.lengths) {
+            *t += l;
+        }
+    }
+    stats.mutation_counts = MutationKind::ALL
+        .iter()
+        .zip(counts)
+        .map(|(k, c)| (k.name().to_string(), c))
+        .collect();
+    stats.path_lengths = lengths;
+    let scale = if run.mutations > 0 {
+        b * pixels / run.mutations as f64
+    } else {
+        0.0
+    };
+    (stats, scale, direct_spp_done)
+}
