@@ -219,6 +219,10 @@ pub fn propose(cx: &mut MutationContext, x: &MltPath) -> Option<Proposal> {
     let kept = k - kd;
     let (lo, hi) = addition_range(kept, domain)?;
     let ka = draw((lo..=hi).map(|j| (j, addition_weight(j, kd))), rng.uniform_f64())?;
+    if kd == 1 && ka == 1 {
+        // Deleting one edge and adding it back is the null move: ȳ = x̄.
+        return None;
+    }
     let splits: Vec<usize> = (0..ka)
         .filter(|&la| split_allowed(l, m, k, la, ka - 1 - la, pinhole))
         .collect();
@@ -277,31 +281,30 @@ pub fn propose(cx: &mut MutationContext, x: &MltPath) -> Option<Proposal> {
     Some(Proposal { y, forward, backward })
 }
 
-/// T(x̄→ȳ) for any two paths: the sum over every deletion (l, kd) and addition ka that maps x̄
-/// to ȳ (the kept prefix and suffix must be the same vertices) of its probability. Used by the
-/// tests to check the proposal's own bookkeeping.
+/// T(x̄→ȳ) for any two paths, with the deletion recovered from the paths themselves: the kept
+/// vertices are the longest common prefix and suffix of x̄ and ȳ (a proposal keeps vertices
+/// exactly and its new ones differ from the deleted ones almost surely, so a deletion that keeps
+/// fewer — x₀ resampled onto itself, say — is a different, singular component of the kernel and
+/// contributes nothing to the density). Used by the tests to check the proposal's bookkeeping.
 pub fn density(scene: &Scene, x: &MltPath, y: &MltPath, domain: &PathDomain) -> f64 {
     let (xv, yv) = (x.vertices(), y.vertices());
     let (k, ky) = (x.edges(), y.edges());
-    let dy = y.densities(scene);
     let same = |a: &Vertex, b: &Vertex| a.p == b.p && a.kind == b.kind;
-    let mut total = 0.0;
-    for kd in 1..=k + 1 {
-        for l in -1..=(k - kd) as isize {
-            let m = (l + kd as isize) as usize;
-            let kept_prefix = (l + 1) as usize;
-            let suffix = k + 1 - m;
-            if ky + 1 < kept_prefix + suffix {
-                continue;
-            }
-            let ka = ky + 1 - kept_prefix - suffix + 1;
-            if (0..kept_prefix).any(|i| !same(&xv[i], &yv[i]))
-                || (0..suffix).any(|i| !same(&xv[m + i], &yv[ky + 1 - suffix + i]))
-            {
-                continue;
-            }
-            total += density_of(scene, k, l, kd, ka, &y.path, &dy, domain);
-        }
+    let n = (k + 1).min(ky + 1);
+    let prefix = (0..n).take_while(|&i| same(&xv[i], &yv[i])).count();
+    let suffix = (0..n - prefix.min(n))
+        .take_while(|&i| same(&xv[k - i], &yv[ky - i]))
+        .count();
+    if suffix == 0 || prefix + suffix > n {
+        return 0.0;
     }
-    total
+    let l = prefix as isize - 1;
+    let m = k + 1 - suffix;
+    let kd = (m as isize - l) as usize;
+    let ka = ky + 1 - prefix - suffix + 1;
+    if kd == 1 && ka == 1 {
+        return 0.0;
+    }
+    let dy = y.densities(scene);
+    density_of(scene, k, l, kd, ka, &y.path, &dy, domain)
 }

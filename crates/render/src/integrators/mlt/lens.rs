@@ -52,9 +52,8 @@ fn retrace_lens_edge(
     Some(Proposal { y, forward, backward })
 }
 
-/// The lens subpath mutation: a new image point from the chain's stratified sequence
-/// (`u_image`, uniform over the raster), a fresh lens sample, the camera ray traced to its
-/// first vertex and joined to x_{k−2}. As in the thesis, T treats the image point as uniform.
+/// The lens subpath mutation: a new image point (`u_image`, uniform over the raster), a fresh
+/// lens sample, the camera ray traced to its first vertex and joined to x_{k−2}.
 pub fn propose_lens_subpath(cx: &mut MutationContext, x: &MltPath, u_image: Vec2) -> Option<Proposal> {
     let (w, h) = cx.scene.camera.resolution;
     let p = Vec2::new(u_image.x * w as f32, u_image.y * h as f32);

@@ -217,26 +217,12 @@ pub struct MltChain<'a> {
     pub lengths: Vec<u64>,
     /// Rays traced.
     pub rays: LocalRayCount,
-    /// Next index of the lens subpath mutation's image sequence.
-    image_index: u64,
-    image_offset: Vec2,
-}
-
-/// The R2 sequence (Roberts' generalised golden ratio): the lens subpath mutation's image
-/// points, a different rotation for each chain, so every region of the image gets its share.
-fn r2_point(i: u64, offset: Vec2) -> Vec2 {
-    const A1: f64 = 0.754_877_666_246_692_8;
-    const A2: f64 = 0.569_840_290_998_053_3;
-    let x = (offset.x as f64 + A1 * i as f64).fract();
-    let y = (offset.y as f64 + A2 * i as f64).fract();
-    Vec2::new(x as f32, y as f32)
 }
 
 impl<'a> MltChain<'a> {
     /// A chain starting at `state` with random stream `stream`.
     pub fn new(settings: &'a MltSettings, domain: PathDomain, state: MltPath, stream: u64) -> MltChain<'a> {
-        let mut rng = Rng::new(settings.seed, 0x4D4C_5400_0000 + stream);
-        let image_offset = Vec2::new(rng.uniform_f32(), rng.uniform_f32());
+        let rng = Rng::new(settings.seed, 0x4D4C_5400_0000 + stream);
         MltChain {
             settings,
             domain,
@@ -245,8 +231,6 @@ impl<'a> MltChain<'a> {
             counts: Default::default(),
             lengths: Vec::new(),
             rays: LocalRayCount::default(),
-            image_index: 0,
-            image_offset,
         }
     }
 }
@@ -272,9 +256,11 @@ impl MarkovChain for MltChain<'_> {
                 u -= w;
             }
         }
+        // The lens subpath mutation's image point: uniform and independent (a stratified
+        // sequence, as the thesis suggests, makes the chain depend on time and biased the
+        // image measurably in our tests).
         let u_image = if kind == MutationKind::LensSubpath {
-            self.image_index += 1;
-            r2_point(self.image_index, self.image_offset)
+            Vec2::new(self.rng.uniform_f32(), self.rng.uniform_f32())
         } else {
             Vec2::ZERO
         };
@@ -393,6 +379,56 @@ fn bootstrap_sample(
     out
 }
 
+/// The start-up (thesis §11.3): `settings.bootstrap` BDPT samples estimate b, and
+/// `settings.chains` of their paths, resampled ∝ their MIS-weighted f*/p, are the chains'
+/// first states. Returns the bootstrap, the states and the number of seeds that could not be
+/// rebuilt (0 unless the candidate's path fails its own re-evaluation).
+pub fn start_up(
+    scene: &Scene,
+    settings: &MltSettings,
+    domain: &PathDomain,
+    film: &Film,
+) -> (Bootstrap, Vec<MltPath>, u64) {
+    let boot = Bootstrap::run(settings.bootstrap, |i| {
+        let mut rays = LocalRayCount::default();
+        bootstrap_sample(scene, settings, domain, film, i, false, &mut rays)
+            .iter()
+            .map(|(w, _)| w)
+            .sum()
+    });
+    let seeds = boot.select(settings.chains, settings.seed);
+    let mut states = Vec::with_capacity(seeds.len());
+    let mut failures = 0;
+    for (c, &i) in seeds.iter().enumerate() {
+        let mut rays = LocalRayCount::default();
+        let cands = bootstrap_sample(scene, settings, domain, film, i, true, &mut rays);
+        let total: f64 = cands.iter().map(|(w, _)| w).sum();
+        let mut rng = Rng::new(settings.seed, 0x5EED_0000 + c as u64);
+        let mut u = rng.uniform_f64() * total;
+        let mut chosen = None;
+        for (w, p) in cands {
+            chosen = p;
+            if u < w {
+                break;
+            }
+            u -= w;
+        }
+        match chosen.and_then(|p| MltPath::evaluate(scene, p, domain, &[], &mut rays)) {
+            Some(state) => states.push(state),
+            None => failures += 1,
+        }
+    }
+    (boot, states, failures)
+}
+
+/// The chains' first states for `settings` (see [`start_up`]).
+pub fn seed_states(scene: &Scene, settings: &MltSettings, domain: &PathDomain, film: &Film) -> Vec<MltPath> {
+    start_up(scene, settings, domain, film).1
+}
+
+/// The share of a time budget given to the Monte Carlo pass.
+const MONTE_CARLO_SHARE: f64 = 0.25;
+
 /// What an MLT render did (for `--stats`).
 #[derive(Clone, Debug, Default, serde::Serialize)]
 pub struct MltStats {
@@ -426,7 +462,8 @@ pub struct MltStats {
 
 /// Renders with MLT: the Monte Carlo pass into `direct_film`, the chains into `film`; the
 /// caller adds `direct_film.image(1/spp)` and `film.image(scale)` with the returned scale.
-/// `time` is the wall-clock budget of the chains.
+/// `time` is the wall-clock budget of the whole: a quarter for the Monte Carlo pass, the
+/// bootstrap and the chains the rest.
 #[allow(clippy::too_many_arguments)]
 pub fn render_mlt(
     scene: &Scene,
@@ -457,9 +494,11 @@ pub fn render_mlt(
         film.sample_bounds().max,
         settings.seed,
     );
+    // With a time budget, the pass gets a quarter of it (whole passes) and the chains the rest.
+    let start = std::time::Instant::now();
     let opts = RenderOptions {
         spp: direct_spp,
-        time: None,
+        time: time.map(|t| t * MONTE_CARLO_SHARE),
         first_sample: 0,
     };
     let dstats = render_samples(scene, &bd, &sampler, direct_film, &opts, stop, &|_, _| {});
@@ -467,47 +506,26 @@ pub fn render_mlt(
     stats.direct = Some(dstats);
 
     // Start-up: the bootstrap estimates b and seeds the chains.
-    let boot = Bootstrap::run(settings.bootstrap, |i| {
-        let mut rays = LocalRayCount::default();
-        bootstrap_sample(scene, settings, &domain, film, i, false, &mut rays)
-            .iter()
-            .map(|(w, _)| w)
-            .sum()
-    });
+    let (boot, states, failures) = start_up(scene, settings, &domain, film);
     stats.b = boot.b;
     stats.b_std_error = boot.b_std_error;
     stats.bootstrap_samples = settings.bootstrap;
-    let seeds = boot.select(settings.chains, settings.seed);
-    if seeds.is_empty() {
+    stats.seed_failures = failures;
+    if states.is_empty() {
         stats.message = Some(
             "no bootstrap path outside the Monte Carlo pass carried light: the chains' part of the image is black"
                 .into(),
         );
         return (stats, 0.0, direct_spp_done);
     }
-    let mut chains = Vec::with_capacity(seeds.len());
-    for (c, &i) in seeds.iter().enumerate() {
-        let mut rays = LocalRayCount::default();
-        let cands = bootstrap_sample(scene, settings, &domain, film, i, true, &mut rays);
-        let total: f64 = cands.iter().map(|(w, _)| w).sum();
-        let mut rng = Rng::new(settings.seed, 0x5EED_0000 + c as u64);
-        let mut u = rng.uniform_f64() * total;
-        let mut chosen = None;
-        for (w, p) in cands {
-            chosen = p;
-            if u < w {
-                break;
-            }
-            u -= w;
-        }
-        let state = chosen.and_then(|p| MltPath::evaluate(scene, p, &domain, &[], &mut rays));
-        match state {
-            Some(state) => chains.push(MltChain::new(settings, domain, state, c as u64)),
-            None => stats.seed_failures += 1,
-        }
-    }
+    let mut chains: Vec<MltChain> = states
+        .into_iter()
+        .enumerate()
+        .map(|(c, state)| MltChain::new(settings, domain, state, c as u64))
+        .collect();
     let pixels = film.pixel_bounds().area() as f64;
     let total = (settings.mpp * pixels).round() as u64;
+    let time = time.map(|t| (t - start.elapsed().as_secs_f64()).max(0.0));
     let budget = ChainBudget {
         mutations: if time.is_some() { u64::MAX / 2 } else { total },
         time,

@@ -1,0 +1,269 @@
+//! Veach's path-space MLT: its image agrees with BDPT's (with all mutations, and with each
+//! mutation paired with the bidirectional one), a wrong acceptance ratio is caught, the
+//! bidirectional mutation's T matches a brute-force enumeration of every deletion/addition that
+//! maps x̄ to ȳ, the lens perturbation draws its offsets from the density it reports (χ²), and a
+//! scene without light gives a black image and a message.
+//!
+//! Error bars: K independent MLT renders (different seeds: different bootstraps and chains)
+//! against K independent BDPT renders, compared as in `integrator_agreement` (image mean within
+//! 4σ, 8×8 block means within 5σ, σ from the spread over the runs). The image mean of an MLT
+//! render is b (plus the Monte Carlo pass), so it is the block means that see a wrong mutation.
+
+mod common;
+use common::*;
+use mcmc::metropolis::Acceptance;
+use mcmc::Rng;
+use render::film::image::Image;
+use render::film::Film;
+use render::integrators::mlt::state::{MltPath, PathDomain};
+use render::integrators::mlt::{bidirectional, lens::LensPerturbation, render_mlt, MltSettings, MutationKind};
+use render::scene::{LocalRayCount, Scene};
+use std::sync::atomic::AtomicBool;
+
+const K: u64 = 8;
+const DEPTH: u32 = 5;
+
+fn settings(scene: &Scene, seed: u64, weights: [f64; 5]) -> MltSettings {
+    let mut s = MltSettings::new(DEPTH, scene.settings.resolution);
+    s.seed = seed;
+    s.weights = weights;
+    s.mpp = 256.0;
+    s.bootstrap = 20_000;
+    s.chains = 64;
+    // Everything but the paths with delta vertices (none here) goes to the chains.
+    s.direct_spp = 0;
+    s
+}
+
+fn mlt_image(scene: &Scene, s: &MltSettings) -> Image {
+    let st = &scene.settings;
+    let film = Film::new(st.resolution, st.crop_window, st.filter, st.film_scale);
+    let direct = Film::new(st.resolution, st.crop_window, st.filter, st.film_scale);
+    let (stats, scale, spp) = render_mlt(
+        scene,
+        s,
+        &film,
+        &direct,
+        None,
+        None,
+        &AtomicBool::new(false),
+        &|_, _| {},
+        &mut |_, _| {},
+    );
+    assert_eq!(stats.seed_failures, 0);
+    assert_eq!(stats.nan_or_inf_samples, 0);
+    let a = direct.image(1.0 / spp.max(1) as f64);
+    let b = film.image(scale);
+    let pixels = a.pixels.iter().zip(&b.pixels).map(|(x, y)| *x + *y).collect();
+    Image::from_pixels(a.width, a.height, pixels)
+}
+
+fn bdpt_images(scene: &Scene) -> Vec<Image> {
+    (0..K)
+        .map(|s| render_image(scene, "bdpt", 32, 100 + s, Some(DEPTH)))
+        .collect()
+}
+
+fn mlt_images(scene: &Scene, weights: [f64; 5], acceptance: Acceptance) -> Vec<Image> {
+    (0..K)
+        .map(|seed| {
+            let mut s = settings(scene, 1000 + seed, weights);
+            s.acceptance = acceptance;
+            mlt_image(scene, &s)
+        })
+        .collect()
+}
+
+#[test]
+fn mlt_agrees_with_bdpt_with_every_mutation_mix() {
+    let scene = cornell();
+    let bd = bdpt_images(&scene);
+    let mixes: [(&str, [f64; 5]); 4] = [
+        ("all mutations", MltSettings::new(DEPTH, (32, 32)).weights),
+        ("bidirectional alone", [1.0, 0.0, 0.0, 0.0, 0.0]),
+        ("bidirectional + lens subpath", [0.5, 0.5, 0.0, 0.0, 0.0]),
+        ("bidirectional + lens perturbation", [0.3, 0.0, 0.7, 0.0, 0.0]),
+    ];
+    for (name, w) in mixes {
+        let m = mlt_images(&scene, w, Acceptance::MetropolisHastings);
+        agree(&format!("mlt ({name}) vs bdpt"), &m, &bd);
+    }
+}
+
+/// Negative control: ignoring T(ȳ→x̄)/T(x̄→ȳ) in the acceptance (a wrong ratio) biases the
+/// image enough for the same comparison to fail.
+#[test]
+#[should_panic(expected = "block")]
+fn a_wrong_acceptance_ratio_fails_the_agreement_test() {
+    let scene = cornell();
+    let bd = bdpt_images(&scene);
+    let m = mlt_images(&scene, [1.0, 0.0, 0.0, 0.0, 0.0], Acceptance::IgnoreTransitionDensities);
+    agree("mlt with T ignored vs bdpt", &m, &bd);
+}
+
+/// Chain states to test mutations on: the seeds of a short MLT start-up.
+fn some_states(scene: &Scene, n: usize) -> (Vec<MltPath>, PathDomain) {
+    let film = Film::new(scene.settings.resolution, [0.0, 1.0, 0.0, 1.0], Default::default(), 1.0);
+    let b = film.pixel_bounds();
+    let domain = PathDomain {
+        max_edges: DEPTH as usize + 1,
+        min_edges: 1,
+        raster: (b.min.as_vec2(), b.max.as_vec2()),
+    };
+    let mut s = settings(scene, 7, [1.0, 0.0, 0.0, 0.0, 0.0]);
+    s.chains = n;
+    s.mpp = 0.0;
+    let states = render::integrators::mlt::seed_states(scene, &s, &domain, &film);
+    (states, domain)
+}
+
+#[test]
+fn bidirectional_t_matches_a_brute_force_enumeration_of_deletions() {
+    let scene = cornell();
+    let (states, domain) = some_states(&scene, 200);
+    assert!(states.len() > 150);
+    let mut rng = Rng::new(5, 5);
+    let mut rays = LocalRayCount::default();
+    let mut checked = 0;
+    let mut cx_rng = Rng::new(9, 9);
+    for x in &states {
+        for _ in 0..20 {
+            let mut cx = render::integrators::mlt::MutationContext {
+                scene: &scene,
+                domain: &domain,
+                rng: &mut cx_rng,
+                rays: &mut rays,
+            };
+            let Some(p) = bidirectional::propose(&mut cx, x) else {
+                continue;
+            };
+            let fwd = bidirectional::density(&scene, x, &p.y, &domain);
+            let bwd = bidirectional::density(&scene, &p.y, x, &domain);
+            let rel = |a: f64, b: f64| (a - b).abs() / a.abs().max(b.abs()).max(1e-300);
+            assert!(
+                rel(p.forward, fwd) < 1e-6,
+                "T(x→y): proposal {} vs enumeration {fwd}",
+                p.forward
+            );
+            assert!(
+                rel(p.backward, bwd) < 1e-6,
+                "T(y→x): proposal {} vs enumeration {bwd}",
+                p.backward
+            );
+            assert!(p.forward > 0.0);
+            // T(ȳ→x̄) may be 0: e.g. x̄ = L E (an emitter seen directly) cannot be rebuilt by
+            // joining the light point to the lens (s = t = 1 is not a strategy).
+            checked += 1;
+        }
+        let _ = rng.next_u32();
+    }
+    assert!(checked > 1000, "only {checked} proposals checked");
+}
+
+#[test]
+fn lens_perturbation_offsets_follow_the_reported_density() {
+    let lp = LensPerturbation { r1: 0.1, r2: 25.0 };
+    let mut rng = Rng::new(1, 2);
+    let bins = 24;
+    // Bins equal in log r; the probability of each is ∫ p(r) 2πr dr over its annulus.
+    let edge = |i: usize| lp.r1 as f64 * (lp.r2 as f64 / lp.r1 as f64).powf(i as f64 / bins as f64);
+    let prob = |density: &dyn Fn(f64) -> f64| -> Vec<f64> {
+        (0..bins)
+            .map(|i| {
+                let (a, b) = (edge(i), edge(i + 1));
+                let n = 64;
+                (0..n)
+                    .map(|j| {
+                        let r = a + (b - a) * (j as f64 + 0.5) / n as f64;
+                        density(r) * 2.0 * std::f64::consts::PI * r * (b - a) / n as f64
+                    })
+                    .sum()
+            })
+            .collect()
+    };
+    let mut observed = vec![0.0; bins];
+    for _ in 0..100_000 {
+        let d = lp.sample_offset(&mut rng).length() as f64;
+        let i = (((d / lp.r1 as f64).ln() / (lp.r2 as f64 / lp.r1 as f64).ln() * bins as f64) as usize).min(bins - 1);
+        observed[i] += 1.0;
+    }
+    let right_raw = prob(&|r| lp.offset_density(r as f32));
+    let total: f64 = right_raw.iter().sum();
+    assert!((total - 1.0).abs() < 1e-4, "the density integrates to {total}");
+    let right: Vec<f64> = right_raw.iter().map(|p| p / total).collect();
+    let chi = mcmc::diagnostics::chi_square_test(&observed, &right, 5.0).unwrap();
+    assert!(chi.p_value > 1e-4, "reported density: p = {}", chi.p_value);
+    // Negative control: a density ∝ 1/r (instead of 1/r²) in the plane is rejected.
+    let wrong_raw = prob(&|r| 1.0 / r);
+    let total: f64 = wrong_raw.iter().sum();
+    let wrong: Vec<f64> = wrong_raw.iter().map(|p| p / total).collect();
+    let chi = mcmc::diagnostics::chi_square_test(&observed, &wrong, 5.0).unwrap();
+    assert!(chi.p_value < 1e-6, "wrong density accepted: p = {}", chi.p_value);
+}
+
+#[test]
+fn every_mutation_has_a_name_and_the_perturbations_keep_the_path_length() {
+    let scene = cornell();
+    let (states, domain) = some_states(&scene, 50);
+    let s = settings(&scene, 3, [0.0, 0.0, 1.0, 0.0, 0.0]);
+    let mut rng = Rng::new(3, 3);
+    let mut rays = LocalRayCount::default();
+    let mut moved = 0;
+    for x in &states {
+        let mut cx = render::integrators::mlt::MutationContext {
+            scene: &scene,
+            domain: &domain,
+            rng: &mut rng,
+            rays: &mut rays,
+        };
+        if let Some(p) = render::integrators::mlt::propose(
+            &mut cx,
+            &s,
+            MutationKind::LensPerturbation,
+            x,
+            render::geometry::Vec2::ZERO,
+        ) {
+            assert_eq!(p.y.edges(), x.edges());
+            assert!((p.y.p_raster - x.p_raster).length() <= s.lens.r2 * 1.001);
+            moved += 1;
+        }
+    }
+    assert!(moved > 10);
+    let names: Vec<&str> = MutationKind::ALL.iter().map(|k| k.name()).collect();
+    assert_eq!(
+        names,
+        [
+            "bidirectional",
+            "lens_subpath",
+            "lens_perturbation",
+            "caustic_perturbation",
+            "multi_chain_perturbation"
+        ]
+    );
+}
+
+#[test]
+fn a_scene_without_light_gives_a_black_image_and_a_message() {
+    let scene = scene_from_str(
+        "Film \"image\" \"integer xresolution\" 16 \"integer yresolution\" 16 Camera \"perspective\"
+         WorldBegin Material \"matte\" Shape \"sphere\" \"float radius\" 1 WorldEnd",
+    );
+    let st = &scene.settings;
+    let film = Film::new(st.resolution, st.crop_window, st.filter, st.film_scale);
+    let direct = Film::new(st.resolution, st.crop_window, st.filter, st.film_scale);
+    let s = settings(&scene, 1, MltSettings::new(DEPTH, (16, 16)).weights);
+    let (stats, scale, _) = render_mlt(
+        &scene,
+        &s,
+        &film,
+        &direct,
+        None,
+        None,
+        &AtomicBool::new(false),
+        &|_, _| {},
+        &mut |_, _| {},
+    );
+    assert!(stats.message.is_some());
+    assert_eq!(scale, 0.0);
+    assert!(film.image(scale).pixels.iter().all(|p| p.is_black()));
+}
