@@ -24,13 +24,13 @@ fn rel(a: f32, b: f32) -> f32 {
     (a - b).abs() / a.abs().max(b.abs()).max(1e-20)
 }
 
-fn check_scene(scene: &Scene, max_depth: usize, samples: usize, tol: f32) -> (usize, usize) {
+fn check_scene(scene: &Scene, max_depth: usize, samples: usize, tol: f32) -> (usize, usize, usize) {
     let film = render::film::Film::new(scene.settings.resolution, [0.0, 1.0, 0.0, 1.0], Default::default(), 1.0);
     let mut sampler = make_sampler(&scene.settings, Some(64), 7, &film);
     let mut rays = LocalRayCount::default();
     let (mut light, mut camera) = (Vec::new(), Vec::new());
     let (w, h) = scene.settings.resolution;
-    let (mut checked, mut sums) = (0, 0);
+    let (mut checked, mut sums, mut delta_checked) = (0, 0, 0);
     for i in 0..samples {
         let px = ((i * 7919) % w as usize) as i32;
         let py = ((i * 104729 / 13) % h as usize) as i32;
@@ -94,13 +94,15 @@ fn check_scene(scene: &Scene, max_depth: usize, samples: usize, tol: f32) -> (us
                         })
                     );
                 if !cone {
-                    // (f/p is checked on paths without specular vertices; see FullPath::contribution.)
+                    // Paths through delta vertices are checked in the reduced measure, in which
+                    // f̃/p̃_s must equal the estimate whichever subpath crossed the delta.
                     let Some((f, _)) = path.contribution(scene, &mut rays) else {
-                        // Paths through specular vertices have no finite f in area measure.
-                        assert!(path.vertices.iter().any(|v| v.delta), "(s={s}, t={t}): no contribution");
-                        continue;
+                        panic!("(s={s}, t={t}): no contribution");
                     };
-                    let p = path.strategy_pdf(&d, s);
+                    let p = path.strategy_pdf(&path.reduced_densities(scene), s);
+                    if path.vertices.iter().any(|v| v.delta) {
+                        delta_checked += 1;
+                    }
                     let expect = f.luminance() / p;
                     assert!(
                         rel(c.l.luminance(), expect) < tol,
@@ -119,7 +121,7 @@ fn check_scene(scene: &Scene, max_depth: usize, samples: usize, tol: f32) -> (us
             }
         }
     }
-    (checked, sums)
+    (checked, sums, delta_checked)
 }
 
 #[test]
@@ -134,8 +136,21 @@ fn path_core_cornell_box() {
         },
     )
     .unwrap();
-    let (checked, _) = check_scene(&scene, 6, 400, 2e-3);
+    let (checked, _, _) = check_scene(&scene, 6, 400, 2e-3);
     assert!(checked > 1000, "only {checked} connections checked");
+}
+
+/// Paths through glass and a mirror: f̃/p̃_s in the reduced measure equals the estimate of
+/// every strategy, whichever subpath crossed the delta vertices (refraction's étendue
+/// Jacobian and the light direction's change of variables included).
+#[test]
+fn path_core_delta_vertices() {
+    let scene = common::cornell_glass();
+    // 5e-3: refracted directions recomputed from f32 positions move Fresnel terms by a few
+    // 1e-4 (1812 paths here, the largest error 2.5e-3); a wrong Jacobian errs by far more.
+    let (checked, _, delta) = check_scene(&scene, 6, 3000, 5e-3);
+    eprintln!("{checked} connections, {delta} through delta vertices");
+    assert!(delta > 500, "only {delta} connections through delta vertices checked");
 }
 
 #[test]
@@ -145,7 +160,7 @@ fn path_core_shared_scenes() {
     };
     for (name, depth) in [("veach-mis", 3), ("veach-bidir", 7), ("veach-ajar", 6)] {
         let scene = shared_scene(&shared, name, Some((64, 36)));
-        let (checked, _) = check_scene(&scene, depth, 300, 1e-2);
+        let (checked, _, _) = check_scene(&scene, depth, 300, 1e-2);
         eprintln!("{name}: {checked} connections checked");
         assert!(checked > 200, "{name}: only {checked} connections checked");
     }

@@ -337,6 +337,25 @@ impl Bsdf {
         })
     }
 
+    /// The delta lobes' samples for `wo` (each specular lobe's direction, both branches of a
+    /// Fresnel-weighted dielectric), each with `f` and `pdf` exactly as [`sample_f`](Self::sample_f)
+    /// reports them when it picks that lobe: the specular scattering events a path through
+    /// this point can contain, for evaluating paths whose directions are given.
+    pub fn specular_samples(&self, wo_w: Vec3, mode: TransportMode) -> impl Iterator<Item = BsdfSample> + '_ {
+        let n = self.n;
+        (0..n).flat_map(move |c| {
+            // u.x just above c/n picks lobe c with remapped u ≈ 0 (reflection of a dielectric),
+            // just below (c+1)/n the same lobe with u ≈ 1 (its transmission).
+            let lo = (c as f32 + 1e-4) / n as f32;
+            let hi = ((c as f32 + 1.0 - 1e-4) / n as f32).min(ONE_MINUS_EPSILON);
+            let first = self.sample_f(wo_w, Vec2::new(lo, 0.5), mode).filter(|s| s.is_specular());
+            let second = self
+                .sample_f(wo_w, Vec2::new(hi, 0.5), mode)
+                .filter(|s| s.is_specular() && first.is_none_or(|f| f.flags != s.flags));
+            first.into_iter().chain(second)
+        })
+    }
+
     /// The solid-angle density of [`sample_f`](Self::sample_f) choosing `wi` through a
     /// non-specular lobe (0 for delta lobes), averaged over lobes as pbrt-v3's `BSDF::Pdf`.
     pub fn pdf(&self, wo_w: Vec3, wi_w: Vec3) -> f32 {

@@ -76,6 +76,43 @@ impl FullPath {
         PathDensities { fwd, rev }
     }
 
+    /// The vertex densities in the reduced measure of paths with delta vertices, in which
+    /// f̃ = [`Self::contribution`] and f̃/p̃_s equals every strategy's BDPT estimate. For each
+    /// delta vertex x_i, the Dirac distribution is taken in the eye direction (x_{i−1} is
+    /// determined by x_i and x_{i+1}, as a camera subpath finds it), together with the area
+    /// conversion at x_{i−1}: then x_{i−1} sampled from x_i has density p̃ = the lobe's
+    /// probability, and x_{i+1} sampled from x_i in the light direction has
+    /// p̃ = pdf · conv(x_i→x_{i+1}) / (J · conv(x_i→x_{i−1})), J = |dω_E/dω_L| — the density
+    /// of the light direction's own reduced measure carried over by the local change of
+    /// variables. Without delta vertices these are [`Self::densities`].
+    pub fn reduced_densities(&self, scene: &Scene) -> PathDensities {
+        let mut d = self.densities(scene);
+        let x = &self.vertices;
+        let n = x.len();
+        for i in 1..n.saturating_sub(1) {
+            if !x[i].delta {
+                continue;
+            }
+            match x[i].specular_scatter(&x[i + 1], &x[i - 1]) {
+                Some(sp) => {
+                    d.rev[i - 1] = sp.pdf;
+                    let conv_next = x[i].convert_density(1.0, &x[i + 1], scene);
+                    let conv_prev = x[i].convert_density(1.0, &x[i - 1], scene);
+                    d.fwd[i + 1] = if conv_prev > 0.0 && sp.jacobian > 0.0 {
+                        sp.pdf * conv_next / (sp.jacobian * conv_prev)
+                    } else {
+                        0.0
+                    };
+                }
+                None => {
+                    d.rev[i - 1] = 0.0;
+                    d.fwd[i + 1] = 0.0;
+                }
+            }
+        }
+        d
+    }
+
     /// True if strategy `s` (s light vertices, t = k + 1 − s camera vertices) can generate this
     /// path: its connection does not pass through a delta vertex, a point light cannot be hit
     /// by the camera subpath, and lights at infinity cannot be connected to (pbrt-v3's rules).
@@ -155,9 +192,10 @@ impl FullPath {
 
     /// The measurement contribution f(x̄) (thesis eq. 8.7): emitted radiance × geometric terms
     /// × BSDFs × importance, with visibility of every edge tested, and the raster position of
-    /// the path. `None` if the camera does not see x_{k−1} or any factor is zero — which
-    /// includes every path through a specular (delta) vertex: its f is a Dirac distribution in
-    /// area measure, evaluated only as a ratio to the sampling density of the specular chain.
+    /// the path. `None` if the camera does not see x_{k−1} or any factor is zero. At a vertex
+    /// flagged `delta`, f is a Dirac distribution in area measure; the value returned is then
+    /// the reduced contribution f̃ of [`Self::reduced_densities`]: the lobe's weight instead of
+    /// the BSDF, and no geometric factor for the edge on the vertex's light side.
     pub fn contribution(&self, scene: &Scene, rays: &mut LocalRayCount) -> Option<(Rgb, crate::geometry::Vec2)> {
         let k = self.edges();
         let c = self.unoccluded_contribution(scene)?;
@@ -186,20 +224,21 @@ impl FullPath {
         if f.is_black() {
             return None;
         }
-        if x[1..k].iter().any(|v| v.delta) {
-            return None;
-        }
         for i in 1..k {
             // x_i scatters light arriving from x_{i−1} towards x_{i+1}: with wo = towards the
-            // eye, this is the BSDF f(x_{i+1} → x_i → x_{i−1}) in radiance mode.
+            // eye, this is the BSDF f(x_{i+1} → x_i → x_{i−1}) in radiance mode; a delta
+            // vertex contributes its lobe's weight instead (see `reduced_densities`).
             let v = &x[i];
-            let (Some(si), Some(bsdf)) = (&v.si, &v.bsdf) else {
-                return None;
-            };
-            let wo = (x[i + 1].p - v.p).normalize_or_zero();
-            let wi = (x[i - 1].p - v.p).normalize_or_zero();
-            let _ = si;
-            f *= bsdf.f(wo, wi, TransportMode::Radiance);
+            if v.delta {
+                f *= v.specular_scatter(&x[i + 1], &x[i - 1])?.r;
+            } else {
+                let Some(bsdf) = &v.bsdf else {
+                    return None;
+                };
+                let wo = (x[i + 1].p - v.p).normalize_or_zero();
+                let wi = (x[i - 1].p - v.p).normalize_or_zero();
+                f *= bsdf.f(wo, wi, TransportMode::Radiance);
+            }
             if f.is_black() {
                 return None;
             }
@@ -210,6 +249,10 @@ impl FullPath {
         // normal; lights use their surface normal, the camera its viewing direction.
         for i in 0..k {
             let (a, b) = (&x[i], &x[i + 1]);
+            if b.delta {
+                // The edge on the light side of a delta vertex: its geometry went with the delta.
+                continue;
+            }
             let d = b.p - a.p;
             let d2 = d.length_squared();
             if d2 == 0.0 {

@@ -276,6 +276,47 @@ impl Vertex {
     }
 }
 
+/// How close (cosine) a path direction must be to a delta lobe's direction to be scattered by it.
+const SPECULAR_MATCH: f32 = 0.9999;
+
+/// A delta scattering at a path vertex: the lobe whose direction joins its two neighbours, seen
+/// from the eye side (radiance mode).
+#[derive(Clone, Copy, Debug)]
+pub struct SpecularScatter {
+    /// The lobe's weight with the delta removed: f·|cos θ| towards the light-side neighbour.
+    pub r: Rgb,
+    /// The discrete probability of sampling that lobe.
+    pub pdf: f32,
+    /// |dω_eye / dω_light| of the specular map at the vertex: 1 for reflection,
+    /// η_L² |cos θ_L| / (η_E² |cos θ_E|) for refraction (étendue).
+    pub jacobian: f32,
+}
+
+impl Vertex {
+    /// The delta lobe of this vertex's BSDF that scatters between `eye_side` and `light_side`,
+    /// if the three points line up with one (`None` otherwise, or without a BSDF).
+    pub fn specular_scatter(&self, eye_side: &Vertex, light_side: &Vertex) -> Option<SpecularScatter> {
+        let bsdf = self.bsdf.as_ref()?;
+        let w_e = (eye_side.p - self.p).normalize_or_zero();
+        let w_l = (light_side.p - self.p).normalize_or_zero();
+        if w_e == Vec3::ZERO || w_l == Vec3::ZERO {
+            return None;
+        }
+        let s = bsdf
+            .specular_samples(w_e, TransportMode::Radiance)
+            .find(|s| s.wi.dot(w_l) > SPECULAR_MATCH)?;
+        let (cl, ce) = (self.ns.dot(w_l).abs(), self.ns.dot(w_e).abs());
+        if ce == 0.0 {
+            return None;
+        }
+        Some(SpecularScatter {
+            r: s.f * cl,
+            pdf: s.pdf,
+            jacobian: s.eta * s.eta * cl / ce,
+        })
+    }
+}
+
 /// The density of sampling direction `w` (pointing away from the scene towards the light) by
 /// choosing one infinite light and sampling its emitted direction.
 pub fn infinite_light_density(scene: &Scene, w: Vec3) -> f32 {

@@ -150,3 +150,25 @@ pub fn cornell() -> Scene {
     scene.settings.filter = render::film::filter::Filter::box_filter(render::geometry::Vec2::splat(0.5));
     scene
 }
+
+/// [`cornell`] with a glass sphere on the short box and a mirror sphere on the floor: paths
+/// with delta vertices (caustics, reflections, refraction chains) in a small scene.
+pub fn cornell_glass() -> Scene {
+    let text = include_str!("../../../cli/scenes/cornell-box/scene.pbrt").replace(
+        "WorldEnd",
+        "AttributeBegin Material \"glass\" \"float index\" 1.5 Translate 0.33 0.85 0.37 Shape \"sphere\" \"float radius\" 0.25 AttributeEnd
+         AttributeBegin Material \"mirror\" Translate -0.55 0.25 0.45 Shape \"sphere\" \"float radius\" 0.25 AttributeEnd
+         WorldEnd",
+    );
+    let mut scene = load_scene_str(
+        &text,
+        std::path::Path::new("cornell-glass.pbrt"),
+        &LoadOptions {
+            resolution: Some((32, 32)),
+            ..Default::default()
+        },
+    )
+    .unwrap();
+    scene.settings.filter = render::film::filter::Filter::box_filter(render::geometry::Vec2::splat(0.5));
+    scene
+}
