@@ -90,6 +90,28 @@ fn mlt_agrees_with_bdpt_with_every_mutation_mix() {
     }
 }
 
+/// Glass and a mirror: chains whose states pass through delta vertices (reduced measure).
+#[test]
+fn mlt_agrees_with_bdpt_through_glass_and_mirrors() {
+    let scene = cornell_glass();
+    let bd = bdpt_images(&scene);
+    let m = mlt_images(
+        &scene,
+        MltSettings::new(DEPTH, (32, 32)).weights,
+        Acceptance::MetropolisHastings,
+    );
+    agree("mlt (glass, all mutations) vs bdpt", &m, &bd);
+    // With direct lighting by the depth-1 path tracer and the chains covering paths of 3+ edges.
+    let m: Vec<Image> = (0..K)
+        .map(|seed| {
+            let mut s = settings(&scene, 2000 + seed, MltSettings::new(DEPTH, (32, 32)).weights);
+            s.direct_spp = 16;
+            mlt_image(&scene, &s)
+        })
+        .collect();
+    agree("mlt (glass, direct lighting apart) vs bdpt", &m, &bd);
+}
+
 /// Negative control: ignoring T(ȳ→x̄)/T(x̄→ȳ) in the acceptance (a wrong ratio) biases the
 /// image enough for the same comparison to fail.
 #[test]

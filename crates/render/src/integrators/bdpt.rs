@@ -6,7 +6,7 @@
 use super::{SampleIntegrator, TileContext};
 use crate::film::Film;
 use crate::geometry::{Ray, Vec2};
-use crate::path::{camera_subpath, connect, light_subpath, strategy_has_delta, MisHeuristic};
+use crate::path::{camera_subpath, connect, light_subpath, MisHeuristic};
 use crate::sampler::Sampler;
 use crate::scene::Scene;
 use crate::spectrum::Rgb;
@@ -70,22 +70,6 @@ pub struct BdptIntegrator {
     pub strategies: Strategies,
     /// Per-strategy debug images, if asked for.
     pub strategy_images: Option<Arc<StrategyImages>>,
-    /// Which paths to estimate (all, or those MLT leaves to Monte Carlo).
-    pub filter: PathFilter,
-}
-
-/// A restriction of the paths BDPT estimates.
-#[derive(Clone, Copy, Debug, Default, PartialEq, Eq)]
-pub enum PathFilter {
-    /// Every path.
-    #[default]
-    All,
-    /// Only paths with a vertex scattering by a delta distribution, and paths of at most
-    /// `max_short_edges` edges: the Monte Carlo part of MLT (thesis §11.5).
-    DeltaOrShort {
-        /// Paths of up to this many edges are kept (2: direct lighting; 0: none).
-        max_short_edges: usize,
-    },
 }
 
 /// A restriction of the strategies, for debugging and tests.
@@ -107,7 +91,6 @@ impl BdptIntegrator {
             heuristic: MisHeuristic::Power,
             strategies: Strategies::All,
             strategy_images: None,
-            filter: PathFilter::All,
         }
     }
 }
@@ -129,11 +112,6 @@ impl SampleIntegrator for BdptIntegrator {
                 let depth = s as isize + t as isize - 2;
                 if (s == 1 && t == 1) || depth < 0 || depth > max_depth as isize {
                     continue;
-                }
-                if let PathFilter::DeltaOrShort { max_short_edges } = self.filter {
-                    if s + t - 1 > max_short_edges && !strategy_has_delta(&light, &camera, s, t) {
-                        continue;
-                    }
                 }
                 let light_tracing = self.strategies == Strategies::LightTracing;
                 if light_tracing && !(t == 1 || (s == 0 && t == 2)) {

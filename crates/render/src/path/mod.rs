@@ -555,12 +555,6 @@ pub fn sample_light_origin(scene: &Scene, u: f32, u1: Vec2, u2: Vec2) -> Option<
     Some((v, ray, beta))
 }
 
-/// True if the path of strategy (s, t) scatters by a delta distribution at one of its vertices
-/// (the connection vertices never do: they are joined by evaluating their BSDFs).
-pub fn strategy_has_delta(light: &[Vertex], camera: &[Vertex], s: usize, t: usize) -> bool {
-    light[..s.saturating_sub(1)].iter().any(|v| v.delta) || camera[..t.saturating_sub(1)].iter().any(|v| v.delta)
-}
-
 /// Which MIS heuristic combines the strategies.
 #[derive(Clone, Copy, Debug, PartialEq, Eq, Default)]
 pub enum MisHeuristic {

@@ -141,21 +141,21 @@ fn draw(weights: impl Iterator<Item = (usize, f64)> + Clone, u: f64) -> Option<u
 }
 
 /// The first ray leaving the kept vertex `v` by sampling its BSDF, `wo` pointing at its other
-/// neighbour. `None` if the sample fails or is specular (outside the chains' domain).
-fn scatter(v: &Vertex, other: &Vertex, mode: TransportMode, u: Vec2) -> Option<Ray> {
+/// neighbour, and whether the sampled lobe is a delta (the vertex's new `delta` flag).
+fn scatter(v: &Vertex, other: &Vertex, mode: TransportMode, u: Vec2) -> Option<(Ray, bool)> {
     let (Some(si), Some(bsdf)) = (&v.si, &v.bsdf) else {
         return None;
     };
     let wo = (other.p - v.p).normalize_or_zero();
     let bs = bsdf.sample_f(wo, u, mode)?;
-    if bs.is_specular() || !(bs.pdf > 0.0) || bs.f.is_black() {
+    if !(bs.pdf > 0.0) || bs.f.is_black() {
         return None;
     }
-    Some(Scene::spawn_ray(si.p, si.n, bs.wi))
+    Some((Scene::spawn_ray(si.p, si.n, bs.wi), bs.is_specular()))
 }
 
-/// Traces `n` new vertices from `ray` by BSDF sampling in `mode` (non-specular samples only),
-/// appending them to `out`. False if the walk ends early.
+/// Traces `n` new vertices from `ray` by BSDF sampling in `mode`, appending them to `out`; a
+/// vertex that scatters by a delta lobe is flagged `delta`. False if the walk ends early.
 pub(super) fn walk(
     scene: &Scene,
     mut ray: Ray,
@@ -183,8 +183,11 @@ pub(super) fn walk(
         let Some(bs) = bsdf.sample_f(si.wo, rng_2d(rng), mode) else {
             return false;
         };
-        if bs.is_specular() || !(bs.pdf > 0.0) || bs.f.is_black() {
+        if !(bs.pdf > 0.0) || bs.f.is_black() {
             return false;
+        }
+        if let Some(last) = out.last_mut() {
+            last.delta = bs.is_specular();
         }
         ray = Scene::spawn_ray(si.p, si.n, bs.wi);
     }
@@ -232,8 +235,12 @@ pub fn propose(cx: &mut MutationContext, x: &MltPath) -> Option<Proposal> {
     let la = splits[rng.below(splits.len() as u32) as usize];
     let ma = ka - 1 - la;
 
-    // The light end: kept x₀ … x_l, then la new vertices.
+    // The light end: kept x₀ … x_l, then la new vertices. A kept end vertex that is joined
+    // by the connection scatters through its BSDF's non-delta part.
     let mut light: Vec<Vertex> = if l >= 0 { xv[..=l as usize].to_vec() } else { Vec::new() };
+    if let Some(end) = light.last_mut() {
+        end.delta = false;
+    }
     if la > 0 {
         let ray = if l < 0 {
             let (origin, ray, _) = sample_light_origin(scene, rng.uniform_f32(), rng_2d(rng), rng_2d(rng))?;
@@ -244,7 +251,9 @@ pub fn propose(cx: &mut MutationContext, x: &MltPath) -> Option<Proposal> {
             ray
         } else {
             let l = l as usize;
-            scatter(&xv[l], &xv[l - 1], TransportMode::Importance, rng_2d(rng))?
+            let (ray, delta) = scatter(&xv[l], &xv[l - 1], TransportMode::Importance, rng_2d(rng))?;
+            light[l].delta = delta;
+            ray
         };
         let n = if l < 0 { la - 1 } else { la };
         if !walk(scene, ray, n, TransportMode::Importance, rng, rays, &mut light) {
@@ -253,11 +262,14 @@ pub fn propose(cx: &mut MutationContext, x: &MltPath) -> Option<Proposal> {
     }
     // The eye end: ma new vertices from x_m, in order of generation (towards the light).
     let mut eye: Vec<Vertex> = Vec::new();
+    let mut m_delta = false;
     if ma > 0 {
         let ray = if m == k {
             camera_ray(scene, rng).0
         } else {
-            scatter(&xv[m], &xv[m + 1], TransportMode::Radiance, rng_2d(rng))?
+            let (ray, delta) = scatter(&xv[m], &xv[m + 1], TransportMode::Radiance, rng_2d(rng))?;
+            m_delta = delta;
+            ray
         };
         if !walk(scene, ray, ma, TransportMode::Radiance, rng, rays, &mut eye) {
             return None;
@@ -265,7 +277,9 @@ pub fn propose(cx: &mut MutationContext, x: &MltPath) -> Option<Proposal> {
     }
     let mut vertices = light;
     vertices.extend(eye.into_iter().rev());
+    let x_m = vertices.len();
     vertices.extend_from_slice(&xv[m..]);
+    vertices[x_m].delta = m_delta;
     let y = FullPath { vertices };
     // Only the connection edge is untested: traced edges and kept edges are unblocked.
     let c = l + la as isize;

@@ -9,10 +9,10 @@
 //! position. The image is the splat sum × b · pixels / mutations, b = ∫f* from the start-up
 //! bootstrap (§11.3), whose resampled candidates also seed the chains: no start-up bias.
 //!
-//! The Monte Carlo part (§11.5): direct lighting (paths of one or two edges) is rendered by
-//! BDPT restricted to those paths when `direct_spp > 0`; so are, for now, the paths with a
-//! vertex scattering by a delta distribution (glass, mirrors), which the caustic and
-//! multi-chain perturbations will bring into the chains. The chains sample the rest.
+//! The Monte Carlo part (§11.5): direct lighting (paths of one or two edges) is rendered by a
+//! path tracer of depth 1 when `direct_spp > 0`; the chains sample the rest. Paths through
+//! delta vertices (glass, mirrors) are chain states like any other, with f̃ and the densities of
+//! the reduced measure (`FullPath::reduced_densities`).
 
 pub mod bidirectional;
 pub mod lens;
@@ -20,13 +20,13 @@ pub mod state;
 
 use self::lens::LensPerturbation;
 use self::state::{MltPath, PathDomain};
-use super::bdpt::{BdptIntegrator, PathFilter};
 use super::chains::{run_chains, Bootstrap, ChainBudget, MarkovChain, Splats};
+use super::path::PathIntegrator;
 use super::{render_samples, RenderOptions, RenderStats};
 use crate::film::Film;
 use crate::geometry::Vec2;
 use crate::path::full::FullPath;
-use crate::path::{camera_subpath, connect, light_subpath, strategy_has_delta, MisHeuristic};
+use crate::path::{camera_subpath, connect, light_subpath, MisHeuristic};
 use crate::sampler::{Sampler, SamplerConfig};
 use crate::scene::{LocalRayCount, Scene};
 use glam::IVec2;
@@ -110,8 +110,7 @@ pub struct MltSettings {
     pub chains: usize,
     /// Mutations per pixel.
     pub mpp: f64,
-    /// Samples per pixel of the Monte Carlo pass (direct lighting and delta paths); 0 hands
-    /// direct lighting to the chains (the pass then still renders the delta paths, at 16 spp).
+    /// Samples per pixel of the Monte Carlo pass for direct lighting; 0 hands it to the chains.
     pub direct_spp: u32,
     /// Splat through the reconstruction filter.
     pub filtered: bool,
@@ -164,10 +163,14 @@ pub struct MutationCounts {
 
 /// True if `kind` can mutate `x` (its suitability, which enters T).
 fn suitable(scene: &Scene, kind: MutationKind, x: &MltPath) -> bool {
+    let v = x.vertices();
+    // The lens mutations rebuild x_{k−1} and join it to x_{k−2}: not through a delta vertex.
+    let lens_edge = x.edges() >= 1 && !v[v.len() - 2].delta;
     match kind {
-        MutationKind::Bidirectional | MutationKind::LensSubpath => true,
-        MutationKind::LensPerturbation => LensPerturbation::suitable(scene, x),
-        // Paths with specular chains are not yet chain states (see the module docs).
+        MutationKind::Bidirectional => true,
+        MutationKind::LensSubpath => lens_edge,
+        MutationKind::LensPerturbation => lens_edge && LensPerturbation::suitable(scene, x),
+        // Not written yet: paths with specular chains move by the other three.
         MutationKind::CausticPerturbation | MutationKind::MultiChainPerturbation => false,
     }
 }
@@ -339,9 +342,6 @@ fn bootstrap_sample(
             if (s == 1 && t == 1) || k < 2 || k - 1 < domain.min_edges || k - 1 > domain.max_edges {
                 continue;
             }
-            if strategy_has_delta(&light, &camera, s, t) {
-                continue;
-            }
             let Some(c) = connect(
                 scene,
                 &mut light,
@@ -478,30 +478,27 @@ pub fn render_mlt(
 ) -> (MltStats, f64, u64) {
     let mut stats = MltStats::default();
     let domain = settings.domain(film);
-    // The Monte Carlo pass: BDPT restricted to direct lighting and paths with delta vertices.
-    let direct_spp = if settings.direct_spp > 0 {
-        settings.direct_spp
-    } else {
-        16
-    };
-    let mut bd = BdptIntegrator::new(settings.max_depth);
-    bd.filter = PathFilter::DeltaOrShort {
-        max_short_edges: if settings.direct_spp > 0 { 2 } else { 0 },
-    };
-    let sampler = Sampler::new(
-        &SamplerConfig::random(direct_spp as u64),
-        film.sample_bounds().min,
-        film.sample_bounds().max,
-        settings.seed,
-    );
-    // With a time budget, the pass gets a quarter of it (whole passes) and the chains the rest.
+    // The Monte Carlo pass: direct lighting (paths of at most two edges) by a depth-1 path
+    // tracer. With a time budget, it gets a quarter of it (whole passes), the chains the rest.
     let start = std::time::Instant::now();
-    let opts = RenderOptions {
-        spp: direct_spp,
-        time: time.map(|t| t * MONTE_CARLO_SHARE),
-        first_sample: 0,
+    let direct_spp = settings.direct_spp;
+    let dstats = if direct_spp > 0 {
+        let pt = PathIntegrator::new(1);
+        let sampler = Sampler::new(
+            &SamplerConfig::random(direct_spp as u64),
+            film.sample_bounds().min,
+            film.sample_bounds().max,
+            settings.seed,
+        );
+        let opts = RenderOptions {
+            spp: direct_spp,
+            time: time.map(|t| t * MONTE_CARLO_SHARE),
+            first_sample: 0,
+        };
+        render_samples(scene, &pt, &sampler, direct_film, &opts, stop, &|_, _| {})
+    } else {
+        RenderStats::default()
     };
-    let dstats = render_samples(scene, &bd, &sampler, direct_film, &opts, stop, &|_, _| {});
     let direct_spp_done = dstats.spp;
     stats.direct = Some(dstats);
 

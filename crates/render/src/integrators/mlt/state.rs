@@ -7,8 +7,8 @@ use crate::path::{Vertex, VertexKind};
 use crate::scene::{LocalRayCount, Scene};
 use crate::spectrum::Rgb;
 
-/// Which paths the chains sample. Paths outside it have f* = 0 (they are never a chain state)
-/// and are rendered by the ordinary Monte Carlo pass instead (thesis §11.5).
+/// Which paths the chains sample. Paths outside it have f* = 0 (they are never a chain state);
+/// the short ones are rendered by the ordinary Monte Carlo pass instead (thesis §11.5).
 #[derive(Clone, Copy, Debug)]
 pub struct PathDomain {
     /// Largest number of edges k (pbrt-v3's maxdepth + 1).
@@ -20,11 +20,10 @@ pub struct PathDomain {
 }
 
 impl PathDomain {
-    /// True if the chains sample paths of this shape: length within bounds and no vertex
-    /// scattering by a delta distribution (those paths go to the Monte Carlo pass).
+    /// True if the chains sample paths of this length.
     pub fn contains(&self, vertices: &[Vertex]) -> bool {
         let k = vertices.len().saturating_sub(1);
-        k >= self.min_edges && k <= self.max_edges && !vertices.iter().any(|v| v.delta)
+        k >= self.min_edges && k <= self.max_edges
     }
 }
 
@@ -33,7 +32,7 @@ impl PathDomain {
 pub struct MltPath {
     /// The path x₀ … x_k, light to eye.
     pub path: FullPath,
-    /// Its measurement contribution f(x̄) (thesis eq. 8.7).
+    /// Its measurement contribution f(x̄) (thesis eq. 8.7; the reduced f̃ with delta vertices).
     pub f: Rgb,
     /// Where it meets the image.
     pub p_raster: Vec2,
@@ -50,9 +49,10 @@ impl MltPath {
     pub fn vertices(&self) -> &[Vertex] {
         &self.path.vertices
     }
-    /// The per-vertex densities (both directions) of the path.
+    /// The per-vertex densities (both directions) of the path, in the reduced measure of
+    /// [`FullPath::reduced_densities`] in which its f is f̃.
     pub fn densities(&self, scene: &Scene) -> PathDensities {
-        self.path.densities(scene)
+        self.path.reduced_densities(scene)
     }
 
     /// Evaluates a candidate path: `None` unless it lies in the domain, ends at the camera,
