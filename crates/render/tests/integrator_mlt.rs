@@ -36,6 +36,10 @@ fn settings(scene: &Scene, seed: u64, weights: [f64; 5]) -> MltSettings {
 }
 
 fn mlt_image(scene: &Scene, s: &MltSettings) -> Image {
+    mlt_run(scene, s).0
+}
+
+fn mlt_run(scene: &Scene, s: &MltSettings) -> (Image, render::integrators::mlt::MltStats) {
     let st = &scene.settings;
     let film = Film::new(st.resolution, st.crop_window, st.filter, st.film_scale);
     let direct = Film::new(st.resolution, st.crop_window, st.filter, st.film_scale);
@@ -55,7 +59,7 @@ fn mlt_image(scene: &Scene, s: &MltSettings) -> Image {
     let a = direct.image(1.0 / spp.max(1) as f64);
     let b = film.image(scale);
     let pixels = a.pixels.iter().zip(&b.pixels).map(|(x, y)| *x + *y).collect();
-    Image::from_pixels(a.width, a.height, pixels)
+    (Image::from_pixels(a.width, a.height, pixels), stats)
 }
 
 fn bdpt_images(scene: &Scene) -> Vec<Image> {
@@ -95,12 +99,16 @@ fn mlt_agrees_with_bdpt_with_every_mutation_mix() {
 fn mlt_agrees_with_bdpt_through_glass_and_mirrors() {
     let scene = cornell_glass();
     let bd = bdpt_images(&scene);
-    let m = mlt_images(
-        &scene,
-        MltSettings::new(DEPTH, (32, 32)).weights,
-        Acceptance::MetropolisHastings,
-    );
-    agree("mlt (glass, all mutations) vs bdpt", &m, &bd);
+    let mixes: [(&str, [f64; 5]); 4] = [
+        ("all mutations", MltSettings::new(DEPTH, (32, 32)).weights),
+        ("bidirectional + lens subpath", [0.5, 0.5, 0.0, 0.0, 0.0]),
+        ("bidirectional + lens perturbation", [0.3, 0.0, 0.7, 0.0, 0.0]),
+        ("bidirectional + caustic perturbation", [0.3, 0.0, 0.0, 0.7, 0.0]),
+    ];
+    for (name, w) in mixes {
+        let m = mlt_images(&scene, w, Acceptance::MetropolisHastings);
+        agree(&format!("mlt (glass, {name}) vs bdpt"), &m, &bd);
+    }
     // With direct lighting by the depth-1 path tracer and the chains covering paths of 3+ edges.
     let m: Vec<Image> = (0..K)
         .map(|seed| {
@@ -110,6 +118,14 @@ fn mlt_agrees_with_bdpt_through_glass_and_mirrors() {
         })
         .collect();
     agree("mlt (glass, direct lighting apart) vs bdpt", &m, &bd);
+    // The perturbations did move paths through the delta chains.
+    let (_, stats) = mlt_run(&scene, &settings(&scene, 9, [0.2, 0.2, 0.3, 0.3, 0.0]));
+    for (name, c) in &stats.mutation_counts {
+        eprintln!("{name}: {} proposed, {} accepted", c.proposed, c.accepted);
+        if name != "multi_chain_perturbation" {
+            assert!(c.accepted > 100, "{name}: {} accepted", c.accepted);
+        }
+    }
 }
 
 /// Negative control: ignoring T(ȳ→x̄)/T(x̄→ȳ) in the acceptance (a wrong ratio) biases the

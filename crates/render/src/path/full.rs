@@ -113,6 +113,31 @@ impl FullPath {
         d
     }
 
+    /// dν_E/dν_L: the factor that turns f̃ (and densities) of the eye-direction reduced measure
+    /// of [`Self::reduced_densities`] into those of the light-direction one, in which each
+    /// delta vertex's Dirac distribution is taken in the direction towards the eye (as a
+    /// light subpath meets it): Π J · conv(x_i→x_{i−1}) / conv(x_i→x_{i+1}) over the delta
+    /// vertices. 0 if a delta vertex matches no lobe.
+    pub fn light_measure_factor(&self, scene: &Scene) -> f64 {
+        let x = &self.vertices;
+        let mut factor = 1.0f64;
+        for i in 1..x.len().saturating_sub(1) {
+            if !x[i].delta {
+                continue;
+            }
+            let Some(sp) = x[i].specular_scatter(&x[i + 1], &x[i - 1]) else {
+                return 0.0;
+            };
+            let conv_next = x[i].convert_density(1.0, &x[i + 1], scene) as f64;
+            let conv_prev = x[i].convert_density(1.0, &x[i - 1], scene) as f64;
+            if conv_next == 0.0 {
+                return 0.0;
+            }
+            factor *= sp.jacobian as f64 * conv_prev / conv_next;
+        }
+        factor
+    }
+
     /// True if strategy `s` (s light vertices, t = k + 1 − s camera vertices) can generate this
     /// path: its connection does not pass through a delta vertex, a point light cannot be hit
     /// by the camera subpath, and lights at infinity cannot be connected to (pbrt-v3's rules).

@@ -290,6 +290,8 @@ pub struct SpecularScatter {
     /// |dω_eye / dω_light| of the specular map at the vertex: 1 for reflection,
     /// η_L² |cos θ_L| / (η_E² |cos θ_E|) for refraction (étendue).
     pub jacobian: f32,
+    /// Which kind of lobe (reflection or transmission).
+    pub flags: crate::bsdf::BxdfFlags,
 }
 
 impl Vertex {
@@ -313,6 +315,7 @@ impl Vertex {
             r: s.f * cl,
             pdf: s.pdf,
             jacobian: s.eta * s.eta * cl / ce,
+            flags: s.flags,
         })
     }
 }

@@ -1,64 +1,131 @@
-//! The mutations that move the lens end of a path: the lens subpath mutation (thesis §11.4.4),
-//! which replaces the vertex the camera sees by a fresh one through a new, stratified image
-//! point, and the lens perturbation (§11.4.3), which moves the image point by a small random
-//! offset and retraces. Both keep x₀ … x_{k−2} and join the new x'_{k−1} to x_{k−2}.
+//! The mutations that move the lens end of a path — its lens subpath x_j … x_k: the camera, the
+//! chain of delta vertices it sees through (possibly none), and the first vertex x_j that is
+//! not one. The lens subpath mutation (thesis §11.4.4) replaces it by a fresh one through a new
+//! image point; the lens perturbation (§11.4.3) moves the image point by a small random offset
+//! and retraces it through the same lobes. Both keep x₀ … x_{j−1} and join the new x'_j to
+//! x_{j−1} (or, when j = 0, require x'_0 to be on a light).
+//!
+//! Densities are those of the eye-direction reduced measure (`FullPath::reduced_densities`),
+//! in which the lens subpath's only free vertex is the one the camera sees: the vertices behind
+//! the delta chain are determined by it.
 
-use super::bidirectional::{rng_2d, walk};
+use super::bidirectional::rng_2d;
 use super::state::MltPath;
 use super::{MutationContext, Proposal};
-use crate::bsdf::TransportMode;
-use crate::geometry::Vec2;
+use crate::bsdf::{BxdfFlags, TransportMode};
+use crate::geometry::{Ray, Vec2};
 use crate::path::full::FullPath;
-use crate::path::Vertex;
+use crate::path::{trace_vertex, Vertex};
 use crate::scene::Scene;
 use crate::spectrum::Rgb;
-use mcmc::Rng;
 
-/// Replaces x_{k−1} (and, for a thin lens, the lens point) by tracing the camera ray through
-/// raster point `p_raster` with lens sample `u_lens`, then evaluates the path. T in both
-/// directions is the density of the vertex the camera sees when the image point is uniform
-/// (thesis eq. 11.9 for a lens subpath of one edge): T(x̄→ȳ) = p_rev(y_{k−1}) · `scale`.
-fn retrace_lens_edge(
-    cx: &mut MutationContext,
-    x: &MltPath,
-    p_raster: Vec2,
-    u_lens: Vec2,
-    scale: f64,
-) -> Option<Proposal> {
-    let (scene, domain) = (cx.scene, cx.domain);
-    let (rng, rays) = (&mut *cx.rng, &mut *cx.rays);
-    let xv = x.vertices();
-    let k = x.edges();
-    let ray = scene.camera.generate_ray(p_raster, u_lens);
-    let mut new = Vec::with_capacity(1);
-    if !walk(scene, ray, 1, TransportMode::Radiance, rng, rays, &mut new) {
-        return None;
+/// The first vertex of the lens subpath (largest j < k with x_j not a delta vertex; 0 if the
+/// camera sees a light through delta vertices only).
+pub fn lens_subpath_start(x: &MltPath) -> usize {
+    let v = x.vertices();
+    let k = v.len() - 1;
+    (0..k).rev().find(|&i| !v[i].delta).unwrap_or(0)
+}
+
+/// How the retraced delta vertices choose their lobe.
+enum Lobes<'a> {
+    /// The same kind of lobe as the path being perturbed, vertex by vertex (eye → light).
+    Same(&'a [BxdfFlags]),
+    /// Sampled, as long as the surface has nothing but delta lobes (Veach's E S* D).
+    Sampled,
+}
+
+/// Traces the camera ray `ray` through delta vertices as `lobes` says, returning the new lens
+/// subpath in eye → light order (without the camera), its last vertex not flagged `delta`.
+fn trace_lens_subpath(cx: &mut MutationContext, mut ray: Ray, lobes: Lobes) -> Option<Vec<Vertex>> {
+    let scene = cx.scene;
+    let mut out: Vec<Vertex> = Vec::new();
+    loop {
+        let mut v = trace_vertex(scene, ray, Rgb::WHITE, TransportMode::Radiance, cx.rays)?;
+        let wo = -ray.d;
+        let next = match &lobes {
+            Lobes::Same(flags) => match flags.get(out.len()) {
+                None => None,
+                Some(&want) => {
+                    let bsdf = v.bsdf.as_ref()?;
+                    Some(
+                        bsdf.specular_samples(wo, TransportMode::Radiance)
+                            .find(|s| s.flags == want)?,
+                    )
+                }
+            },
+            Lobes::Sampled => {
+                if v.is_connectible(scene) || v.bsdf.is_none() {
+                    None
+                } else {
+                    let s = v.bsdf.as_ref()?.sample_f(wo, rng_2d(cx.rng), TransportMode::Radiance)?;
+                    Some(s).filter(|s| s.is_specular())
+                }
+            }
+        };
+        match next {
+            None => {
+                out.push(v);
+                return Some(out);
+            }
+            Some(s) => {
+                if out.len() >= cx.domain.max_edges {
+                    return None;
+                }
+                v.delta = true;
+                let si = v.si?;
+                out.push(v);
+                ray = Scene::spawn_ray(si.p, si.n, s.wi);
+            }
+        }
     }
-    let mut vertices: Vec<Vertex> = xv[..k - 1].to_vec();
-    vertices.push(new[0]);
+}
+
+/// Replaces the lens subpath x_j … x_k of `x` by the one traced through raster point
+/// `p_raster` (lens sample `u_lens`), joined to x_{j−1}; evaluates the path.
+fn retrace(cx: &mut MutationContext, x: &MltPath, p_raster: Vec2, u_lens: Vec2, lobes: Lobes) -> Option<MltPath> {
+    let scene = cx.scene;
+    let j = lens_subpath_start(x);
+    let ray = scene.camera.generate_ray(p_raster, u_lens);
+    let new = trace_lens_subpath(cx, ray, lobes)?;
+    let mut vertices: Vec<Vertex> = x.vertices()[..j].to_vec();
+    vertices.extend(new.into_iter().rev());
     vertices.push(Vertex::camera(ray.o, Rgb::WHITE));
     let y = FullPath { vertices };
-    // The camera ray is traced; only the join to x_{k−2} is new (none when x'_{k−1} = x'₀).
-    let test: Vec<usize> = if k >= 2 { vec![k - 2] } else { Vec::new() };
-    if k >= 2 && !y.strategy_possible(scene, k - 1) {
+    // Traced edges are unblocked; only the join x_{j−1} — x'_j is new (none when j = 0, where
+    // x'_0 must emit).
+    let test: Vec<usize> = if j >= 1 { vec![j - 1] } else { Vec::new() };
+    if !y.strategy_possible(scene, j) {
         return None;
     }
-    if k == 1 && !y.strategy_possible(scene, 0) {
-        return None;
+    MltPath::evaluate(scene, y, cx.domain, &test, cx.rays)
+}
+
+/// The density of generating the lens subpath of `x` by the lens subpath mutation: the vertex
+/// the camera sees, then every delta vertex's lobe choice (its reduced density). 0 if the lens
+/// subpath is not one the mutation makes (a delta vertex on a surface with non-delta lobes).
+fn lens_subpath_density(scene: &Scene, x: &MltPath) -> f64 {
+    let v = x.vertices();
+    let k = v.len() - 1;
+    let j = lens_subpath_start(x);
+    if v[j + 1..k].iter().any(|w| w.is_connectible(scene)) || (j > 0 && !v[j].is_connectible(scene)) {
+        return 0.0;
     }
-    let y = MltPath::evaluate(scene, y, domain, &test, rays)?;
-    let forward = y.densities(scene).rev[k - 1] as f64 * scale;
-    let backward = x.densities(scene).rev[k - 1] as f64 * scale;
-    Some(Proposal { y, forward, backward })
+    let d = x.densities(scene);
+    (j..k).map(|i| d.rev[i] as f64).product()
 }
 
 /// The lens subpath mutation: a new image point (`u_image`, uniform over the raster), a fresh
-/// lens sample, the camera ray traced to its first vertex and joined to x_{k−2}.
+/// lens sample, the camera ray traced through surfaces with only delta lobes (sampling them)
+/// to the first other vertex, which is joined to x_{j−1}.
 pub fn propose_lens_subpath(cx: &mut MutationContext, x: &MltPath, u_image: Vec2) -> Option<Proposal> {
     let (w, h) = cx.scene.camera.resolution;
     let p = Vec2::new(u_image.x * w as f32, u_image.y * h as f32);
     let u_lens = rng_2d(cx.rng);
-    retrace_lens_edge(cx, x, p, u_lens, 1.0)
+    let y = retrace(cx, x, p, u_lens, Lobes::Sampled)?;
+    let forward = lens_subpath_density(cx.scene, &y);
+    let backward = lens_subpath_density(cx.scene, x);
+    Some(Proposal { y, forward, backward })
 }
 
 /// Lens perturbation parameters: the image-plane offset has length r ∈ [r₁, r₂] (pixels) with
@@ -83,21 +150,22 @@ impl LensPerturbation {
     }
 
     /// Draws an offset.
-    pub fn sample_offset(&self, rng: &mut Rng) -> Vec2 {
+    pub fn sample_offset(&self, rng: &mut mcmc::Rng) -> Vec2 {
         let r = self.r2 * (self.r1 / self.r2).powf(rng.uniform_f32());
         let phi = 2.0 * std::f32::consts::PI * rng.uniform_f32();
         Vec2::new(r * phi.cos(), r * phi.sin())
     }
 
-    /// True if the perturbation applies: a pinhole camera (the lens point is kept; a thin lens
-    /// would need its sample kept too) and a path the camera sees through a non-specular vertex.
+    /// True if the perturbation applies: a pinhole camera (a thin lens would need its lens
+    /// sample kept too).
     pub fn suitable(scene: &Scene, x: &MltPath) -> bool {
         scene.camera.lens_radius == 0.0 && x.edges() >= 1
     }
 
-    /// Proposes ȳ by moving the image point of x̄ and retracing x'_{k−1}. T(x̄→ȳ) = p(Δ) ·
-    /// |dA_raster/dA(y_{k−1})|, written as p(Δ) · A_raster · p_rev(y_{k−1}) since p_rev is the
-    /// density of a uniform raster point carried to the vertex.
+    /// Proposes ȳ by moving the image point of x̄ and retracing its lens subpath through the
+    /// same lobes. T(x̄→ȳ) = p(Δ) · |dA_raster/dA(y_{k−1})|, written p(Δ) · A_raster ·
+    /// p_rev(y_{k−1}) since p_rev is the density of a uniform raster point carried to the
+    /// vertex; the delta vertices behind it are determined.
     pub fn propose(&self, cx: &mut MutationContext, x: &MltPath) -> Option<Proposal> {
         let d = self.sample_offset(cx.rng);
         let p = x.p_raster + d;
@@ -105,7 +173,21 @@ impl LensPerturbation {
         if !(p.x >= 0.0 && p.y >= 0.0 && p.x < w as f32 && p.y < h as f32) {
             return None;
         }
+        let v = x.vertices();
+        let k = v.len() - 1;
+        let j = lens_subpath_start(x);
+        // The lobes of x's delta vertices, eye → light.
+        let mut flags = Vec::with_capacity(k - 1 - j);
+        for i in (j + 1..k).rev() {
+            flags.push(v[i].specular_scatter(&v[i + 1], &v[i - 1])?.flags);
+        }
+        let y = retrace(cx, x, p, Vec2::splat(0.5), Lobes::Same(&flags))?;
+        if y.edges() != k {
+            return None;
+        }
         let scale = self.offset_density(d.length()) * (w as f64 * h as f64);
-        retrace_lens_edge(cx, x, p, Vec2::splat(0.5), scale)
+        let forward = scale * y.densities(cx.scene).rev[k - 1] as f64;
+        let backward = scale * x.densities(cx.scene).rev[k - 1] as f64;
+        Some(Proposal { y, forward, backward })
     }
 }

@@ -15,6 +15,7 @@
 //! the reduced measure (`FullPath::reduced_densities`).
 
 pub mod bidirectional;
+pub mod caustic;
 pub mod lens;
 pub mod state;
 
@@ -104,6 +105,8 @@ pub struct MltSettings {
     pub weights: [f64; 5],
     /// Lens perturbation offsets.
     pub lens: LensPerturbation,
+    /// Caustic perturbation angles.
+    pub caustic: caustic::CausticPerturbation,
     /// Bootstrap candidates (BDPT samples).
     pub bootstrap: usize,
     /// Number of chains.
@@ -129,6 +132,10 @@ impl MltSettings {
             lens: LensPerturbation {
                 r1: 0.1,
                 r2: 0.1 * resolution.0.max(resolution.1) as f32,
+            },
+            caustic: caustic::CausticPerturbation {
+                theta1: 1e-4,
+                theta2: 0.1,
             },
             bootstrap: 100_000,
             chains: 128,
@@ -163,15 +170,12 @@ pub struct MutationCounts {
 
 /// True if `kind` can mutate `x` (its suitability, which enters T).
 fn suitable(scene: &Scene, kind: MutationKind, x: &MltPath) -> bool {
-    let v = x.vertices();
-    // The lens mutations rebuild x_{k−1} and join it to x_{k−2}: not through a delta vertex.
-    let lens_edge = x.edges() >= 1 && !v[v.len() - 2].delta;
     match kind {
-        MutationKind::Bidirectional => true,
-        MutationKind::LensSubpath => lens_edge,
-        MutationKind::LensPerturbation => lens_edge && LensPerturbation::suitable(scene, x),
-        // Not written yet: paths with specular chains move by the other three.
-        MutationKind::CausticPerturbation | MutationKind::MultiChainPerturbation => false,
+        MutationKind::Bidirectional | MutationKind::LensSubpath => true,
+        MutationKind::LensPerturbation => LensPerturbation::suitable(scene, x),
+        MutationKind::CausticPerturbation => caustic::CausticPerturbation::suitable(scene, x),
+        // Not written yet: those paths move by the other four.
+        MutationKind::MultiChainPerturbation => false,
     }
 }
 
@@ -203,7 +207,8 @@ pub fn propose(
         MutationKind::Bidirectional => bidirectional::propose(cx, x),
         MutationKind::LensSubpath => lens::propose_lens_subpath(cx, x, u_image),
         MutationKind::LensPerturbation => settings.lens.propose(cx, x),
-        MutationKind::CausticPerturbation | MutationKind::MultiChainPerturbation => None,
+        MutationKind::CausticPerturbation => settings.caustic.propose(cx, x),
+        MutationKind::MultiChainPerturbation => None,
     }
 }
 

@@ -1,0 +1,114 @@
+//! The caustic perturbation (thesis §11.4.3): for a path …x_j S⁺ D E — a chain of delta
+//! vertices between a vertex x_j that is not one (a diffuse or glossy surface, or the light) and
+//! the vertex x_{k−1} the camera sees — turn the direction leaving x_j by a small angle θ
+//! (density ∝ 1/θ between θ₁ and θ₂, Veach's 0.0001 and 0.1 radians), retrace the chain
+//! through the same lobes, and join the new x'_{k−1} to the camera.
+//!
+//! It generates the path in the light direction, so its densities are those of the light
+//! direction's reduced measure (x_{j+1} has the area density of the turned direction, the rest
+//! of the chain is determined); `FullPath::light_measure_factor` carries them and f̃ over to the
+//! eye-direction measure the chains use.
+
+use super::state::MltPath;
+use super::{MutationContext, Proposal};
+use crate::bsdf::{BxdfFlags, TransportMode};
+use crate::geometry::{Frame, Vec3};
+use crate::path::full::FullPath;
+use crate::path::{trace_vertex, Vertex};
+use crate::scene::Scene;
+use crate::spectrum::Rgb;
+
+/// Caustic perturbation parameters (radians).
+#[derive(Clone, Copy, Debug)]
+pub struct CausticPerturbation {
+    /// Smallest turn.
+    pub theta1: f32,
+    /// Largest turn.
+    pub theta2: f32,
+}
+
+/// The vertex x_j the chain leaves from, if `x` ends in …x_j S⁺ D E (a pinhole camera).
+fn chain_start(scene: &Scene, x: &MltPath) -> Option<usize> {
+    let v = x.vertices();
+    let k = v.len() - 1;
+    if k < 3 || scene.camera.lens_radius > 0.0 || v[k - 1].delta || !v[k - 2].delta {
+        return None;
+    }
+    let j = (0..k - 2).rev().find(|&i| !v[i].delta)?;
+    // A light at infinity has no direction to turn.
+    (!v[j].is_infinite_light(scene)).then_some(j)
+}
+
+impl CausticPerturbation {
+    /// True if the perturbation applies to `x`.
+    pub fn suitable(scene: &Scene, x: &MltPath) -> bool {
+        chain_start(scene, x).is_some()
+    }
+
+    /// The density of turning a direction by θ, per unit solid angle: p(θ) / (2π sin θ) with
+    /// p(θ) = 1 / (θ ln(θ₂/θ₁)) on [θ₁, θ₂].
+    pub fn turn_density(&self, theta: f32) -> f64 {
+        if theta < self.theta1 || theta > self.theta2 {
+            return 0.0;
+        }
+        let t = theta as f64;
+        1.0 / (t * (self.theta2 as f64 / self.theta1 as f64).ln() * 2.0 * std::f64::consts::PI * t.sin())
+    }
+
+    /// Proposes ȳ by turning the direction x_j → x_{j+1} and retracing the chain.
+    pub fn propose(&self, cx: &mut MutationContext, x: &MltPath) -> Option<Proposal> {
+        let scene = cx.scene;
+        let j = chain_start(scene, x)?;
+        let v = x.vertices();
+        let k = v.len() - 1;
+        // The lobes of the chain, light → eye.
+        let mut flags: Vec<BxdfFlags> = Vec::with_capacity(k - 2 - j);
+        for i in j + 1..k - 1 {
+            flags.push(v[i].specular_scatter(&v[i + 1], &v[i - 1])?.flags);
+        }
+        let old = (v[j + 1].p - v[j].p).normalize_or_zero();
+        let theta = self.theta2 * (self.theta1 / self.theta2).powf(cx.rng.uniform_f32());
+        let phi = 2.0 * std::f32::consts::PI * cx.rng.uniform_f32();
+        let frame = Frame::from_normal(old);
+        let dir = frame
+            .to_world(Vec3::new(theta.sin() * phi.cos(), theta.sin() * phi.sin(), theta.cos()))
+            .normalize();
+        let mut ray = Scene::spawn_ray(v[j].p, v[j].ng, dir);
+        let mut vertices: Vec<Vertex> = v[..=j].to_vec();
+        for &want in &flags {
+            let mut w = trace_vertex(scene, ray, Rgb::WHITE, TransportMode::Importance, cx.rays)?;
+            let si = w.si?;
+            let s = w
+                .bsdf
+                .as_ref()?
+                .specular_samples(-ray.d, TransportMode::Importance)
+                .find(|s| s.flags == want)?;
+            w.delta = true;
+            vertices.push(w);
+            ray = Scene::spawn_ray(si.p, si.n, s.wi);
+        }
+        let last = trace_vertex(scene, ray, Rgb::WHITE, TransportMode::Importance, cx.rays)?;
+        vertices.push(last);
+        vertices.push(v[k]);
+        let y = FullPath { vertices };
+        if !y.strategy_possible(scene, k) {
+            return None;
+        }
+        // Only the join to the camera is untested.
+        let y = MltPath::evaluate(scene, y, cx.domain, &[k - 1], cx.rays)?;
+        let yv = y.vertices();
+        let p = self.turn_density(theta);
+        let t_forward_light = p * v[j].convert_density(1.0, &yv[j + 1], scene) as f64;
+        let t_backward_light = p * v[j].convert_density(1.0, &v[j + 1], scene) as f64;
+        // Light-direction densities divided by dν_E/dν_L of their target path.
+        let (ly, lx) = (y.path.light_measure_factor(scene), x.path.light_measure_factor(scene));
+        if !(ly > 0.0 && lx > 0.0) {
+            return None;
+        }
+        Some(Proposal {
+            y,
+            forward: t_forward_light / ly,
+            backward: t_backward_light / lx,
+        })
+    }
+}
