@@ -77,6 +77,11 @@ pub struct RenderArgs {
     /// Metropolis integrators: write the image so far to the output path every SECONDS.
     #[arg(long = "preview-every", value_name = "SECONDS")]
     pub preview_every: Option<f64>,
+    /// MLT: mutation selection weights, e.g. `bidirectional=1,lens_perturbation=0` (defaults:
+    /// bidirectional 0.4, lens_subpath 0.1, lens_perturbation 0.3, caustic_perturbation 0.1,
+    /// multi_chain_perturbation 0.1; unsuitable mutations are skipped for each path).
+    #[arg(long)]
+    pub mutations: Option<String>,
 }
 
 fn parse_accel(s: &str) -> std::result::Result<AccelKind, String> {
@@ -169,6 +174,7 @@ pub fn run(args: &RenderArgs) -> Result<()> {
         direct_spp: args.direct_spp,
         preview_every: args.preview_every,
         preview_path: args.preview_every.map(|_| output.clone()),
+        mutations: args.mutations.clone(),
     };
     if let Some(n) = args.spp {
         if n == 0 || n as u64 > render::scene::MAX_PIXEL_SAMPLES {

@@ -259,6 +259,9 @@ pub struct RenderRequest {
     pub preview_every: Option<f64>,
     /// … to this path.
     pub preview_path: Option<std::path::PathBuf>,
+    /// MLT: mutation selection weights, `name=weight,…` (names as in `--stats`; unnamed
+    /// mutations keep their defaults).
+    pub mutations: Option<String>,
 }
 
 /// The result of [`render`].
@@ -368,6 +371,9 @@ fn render_mlt_request(
     }
     if let Some(d) = req.direct_spp {
         settings.direct_spp = d;
+    }
+    if let Some(spec) = &req.mutations {
+        settings.set_weights(spec).map_err(crate::error::Error::msg)?;
     }
     let start = std::time::Instant::now();
     // The preview is the Monte Carlo pass's image plus the chains' so far.

@@ -238,6 +238,10 @@ pub fn propose(cx: &mut MutationContext, x: &MltPath) -> Option<Proposal> {
     // The light end: kept x₀ … x_l, then la new vertices. A kept end vertex that is joined
     // by the connection scatters through its BSDF's non-delta part.
     let mut light: Vec<Vertex> = if l >= 0 { xv[..=l as usize].to_vec() } else { Vec::new() };
+    if la == 0 && l >= 1 && xv[l as usize].delta {
+        // (See below: x_l keeps its kind of scattering; a delta vertex cannot be joined.)
+        return None;
+    }
     if let Some(end) = light.last_mut() {
         end.delta = false;
     }
@@ -252,6 +256,12 @@ pub fn propose(cx: &mut MutationContext, x: &MltPath) -> Option<Proposal> {
         } else {
             let l = l as usize;
             let (ray, delta) = scatter(&xv[l], &xv[l - 1], TransportMode::Importance, rng_2d(rng))?;
+            if delta != xv[l].delta {
+                // A delta vertex determines its light-side neighbour x_{l−1} in the chains'
+                // reduced measure; x_{l−1} is kept, so x_l must keep its kind of scattering
+                // for the kept vertices to carry the same measure in x̄ and ȳ.
+                return None;
+            }
             light[l].delta = delta;
             ray
         };

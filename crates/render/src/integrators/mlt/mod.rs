@@ -147,6 +147,35 @@ impl MltSettings {
         }
     }
 
+    /// Sets mutation weights from `name=weight,…` (e.g. `bidirectional=1,lens_perturbation=0`).
+    pub fn set_weights(&mut self, spec: &str) -> Result<(), String> {
+        for item in spec.split(',').map(str::trim).filter(|s| !s.is_empty()) {
+            let (name, w) = item
+                .split_once('=')
+                .ok_or_else(|| format!("--mutations: expected name=weight, got \"{item}\""))?;
+            let kind = MutationKind::ALL
+                .iter()
+                .find(|k| k.name() == name.trim())
+                .ok_or_else(|| {
+                    let names: Vec<&str> = MutationKind::ALL.iter().map(|k| k.name()).collect();
+                    format!("--mutations: unknown mutation \"{name}\" (known: {})", names.join(", "))
+                })?;
+            let w: f64 = w
+                .trim()
+                .parse()
+                .ok()
+                .filter(|w: &f64| w.is_finite() && *w >= 0.0)
+                .ok_or_else(|| format!("--mutations: weight of {name} must be a number ≥ 0, got \"{w}\""))?;
+            self.weights[*kind as usize] = w;
+        }
+        if self.weights[MutationKind::Bidirectional as usize] <= 0.0 {
+            return Err(
+                "--mutations: the bidirectional mutation needs a positive weight (it makes the chain ergodic)".into(),
+            );
+        }
+        Ok(())
+    }
+
     fn domain(&self, film: &Film) -> PathDomain {
         let b = film.pixel_bounds();
         PathDomain {
