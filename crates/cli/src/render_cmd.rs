@@ -60,6 +60,24 @@ pub struct RenderArgs {
     /// (strategies of depth ≤ 6; for short renders).
     #[arg(long = "bdpt-strategies", value_name = "DIR")]
     pub bdpt_strategies: Option<PathBuf>,
+    /// Metropolis integrators (pssmlt, mmlt): mutations per pixel (default: --spp or the
+    /// scene's pixelsamples); with --time, an upper bound.
+    #[arg(long)]
+    pub mpp: Option<u64>,
+    /// Metropolis integrators: bootstrap candidates that estimate b and seed the chains (MMLT:
+    /// per depth; default 100000).
+    #[arg(long)]
+    pub bootstrap: Option<usize>,
+    /// Metropolis integrators: number of independent chains (default 1000).
+    #[arg(long)]
+    pub chains: Option<usize>,
+    /// PSSMLT / MMLT: probability of a large step (a fresh primary sample; default 0.3).
+    #[arg(long = "large-step")]
+    pub large_step: Option<f64>,
+    /// PSSMLT / MMLT: standard deviation of the wrapped normal small-step kernel in primary
+    /// sample space (default 0.01).
+    #[arg(long)]
+    pub sigma: Option<f64>,
 }
 
 fn parse_accel(s: &str) -> std::result::Result<AccelKind, String> {
@@ -146,6 +164,12 @@ pub fn run(args: &RenderArgs) -> Result<()> {
         seed: args.seed,
         max_depth: args.max_depth,
         bdpt_strategies: args.bdpt_strategies.clone(),
+        mpp: args.mpp,
+        bootstrap: args.bootstrap,
+        chains: args.chains,
+        large_step: args.large_step,
+        sigma: args.sigma,
+        preview_every: None,
     };
     if let Some(n) = args.spp {
         if n == 0 || n as u64 > render::scene::MAX_PIXEL_SAMPLES {

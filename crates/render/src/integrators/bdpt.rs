@@ -7,6 +7,7 @@ use super::{SampleIntegrator, TileContext};
 use crate::film::Film;
 use crate::geometry::{Ray, Vec2};
 use crate::path::{camera_subpath, connect, light_subpath, MisHeuristic};
+use crate::sampler::primary::{CONNECTION_STREAM, LIGHT_STREAM};
 use crate::sampler::Sampler;
 use crate::scene::Scene;
 use crate::spectrum::Rgb;
@@ -104,8 +105,12 @@ impl SampleIntegrator for BdptIntegrator {
         let max_depth = self.max_depth as usize;
         let mut camera = std::mem::take(&mut ctx.camera_path);
         let mut light = std::mem::take(&mut ctx.light_path);
+        // The streams matter only to a primary-sample vector (PSSMLT, whose chains evaluate
+        // their samples through this very function); the pixel samplers ignore them.
         camera_subpath(scene, ray, sampler, max_depth + 2, &mut camera, &mut ctx.rays);
+        sampler.start_stream(LIGHT_STREAM);
         light_subpath(scene, sampler, max_depth + 1, &mut light, &mut ctx.rays);
+        sampler.start_stream(CONNECTION_STREAM);
         let mut l = Rgb::BLACK;
         for t in 1..=camera.len() {
             for s in 0..=light.len() {

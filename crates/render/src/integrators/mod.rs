@@ -8,7 +8,10 @@
 //! gives the same image bit for bit whatever the thread count.
 
 pub mod bdpt;
+pub mod chains;
+pub mod mmlt;
 pub mod path;
+pub mod pssmlt;
 
 use crate::film::{Film, PixelBounds};
 use crate::geometry::Vec2;
@@ -230,6 +233,65 @@ pub fn render_samples<I: SampleIntegrator>(
     stats
 }
 
+/// [`render_samples`] in time slices of `every` seconds when both a time budget and `every` are
+/// given, calling `preview(image, samples_done)` after each slice; otherwise one call.
+#[allow(clippy::too_many_arguments)]
+fn render_sliced<I: SampleIntegrator>(
+    scene: &Scene,
+    integrator: &I,
+    sampler: &Sampler,
+    film: &Film,
+    opts: &RenderOptions,
+    every: Option<f64>,
+    stop: &AtomicBool,
+    progress: &(dyn Fn(u64, u64) + Sync),
+    preview: &mut dyn FnMut(&crate::film::image::Image, u64),
+) -> RenderStats {
+    let (Some(budget), Some(every)) = (opts.time, every) else {
+        return render_samples(scene, integrator, sampler, film, opts, stop, progress);
+    };
+    let start = Instant::now();
+    let mut total = RenderStats::default();
+    let mut depth_total: Vec<f64> = Vec::new();
+    let mut tile_bad = 0;
+    loop {
+        let remaining = budget - start.elapsed().as_secs_f64();
+        if remaining <= 0.0 {
+            break;
+        }
+        let slice = RenderOptions {
+            time: Some(every.min(remaining)),
+            first_sample: opts.first_sample + total.spp,
+            ..opts.clone()
+        };
+        let st = render_samples(scene, integrator, sampler, film, &slice, stop, progress);
+        total.spp += st.spp;
+        total.samples += st.samples;
+        total.rays += st.rays;
+        total.intersect_rays += st.intersect_rays;
+        total.shadow_rays += st.shadow_rays;
+        total.interrupted |= st.interrupted;
+        tile_bad += st.nan_or_inf_samples - film.nan_or_inf_samples();
+        if depth_total.len() < st.depth_share.len() {
+            depth_total.resize(st.depth_share.len(), 0.0);
+        }
+        for (t, d) in depth_total.iter_mut().zip(&st.depth_share) {
+            *t += d * st.samples as f64;
+        }
+        if st.interrupted || st.spp == 0 {
+            break;
+        }
+        if start.elapsed().as_secs_f64() < budget {
+            preview(&film.image(1.0 / total.spp as f64), total.samples);
+        }
+    }
+    let sum: f64 = depth_total.iter().sum();
+    total.depth_share = depth_total.iter().map(|d| if sum > 0.0 { d / sum } else { 0.0 }).collect();
+    total.nan_or_inf_samples = tile_bad + film.nan_or_inf_samples();
+    total.elapsed_seconds = start.elapsed().as_secs_f64();
+    total
+}
+
 /// What the user asked of one render (each `None` takes the scene's setting).
 #[derive(Clone, Debug, Default)]
 pub struct RenderRequest {
@@ -245,6 +307,18 @@ pub struct RenderRequest {
     pub max_depth: Option<u32>,
     /// BDPT: write per-(s, t) images (weighted and unweighted) into this folder.
     pub bdpt_strategies: Option<std::path::PathBuf>,
+    /// Metropolis integrators: mutations per pixel (default: the samples per pixel).
+    pub mpp: Option<u64>,
+    /// Metropolis integrators: bootstrap candidates (per depth for MMLT; default 100 000).
+    pub bootstrap: Option<usize>,
+    /// Metropolis integrators: number of chains (default 1000).
+    pub chains: Option<usize>,
+    /// PSSMLT / MMLT: probability of a large step (default 0.3).
+    pub large_step: Option<f64>,
+    /// PSSMLT / MMLT: small-step size σ (default 0.01).
+    pub sigma: Option<f64>,
+    /// Snapshot interval in seconds for [`render_with_preview`].
+    pub preview_every: Option<f64>,
 }
 
 /// The result of [`render`].
@@ -264,7 +338,14 @@ pub struct RenderOutput {
 }
 
 /// Names of the integrators [`render`] knows.
-pub const INTEGRATORS: &[&str] = &["path", "bdpt"];
+pub const INTEGRATORS: &[&str] = &["path", "bdpt", "pssmlt", "mmlt"];
+
+/// Default bootstrap size of the Metropolis integrators (pbrt-v3's `bootstrapsamples`).
+pub const DEFAULT_BOOTSTRAP: usize = 100_000;
+/// Default number of chains (pbrt-v3's `chains`).
+pub const DEFAULT_CHAINS: usize = 1000;
+/// Default large-step probability (pbrt-v3's `largestepprobability`).
+pub const DEFAULT_LARGE_STEP: f64 = 0.3;
 
 /// Renders `scene` as `req` asks: builds the film, sampler and integrator and runs it.
 pub fn render(
@@ -272,6 +353,20 @@ pub fn render(
     req: &RenderRequest,
     stop: &AtomicBool,
     progress: &(dyn Fn(u64, u64) + Sync),
+) -> crate::error::Result<RenderOutput> {
+    render_with_preview(scene, req, stop, progress, &mut |_, _| {})
+}
+
+/// [`render`], calling `preview(image, work_done)` about every `req.preview_every` seconds
+/// (work: pixel samples or mutations). Sample integrators with a time budget render in time
+/// slices of that length (the union of slices is the same render as one, sample indices
+/// continuing); chain integrators preview between the driver's rounds.
+pub fn render_with_preview(
+    scene: &Scene,
+    req: &RenderRequest,
+    stop: &AtomicBool,
+    progress: &(dyn Fn(u64, u64) + Sync),
+    preview: &mut dyn FnMut(&crate::film::image::Image, u64),
 ) -> crate::error::Result<RenderOutput> {
     let s = &scene.settings;
     let integrator = req.integrator.clone().unwrap_or_else(|| s.integrator.clone());
@@ -284,13 +379,14 @@ pub fn render(
         time: req.time,
         first_sample: 0,
     };
-    let (stats, integrator_stats) = match integrator.as_str() {
+    let (stats, integrator_stats, splat_scale) = match integrator.as_str() {
         "path" => {
             let pt = path::PathIntegrator::new(max_depth);
-            let st = render_samples(scene, &pt, &sampler, &film, &opts, stop, progress);
+            let st = render_sliced(scene, &pt, &sampler, &film, &opts, req.preview_every, stop, progress, preview);
             (
                 st,
                 serde_json::json!({ "max_depth": max_depth, "sampler": sampler.kind().name() }),
+                None,
             )
         }
         "bdpt" => {
@@ -301,14 +397,56 @@ pub fn render(
                     (max_depth as usize).min(6),
                 )));
             }
-            let st = render_samples(scene, &bd, &sampler, &film, &opts, stop, progress);
+            let st = render_sliced(scene, &bd, &sampler, &film, &opts, req.preview_every, stop, progress, preview);
             if let (Some(dir), Some(images)) = (&req.bdpt_strategies, &bd.strategy_images) {
                 images.write(dir, st.spp)?;
             }
             (
                 st,
                 serde_json::json!({ "max_depth": max_depth, "sampler": sampler.kind().name(), "mis": "power" }),
+                None,
             )
+        }
+        "pssmlt" | "mmlt" => {
+            let settings = pssmlt::PrimarySettings {
+                mpp: req.mpp.unwrap_or(spp as u64),
+                time: req.time,
+                bootstrap: req.bootstrap.unwrap_or(DEFAULT_BOOTSTRAP),
+                chains: req.chains.unwrap_or(DEFAULT_CHAINS),
+                large_step: req.large_step.unwrap_or(DEFAULT_LARGE_STEP),
+                sigma: req.sigma.unwrap_or(crate::sampler::primary::DEFAULT_SIGMA),
+                seed: req.seed,
+                preview_every: req.preview_every,
+            };
+            settings.validate()?;
+            let (run, json) = if integrator == "pssmlt" {
+                let bd = bdpt::BdptIntegrator::new(max_depth);
+                let run = pssmlt::render_pssmlt(scene, &bd, &film, &settings, stop, progress, preview);
+                let json = pssmlt::stats_json(&run, &settings, max_depth);
+                (run, json)
+            } else {
+                let run = mmlt::render_mmlt(scene, max_depth, &film, &settings, stop, progress, preview);
+                let json = mmlt::stats_json(&run, &settings, max_depth);
+                (run, json)
+            };
+            let pixels = film.pixel_bounds().area() as u64;
+            let st = RenderStats {
+                samples: run.run.mutations,
+                spp: run.run.mutations / pixels.max(1),
+                rays: run.rays.0 + run.rays.1,
+                intersect_rays: run.rays.0,
+                shadow_rays: run.rays.1,
+                elapsed_seconds: run.elapsed_seconds,
+                nan_or_inf_samples: run.run.bad_samples + run.bad_samples + film.nan_or_inf_samples(),
+                interrupted: run.run.interrupted,
+                depth_share: Vec::new(),
+            };
+            let scale = if run.run.mutations > 0 {
+                run.b * pixels as f64 / run.run.mutations as f64
+            } else {
+                0.0
+            };
+            (st, json, Some(scale))
         }
         other => {
             return Err(crate::error::Error::msg(format!(
@@ -317,8 +455,9 @@ pub fn render(
             )))
         }
     };
-    // Splats (light tracing) are sums over all samples: divide by the samples per pixel.
-    let image = film.image(if stats.spp > 0 { 1.0 / stats.spp as f64 } else { 0.0 });
+    // Splats (light tracing) are sums over all samples: divide by the samples per pixel
+    // (chain integrators: b · pixels / mutations).
+    let image = film.image(splat_scale.unwrap_or(if stats.spp > 0 { 1.0 / stats.spp as f64 } else { 0.0 }));
     Ok(RenderOutput {
         film,
         image,

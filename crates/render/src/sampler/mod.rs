@@ -50,6 +50,7 @@
 
 mod halton;
 pub mod lowdiscrepancy;
+pub mod primary;
 mod random;
 pub mod rng;
 mod sobol;
@@ -57,6 +58,7 @@ mod stratified;
 mod zerotwo;
 
 pub use halton::HaltonSampler;
+pub use primary::PrimarySampleVector;
 
 /// pbrt-v3's `GlobalSampler`: every dimension of a pixel sample is a pure function of its
 /// index (halton, sobol), so 1D and 2D requests just walk the dimensions in order; 0 and 1 are
@@ -207,6 +209,8 @@ pub enum SamplerKind {
     Sobol,
     /// `02sequence` / `lowdiscrepancy`: a per-pixel scrambled (0,2)-sequence.
     ZeroTwoSequence,
+    /// The primary-sample vector of a PSSMLT / MMLT chain (not a `Sampler` directive).
+    Primary,
 }
 
 impl SamplerKind {
@@ -230,6 +234,7 @@ impl SamplerKind {
             SamplerKind::Halton => "halton",
             SamplerKind::Sobol => "sobol",
             SamplerKind::ZeroTwoSequence => "02sequence",
+            SamplerKind::Primary => "primary",
         }
     }
 }
@@ -374,6 +379,8 @@ impl SamplerConfig {
                 c.pixel_samples = count(params.int("pixelsamples", 16)?, "pixelsamples", &mut warnings);
                 c.dimensions = params.int("dimensions", 4)?.clamp(0, 1 << 20) as u32;
             }
+            // Not a directive name (`from_name` never returns it).
+            SamplerKind::Primary => {}
         }
         if matches!(kind, SamplerKind::Random | SamplerKind::Stratified) {
             if let Some(s) = params.find_int("seed")? {
@@ -420,6 +427,8 @@ pub enum Sampler {
     Sobol(SobolSampler),
     /// Per-pixel (0,2)-sequence.
     ZeroTwoSequence(ZeroTwoSequenceSampler),
+    /// The primary-sample vector of a Metropolis chain ([`primary`]).
+    Primary(PrimarySampleVector),
 }
 
 macro_rules! dispatch {
@@ -430,6 +439,7 @@ macro_rules! dispatch {
             Sampler::Halton($s) => $e,
             Sampler::Sobol($s) => $e,
             Sampler::ZeroTwoSequence($s) => $e,
+            Sampler::Primary($s) => $e,
         }
     };
 }
@@ -465,6 +475,11 @@ impl Sampler {
             SamplerKind::ZeroTwoSequence => {
                 Sampler::ZeroTwoSequence(ZeroTwoSequenceSampler::new(spp, config.dimensions, seed))
             }
+            SamplerKind::Primary => Sampler::Primary(PrimarySampleVector::new(
+                mcmc::Rng::new(seed, 0),
+                primary::DEFAULT_SIGMA,
+                primary::STREAMS,
+            )),
         }
     }
 
@@ -513,6 +528,7 @@ impl Sampler {
             Sampler::Halton(_) => SamplerKind::Halton,
             Sampler::Sobol(_) => SamplerKind::Sobol,
             Sampler::ZeroTwoSequence(_) => SamplerKind::ZeroTwoSequence,
+            Sampler::Primary(_) => SamplerKind::Primary,
         }
     }
 
@@ -565,6 +581,15 @@ impl Sampler {
             ),
             time,
             p_lens,
+        }
+    }
+
+    /// Switches to stream `k` of a [`Sampler::Primary`] vector (see [`primary`]); the other
+    /// samplers have one sequence per pixel sample and ignore this.
+    #[inline]
+    pub fn start_stream(&mut self, k: u32) {
+        if let Sampler::Primary(p) = self {
+            p.start_stream(k);
         }
     }
 

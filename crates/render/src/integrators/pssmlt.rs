@@ -1,0 +1,533 @@
+//! Primary-sample-space Metropolis light transport (`--integrator pssmlt`; Kelemen, Szirmay-Kalos,
+//! Antal and Csonka 2002), and the primary-sample chain machinery MMLT ([`super::mmlt`]) shares.
+//!
+//! The state of a chain is a [`PrimarySampleVector`]: the uniform numbers that drive one BDPT
+//! sample. Its image contribution is the full MIS-weighted BDPT estimate of that sample (every
+//! (s, t) strategy, by [`BdptIntegrator`]'s own per-sample function; the camera sample is the
+//! vector's first numbers, so the raster position is part of the state and the light-tracing
+//! (t = 1) splats land at their own raster positions), and the scalar target is its luminance
+//! `f*(u) = Y(Σ splats)`. Mutations: large steps (a fresh vector, probability `--large-step`,
+//! default 0.3) and small steps (the wrapped normal kernel of σ = `--sigma`, default 0.01,
+//! described in [`crate::sampler::primary`]), both symmetric, so `a = min(1, f*(u')/f*(u))`
+//! (mcmc's [`acceptance_probability`]).
+//!
+//! Estimator (thesis §11.3, seed notes §3.1/§3.3): expected values — every step records the
+//! proposal's splats × a/f*(u') and the current state's × (1 − a)/f*(u); the image is
+//! `b · pixels / mutations` times the sum (each step records total luminance weight 1, so the
+//! pixels hold the chains' time share × b). `b = ∫ f* du` comes from the bootstrap of
+//! `--bootstrap` independent vectors, refined at the end with the large steps' f* values (large
+//! steps are independent uniform vectors too, so their mean f* is another unbiased estimate of
+//! b). The `--chains` chains start from bootstrap candidates resampled ∝ f* (no start-up bias,
+//! no burn-in) and run in parallel through [`super::chains::run_chains`].
+
+use super::bdpt::BdptIntegrator;
+use super::chains::{run_chains, Bootstrap, ChainBudget, ChainRun, MarkovChain, Splats};
+use super::{SampleIntegrator, TileContext};
+use crate::film::image::Image;
+use crate::film::Film;
+use crate::geometry::{Ray, Vec2};
+use crate::sampler::primary::{PrimarySampleVector, CAMERA_STREAM, STREAMS};
+use crate::sampler::Sampler;
+use crate::scene::{RayCounter, Scene};
+use crate::spectrum::Rgb;
+use mcmc::metropolis::acceptance_probability;
+use mcmc::{Acceptance, Rng, Tentative};
+use std::sync::atomic::{AtomicBool, Ordering};
+use std::time::Instant;
+
+/// The image contribution of one primary sample: splats (raster position, value) and the
+/// scalar target `f*` = luminance of their sum.
+#[derive(Clone, Debug, Default)]
+pub struct Contribution {
+    /// Splats.
+    pub splats: Vec<(Vec2, Rgb)>,
+    /// `f*`, the luminance of the total.
+    pub f: f64,
+}
+
+impl Contribution {
+    /// Empties it.
+    pub fn clear(&mut self) {
+        self.splats.clear();
+        self.f = 0.0;
+    }
+    /// Adds a splat (black ones are skipped).
+    pub fn add(&mut self, p: Vec2, v: Rgb) {
+        if !v.is_black() {
+            self.splats.push((p, v));
+        }
+    }
+    /// Sets `f*` from the splats (non-finite totals count as 0).
+    pub fn finish(&mut self) {
+        let mut sum = Rgb::BLACK;
+        for (_, v) in &self.splats {
+            sum += *v;
+        }
+        let f = sum.luminance() as f64;
+        self.f = if f.is_finite() && f > 0.0 { f } else { 0.0 };
+    }
+    /// Records every splat × `weight / f*` (nothing if `f* = 0` or `weight = 0`).
+    fn record(&self, weight: f64, out: &mut Splats) {
+        if self.f > 0.0 && weight > 0.0 {
+            let w = (weight / self.f) as f32;
+            for &(p, v) in &self.splats {
+                out.add(p, v * w);
+            }
+        }
+    }
+}
+
+/// What a primary sample means: evaluates the sample the vector (in `sampler`) describes.
+pub trait PrimaryEvaluator: Send + Sync {
+    /// Evaluates the current vector into `out` (cleared first), drawing every number from
+    /// `sampler`.
+    fn evaluate(&self, scene: &Scene, film: &FilmArea, sampler: &mut Sampler, ctx: &mut TileContext, out: &mut Contribution);
+}
+
+/// The raster rectangle primary samples cover: the film's pixel bounds (as the sample
+/// integrators sample them).
+#[derive(Clone, Copy, Debug)]
+pub struct FilmArea {
+    /// Lower corner.
+    pub min: Vec2,
+    /// Size in pixels.
+    pub size: Vec2,
+}
+
+impl FilmArea {
+    /// The pixel bounds of `film`.
+    pub fn of(film: &Film) -> FilmArea {
+        let b = film.pixel_bounds();
+        FilmArea {
+            min: b.min.as_vec2(),
+            size: (b.max - b.min).as_vec2(),
+        }
+    }
+    /// Number of pixels.
+    pub fn pixels(&self) -> f64 {
+        self.size.x as f64 * self.size.y as f64
+    }
+    /// The camera sample of a primary sample: film position (2 values), time (1), lens (2) from
+    /// the camera stream, in pbrt-v3's order; returns the raster position and the camera ray.
+    pub fn camera_ray(&self, scene: &Scene, sampler: &mut Sampler) -> (Vec2, Ray) {
+        sampler.start_stream(CAMERA_STREAM);
+        let p_film = self.min + sampler.get_2d() * self.size;
+        let _time = sampler.get_1d();
+        let u_lens = sampler.get_2d();
+        (p_film, scene.camera.generate_ray(p_film, u_lens))
+    }
+}
+
+/// PSSMLT's meaning of a primary sample: BDPT's estimate, all strategies.
+impl PrimaryEvaluator for BdptIntegrator {
+    fn evaluate(&self, scene: &Scene, film: &FilmArea, sampler: &mut Sampler, ctx: &mut TileContext, out: &mut Contribution) {
+        out.clear();
+        let (p_film, ray) = film.camera_ray(scene, sampler);
+        ctx.splats.clear();
+        let l = self.li(scene, ray, p_film, sampler, ctx);
+        out.add(p_film, l);
+        for &(p, v) in &ctx.splats {
+            out.add(p, v);
+        }
+        ctx.splats.clear();
+        out.finish();
+    }
+}
+
+/// Proposed/accepted counts of one kind of step.
+#[derive(Clone, Copy, Debug, Default, serde::Serialize)]
+pub struct StepCounts {
+    /// Proposals.
+    pub proposed: u64,
+    /// Accepted proposals.
+    pub accepted: u64,
+}
+
+impl StepCounts {
+    /// accepted / proposed (0 if none).
+    pub fn acceptance(&self) -> f64 {
+        if self.proposed > 0 {
+            self.accepted as f64 / self.proposed as f64
+        } else {
+            0.0
+        }
+    }
+    fn add(&mut self, o: &StepCounts) {
+        self.proposed += o.proposed;
+        self.accepted += o.accepted;
+    }
+    /// As JSON with the acceptance rate.
+    pub fn json(&self) -> serde_json::Value {
+        serde_json::json!({ "proposed": self.proposed, "accepted": self.accepted, "acceptance": self.acceptance() })
+    }
+}
+
+/// A chain's statistics.
+#[derive(Clone, Copy, Debug, Default)]
+pub struct ChainStats {
+    /// Large steps.
+    pub large: StepCounts,
+    /// Small steps.
+    pub small: StepCounts,
+    /// Σ f* of the large-step proposals (independent vectors: an estimate of b).
+    pub large_f_sum: f64,
+}
+
+impl ChainStats {
+    fn add(&mut self, o: &ChainStats) {
+        self.large.add(&o.large);
+        self.small.add(&o.small);
+        self.large_f_sum += o.large_f_sum;
+    }
+}
+
+/// A Markov chain over primary samples: the vector, the current sample's contribution, and
+/// the meaning `E` of a sample.
+pub struct PrimarySampleChain<E> {
+    /// What a sample means (PSSMLT: BDPT; MMLT: one depth's strategy).
+    pub evaluator: E,
+    area: FilmArea,
+    sampler: Sampler,
+    ctx: TileContext,
+    current: Contribution,
+    proposed: Contribution,
+    large_step_probability: f64,
+    /// Counts.
+    pub stats: ChainStats,
+}
+
+impl<E: PrimaryEvaluator> PrimarySampleChain<E> {
+    /// A chain whose state is the vector `vector` as first evaluated (iteration 0: the
+    /// bootstrap candidate it reproduces).
+    pub fn new(scene: &Scene, evaluator: E, area: FilmArea, vector: PrimarySampleVector, large_step: f64) -> Self {
+        let mut c = PrimarySampleChain {
+            evaluator,
+            area,
+            sampler: Sampler::Primary(vector),
+            ctx: TileContext::default(),
+            current: Contribution::default(),
+            proposed: Contribution::default(),
+            large_step_probability: large_step,
+            stats: ChainStats::default(),
+        };
+        c.evaluator
+            .evaluate(scene, &c.area, &mut c.sampler, &mut c.ctx, &mut c.current);
+        c
+    }
+
+    /// The primary-sample vector (the chain's state).
+    pub fn vector(&self) -> &PrimarySampleVector {
+        match &self.sampler {
+            Sampler::Primary(v) => v,
+            _ => unreachable!("a primary-sample chain holds a primary-sample vector"),
+        }
+    }
+
+    fn vector_mut(&mut self) -> &mut PrimarySampleVector {
+        match &mut self.sampler {
+            Sampler::Primary(v) => v,
+            _ => unreachable!("a primary-sample chain holds a primary-sample vector"),
+        }
+    }
+
+    /// `f*` of the current state.
+    pub fn current_f(&self) -> f64 {
+        self.current.f
+    }
+
+    /// The current state's contribution.
+    pub fn current(&self) -> &Contribution {
+        &self.current
+    }
+
+    /// Replaces the mutation generator (see [`PrimarySampleVector::set_rng`]).
+    pub fn set_rng(&mut self, rng: Rng) {
+        self.vector_mut().set_rng(rng);
+    }
+
+    /// Proposes a large (`large`) or small step and evaluates it, without deciding.
+    /// Returns the acceptance probability.
+    pub fn propose(&mut self, scene: &Scene, large: bool) -> f64 {
+        self.vector_mut().start_iteration(large);
+        self.evaluator
+            .evaluate(scene, &self.area, &mut self.sampler, &mut self.ctx, &mut self.proposed);
+        if large {
+            self.stats.large_f_sum += self.proposed.f;
+        }
+        acceptance_probability(
+            self.current.f,
+            self.proposed.f,
+            Tentative::Symmetric,
+            Acceptance::MetropolisHastings,
+            "primary-sample step",
+        )
+        .unwrap_or(0.0)
+    }
+
+    /// Ends the step: keeps the proposal (`accept`) or restores the previous state.
+    pub fn decide(&mut self, accept: bool) {
+        let large = self.vector().is_large_step();
+        let counts = if large {
+            &mut self.stats.large
+        } else {
+            &mut self.stats.small
+        };
+        counts.proposed += 1;
+        if accept {
+            counts.accepted += 1;
+            self.vector_mut().accept();
+            std::mem::swap(&mut self.current, &mut self.proposed);
+        } else {
+            self.vector_mut().reject();
+        }
+    }
+
+    /// Flushes the ray counts of the chain's evaluations.
+    pub fn flush_rays(&mut self, to: &RayCounter) {
+        self.ctx.rays.flush(to);
+    }
+
+    /// Samples dropped by the BDPT evaluation (NaN, infinite or negative strategies).
+    pub fn bad_samples(&self) -> u64 {
+        self.ctx.bad_samples
+    }
+}
+
+impl<E: PrimaryEvaluator> MarkovChain for PrimarySampleChain<E> {
+    fn step(&mut self, scene: &Scene, splats: &mut Splats) {
+        let large = self.vector_mut().rng().uniform_f64() < self.large_step_probability;
+        let a = self.propose(scene, large);
+        // Expected values (thesis §11.3.2): the proposal with weight a, the current with 1 − a.
+        self.proposed.record(a, splats);
+        self.current.record(1.0 - a, splats);
+        let u = self.vector_mut().rng().uniform_f64();
+        self.decide(u < a);
+    }
+}
+
+/// Settings of a primary-sample-space Metropolis render.
+#[derive(Clone, Debug)]
+pub struct PrimarySettings {
+    /// Mutations per pixel (total mutations = this × pixels), an upper bound with `time`.
+    pub mpp: u64,
+    /// Wall-clock budget in seconds, bootstrap included.
+    pub time: Option<f64>,
+    /// Bootstrap candidates (per depth for MMLT).
+    pub bootstrap: usize,
+    /// Number of chains.
+    pub chains: usize,
+    /// Probability of a large step.
+    pub large_step: f64,
+    /// Small-step size σ.
+    pub sigma: f64,
+    /// Seed of every stream.
+    pub seed: u64,
+    /// Call the preview callback about every this many seconds.
+    pub preview_every: Option<f64>,
+}
+
+impl PrimarySettings {
+    /// Errors for settings out of range.
+    pub fn validate(&self) -> crate::error::Result<()> {
+        let bad = |m: &str| Err(crate::error::Error::msg(m.to_string()));
+        if !(0.0..=1.0).contains(&self.large_step) {
+            return bad("--large-step must be in [0, 1]");
+        }
+        if !(self.sigma > 0.0 && self.sigma.is_finite()) {
+            return bad("--sigma must be a positive number");
+        }
+        if self.bootstrap == 0 {
+            return bad("--bootstrap must be at least 1");
+        }
+        if self.chains == 0 {
+            return bad("--chains must be at least 1");
+        }
+        Ok(())
+    }
+}
+
+/// What a primary-sample-space render did.
+#[derive(Clone, Debug, Default)]
+pub struct PrimaryRun {
+    /// The chain driver's account.
+    pub run: ChainRun,
+    /// The bootstrap.
+    pub bootstrap: Bootstrap,
+    /// The normalisation b used for the image.
+    pub b: f64,
+    /// b as the bootstrap alone estimates it.
+    pub b_bootstrap: f64,
+    /// Seconds spent in the bootstrap.
+    pub bootstrap_seconds: f64,
+    /// Per chain: its evaluator's group (MMLT: the depth; PSSMLT: 0) and its statistics.
+    pub chains: Vec<(usize, ChainStats)>,
+    /// Rays traced (bootstrap and chains).
+    pub rays: (u64, u64),
+    /// Dropped samples in the evaluations.
+    pub bad_samples: u64,
+    /// Wall time, seconds.
+    pub elapsed_seconds: f64,
+}
+
+impl PrimaryRun {
+    /// The image of `film` after this run: splats × b · pixels / mutations.
+    pub fn image(&self, film: &Film) -> Image {
+        film.image(image_scale(self.b, film, self.run.mutations))
+    }
+    /// Statistics summed over the chains whose group satisfies `keep`.
+    pub fn stats_where(&self, keep: impl Fn(usize) -> bool) -> ChainStats {
+        let mut s = ChainStats::default();
+        for (g, c) in &self.chains {
+            if keep(*g) {
+                s.add(c);
+            }
+        }
+        s
+    }
+}
+
+fn image_scale(b: f64, film: &Film, mutations: u64) -> f64 {
+    if mutations == 0 {
+        0.0
+    } else {
+        b * FilmArea::of(film).pixels() / mutations as f64
+    }
+}
+
+/// Salt of the chains' own mutation generators (the bootstrap candidates use `Rng::new(seed,
+/// index)`).
+const CHAIN_SALT: u64 = 0xC4A1_5EED_0F_C4A1;
+
+/// Runs primary-sample chains on `film`: a bootstrap of `candidates` independent vectors
+/// (candidate i is the first evaluation of a vector with generator `Rng::new(seed, i)`, by
+/// `evaluator_of(i)`), then `settings.chains` chains seeded ∝ f* and run by the chain driver.
+/// `b_factor` scales the bootstrap mean into b (MMLT: the number of depths). `preview(image,
+/// mutations)` gets the scaled image between rounds.
+#[allow(clippy::too_many_arguments)]
+pub fn run_primary<E: PrimaryEvaluator>(
+    scene: &Scene,
+    film: &Film,
+    settings: &PrimarySettings,
+    candidates: usize,
+    b_factor: f64,
+    evaluator_of: impl Fn(usize) -> (usize, E) + Sync,
+    stop: &AtomicBool,
+    progress: &(dyn Fn(u64, u64) + Sync),
+    preview: &mut dyn FnMut(&Image, u64),
+) -> PrimaryRun {
+    let start = Instant::now();
+    let area = FilmArea::of(film);
+    let counter = RayCounter::default();
+    let vector = |i: usize| PrimarySampleVector::new(Rng::new(settings.seed, i as u64), settings.sigma, STREAMS);
+    let bootstrap = Bootstrap::run(candidates, |i| {
+        if stop.load(Ordering::Relaxed) {
+            return 0.0;
+        }
+        let (_, e) = evaluator_of(i);
+        let mut sampler = Sampler::Primary(vector(i));
+        let mut ctx = TileContext::default();
+        let mut c = Contribution::default();
+        e.evaluate(scene, &area, &mut sampler, &mut ctx, &mut c);
+        ctx.rays.flush(&counter);
+        c.f
+    });
+    let bootstrap_seconds = start.elapsed().as_secs_f64();
+    let b_boot = bootstrap.b * b_factor;
+    let mut out = PrimaryRun {
+        bootstrap_seconds,
+        b: b_boot,
+        b_bootstrap: b_boot,
+        ..Default::default()
+    };
+    let seeds = bootstrap.select(settings.chains, settings.seed);
+    let mut chains: Vec<PrimarySampleChain<E>> = {
+        use rayon::prelude::*;
+        seeds
+            .par_iter()
+            .enumerate()
+            .map(|(j, &i)| {
+                let (_, e) = evaluator_of(i);
+                let mut c = PrimarySampleChain::new(scene, e, area, vector(i), settings.large_step);
+                c.set_rng(Rng::new(settings.seed ^ CHAIN_SALT, j as u64));
+                c
+            })
+            .collect()
+    };
+    let groups: Vec<usize> = seeds.iter().map(|&i| evaluator_of(i).0).collect();
+    let budget = ChainBudget {
+        mutations: settings.mpp.saturating_mul(area.pixels() as u64),
+        time: settings.time.map(|t| (t - bootstrap_seconds).max(0.0)),
+        preview_every: settings.preview_every,
+        filtered: false,
+    };
+    if !chains.is_empty() && !stop.load(Ordering::Relaxed) {
+        out.run = run_chains(scene, &mut chains, film, &budget, stop, progress, &mut |f, m| {
+            preview(&f.image(image_scale(b_boot, f, m)), m)
+        });
+    }
+    for c in chains.iter_mut() {
+        c.flush_rays(&counter);
+        out.bad_samples += c.bad_samples();
+    }
+    out.chains = groups.into_iter().zip(chains.iter().map(|c| c.stats)).collect();
+    out.bootstrap = bootstrap;
+    out.rays = (
+        counter.intersect.load(Ordering::Relaxed),
+        counter.occluded.load(Ordering::Relaxed),
+    );
+    out.elapsed_seconds = start.elapsed().as_secs_f64();
+    out
+}
+
+/// Renders with PSSMLT: BDPT of `max_depth` as the meaning of a primary sample, b refined
+/// with the large steps' f* (module docs).
+pub fn render_pssmlt(
+    scene: &Scene,
+    bdpt: &BdptIntegrator,
+    film: &Film,
+    settings: &PrimarySettings,
+    stop: &AtomicBool,
+    progress: &(dyn Fn(u64, u64) + Sync),
+    preview: &mut dyn FnMut(&Image, u64),
+) -> PrimaryRun {
+    let mut run = run_primary(
+        scene,
+        film,
+        settings,
+        settings.bootstrap,
+        1.0,
+        |_| (0, bdpt.clone()),
+        stop,
+        progress,
+        preview,
+    );
+    // b refined: the bootstrap candidates and the large-step proposals are all independent
+    // uniform vectors, so their pooled mean f* is the better estimate of b.
+    let s = run.stats_where(|_| true);
+    let n = run.bootstrap.weights.len() as f64 + s.large.proposed as f64;
+    if n > 0.0 {
+        run.b = (run.bootstrap.b * run.bootstrap.weights.len() as f64 + s.large_f_sum) / n;
+    }
+    run
+}
+
+/// The `--stats` JSON of a primary-sample run (shared by PSSMLT and MMLT).
+pub fn stats_json(run: &PrimaryRun, settings: &PrimarySettings, max_depth: u32) -> serde_json::Value {
+    let all = run.stats_where(|_| true);
+    serde_json::json!({
+        "max_depth": max_depth,
+        "b": run.b,
+        "b_bootstrap": run.b_bootstrap,
+        "b_bootstrap_relative_std_error": run.bootstrap.b_std_error / run.bootstrap.b.max(f64::MIN_POSITIVE),
+        "bootstrap": run.bootstrap.weights.len(),
+        "bootstrap_seconds": run.bootstrap_seconds,
+        "bootstrap_bad": run.bootstrap.bad,
+        "chains": run.chains.len(),
+        "mutations": run.run.mutations,
+        "large_step_probability": settings.large_step,
+        "sigma": settings.sigma,
+        "large_steps": all.large.json(),
+        "small_steps": all.small.json(),
+        "bad_splats": run.run.bad_samples,
+    })
+}
