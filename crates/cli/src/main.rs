@@ -1,6 +1,7 @@
 //! `mlt`: the command-line front end. Argument parsing and output only; the logic lives in the
 //! `mcmc` and `render` libraries.
 
+mod compare_cmd;
 mod diff_cmd;
 mod render_cmd;
 mod tutorial;
@@ -21,6 +22,9 @@ enum Command {
     Render(render_cmd::RenderArgs),
     /// Compare two float images: RMSE, relMSE, means.
     Diff(diff_cmd::DiffArgs),
+    /// Equal-time comparison of integrators against a reference (images, relMSE maps,
+    /// convergence plot, table).
+    Compare(compare_cmd::CompareArgs),
     /// Show what a scene contains.
     Info(render_cmd::InfoArgs),
     /// Run the examples of the seed notes (Markov chains, rejection sampling, Metropolis).
@@ -33,6 +37,7 @@ fn main() {
         Command::Render(args) => render_cmd::run(args),
         Command::Diff(args) => diff_cmd::run(args),
         Command::Info(args) => render_cmd::info(args),
+        Command::Compare(args) => compare_cmd::run(args),
         Command::Tutorial(args) => tutorial::run(args),
     };
     if let Err(err) = result {

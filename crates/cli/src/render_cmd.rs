@@ -92,7 +92,7 @@ fn parse_accel(s: &str) -> std::result::Result<AccelKind, String> {
     }
 }
 
-fn parse_resolution(s: &str) -> std::result::Result<(u32, u32), String> {
+pub(crate) fn parse_resolution(s: &str) -> std::result::Result<(u32, u32), String> {
     let (w, h) = s
         .split_once(['x', 'X'])
         .ok_or_else(|| format!("expected WxH, got \"{s}\""))?;
@@ -123,7 +123,7 @@ pub fn load(scene: Option<&Path>, opts: &LoadOptions) -> Result<Scene> {
     })
 }
 
-fn thread_pool(threads: Option<usize>) -> Result<rayon::ThreadPool> {
+pub(crate) fn thread_pool(threads: Option<usize>) -> Result<rayon::ThreadPool> {
     let mut b = rayon::ThreadPoolBuilder::new();
     if let Some(n) = threads {
         if n == 0 {

@@ -9,32 +9,12 @@
 
 mod common;
 use common::*;
-use render::film::compare::block_means;
 use render::film::image::Image;
 use render::film::Film;
 use render::integrators::bdpt::{BdptIntegrator, Strategies};
 use render::integrators::{make_sampler, render_samples, RenderOptions};
-use render::scene::{load_scene_str, LoadOptions, Scene};
+use render::scene::Scene;
 use std::sync::atomic::AtomicBool;
-
-/// The built-in Cornell box at 32×32 with a box filter of radius ½: every sample lands in its
-/// own pixel whether it is filtered (camera strategies) or splatted (light tracing), so the
-/// integrators estimate exactly the same pixel integrals (with the scene's triangle filter,
-/// camera samples are blurred over a pixel more than pbrt-v3's unfiltered splats, which moves
-/// block means near high-contrast edges by several percent at this resolution).
-fn cornell() -> Scene {
-    let mut scene = load_scene_str(
-        include_str!("../../cli/scenes/cornell-box/scene.pbrt"),
-        std::path::Path::new("cornell.pbrt"),
-        &LoadOptions {
-            resolution: Some((32, 32)),
-            ..Default::default()
-        },
-    )
-    .unwrap();
-    scene.settings.filter = render::film::filter::Filter::box_filter(render::geometry::Vec2::splat(0.5));
-    scene
-}
 
 fn light_tracing(scene: &Scene, spp: u32, seed: u64, max_depth: u32) -> Image {
     let s = &scene.settings;
@@ -49,42 +29,6 @@ fn light_tracing(scene: &Scene, spp: u32, seed: u64, max_depth: u32) -> Image {
     };
     let st = render_samples(scene, &bd, &sampler, &film, &opts, &AtomicBool::new(false), &|_, _| {});
     film.image(1.0 / st.spp as f64)
-}
-
-/// Per-block means and standard errors over independent images.
-fn blocks(imgs: &[Image]) -> (Vec<f64>, Vec<f64>) {
-    let per: Vec<Vec<f64>> = imgs
-        .iter()
-        .map(|i| block_means(i, 8).iter().map(|c| c.luminance() as f64).collect())
-        .collect();
-    let n = per[0].len();
-    (0..n)
-        .map(|b| mean_se(&per.iter().map(|p| p[b]).collect::<Vec<_>>()))
-        .unzip()
-}
-
-fn agree(name: &str, a: &[Image], b: &[Image]) {
-    let (ma, sa) = mean_se(&a.iter().map(mean_lum).collect::<Vec<_>>());
-    let (mb, sb) = mean_se(&b.iter().map(mean_lum).collect::<Vec<_>>());
-    let s = (sa * sa + sb * sb).sqrt();
-    eprintln!("{name}: image means {ma:.5} ± {sa:.5} vs {mb:.5} ± {sb:.5}");
-    assert!(
-        (ma - mb).abs() < 4.0 * s,
-        "{name}: image means {ma} ± {sa} vs {mb} ± {sb}"
-    );
-    let (ba, bsa) = blocks(a);
-    let (bb, bsb) = blocks(b);
-    for i in 0..ba.len() {
-        let s = (bsa[i] * bsa[i] + bsb[i] * bsb[i]).sqrt();
-        assert!(
-            (ba[i] - bb[i]).abs() < 5.0 * s,
-            "{name}: block {i}: {} ± {} vs {} ± {}",
-            ba[i],
-            bsa[i],
-            bb[i],
-            bsb[i]
-        );
-    }
 }
 
 #[test]

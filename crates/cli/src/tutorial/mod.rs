@@ -1,7 +1,7 @@
 //! `mlt tutorial <example>`: the examples of the seed notes, runnable. The computations are in
 //! [`mcmc::examples`]; this module prints their tables and draws their figures.
 
-mod plots;
+pub(crate) mod plots;
 
 use anyhow::{bail, Context, Result};
 use clap::Args;

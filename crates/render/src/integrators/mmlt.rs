@@ -46,7 +46,14 @@ impl DepthStrategy {
 }
 
 impl PrimaryEvaluator for DepthStrategy {
-    fn evaluate(&self, scene: &Scene, film: &FilmArea, sampler: &mut Sampler, ctx: &mut TileContext, out: &mut Contribution) {
+    fn evaluate(
+        &self,
+        scene: &Scene,
+        film: &FilmArea,
+        sampler: &mut Sampler,
+        ctx: &mut TileContext,
+        out: &mut Contribution,
+    ) {
         out.clear();
         sampler.start_stream(CONNECTION_STREAM);
         let (n, s, t) = self.strategy(sampler.get_1d());
@@ -61,7 +68,16 @@ impl PrimaryEvaluator for DepthStrategy {
             // coordinate, same iteration) returns it unchanged and moves past it.
             sampler.start_stream(CONNECTION_STREAM);
             let _strategy = sampler.get_1d();
-            if let Some(c) = connect(scene, &mut light, &mut camera, s, t, sampler, self.heuristic, &mut ctx.rays) {
+            if let Some(c) = connect(
+                scene,
+                &mut light,
+                &mut camera,
+                s,
+                t,
+                sampler,
+                self.heuristic,
+                &mut ctx.rays,
+            ) {
                 let v = c.l * (c.weight * n as f32);
                 if v.is_finite() && !v.has_negative() {
                     out.add(if t == 1 { c.p_raster.unwrap_or(p_film) } else { p_film }, v);

@@ -286,7 +286,10 @@ fn render_sliced<I: SampleIntegrator>(
         }
     }
     let sum: f64 = depth_total.iter().sum();
-    total.depth_share = depth_total.iter().map(|d| if sum > 0.0 { d / sum } else { 0.0 }).collect();
+    total.depth_share = depth_total
+        .iter()
+        .map(|d| if sum > 0.0 { d / sum } else { 0.0 })
+        .collect();
     total.nan_or_inf_samples = tile_bad + film.nan_or_inf_samples();
     total.elapsed_seconds = start.elapsed().as_secs_f64();
     total
@@ -382,7 +385,17 @@ pub fn render_with_preview(
     let (stats, integrator_stats, splat_scale) = match integrator.as_str() {
         "path" => {
             let pt = path::PathIntegrator::new(max_depth);
-            let st = render_sliced(scene, &pt, &sampler, &film, &opts, req.preview_every, stop, progress, preview);
+            let st = render_sliced(
+                scene,
+                &pt,
+                &sampler,
+                &film,
+                &opts,
+                req.preview_every,
+                stop,
+                progress,
+                preview,
+            );
             (
                 st,
                 serde_json::json!({ "max_depth": max_depth, "sampler": sampler.kind().name() }),
@@ -397,7 +410,17 @@ pub fn render_with_preview(
                     (max_depth as usize).min(6),
                 )));
             }
-            let st = render_sliced(scene, &bd, &sampler, &film, &opts, req.preview_every, stop, progress, preview);
+            let st = render_sliced(
+                scene,
+                &bd,
+                &sampler,
+                &film,
+                &opts,
+                req.preview_every,
+                stop,
+                progress,
+                preview,
+            );
             if let (Some(dir), Some(images)) = (&req.bdpt_strategies, &bd.strategy_images) {
                 images.write(dir, st.spp)?;
             }

@@ -81,7 +81,14 @@ impl Contribution {
 pub trait PrimaryEvaluator: Send + Sync {
     /// Evaluates the current vector into `out` (cleared first), drawing every number from
     /// `sampler`.
-    fn evaluate(&self, scene: &Scene, film: &FilmArea, sampler: &mut Sampler, ctx: &mut TileContext, out: &mut Contribution);
+    fn evaluate(
+        &self,
+        scene: &Scene,
+        film: &FilmArea,
+        sampler: &mut Sampler,
+        ctx: &mut TileContext,
+        out: &mut Contribution,
+    );
 }
 
 /// The raster rectangle primary samples cover: the film's pixel bounds (as the sample
@@ -120,7 +127,14 @@ impl FilmArea {
 
 /// PSSMLT's meaning of a primary sample: BDPT's estimate, all strategies.
 impl PrimaryEvaluator for BdptIntegrator {
-    fn evaluate(&self, scene: &Scene, film: &FilmArea, sampler: &mut Sampler, ctx: &mut TileContext, out: &mut Contribution) {
+    fn evaluate(
+        &self,
+        scene: &Scene,
+        film: &FilmArea,
+        sampler: &mut Sampler,
+        ctx: &mut TileContext,
+        out: &mut Contribution,
+    ) {
         out.clear();
         let (p_film, ray) = film.camera_ray(scene, sampler);
         ctx.splats.clear();
