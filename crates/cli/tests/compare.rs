@@ -1,0 +1,107 @@
+//! `mlt compare` end to end on the built-in Cornell box at 24×24 with a tiny budget: every
+//! output file is written, its relMSE/RMSE figures are exactly those `mlt diff --json` reports
+//! for the same images, and an unknown integrator is a clear error (status 1, not a panic).
+
+use std::path::PathBuf;
+use std::process::Command;
+
+fn mlt() -> Command {
+    Command::new(env!("CARGO_BIN_EXE_mlt"))
+}
+
+fn tmp(name: &str) -> PathBuf {
+    let d = std::env::temp_dir().join(format!("mlt-compare-test-{}", std::process::id()));
+    std::fs::create_dir_all(&d).unwrap();
+    d.join(name)
+}
+
+#[test]
+fn compare_writes_every_output_and_matches_mlt_diff() {
+    let dir = tmp("out");
+    let out = mlt()
+        .args([
+            "compare",
+            "--integrators",
+            "path,bdpt,pssmlt,mmlt",
+            "--time",
+            "0.6",
+            "--runs",
+            "2",
+            "--resolution",
+            "24x24",
+            "--max-depth",
+            "4",
+            "--reference-time",
+            "1",
+            "--bootstrap",
+            "500",
+            "--chains",
+            "16",
+            "--threads",
+            "2",
+            "-o",
+            dir.to_str().unwrap(),
+        ])
+        .output()
+        .unwrap();
+    let stderr = String::from_utf8_lossy(&out.stderr);
+    assert!(out.status.success(), "mlt compare failed: {stderr}");
+    assert!(stderr.contains("no --reference given: rendering a BDPT reference"), "{stderr}");
+    let mut expected = vec![
+        "reference.exr".to_string(),
+        "convergence.png".into(),
+        "table.md".into(),
+        "table.json".into(),
+    ];
+    for name in ["path", "bdpt", "pssmlt", "mmlt"] {
+        expected.push(format!("{name}_relmse.png"));
+        for k in 0..2 {
+            expected.push(format!("{name}_run{k}.exr"));
+            expected.push(format!("{name}_run{k}.png"));
+        }
+    }
+    for f in &expected {
+        let m = std::fs::metadata(dir.join(f)).unwrap_or_else(|_| panic!("{f} missing"));
+        assert!(m.len() > 50, "{f} is empty");
+    }
+    let table: serde_json::Value = serde_json::from_str(&std::fs::read_to_string(dir.join("table.json")).unwrap()).unwrap();
+    let md = std::fs::read_to_string(dir.join("table.md")).unwrap();
+    let reference = dir.join("reference.exr");
+    for s in table["integrators"].as_array().unwrap() {
+        let name = s["integrator"].as_str().unwrap();
+        assert!(md.contains(&format!("| {name} |")), "table.md lacks {name}");
+        let runs = s["runs"].as_array().unwrap();
+        assert_eq!(runs.len(), 2);
+        let mut relmse = Vec::new();
+        for r in runs {
+            let image = dir.join(r["image"].as_str().unwrap());
+            let diff = mlt()
+                .args(["diff", image.to_str().unwrap(), reference.to_str().unwrap(), "--json"])
+                .output()
+                .unwrap();
+            assert!(diff.status.success());
+            let d: serde_json::Value = serde_json::from_slice(&diff.stdout).unwrap();
+            assert_eq!(r["relmse"].as_f64(), d["relmse"].as_f64(), "{name}: relMSE differs from mlt diff");
+            assert_eq!(r["rmse"].as_f64(), d["rmse"].as_f64(), "{name}: RMSE differs from mlt diff");
+            assert!(r["work"].as_u64().unwrap() > 0, "{name} did no work");
+            relmse.push(r["relmse"].as_f64().unwrap());
+        }
+        let mean = (relmse[0] + relmse[1]) / 2.0;
+        assert!((s["relmse_mean"].as_f64().unwrap() - mean).abs() <= 1e-12 * mean.max(1.0));
+        if name == "pssmlt" || name == "mmlt" {
+            assert!(s["small_step_acceptance"].as_f64().is_some(), "{name}: acceptance missing");
+        }
+    }
+}
+
+#[test]
+fn compare_rejects_an_unknown_integrator() {
+    let out = mlt()
+        .args(["compare", "--integrators", "bdpt,nonesuch", "--time", "1", "-o"])
+        .arg(tmp("bad"))
+        .output()
+        .unwrap();
+    assert_eq!(out.status.code(), Some(1));
+    let stderr = String::from_utf8_lossy(&out.stderr);
+    assert!(stderr.contains("unknown integrator \"nonesuch\""), "{stderr}");
+}
