@@ -60,17 +60,24 @@ pub struct RenderArgs {
     /// (strategies of depth ≤ 6; for short renders).
     #[arg(long = "bdpt-strategies", value_name = "DIR")]
     pub bdpt_strategies: Option<PathBuf>,
-    /// Metropolis integrators (pssmlt, mmlt): mutations per pixel (default: --spp or the
-    /// scene's pixelsamples); with --time, an upper bound.
+    /// Metropolis integrators: mutations per pixel (default: mlt 16, pssmlt/mmlt --spp or the
+    /// scene's pixelsamples; with --time, the time decides).
     #[arg(long)]
     pub mpp: Option<u64>,
-    /// Metropolis integrators: bootstrap candidates that estimate b and seed the chains (MMLT:
-    /// per depth; default 100000).
+    /// Metropolis integrators: bootstrap candidates that estimate b and seed the chains
+    /// (MMLT: per depth; default 100000).
     #[arg(long)]
     pub bootstrap: Option<usize>,
-    /// Metropolis integrators: number of independent chains (default 1000).
+    /// Metropolis integrators: number of chains (default: mlt 128, pssmlt/mmlt 1000).
     #[arg(long)]
     pub chains: Option<usize>,
+    /// MLT: samples per pixel of the Monte Carlo pass for direct lighting (default 16; 0 hands
+    /// direct lighting to the chains).
+    #[arg(long = "direct-spp")]
+    pub direct_spp: Option<u32>,
+    /// Metropolis integrators: write the image so far to the output path every SECONDS.
+    #[arg(long = "preview-every", value_name = "SECONDS")]
+    pub preview_every: Option<f64>,
     /// PSSMLT / MMLT: probability of a large step (a fresh primary sample; default 0.3).
     #[arg(long = "large-step")]
     pub large_step: Option<f64>,
@@ -169,7 +176,9 @@ pub fn run(args: &RenderArgs) -> Result<()> {
         chains: args.chains,
         large_step: args.large_step,
         sigma: args.sigma,
-        preview_every: None,
+        direct_spp: args.direct_spp,
+        preview_every: args.preview_every,
+        preview_path: args.preview_every.map(|_| output.clone()),
     };
     if let Some(n) = args.spp {
         if n == 0 || n as u64 > render::scene::MAX_PIXEL_SAMPLES {

@@ -46,7 +46,10 @@ fn compare_writes_every_output_and_matches_mlt_diff() {
         .unwrap();
     let stderr = String::from_utf8_lossy(&out.stderr);
     assert!(out.status.success(), "mlt compare failed: {stderr}");
-    assert!(stderr.contains("no --reference given: rendering a BDPT reference"), "{stderr}");
+    assert!(
+        stderr.contains("no --reference given: rendering a BDPT reference"),
+        "{stderr}"
+    );
     let mut expected = vec![
         "reference.exr".to_string(),
         "convergence.png".into(),
@@ -64,7 +67,8 @@ fn compare_writes_every_output_and_matches_mlt_diff() {
         let m = std::fs::metadata(dir.join(f)).unwrap_or_else(|_| panic!("{f} missing"));
         assert!(m.len() > 50, "{f} is empty");
     }
-    let table: serde_json::Value = serde_json::from_str(&std::fs::read_to_string(dir.join("table.json")).unwrap()).unwrap();
+    let table: serde_json::Value =
+        serde_json::from_str(&std::fs::read_to_string(dir.join("table.json")).unwrap()).unwrap();
     let md = std::fs::read_to_string(dir.join("table.md")).unwrap();
     let reference = dir.join("reference.exr");
     for s in table["integrators"].as_array().unwrap() {
@@ -81,15 +85,26 @@ fn compare_writes_every_output_and_matches_mlt_diff() {
                 .unwrap();
             assert!(diff.status.success());
             let d: serde_json::Value = serde_json::from_slice(&diff.stdout).unwrap();
-            assert_eq!(r["relmse"].as_f64(), d["relmse"].as_f64(), "{name}: relMSE differs from mlt diff");
-            assert_eq!(r["rmse"].as_f64(), d["rmse"].as_f64(), "{name}: RMSE differs from mlt diff");
+            assert_eq!(
+                r["relmse"].as_f64(),
+                d["relmse"].as_f64(),
+                "{name}: relMSE differs from mlt diff"
+            );
+            assert_eq!(
+                r["rmse"].as_f64(),
+                d["rmse"].as_f64(),
+                "{name}: RMSE differs from mlt diff"
+            );
             assert!(r["work"].as_u64().unwrap() > 0, "{name} did no work");
             relmse.push(r["relmse"].as_f64().unwrap());
         }
         let mean = (relmse[0] + relmse[1]) / 2.0;
         assert!((s["relmse_mean"].as_f64().unwrap() - mean).abs() <= 1e-12 * mean.max(1.0));
         if name == "pssmlt" || name == "mmlt" {
-            assert!(s["small_step_acceptance"].as_f64().is_some(), "{name}: acceptance missing");
+            assert!(
+                s["small_step_acceptance"].as_f64().is_some(),
+                "{name}: acceptance missing"
+            );
         }
     }
 }
