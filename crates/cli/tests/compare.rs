@@ -120,3 +120,71 @@ fn compare_rejects_an_unknown_integrator() {
     let stderr = String::from_utf8_lossy(&out.stderr);
     assert!(stderr.contains("unknown integrator \"nonesuch\""), "{stderr}");
 }
+
+#[test]
+fn pssmlt_and_mmlt_stats_report_steps_b_and_bootstrap() {
+    for (integrator, extra) in [("pssmlt", None), ("mmlt", Some("per_depth"))] {
+        let png = tmp(&format!("{integrator}.png"));
+        let stats = tmp(&format!("{integrator}.json"));
+        let out = mlt()
+            .args([
+                "render",
+                "--integrator",
+                integrator,
+                "--resolution",
+                "16x16",
+                "--max-depth",
+                "3",
+                "--mpp",
+                "4",
+                "--bootstrap",
+                "300",
+                "--chains",
+                "8",
+                "--large-step",
+                "0.5",
+                "--sigma",
+                "0.02",
+                "-q",
+                "-o",
+                png.to_str().unwrap(),
+                "--stats",
+                stats.to_str().unwrap(),
+            ])
+            .output()
+            .unwrap();
+        assert!(out.status.success(), "{}", String::from_utf8_lossy(&out.stderr));
+        let json: serde_json::Value = serde_json::from_str(&std::fs::read_to_string(&stats).unwrap()).unwrap();
+        let s = &json[integrator];
+        for key in [
+            "b",
+            "b_bootstrap",
+            "bootstrap",
+            "chains",
+            "large_steps",
+            "small_steps",
+            "sigma",
+        ] {
+            assert!(s.get(key).is_some(), "{integrator} stats lack {key}: {s}");
+        }
+        assert_eq!(s["sigma"], serde_json::json!(0.02));
+        assert_eq!(s["large_step_probability"], serde_json::json!(0.5));
+        let steps = s["large_steps"]["proposed"].as_u64().unwrap() + s["small_steps"]["proposed"].as_u64().unwrap();
+        assert_eq!(steps, s["mutations"].as_u64().unwrap());
+        assert_eq!(s["mutations"].as_u64().unwrap(), 4 * 16 * 16);
+        if let Some(k) = extra {
+            let depths = s[k].as_array().unwrap();
+            assert_eq!(depths.len(), 4);
+            let chains: u64 = depths.iter().map(|d| d["chains"].as_u64().unwrap()).sum();
+            assert_eq!(chains, 8);
+        }
+    }
+    // Bad settings are errors, not panics.
+    let out = mlt()
+        .args(["render", "--integrator", "pssmlt", "--large-step", "1.5", "-q", "-o"])
+        .arg(tmp("bad.png"))
+        .output()
+        .unwrap();
+    assert_eq!(out.status.code(), Some(1));
+    assert!(String::from_utf8_lossy(&out.stderr).contains("--large-step"));
+}

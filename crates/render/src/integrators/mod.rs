@@ -256,8 +256,12 @@ fn render_sliced<I: SampleIntegrator>(
     let mut depth_total: Vec<f64> = Vec::new();
     let mut tile_bad = 0;
     loop {
-        let remaining = budget - start.elapsed().as_secs_f64();
-        if remaining <= 0.0 {
+        let elapsed = start.elapsed().as_secs_f64();
+        let remaining = budget - elapsed;
+        // A slice renders at least one whole pass: stop when less than half a pass's time is
+        // left, so that the budget is kept to within half a pass as one call would keep it.
+        let pass_time = if total.spp > 0 { elapsed / total.spp as f64 } else { 0.0 };
+        if remaining <= 0.5 * pass_time || remaining <= 0.0 {
             break;
         }
         let slice = RenderOptions {

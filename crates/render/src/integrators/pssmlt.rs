@@ -400,6 +400,20 @@ impl PrimaryRun {
     }
 }
 
+/// Adds a slice's account to the run's.
+fn add_run(total: &mut ChainRun, r: &ChainRun) {
+    total.mutations += r.mutations;
+    if total.per_chain.len() < r.per_chain.len() {
+        total.per_chain.resize(r.per_chain.len(), 0);
+    }
+    for (t, n) in total.per_chain.iter_mut().zip(&r.per_chain) {
+        *t += n;
+    }
+    total.elapsed_seconds += r.elapsed_seconds;
+    total.interrupted |= r.interrupted;
+    total.bad_samples += r.bad_samples;
+}
+
 fn image_scale(b: f64, film: &Film, mutations: u64) -> f64 {
     if mutations == 0 {
         0.0
@@ -468,16 +482,51 @@ pub fn run_primary<E: PrimaryEvaluator>(
             .collect()
     };
     let groups: Vec<usize> = seeds.iter().map(|&i| evaluator_of(i).0).collect();
-    let budget = ChainBudget {
-        mutations: settings.mpp.saturating_mul(area.pixels() as u64),
-        time: settings.time.map(|t| (t - bootstrap_seconds).max(0.0)),
-        preview_every: settings.preview_every,
-        filtered: false,
-    };
+    let mutations = settings.mpp.saturating_mul(area.pixels() as u64);
+    let chain_time = settings.time.map(|t| (t - bootstrap_seconds).max(0.0));
     if !chains.is_empty() && !stop.load(Ordering::Relaxed) {
-        out.run = run_chains(scene, &mut chains, film, &budget, stop, progress, &mut |f, m| {
-            preview(&f.image(image_scale(b_boot, f, m)), m)
-        });
+        match (chain_time, settings.preview_every) {
+            // A time budget with previews: the driver runs in time slices of the preview
+            // interval (its rounds are sized in mutations, which for slow chains can be longer
+            // than the interval), the chains carrying their state from slice to slice.
+            (Some(t), Some(every)) => {
+                let chain_start = Instant::now();
+                loop {
+                    let remaining = t - chain_start.elapsed().as_secs_f64();
+                    if remaining <= 0.0 || out.run.mutations >= mutations {
+                        break;
+                    }
+                    let budget = ChainBudget {
+                        mutations: mutations - out.run.mutations,
+                        time: Some(every.min(remaining)),
+                        preview_every: None,
+                        filtered: false,
+                    };
+                    let r = run_chains(scene, &mut chains, film, &budget, stop, progress, &mut |_, _| {});
+                    add_run(&mut out.run, &r);
+                    if r.interrupted || r.mutations == 0 {
+                        break;
+                    }
+                    if chain_start.elapsed().as_secs_f64() < t {
+                        preview(
+                            &film.image(image_scale(b_boot, film, out.run.mutations)),
+                            out.run.mutations,
+                        );
+                    }
+                }
+            }
+            _ => {
+                let budget = ChainBudget {
+                    mutations,
+                    time: chain_time,
+                    preview_every: settings.preview_every,
+                    filtered: false,
+                };
+                out.run = run_chains(scene, &mut chains, film, &budget, stop, progress, &mut |f, m| {
+                    preview(&f.image(image_scale(b_boot, f, m)), m)
+                });
+            }
+        }
     }
     for c in chains.iter_mut() {
         c.flush_rays(&counter);
