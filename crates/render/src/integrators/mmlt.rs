@@ -1,7 +1,7 @@
 //! Multiplexed Metropolis light transport (`--integrator mmlt`; Hachisuka, Kaplanyan and
 //! Dachsbacher 2014, as pbrt-v3's `MLTIntegrator`, §16.4.4).
 //!
-//! Each chain is a [`PrimarySampleChain`] of one path depth d (number of scattering
+//! Each chain is a [`PrimarySampleChain`](super::pssmlt::PrimarySampleChain) of one path depth d (number of scattering
 //! vertices): its primary sample chooses one BDPT strategy (s, t) with s + t = d + 2 from the
 //! first number of the connection stream (uniformly among the d + 2 strategies with t ≥ 1;
 //! depth 0 has only (0, 2)), draws a camera subpath of exactly t vertices (camera stream) and a

@@ -424,7 +424,7 @@ fn image_scale(b: f64, film: &Film, mutations: u64) -> f64 {
 
 /// Salt of the chains' own mutation generators (the bootstrap candidates use `Rng::new(seed,
 /// index)`).
-const CHAIN_SALT: u64 = 0xC4A1_5EED_0F_C4A1;
+const CHAIN_SALT: u64 = 0xC4A1_5EED_0FC4_A15E;
 
 /// Runs primary-sample chains on `film`: a bootstrap of `candidates` independent vectors
 /// (candidate i is the first evaluation of a vector with generator `Rng::new(seed, i)`, by
