@@ -60,18 +60,9 @@ pub struct CompareArgs {
     /// Seconds of the BDPT reference made when --reference is not given (default 10 × --time).
     #[arg(long = "reference-time")]
     pub reference_time: Option<f64>,
-    /// Metropolis integrators: bootstrap candidates (see `mlt render --help`).
-    #[arg(long)]
-    pub bootstrap: Option<usize>,
-    /// Metropolis integrators: number of chains.
-    #[arg(long)]
-    pub chains: Option<usize>,
-    /// PSSMLT / MMLT: large-step probability.
-    #[arg(long = "large-step")]
-    pub large_step: Option<f64>,
-    /// PSSMLT / MMLT: small-step size.
-    #[arg(long)]
-    pub sigma: Option<f64>,
+    /// Metropolis chain settings (as `mlt render`'s).
+    #[command(flatten)]
+    pub chain: crate::render_cmd::ChainArgs,
     /// No progress messages.
     #[arg(long, short = 'q')]
     pub quiet: bool,
@@ -160,14 +151,10 @@ pub fn run(args: &CompareArgs) -> Result<()> {
             eprintln!("{m}");
         }
     };
-    let base_request = RenderRequest {
+    let base_request = args.chain.apply(RenderRequest {
         max_depth: args.max_depth,
-        bootstrap: args.bootstrap,
-        chains: args.chains,
-        large_step: args.large_step,
-        sigma: args.sigma,
         ..Default::default()
-    };
+    });
     let reference = match reference {
         Some(r) => {
             let (w, h) = scene.settings.resolution;
@@ -461,6 +448,7 @@ fn write_convergence_plot(path: &Path, scene: &str, time: f64, s: &[Summary]) ->
         (e_lo, e_hi) = (1e-3, 1.0);
     }
     let t_lo = all.iter().map(|p| p.0).fold(f64::INFINITY, f64::min).min(time / 10.0);
+    let t_hi = all.iter().map(|p| p.0).fold(time, f64::max);
     let root = BitMapBackend::new(path, (800, 560)).into_drawing_area();
     root.fill(&WHITE).map_err(de)?;
     let mut chart = ChartBuilder::on(&root)
@@ -469,7 +457,7 @@ fn write_convergence_plot(path: &Path, scene: &str, time: f64, s: &[Summary]) ->
         .x_label_area_size(45)
         .y_label_area_size(70)
         .build_cartesian_2d(
-            (t_lo.max(1e-3) * 0.8..time * 1.3).log_scale(),
+            (t_lo.max(1e-3) * 0.8..t_hi * 1.15).log_scale(),
             (e_lo * 0.7..e_hi * 1.4).log_scale(),
         )
         .map_err(de)?;

@@ -64,13 +64,6 @@ pub struct RenderArgs {
     /// scene's pixelsamples; with --time, the time decides).
     #[arg(long)]
     pub mpp: Option<u64>,
-    /// Metropolis integrators: bootstrap candidates that estimate b and seed the chains
-    /// (MMLT: per depth; default 100000).
-    #[arg(long)]
-    pub bootstrap: Option<usize>,
-    /// Metropolis integrators: number of chains (default: mlt 128, pssmlt/mmlt 1000).
-    #[arg(long)]
-    pub chains: Option<usize>,
     /// MLT: samples per pixel of the Monte Carlo pass for direct lighting (default 16; 0 hands
     /// direct lighting to the chains).
     #[arg(long = "direct-spp")]
@@ -78,6 +71,21 @@ pub struct RenderArgs {
     /// Metropolis integrators: write the image so far to the output path every SECONDS.
     #[arg(long = "preview-every", value_name = "SECONDS")]
     pub preview_every: Option<f64>,
+    /// Metropolis chain settings.
+    #[command(flatten)]
+    pub chain: ChainArgs,
+}
+
+/// The settings of Metropolis chains that `mlt render` and `mlt compare` share.
+#[derive(Args, Debug, Clone, Default)]
+pub struct ChainArgs {
+    /// Metropolis integrators: bootstrap candidates that estimate b and seed the chains
+    /// (MMLT: per depth; default 100000).
+    #[arg(long)]
+    pub bootstrap: Option<usize>,
+    /// Metropolis integrators: number of chains (default: mlt 128, pssmlt/mmlt 1000).
+    #[arg(long)]
+    pub chains: Option<usize>,
     /// PSSMLT / MMLT: probability of a large step (a fresh primary sample; default 0.3).
     #[arg(long = "large-step")]
     pub large_step: Option<f64>,
@@ -85,6 +93,19 @@ pub struct RenderArgs {
     /// sample space (default 0.01).
     #[arg(long)]
     pub sigma: Option<f64>,
+}
+
+impl ChainArgs {
+    /// These settings in a render request.
+    pub fn apply(&self, req: RenderRequest) -> RenderRequest {
+        RenderRequest {
+            bootstrap: self.bootstrap,
+            chains: self.chains,
+            large_step: self.large_step,
+            sigma: self.sigma,
+            ..req
+        }
+    }
 }
 
 fn parse_accel(s: &str) -> std::result::Result<AccelKind, String> {
@@ -164,7 +185,7 @@ pub fn run(args: &RenderArgs) -> Result<()> {
     };
     render::film::io::ImageFormat::from_path(&output)?;
     let spp = args.spp.or(if args.scene.is_none() { Some(BUILTIN_SPP) } else { None });
-    let req = RenderRequest {
+    let req = args.chain.apply(RenderRequest {
         integrator: args.integrator.clone(),
         spp,
         time: args.time,
@@ -172,14 +193,11 @@ pub fn run(args: &RenderArgs) -> Result<()> {
         max_depth: args.max_depth,
         bdpt_strategies: args.bdpt_strategies.clone(),
         mpp: args.mpp,
-        bootstrap: args.bootstrap,
-        chains: args.chains,
-        large_step: args.large_step,
-        sigma: args.sigma,
         direct_spp: args.direct_spp,
         preview_every: args.preview_every,
         preview_path: args.preview_every.map(|_| output.clone()),
-    };
+        ..Default::default()
+    });
     if let Some(n) = args.spp {
         if n == 0 || n as u64 > render::scene::MAX_PIXEL_SAMPLES {
             bail!("--spp must be between 1 and {}", render::scene::MAX_PIXEL_SAMPLES);
