@@ -276,6 +276,50 @@ impl Vertex {
     }
 }
 
+/// How close (cosine) a path direction must be to a delta lobe's direction to be scattered by it.
+const SPECULAR_MATCH: f32 = 0.9999;
+
+/// A delta scattering at a path vertex: the lobe whose direction joins its two neighbours, seen
+/// from the eye side (radiance mode).
+#[derive(Clone, Copy, Debug)]
+pub struct SpecularScatter {
+    /// The lobe's weight with the delta removed: f·|cos θ| towards the light-side neighbour.
+    pub r: Rgb,
+    /// The discrete probability of sampling that lobe.
+    pub pdf: f32,
+    /// |dω_eye / dω_light| of the specular map at the vertex: 1 for reflection,
+    /// η_L² |cos θ_L| / (η_E² |cos θ_E|) for refraction (étendue).
+    pub jacobian: f32,
+    /// Which kind of lobe (reflection or transmission).
+    pub flags: crate::bsdf::BxdfFlags,
+}
+
+impl Vertex {
+    /// The delta lobe of this vertex's BSDF that scatters between `eye_side` and `light_side`,
+    /// if the three points line up with one (`None` otherwise, or without a BSDF).
+    pub fn specular_scatter(&self, eye_side: &Vertex, light_side: &Vertex) -> Option<SpecularScatter> {
+        let bsdf = self.bsdf.as_ref()?;
+        let w_e = (eye_side.p - self.p).normalize_or_zero();
+        let w_l = (light_side.p - self.p).normalize_or_zero();
+        if w_e == Vec3::ZERO || w_l == Vec3::ZERO {
+            return None;
+        }
+        let s = bsdf
+            .specular_samples(w_e, TransportMode::Radiance)
+            .find(|s| s.wi.dot(w_l) > SPECULAR_MATCH)?;
+        let (cl, ce) = (self.ns.dot(w_l).abs(), self.ns.dot(w_e).abs());
+        if ce == 0.0 {
+            return None;
+        }
+        Some(SpecularScatter {
+            r: s.f * cl,
+            pdf: s.pdf,
+            jacobian: s.eta * s.eta * cl / ce,
+            flags: s.flags,
+        })
+    }
+}
+
 /// The density of sampling direction `w` (pointing away from the scene towards the light) by
 /// choosing one infinite light and sampling its emitted direction.
 pub fn infinite_light_density(scene: &Scene, w: Vec3) -> f32 {
@@ -512,12 +556,6 @@ pub fn sample_light_origin(scene: &Scene, u: f32, u1: Vec2, u2: Vec2) -> Option<
     let beta = le.le * (cos / (light_pdf * le.pdf_pos * le.pdf_dir));
     let ray = Ray::new(crate::geometry::offset_ray_origin(le.ray.o, le.n, le.ray.d), le.ray.d);
     Some((v, ray, beta))
-}
-
-/// True if the path of strategy (s, t) scatters by a delta distribution at one of its vertices
-/// (the connection vertices never do: they are joined by evaluating their BSDFs).
-pub fn strategy_has_delta(light: &[Vertex], camera: &[Vertex], s: usize, t: usize) -> bool {
-    light[..s.saturating_sub(1)].iter().any(|v| v.delta) || camera[..t.saturating_sub(1)].iter().any(|v| v.delta)
 }
 
 /// Which MIS heuristic combines the strategies.

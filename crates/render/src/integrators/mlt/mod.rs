@@ -9,24 +9,25 @@
 //! position. The image is the splat sum × b · pixels / mutations, b = ∫f* from the start-up
 //! bootstrap (§11.3), whose resampled candidates also seed the chains: no start-up bias.
 //!
-//! The Monte Carlo part (§11.5): direct lighting (paths of one or two edges) is rendered by
-//! BDPT restricted to those paths when `direct_spp > 0`; so are, for now, the paths with a
-//! vertex scattering by a delta distribution (glass, mirrors), which the caustic and
-//! multi-chain perturbations will bring into the chains. The chains sample the rest.
+//! The Monte Carlo part (§11.5): direct lighting (paths of one or two edges) is rendered by a
+//! path tracer of depth 1 when `direct_spp > 0`; the chains sample the rest. Paths through
+//! delta vertices (glass, mirrors) are chain states like any other, with f̃ and the densities of
+//! the reduced measure (`FullPath::reduced_densities`).
 
 pub mod bidirectional;
+pub mod caustic;
 pub mod lens;
 pub mod state;
 
 use self::lens::LensPerturbation;
 use self::state::{MltPath, PathDomain};
-use super::bdpt::{BdptIntegrator, PathFilter};
 use super::chains::{run_chains, Bootstrap, ChainBudget, MarkovChain, Splats};
+use super::path::PathIntegrator;
 use super::{render_samples, RenderOptions, RenderStats};
 use crate::film::Film;
 use crate::geometry::Vec2;
 use crate::path::full::FullPath;
-use crate::path::{camera_subpath, connect, light_subpath, strategy_has_delta, MisHeuristic};
+use crate::path::{camera_subpath, connect, light_subpath, MisHeuristic};
 use crate::sampler::{Sampler, SamplerConfig};
 use crate::scene::{LocalRayCount, Scene};
 use glam::IVec2;
@@ -104,14 +105,15 @@ pub struct MltSettings {
     pub weights: [f64; 5],
     /// Lens perturbation offsets.
     pub lens: LensPerturbation,
+    /// Caustic perturbation angles.
+    pub caustic: caustic::CausticPerturbation,
     /// Bootstrap candidates (BDPT samples).
     pub bootstrap: usize,
     /// Number of chains.
     pub chains: usize,
     /// Mutations per pixel.
     pub mpp: f64,
-    /// Samples per pixel of the Monte Carlo pass (direct lighting and delta paths); 0 hands
-    /// direct lighting to the chains (the pass then still renders the delta paths, at 16 spp).
+    /// Samples per pixel of the Monte Carlo pass for direct lighting; 0 hands it to the chains.
     pub direct_spp: u32,
     /// Splat through the reconstruction filter.
     pub filtered: bool,
@@ -130,6 +132,10 @@ impl MltSettings {
             lens: LensPerturbation {
                 r1: 0.1,
                 r2: 0.1 * resolution.0.max(resolution.1) as f32,
+            },
+            caustic: caustic::CausticPerturbation {
+                theta1: 1e-4,
+                theta2: 0.1,
             },
             bootstrap: 100_000,
             chains: 128,
@@ -167,8 +173,9 @@ fn suitable(scene: &Scene, kind: MutationKind, x: &MltPath) -> bool {
     match kind {
         MutationKind::Bidirectional | MutationKind::LensSubpath => true,
         MutationKind::LensPerturbation => LensPerturbation::suitable(scene, x),
-        // Paths with specular chains are not yet chain states (see the module docs).
-        MutationKind::CausticPerturbation | MutationKind::MultiChainPerturbation => false,
+        MutationKind::CausticPerturbation => caustic::CausticPerturbation::suitable(scene, x),
+        // Not written yet: those paths move by the other four.
+        MutationKind::MultiChainPerturbation => false,
     }
 }
 
@@ -200,7 +207,8 @@ pub fn propose(
         MutationKind::Bidirectional => bidirectional::propose(cx, x),
         MutationKind::LensSubpath => lens::propose_lens_subpath(cx, x, u_image),
         MutationKind::LensPerturbation => settings.lens.propose(cx, x),
-        MutationKind::CausticPerturbation | MutationKind::MultiChainPerturbation => None,
+        MutationKind::CausticPerturbation => settings.caustic.propose(cx, x),
+        MutationKind::MultiChainPerturbation => None,
     }
 }
 
@@ -217,26 +225,12 @@ pub struct MltChain<'a> {
     pub lengths: Vec<u64>,
     /// Rays traced.
     pub rays: LocalRayCount,
-    /// Next index of the lens subpath mutation's image sequence.
-    image_index: u64,
-    image_offset: Vec2,
-}
-
-/// The R2 sequence (Roberts' generalised golden ratio): the lens subpath mutation's image
-/// points, a different rotation for each chain, so every region of the image gets its share.
-fn r2_point(i: u64, offset: Vec2) -> Vec2 {
-    const A1: f64 = 0.754_877_666_246_692_8;
-    const A2: f64 = 0.569_840_290_998_053_3;
-    let x = (offset.x as f64 + A1 * i as f64).fract();
-    let y = (offset.y as f64 + A2 * i as f64).fract();
-    Vec2::new(x as f32, y as f32)
 }
 
 impl<'a> MltChain<'a> {
     /// A chain starting at `state` with random stream `stream`.
     pub fn new(settings: &'a MltSettings, domain: PathDomain, state: MltPath, stream: u64) -> MltChain<'a> {
-        let mut rng = Rng::new(settings.seed, 0x4D4C_5400_0000 + stream);
-        let image_offset = Vec2::new(rng.uniform_f32(), rng.uniform_f32());
+        let rng = Rng::new(settings.seed, 0x4D4C_5400_0000 + stream);
         MltChain {
             settings,
             domain,
@@ -245,8 +239,6 @@ impl<'a> MltChain<'a> {
             counts: Default::default(),
             lengths: Vec::new(),
             rays: LocalRayCount::default(),
-            image_index: 0,
-            image_offset,
         }
     }
 }
@@ -272,9 +264,11 @@ impl MarkovChain for MltChain<'_> {
                 u -= w;
             }
         }
+        // The lens subpath mutation's image point: uniform and independent (a stratified
+        // sequence, as the thesis suggests, makes the chain depend on time and biased the
+        // image measurably in our tests).
         let u_image = if kind == MutationKind::LensSubpath {
-            self.image_index += 1;
-            r2_point(self.image_index, self.image_offset)
+            Vec2::new(self.rng.uniform_f32(), self.rng.uniform_f32())
         } else {
             Vec2::ZERO
         };
@@ -353,9 +347,6 @@ fn bootstrap_sample(
             if (s == 1 && t == 1) || k < 2 || k - 1 < domain.min_edges || k - 1 > domain.max_edges {
                 continue;
             }
-            if strategy_has_delta(&light, &camera, s, t) {
-                continue;
-            }
             let Some(c) = connect(
                 scene,
                 &mut light,
@@ -393,6 +384,56 @@ fn bootstrap_sample(
     out
 }
 
+/// The start-up (thesis §11.3): `settings.bootstrap` BDPT samples estimate b, and
+/// `settings.chains` of their paths, resampled ∝ their MIS-weighted f*/p, are the chains'
+/// first states. Returns the bootstrap, the states and the number of seeds that could not be
+/// rebuilt (0 unless the candidate's path fails its own re-evaluation).
+pub fn start_up(
+    scene: &Scene,
+    settings: &MltSettings,
+    domain: &PathDomain,
+    film: &Film,
+) -> (Bootstrap, Vec<MltPath>, u64) {
+    let boot = Bootstrap::run(settings.bootstrap, |i| {
+        let mut rays = LocalRayCount::default();
+        bootstrap_sample(scene, settings, domain, film, i, false, &mut rays)
+            .iter()
+            .map(|(w, _)| w)
+            .sum()
+    });
+    let seeds = boot.select(settings.chains, settings.seed);
+    let mut states = Vec::with_capacity(seeds.len());
+    let mut failures = 0;
+    for (c, &i) in seeds.iter().enumerate() {
+        let mut rays = LocalRayCount::default();
+        let cands = bootstrap_sample(scene, settings, domain, film, i, true, &mut rays);
+        let total: f64 = cands.iter().map(|(w, _)| w).sum();
+        let mut rng = Rng::new(settings.seed, 0x5EED_0000 + c as u64);
+        let mut u = rng.uniform_f64() * total;
+        let mut chosen = None;
+        for (w, p) in cands {
+            chosen = p;
+            if u < w {
+                break;
+            }
+            u -= w;
+        }
+        match chosen.and_then(|p| MltPath::evaluate(scene, p, domain, &[], &mut rays)) {
+            Some(state) => states.push(state),
+            None => failures += 1,
+        }
+    }
+    (boot, states, failures)
+}
+
+/// The chains' first states for `settings` (see [`start_up`]).
+pub fn seed_states(scene: &Scene, settings: &MltSettings, domain: &PathDomain, film: &Film) -> Vec<MltPath> {
+    start_up(scene, settings, domain, film).1
+}
+
+/// The share of a time budget given to the Monte Carlo pass.
+const MONTE_CARLO_SHARE: f64 = 0.25;
+
 /// What an MLT render did (for `--stats`).
 #[derive(Clone, Debug, Default, serde::Serialize)]
 pub struct MltStats {
@@ -426,7 +467,8 @@ pub struct MltStats {
 
 /// Renders with MLT: the Monte Carlo pass into `direct_film`, the chains into `film`; the
 /// caller adds `direct_film.image(1/spp)` and `film.image(scale)` with the returned scale.
-/// `time` is the wall-clock budget of the chains.
+/// `time` is the wall-clock budget of the whole: a quarter for the Monte Carlo pass, the
+/// bootstrap and the chains the rest.
 #[allow(clippy::too_many_arguments)]
 pub fn render_mlt(
     scene: &Scene,
@@ -441,73 +483,51 @@ pub fn render_mlt(
 ) -> (MltStats, f64, u64) {
     let mut stats = MltStats::default();
     let domain = settings.domain(film);
-    // The Monte Carlo pass: BDPT restricted to direct lighting and paths with delta vertices.
-    let direct_spp = if settings.direct_spp > 0 {
-        settings.direct_spp
+    // The Monte Carlo pass: direct lighting (paths of at most two edges) by a depth-1 path
+    // tracer. With a time budget, it gets a quarter of it (whole passes), the chains the rest.
+    let start = std::time::Instant::now();
+    let direct_spp = settings.direct_spp;
+    let dstats = if direct_spp > 0 {
+        let pt = PathIntegrator::new(1);
+        let sampler = Sampler::new(
+            &SamplerConfig::random(direct_spp as u64),
+            film.sample_bounds().min,
+            film.sample_bounds().max,
+            settings.seed,
+        );
+        let opts = RenderOptions {
+            spp: direct_spp,
+            time: time.map(|t| t * MONTE_CARLO_SHARE),
+            first_sample: 0,
+        };
+        render_samples(scene, &pt, &sampler, direct_film, &opts, stop, &|_, _| {})
     } else {
-        16
+        RenderStats::default()
     };
-    let mut bd = BdptIntegrator::new(settings.max_depth);
-    bd.filter = PathFilter::DeltaOrShort {
-        max_short_edges: if settings.direct_spp > 0 { 2 } else { 0 },
-    };
-    let sampler = Sampler::new(
-        &SamplerConfig::random(direct_spp as u64),
-        film.sample_bounds().min,
-        film.sample_bounds().max,
-        settings.seed,
-    );
-    let opts = RenderOptions {
-        spp: direct_spp,
-        time: None,
-        first_sample: 0,
-    };
-    let dstats = render_samples(scene, &bd, &sampler, direct_film, &opts, stop, &|_, _| {});
     let direct_spp_done = dstats.spp;
     stats.direct = Some(dstats);
 
     // Start-up: the bootstrap estimates b and seeds the chains.
-    let boot = Bootstrap::run(settings.bootstrap, |i| {
-        let mut rays = LocalRayCount::default();
-        bootstrap_sample(scene, settings, &domain, film, i, false, &mut rays)
-            .iter()
-            .map(|(w, _)| w)
-            .sum()
-    });
+    let (boot, states, failures) = start_up(scene, settings, &domain, film);
     stats.b = boot.b;
     stats.b_std_error = boot.b_std_error;
     stats.bootstrap_samples = settings.bootstrap;
-    let seeds = boot.select(settings.chains, settings.seed);
-    if seeds.is_empty() {
+    stats.seed_failures = failures;
+    if states.is_empty() {
         stats.message = Some(
             "no bootstrap path outside the Monte Carlo pass carried light: the chains' part of the image is black"
                 .into(),
         );
         return (stats, 0.0, direct_spp_done);
     }
-    let mut chains = Vec::with_capacity(seeds.len());
-    for (c, &i) in seeds.iter().enumerate() {
-        let mut rays = LocalRayCount::default();
-        let cands = bootstrap_sample(scene, settings, &domain, film, i, true, &mut rays);
-        let total: f64 = cands.iter().map(|(w, _)| w).sum();
-        let mut rng = Rng::new(settings.seed, 0x5EED_0000 + c as u64);
-        let mut u = rng.uniform_f64() * total;
-        let mut chosen = None;
-        for (w, p) in cands {
-            chosen = p;
-            if u < w {
-                break;
-            }
-            u -= w;
-        }
-        let state = chosen.and_then(|p| MltPath::evaluate(scene, p, &domain, &[], &mut rays));
-        match state {
-            Some(state) => chains.push(MltChain::new(settings, domain, state, c as u64)),
-            None => stats.seed_failures += 1,
-        }
-    }
+    let mut chains: Vec<MltChain> = states
+        .into_iter()
+        .enumerate()
+        .map(|(c, state)| MltChain::new(settings, domain, state, c as u64))
+        .collect();
     let pixels = film.pixel_bounds().area() as f64;
     let total = (settings.mpp * pixels).round() as u64;
+    let time = time.map(|t| (t - start.elapsed().as_secs_f64()).max(0.0));
     let budget = ChainBudget {
         mutations: if time.is_some() { u64::MAX / 2 } else { total },
         time,
