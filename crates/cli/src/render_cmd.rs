@@ -60,16 +60,10 @@ pub struct RenderArgs {
     /// (strategies of depth ≤ 6; for short renders).
     #[arg(long = "bdpt-strategies", value_name = "DIR")]
     pub bdpt_strategies: Option<PathBuf>,
-    /// Metropolis integrators: mutations per pixel (default 16; with --time, the time decides).
+    /// Metropolis integrators: mutations per pixel (default: mlt 16, pssmlt/mmlt --spp or the
+    /// scene's pixelsamples; with --time, the time decides).
     #[arg(long)]
     pub mpp: Option<u64>,
-    /// Metropolis integrators: bootstrap candidates that estimate b and seed the chains
-    /// (default 100000).
-    #[arg(long)]
-    pub bootstrap: Option<usize>,
-    /// Metropolis integrators: number of chains (default 128).
-    #[arg(long)]
-    pub chains: Option<usize>,
     /// MLT: samples per pixel of the Monte Carlo pass for direct lighting (default 16; 0 hands
     /// direct lighting to the chains).
     #[arg(long = "direct-spp")]
@@ -77,11 +71,47 @@ pub struct RenderArgs {
     /// Metropolis integrators: write the image so far to the output path every SECONDS.
     #[arg(long = "preview-every", value_name = "SECONDS")]
     pub preview_every: Option<f64>,
+    /// Metropolis chain settings.
+    #[command(flatten)]
+    pub chain: ChainArgs,
+}
+
+/// The settings of Metropolis chains that `mlt render` and `mlt compare` share.
+#[derive(Args, Debug, Clone, Default)]
+pub struct ChainArgs {
+    /// Metropolis integrators: bootstrap candidates that estimate b and seed the chains
+    /// (MMLT: per depth; default 100000).
+    #[arg(long)]
+    pub bootstrap: Option<usize>,
+    /// Metropolis integrators: number of chains (default: mlt 128, pssmlt/mmlt 1000).
+    #[arg(long)]
+    pub chains: Option<usize>,
+    /// PSSMLT / MMLT: probability of a large step (a fresh primary sample; default 0.3).
+    #[arg(long = "large-step")]
+    pub large_step: Option<f64>,
+    /// PSSMLT / MMLT: standard deviation of the wrapped normal small-step kernel in primary
+    /// sample space (default 0.01).
+    #[arg(long)]
+    pub sigma: Option<f64>,
     /// MLT: mutation selection weights, e.g. `bidirectional=1,lens_perturbation=0` (defaults:
     /// bidirectional 0.4, lens_subpath 0.1, lens_perturbation 0.3, caustic_perturbation 0.1,
     /// multi_chain_perturbation 0.1; unsuitable mutations are skipped for each path).
     #[arg(long)]
     pub mutations: Option<String>,
+}
+
+impl ChainArgs {
+    /// These settings in a render request.
+    pub fn apply(&self, req: RenderRequest) -> RenderRequest {
+        RenderRequest {
+            bootstrap: self.bootstrap,
+            chains: self.chains,
+            large_step: self.large_step,
+            sigma: self.sigma,
+            mutations: self.mutations.clone(),
+            ..req
+        }
+    }
 }
 
 fn parse_accel(s: &str) -> std::result::Result<AccelKind, String> {
@@ -96,7 +126,7 @@ fn parse_accel(s: &str) -> std::result::Result<AccelKind, String> {
     }
 }
 
-fn parse_resolution(s: &str) -> std::result::Result<(u32, u32), String> {
+pub(crate) fn parse_resolution(s: &str) -> std::result::Result<(u32, u32), String> {
     let (w, h) = s
         .split_once(['x', 'X'])
         .ok_or_else(|| format!("expected WxH, got \"{s}\""))?;
@@ -127,7 +157,7 @@ pub fn load(scene: Option<&Path>, opts: &LoadOptions) -> Result<Scene> {
     })
 }
 
-fn thread_pool(threads: Option<usize>) -> Result<rayon::ThreadPool> {
+pub(crate) fn thread_pool(threads: Option<usize>) -> Result<rayon::ThreadPool> {
     let mut b = rayon::ThreadPoolBuilder::new();
     if let Some(n) = threads {
         if n == 0 {
@@ -161,7 +191,7 @@ pub fn run(args: &RenderArgs) -> Result<()> {
     };
     render::film::io::ImageFormat::from_path(&output)?;
     let spp = args.spp.or(if args.scene.is_none() { Some(BUILTIN_SPP) } else { None });
-    let req = RenderRequest {
+    let req = args.chain.apply(RenderRequest {
         integrator: args.integrator.clone(),
         spp,
         time: args.time,
@@ -169,13 +199,11 @@ pub fn run(args: &RenderArgs) -> Result<()> {
         max_depth: args.max_depth,
         bdpt_strategies: args.bdpt_strategies.clone(),
         mpp: args.mpp,
-        bootstrap: args.bootstrap,
-        chains: args.chains,
         direct_spp: args.direct_spp,
         preview_every: args.preview_every,
         preview_path: args.preview_every.map(|_| output.clone()),
-        mutations: args.mutations.clone(),
-    };
+        ..Default::default()
+    });
     if let Some(n) = args.spp {
         if n == 0 || n as u64 > render::scene::MAX_PIXEL_SAMPLES {
             bail!("--spp must be between 1 and {}", render::scene::MAX_PIXEL_SAMPLES);
