@@ -119,6 +119,15 @@ fn density_of(
     p * sum / splits.len() as f64
 }
 
+/// True if the kept light end x₀ … x_l carries the same reduced measure in a path as in the
+/// one it was mutated from: neither x_l nor the vertex after it scatters by a delta lobe. In
+/// the chains' measure a delta vertex determines its light-side neighbour; were x_l or x_{l+1}
+/// a delta vertex, a kept vertex would be determined in one path and free in the other (or
+/// pinned to a ray by kept vertices), and no density would relate the two.
+fn keeps_measure(path: &FullPath, l: usize) -> bool {
+    !path.vertices[l].delta && !path.vertices[l + 1].delta
+}
+
 /// Draws an index from unnormalised weights by inversion.
 fn draw(weights: impl Iterator<Item = (usize, f64)> + Clone, u: f64) -> Option<usize> {
     let total: f64 = weights.clone().map(|(_, w)| w).sum();
@@ -238,8 +247,7 @@ pub fn propose(cx: &mut MutationContext, x: &MltPath) -> Option<Proposal> {
     // The light end: kept x₀ … x_l, then la new vertices. A kept end vertex that is joined
     // by the connection scatters through its BSDF's non-delta part.
     let mut light: Vec<Vertex> = if l >= 0 { xv[..=l as usize].to_vec() } else { Vec::new() };
-    if la == 0 && l >= 1 && xv[l as usize].delta {
-        // (See below: x_l keeps its kind of scattering; a delta vertex cannot be joined.)
+    if l >= 0 && !keeps_measure(&x.path, l as usize) {
         return None;
     }
     if let Some(end) = light.last_mut() {
@@ -256,10 +264,8 @@ pub fn propose(cx: &mut MutationContext, x: &MltPath) -> Option<Proposal> {
         } else {
             let l = l as usize;
             let (ray, delta) = scatter(&xv[l], &xv[l - 1], TransportMode::Importance, rng_2d(rng))?;
-            if delta != xv[l].delta {
-                // A delta vertex determines its light-side neighbour x_{l−1} in the chains'
-                // reduced measure; x_{l−1} is kept, so x_l must keep its kind of scattering
-                // for the kept vertices to carry the same measure in x̄ and ȳ.
+            if delta {
+                // (See `keeps_measure`.)
                 return None;
             }
             light[l].delta = delta;
@@ -291,6 +297,9 @@ pub fn propose(cx: &mut MutationContext, x: &MltPath) -> Option<Proposal> {
     vertices.extend_from_slice(&xv[m..]);
     vertices[x_m].delta = m_delta;
     let y = FullPath { vertices };
+    if l >= 0 && !keeps_measure(&y, l as usize) {
+        return None;
+    }
     // Only the connection edge is untested: traced edges and kept edges are unblocked.
     let c = l + la as isize;
     let test: Vec<usize> = if c >= 0 { vec![c as usize] } else { Vec::new() };
