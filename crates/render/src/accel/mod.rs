@@ -7,7 +7,7 @@
 //! back-end serves as the oracle in tests.
 
 use crate::geometry::{Ray, Vec2, Vec3};
-use crate::shape::{intersect_triangle, RawHit, Shape, TriangleMesh};
+use crate::shape::{RawHit, Shape, TriangleMesh, TriangleRay};
 use obvhs::aabb::Aabb;
 use obvhs::cwbvh::CwBvh;
 use obvhs::BvhBuildParams;
@@ -89,10 +89,11 @@ impl Bvh {
         }
     }
 
+    /// Tests the primitive in `slot`; `tri` is `ray`'s triangle setup (same `t_max`).
     #[inline]
-    fn test(&self, ray: &Ray, slot: usize) -> Option<(f32, Vec2)> {
+    fn test(&self, ray: &Ray, tri: &TriangleRay, slot: usize) -> Option<(f32, Vec2)> {
         match &self.packed[slot] {
-            Packed::Tri([a, b, c]) => intersect_triangle(ray, *a, *b, *c).map(|(t, b1, b2)| (t, Vec2::new(b1, b2))),
+            Packed::Tri([a, b, c]) => tri.intersect(*a, *b, *c).map(|(t, b1, b2)| (t, Vec2::new(b1, b2))),
             Packed::Other => self.shapes[self.ids[slot] as usize].intersect(&self.meshes, ray),
         }
     }
@@ -110,10 +111,12 @@ impl RayCaster for Bvh {
         let mut best: Option<RawHit> = None;
         let mut hit = obvhs::ray::RayHit::none();
         let mut r = *ray;
+        let mut tri = TriangleRay::new(ray);
         self.bvh
-            .ray_traverse(to_obvhs(ray), &mut hit, |_, slot| match self.test(&r, slot) {
+            .ray_traverse(to_obvhs(ray), &mut hit, |_, slot| match self.test(&r, &tri, slot) {
                 Some((t, uv)) => {
                     r.t_max = t;
+                    tri.t_max = t;
                     best = Some(RawHit {
                         prim: self.ids[slot],
                         t,
@@ -130,9 +133,10 @@ impl RayCaster for Bvh {
         if self.packed.is_empty() {
             return false;
         }
+        let tri = TriangleRay::new(ray);
         !self
             .bvh
-            .ray_traverse_miss(to_obvhs(ray), |_, slot| match self.test(ray, slot) {
+            .ray_traverse_miss(to_obvhs(ray), |_, slot| match self.test(ray, &tri, slot) {
                 Some((t, _)) => t,
                 None => f32::INFINITY,
             })

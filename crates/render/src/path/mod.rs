@@ -503,11 +503,29 @@ pub enum MisHeuristic {
 /// where the connection vertices have been replaced by `sampled` for s = 1 or t = 1 (pbrt-v3's
 /// `MISWeight`, thesis §10.2: ratios p_i/p_s of the other strategies' densities, computed from
 /// the stored per-vertex densities after updating those the connection changes).
+///
+/// The subpaths are left as they were (the slices are `&mut` for the callers' convenience
+/// only): the densities and delta flags the connection changes are computed into locals.
 pub fn mis_weight(
     scene: &Scene,
     light: &mut [Vertex],
     camera: &mut [Vertex],
     sampled: Option<Vertex>,
+    s: usize,
+    t: usize,
+    heuristic: MisHeuristic,
+) -> f32 {
+    mis_weight_ref(scene, light, camera, sampled.as_ref(), s, t, heuristic)
+}
+
+/// [`mis_weight`] without copying or modifying any vertex: the (at most four) densities and
+/// delta flags the connection changes are computed into locals and substituted when the ratios
+/// are accumulated, in the same order of operations as pbrt-v3's scoped assignments.
+fn mis_weight_ref(
+    scene: &Scene,
+    light: &[Vertex],
+    camera: &[Vertex],
+    sampled: Option<&Vertex>,
     s: usize,
     t: usize,
     heuristic: MisHeuristic,
@@ -520,86 +538,78 @@ pub fn mis_weight(
         MisHeuristic::Balance => r,
         MisHeuristic::Power => r * r,
     };
-    // The connection changes the densities and delta flags of at most four vertices (and
-    // replaces one endpoint for s = 1 or t = 1): save just those and restore them after.
-    let (l0, c0) = (s.saturating_sub(2), t.saturating_sub(2));
-    let mut saved_l = [(0.0f32, false); 2];
-    let mut saved_c = [(0.0f32, false); 2];
-    for (k, v) in light[l0..s].iter().enumerate() {
-        saved_l[k] = (v.pdf_rev, v.delta);
-    }
-    for (k, v) in camera[c0..t].iter().enumerate() {
-        saved_c[k] = (v.pdf_rev, v.delta);
-    }
-    let replaced = match sampled {
-        Some(v) if s == 1 => Some(std::mem::replace(&mut light[0], v)),
-        Some(v) if t == 1 => Some(std::mem::replace(&mut camera[0], v)),
-        _ => None,
+    // The end vertices, with `sampled` standing in for light[0] (s = 1) or camera[0] (t = 1).
+    let light_at = |i: usize| -> &Vertex {
+        match sampled {
+            Some(v) if s == 1 && i == 0 => v,
+            _ => &light[i],
+        }
     };
-    // pt = camera[t-1], qs = light[s-1].
+    let camera_at = |i: usize| -> &Vertex {
+        match sampled {
+            Some(v) if t == 1 && i == 0 && s != 1 => v,
+            _ => &camera[i],
+        }
+    };
+    // pt = camera[t-1], qs = light[s-1]: their reverse densities and those of their
+    // predecessors as this strategy's connection makes them (`None`: not changed).
+    let (mut pt_rev, mut pt_minus_rev, mut qs_rev, mut qs_minus_rev) = (None, None, None, None);
     if t > 0 {
-        camera[t - 1].delta = false;
-    }
-    if s > 0 {
-        light[s - 1].delta = false;
-    }
-    if t > 0 {
-        let pt_rev = if s > 0 {
-            let qs_minus = if s > 1 { Some(light[s - 2]) } else { None };
-            light[s - 1].pdf(scene, qs_minus.as_ref(), &camera[t - 1])
+        let pt = camera_at(t - 1);
+        pt_rev = Some(if s > 0 {
+            let qs_minus = if s > 1 { Some(light_at(s - 2)) } else { None };
+            light_at(s - 1).pdf(scene, qs_minus, pt)
         } else {
-            camera[t - 1].pdf_light_origin(scene, &camera[t - 2])
-        };
-        camera[t - 1].pdf_rev = pt_rev;
+            pt.pdf_light_origin(scene, camera_at(t - 2))
+        });
         if t > 1 {
-            let pt_minus_rev = if s > 0 {
-                camera[t - 1].pdf(scene, Some(&light[s - 1]), &camera[t - 2])
+            pt_minus_rev = Some(if s > 0 {
+                pt.pdf(scene, Some(light_at(s - 1)), camera_at(t - 2))
             } else {
-                camera[t - 1].pdf_light(scene, &camera[t - 2])
-            };
-            camera[t - 2].pdf_rev = pt_minus_rev;
+                pt.pdf_light(scene, camera_at(t - 2))
+            });
         }
     }
     if s > 0 {
-        let pt_minus = if t > 1 { Some(camera[t - 2]) } else { None };
-        light[s - 1].pdf_rev = camera[t - 1].pdf(scene, pt_minus.as_ref(), &light[s - 1]);
+        let qs = light_at(s - 1);
+        let pt_minus = if t > 1 { Some(camera_at(t - 2)) } else { None };
+        qs_rev = Some(camera_at(t - 1).pdf(scene, pt_minus, qs));
         if s > 1 {
-            light[s - 2].pdf_rev = light[s - 1].pdf(scene, Some(&camera[t - 1]), &light[s - 2]);
+            qs_minus_rev = Some(qs.pdf(scene, Some(camera_at(t - 1)), light_at(s - 2)));
         }
     }
+    let cam_rev = |i: usize| match (i + 1 == t, i + 2 == t) {
+        (true, _) => pt_rev.unwrap_or(camera_at(i).pdf_rev),
+        (_, true) => pt_minus_rev.unwrap_or(camera_at(i).pdf_rev),
+        _ => camera_at(i).pdf_rev,
+    };
+    let light_rev = |i: usize| match (i + 1 == s, i + 2 == s) {
+        (true, _) => qs_rev.unwrap_or(light_at(i).pdf_rev),
+        (_, true) => qs_minus_rev.unwrap_or(light_at(i).pdf_rev),
+        _ => light_at(i).pdf_rev,
+    };
+    // The connection's end vertices are not delta for this strategy.
+    let cam_delta = |i: usize| i + 1 != t && camera_at(i).delta;
+    let light_delta = |i: usize| i + 1 != s && light_at(i).delta;
     let mut sum = 0.0f32;
     let mut ri = 1.0f32;
     for i in (1..t).rev() {
-        ri *= remap(camera[i].pdf_rev) / remap(camera[i].pdf_fwd);
-        if !camera[i].delta && !camera[i - 1].delta {
+        ri *= remap(cam_rev(i)) / remap(camera_at(i).pdf_fwd);
+        if !cam_delta(i) && !cam_delta(i - 1) {
             sum += h(ri);
         }
     }
     ri = 1.0;
     for i in (0..s).rev() {
-        ri *= remap(light[i].pdf_rev) / remap(light[i].pdf_fwd);
+        ri *= remap(light_rev(i)) / remap(light_at(i).pdf_fwd);
         let delta_prev = if i > 0 {
-            light[i - 1].delta
+            light_delta(i - 1)
         } else {
-            light[0].is_delta_light(scene)
+            light_at(0).is_delta_light(scene)
         };
-        if !light[i].delta && !delta_prev {
+        if !light_delta(i) && !delta_prev {
             sum += h(ri);
         }
-    }
-    // Restore.
-    if let Some(v) = replaced {
-        if s == 1 {
-            light[0] = v;
-        } else {
-            camera[0] = v;
-        }
-    }
-    for (k, v) in light[l0..s].iter_mut().enumerate() {
-        (v.pdf_rev, v.delta) = saved_l[k];
-    }
-    for (k, v) in camera[c0..t].iter_mut().enumerate() {
-        (v.pdf_rev, v.delta) = saved_c[k];
     }
     let w = 1.0 / (1.0 + sum);
     if w.is_finite() {
@@ -722,7 +732,7 @@ pub fn connect(
     if l.is_black() || !l.is_finite() {
         return None;
     }
-    let weight = mis_weight(scene, light, camera, sampled, s, t, heuristic);
+    let weight = mis_weight_ref(scene, light, camera, sampled.as_ref(), s, t, heuristic);
     Some(Connection {
         l,
         weight,

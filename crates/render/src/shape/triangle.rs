@@ -142,68 +142,96 @@ fn max_dim(v: Vec3) -> usize {
     }
 }
 
-#[inline]
-fn permute(v: Vec3, kx: usize, ky: usize, kz: usize) -> Vec3 {
-    Vec3::new(v[kx], v[ky], v[kz])
+/// The per-ray part of the watertight test (the axis permutation and the shear), computed once
+/// per ray and reused for every triangle the ray is tested against.
+#[derive(Clone, Copy, Debug)]
+pub struct TriangleRay {
+    o: [f32; 3],
+    k: [usize; 3],
+    sx: f32,
+    sy: f32,
+    sz: f32,
+    /// The ray's current `t_max` (closest-hit traversals shorten it as hits are found).
+    pub t_max: f32,
+}
+
+impl TriangleRay {
+    /// The precomputation for `ray`.
+    #[inline]
+    pub fn new(ray: &Ray) -> TriangleRay {
+        let kz = max_dim(ray.d.abs());
+        let kx = if kz == 2 { 0 } else { kz + 1 };
+        let ky = if kx == 2 { 0 } else { kx + 1 };
+        let d = ray.d.to_array();
+        let (dx, dy, dz) = (d[kx], d[ky], d[kz]);
+        TriangleRay {
+            o: ray.o.to_array(),
+            k: [kx, ky, kz],
+            sx: -dx / dz,
+            sy: -dy / dz,
+            sz: 1.0 / dz,
+            t_max: ray.t_max,
+        }
+    }
+
+    /// A triangle vertex translated to the ray origin, permuted so that the ray's dominant
+    /// axis is z, and sheared in x and y (z is scaled later, only if the edge tests pass).
+    #[inline]
+    fn transform(&self, p: Vec3) -> (f32, f32, f32) {
+        let p = p.to_array();
+        let [kx, ky, kz] = self.k;
+        let (x, y, z) = (p[kx] - self.o[kx], p[ky] - self.o[ky], p[kz] - self.o[kz]);
+        (x + self.sx * z, y + self.sy * z, z)
+    }
+
+    /// [`intersect_triangle`] for this ray.
+    #[inline]
+    pub fn intersect(&self, p0: Vec3, p1: Vec3, p2: Vec3) -> Option<(f32, f32, f32)> {
+        let (p0x, p0y, p0z) = self.transform(p0);
+        let (p1x, p1y, p1z) = self.transform(p1);
+        let (p2x, p2y, p2z) = self.transform(p2);
+        let mut e0 = p1x * p2y - p1y * p2x;
+        let mut e1 = p2x * p0y - p2y * p0x;
+        let mut e2 = p0x * p1y - p0y * p1x;
+        if e0 == 0.0 || e1 == 0.0 || e2 == 0.0 {
+            e0 = (p1x as f64 * p2y as f64 - p1y as f64 * p2x as f64) as f32;
+            e1 = (p2x as f64 * p0y as f64 - p2y as f64 * p0x as f64) as f32;
+            e2 = (p0x as f64 * p1y as f64 - p0y as f64 * p1x as f64) as f32;
+        }
+        if (e0 < 0.0 || e1 < 0.0 || e2 < 0.0) && (e0 > 0.0 || e1 > 0.0 || e2 > 0.0) {
+            return None;
+        }
+        let det = e0 + e1 + e2;
+        if det == 0.0 {
+            return None;
+        }
+        let (p0z, p1z, p2z) = (p0z * self.sz, p1z * self.sz, p2z * self.sz);
+        let t_scaled = e0 * p0z + e1 * p1z + e2 * p2z;
+        let t_max = self.t_max;
+        if det < 0.0 && (t_scaled >= 0.0 || t_scaled < t_max * det) {
+            return None;
+        }
+        if det > 0.0 && (t_scaled <= 0.0 || t_scaled > t_max * det) {
+            return None;
+        }
+        let inv_det = 1.0 / det;
+        let b1 = e1 * inv_det;
+        let b2 = e2 * inv_det;
+        let t = t_scaled * inv_det;
+        // Conservative t > 0 (pbrt-v3's error bound, simplified to a relative epsilon).
+        let max_zt = p0z.abs().max(p1z.abs()).max(p2z.abs());
+        if t <= max_zt * 4.0 * f32::EPSILON || !(t < t_max) {
+            return None;
+        }
+        Some((t, b1, b2))
+    }
 }
 
 /// Watertight ray–triangle intersection: `(t, b1, b2)` for a hit in `(0, ray.t_max)`, where
 /// the hit point is `(1 − b1 − b2) p0 + b1 p1 + b2 p2`. Rays through shared edges hit exactly
 /// one of the two triangles (no cracks), which the BVH-versus-brute-force tests rely on.
+/// Testing one ray against many triangles, [`TriangleRay`] saves the per-ray setup.
 #[inline]
 pub fn intersect_triangle(ray: &Ray, p0: Vec3, p1: Vec3, p2: Vec3) -> Option<(f32, f32, f32)> {
-    let mut p0t = p0 - ray.o;
-    let mut p1t = p1 - ray.o;
-    let mut p2t = p2 - ray.o;
-    let kz = max_dim(ray.d.abs());
-    let kx = if kz == 2 { 0 } else { kz + 1 };
-    let ky = if kx == 2 { 0 } else { kx + 1 };
-    let d = permute(ray.d, kx, ky, kz);
-    p0t = permute(p0t, kx, ky, kz);
-    p1t = permute(p1t, kx, ky, kz);
-    p2t = permute(p2t, kx, ky, kz);
-    let sx = -d.x / d.z;
-    let sy = -d.y / d.z;
-    let sz = 1.0 / d.z;
-    p0t.x += sx * p0t.z;
-    p0t.y += sy * p0t.z;
-    p1t.x += sx * p1t.z;
-    p1t.y += sy * p1t.z;
-    p2t.x += sx * p2t.z;
-    p2t.y += sy * p2t.z;
-    let mut e0 = p1t.x * p2t.y - p1t.y * p2t.x;
-    let mut e1 = p2t.x * p0t.y - p2t.y * p0t.x;
-    let mut e2 = p0t.x * p1t.y - p0t.y * p1t.x;
-    if e0 == 0.0 || e1 == 0.0 || e2 == 0.0 {
-        e0 = (p1t.x as f64 * p2t.y as f64 - p1t.y as f64 * p2t.x as f64) as f32;
-        e1 = (p2t.x as f64 * p0t.y as f64 - p2t.y as f64 * p0t.x as f64) as f32;
-        e2 = (p0t.x as f64 * p1t.y as f64 - p0t.y as f64 * p1t.x as f64) as f32;
-    }
-    if (e0 < 0.0 || e1 < 0.0 || e2 < 0.0) && (e0 > 0.0 || e1 > 0.0 || e2 > 0.0) {
-        return None;
-    }
-    let det = e0 + e1 + e2;
-    if det == 0.0 {
-        return None;
-    }
-    p0t.z *= sz;
-    p1t.z *= sz;
-    p2t.z *= sz;
-    let t_scaled = e0 * p0t.z + e1 * p1t.z + e2 * p2t.z;
-    if det < 0.0 && (t_scaled >= 0.0 || t_scaled < ray.t_max * det) {
-        return None;
-    }
-    if det > 0.0 && (t_scaled <= 0.0 || t_scaled > ray.t_max * det) {
-        return None;
-    }
-    let inv_det = 1.0 / det;
-    let b1 = e1 * inv_det;
-    let b2 = e2 * inv_det;
-    let t = t_scaled * inv_det;
-    // Conservative t > 0 (pbrt-v3's error bound, simplified to a relative epsilon).
-    let max_zt = p0t.z.abs().max(p1t.z.abs()).max(p2t.z.abs());
-    if t <= max_zt * 4.0 * f32::EPSILON || !(t < ray.t_max) {
-        return None;
-    }
-    Some((t, b1, b2))
+    TriangleRay::new(ray).intersect(p0, p1, p2)
 }
