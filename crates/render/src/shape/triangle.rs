@@ -47,24 +47,22 @@ impl TriangleMesh {
         let [a, b, c] = self.vertices(tri);
         0.5 * (b - a).cross(c - a).length()
     }
-    fn uvs(&self, tri: usize) -> [Vec2; 3] {
+    fn uvs(&self, idx: [usize; 3]) -> [Vec2; 3] {
         match &self.uv {
-            Some(uv) => {
-                let [a, b, c] = self.idx(tri);
-                [uv[a], uv[b], uv[c]]
-            }
+            Some(uv) => [uv[idx[0]], uv[idx[1]], uv[idx[2]]],
             None => [Vec2::new(0.0, 0.0), Vec2::new(1.0, 0.0), Vec2::new(1.0, 1.0)],
         }
     }
-    /// The oriented geometric normal at barycentrics (b0, b1, b2) with its interpolated
-    /// shading normal: pbrt-v3's rule (face-forward to the shading normal if the mesh has
-    /// normals, else flip if `flip_normals`).
-    fn normals(&self, tri: usize, b: [f32; 3]) -> (Vec3, Vec3) {
-        let [p0, p1, p2] = self.vertices(tri);
+    /// The oriented geometric normal at barycentrics (b0, b1, b2) of the triangle with vertex
+    /// indices `idx` and positions `p`, with its interpolated shading normal: pbrt-v3's rule
+    /// (face-forward to the shading normal if the mesh has normals, else flip if
+    /// `flip_normals`).
+    #[inline]
+    fn normals(&self, idx: [usize; 3], [p0, p1, p2]: [Vec3; 3], b: [f32; 3]) -> (Vec3, Vec3) {
         let mut ng = (p0 - p2).cross(p1 - p2).normalize_or_zero();
         match &self.n {
             Some(n) => {
-                let [a, bi, c] = self.idx(tri);
+                let [a, bi, c] = idx;
                 let ns = (b[0] * n[a] + b[1] * n[bi] + b[2] * n[c]).normalize_or_zero();
                 let ns = if ns == Vec3::ZERO { ng } else { ns };
                 if ng.dot(ns) < 0.0 {
@@ -83,14 +81,15 @@ impl TriangleMesh {
     /// The local geometry at barycentrics (b1, b2) of triangle `tri`.
     pub fn interaction(&self, tri: usize, b1: f32, b2: f32) -> SurfaceInteraction {
         let b0 = 1.0 - b1 - b2;
-        let [p0, p1, p2] = self.vertices(tri);
-        let [uv0, uv1, uv2] = self.uvs(tri);
+        let idx = self.idx(tri);
+        let [p0, p1, p2] = [self.p[idx[0]], self.p[idx[1]], self.p[idx[2]]];
+        let [uv0, uv1, uv2] = self.uvs(idx);
         let duv02 = uv0 - uv2;
         let duv12 = uv1 - uv2;
         let dp02 = p0 - p2;
         let dp12 = p1 - p2;
         let det = duv02.x * duv12.y - duv02.y * duv12.x;
-        let (mut ng, ns) = self.normals(tri, [b0, b1, b2]);
+        let (mut ng, ns) = self.normals(idx, [p0, p1, p2], [b0, b1, b2]);
         if ng == Vec3::ZERO {
             ng = Vec3::Z;
         }
@@ -114,11 +113,12 @@ impl TriangleMesh {
     /// Samples a point of triangle `tri` uniformly by area.
     pub fn sample(&self, tri: usize, u: Vec2) -> ShapeSample {
         let b = uniform_sample_triangle(u);
-        let [p0, p1, p2] = self.vertices(tri);
+        let idx = self.idx(tri);
+        let [p0, p1, p2] = [self.p[idx[0]], self.p[idx[1]], self.p[idx[2]]];
         let b2 = 1.0 - b.x - b.y;
         let p = b.x * p0 + b.y * p1 + b2 * p2;
-        let (ng, _) = self.normals(tri, [b.x, b.y, b2]);
-        let area = self.area(tri);
+        let (ng, _) = self.normals(idx, [p0, p1, p2], [b.x, b.y, b2]);
+        let area = 0.5 * (p1 - p0).cross(p2 - p0).length();
         ShapeSample {
             p,
             n: ng,
@@ -142,12 +142,24 @@ fn max_dim(v: Vec3) -> usize {
     }
 }
 
+/// `v` with axis `kz` moved to z and the other two following cyclically (kx = kz + 1 mod 3,
+/// ky = kx + 1 mod 3), as pbrt-v3's permutation.
+#[inline(always)]
+fn permute(v: Vec3, kz: usize) -> Vec3 {
+    match kz {
+        0 => Vec3::new(v.y, v.z, v.x),
+        1 => Vec3::new(v.z, v.x, v.y),
+        _ => v,
+    }
+}
+
 /// The per-ray part of the watertight test (the axis permutation and the shear), computed once
 /// per ray and reused for every triangle the ray is tested against.
 #[derive(Clone, Copy, Debug)]
 pub struct TriangleRay {
-    o: [f32; 3],
-    k: [usize; 3],
+    o: Vec3,
+    /// The ray's dominant axis, which the permutation makes z.
+    kz: u8,
     sx: f32,
     sy: f32,
     sz: f32,
@@ -160,28 +172,23 @@ impl TriangleRay {
     #[inline]
     pub fn new(ray: &Ray) -> TriangleRay {
         let kz = max_dim(ray.d.abs());
-        let kx = if kz == 2 { 0 } else { kz + 1 };
-        let ky = if kx == 2 { 0 } else { kx + 1 };
-        let d = ray.d.to_array();
-        let (dx, dy, dz) = (d[kx], d[ky], d[kz]);
+        let d = permute(ray.d, kz);
         TriangleRay {
-            o: ray.o.to_array(),
-            k: [kx, ky, kz],
-            sx: -dx / dz,
-            sy: -dy / dz,
-            sz: 1.0 / dz,
+            o: ray.o,
+            kz: kz as u8,
+            sx: -d.x / d.z,
+            sy: -d.y / d.z,
+            sz: 1.0 / d.z,
             t_max: ray.t_max,
         }
     }
 
     /// A triangle vertex translated to the ray origin, permuted so that the ray's dominant
     /// axis is z, and sheared in x and y (z is scaled later, only if the edge tests pass).
-    #[inline]
+    #[inline(always)]
     fn transform(&self, p: Vec3) -> (f32, f32, f32) {
-        let p = p.to_array();
-        let [kx, ky, kz] = self.k;
-        let (x, y, z) = (p[kx] - self.o[kx], p[ky] - self.o[ky], p[kz] - self.o[kz]);
-        (x + self.sx * z, y + self.sy * z, z)
+        let p = permute(p - self.o, self.kz as usize);
+        (p.x + self.sx * p.z, p.y + self.sy * p.z, p.z)
     }
 
     /// [`intersect_triangle`] for this ray.
