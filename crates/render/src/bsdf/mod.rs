@@ -134,6 +134,8 @@ pub struct Bsdf {
     /// Relative index of refraction of the surface (pbrt-v3's `BSDF::eta`; 1 if opaque).
     pub eta: f32,
     n: usize,
+    /// Some lobe is not a delta (kept up to date by `add_scaled`).
+    non_specular: bool,
     bxdfs: [Bxdf; MAX_BXDFS],
     scales: [Rgb; MAX_BXDFS],
 }
@@ -152,6 +154,7 @@ impl Bsdf {
             ng,
             eta,
             n: 0,
+            non_specular: false,
             bxdfs: [Bxdf::Lambertian { r: Rgb::BLACK }; MAX_BXDFS],
             scales: [Rgb::WHITE; MAX_BXDFS],
         }
@@ -169,6 +172,7 @@ impl Bsdf {
             self.bxdfs[self.n] = b;
             self.scales[self.n] = scale;
             self.n += 1;
+            self.non_specular |= !b.flags().is_specular();
         }
     }
 
@@ -206,8 +210,9 @@ impl Bsdf {
         self.bxdfs[..self.n].iter().fold(BxdfFlags::NONE, |a, b| a | b.flags())
     }
     /// True if some lobe is not a delta (light sampling / connections can contribute).
+    #[inline]
     pub fn has_non_specular(&self) -> bool {
-        self.bxdfs[..self.n].iter().any(|b| !b.flags().is_specular())
+        self.non_specular
     }
     /// True if the BSDF has lobes and every one is a delta.
     pub fn is_specular(&self) -> bool {
@@ -321,7 +326,9 @@ impl Bsdf {
                 f = self.f_local(wo, s.wi, wo_w, wi_w, mode);
             }
         }
-        pdf /= n as f32;
+        if n > 1 {
+            pdf /= n as f32;
+        }
         if mode == TransportMode::Importance {
             f *= self.shading_correction(wo_w, wi_w, mode);
         }
@@ -348,8 +355,13 @@ impl Bsdf {
         if wo.z == 0.0 || wi.z == 0.0 {
             return 0.0;
         }
-        let sum: f32 = self.bxdfs[..self.n].iter().map(|b| b.pdf(wo, wi)).sum();
-        let p = sum / self.n as f32;
+        // One lobe (the common case): its density as is (the division by 1 is exact).
+        let p = if self.n == 1 {
+            self.bxdfs[0].pdf(wo, wi)
+        } else {
+            let sum: f32 = self.bxdfs[..self.n].iter().map(|b| b.pdf(wo, wi)).sum();
+            sum / self.n as f32
+        };
         if p.is_finite() && p > 0.0 {
             p
         } else {

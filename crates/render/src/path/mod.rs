@@ -347,21 +347,24 @@ pub fn random_walk(
     while added < max_vertices {
         rays.intersect += 1;
         let hit = scene.intersect(&ray);
-        let v = match hit {
-            None if mode == TransportMode::Radiance => Vertex::light(None, ray.o + ray.d, -ray.d, beta, 0.0),
+        match hit {
+            None if mode == TransportMode::Radiance => {
+                path.push(Vertex::light(None, ray.o + ray.d, -ray.d, beta, 0.0));
+            }
             None => break,
             Some(si) => {
                 let prim = scene.primitive(&si);
                 match prim.material.and_then(|m| scene.materials[m as usize].bsdf(&si, mode)) {
-                    Some(bsdf) => Vertex::surface(si, bsdf, beta, 0.0),
+                    // Pushed as built, then its densities set in place (no vertex copies).
+                    Some(bsdf) => path.push(Vertex::surface(si, bsdf, beta, 0.0)),
                     None => {
                         ray = Scene::spawn_ray(si.p, si.n, ray.d);
                         continue;
                     }
                 }
             }
-        };
-        push_with_densities(scene, path, v);
+        }
+        set_last_densities(scene, path);
         added += 1;
         if hit.is_none() || added >= max_vertices {
             break;
@@ -388,24 +391,26 @@ pub fn random_walk(
     }
 }
 
-/// Appends `v` to a subpath and sets its forward density and its predecessor's reverse density
+/// Sets the forward density of a subpath's last vertex and its predecessor's reverse density
 /// from the vertex positions (zero across delta vertices).
-fn push_with_densities(scene: &Scene, path: &mut Vec<Vertex>, mut v: Vertex) {
-    let n = path.len();
-    let prev = &path[n - 1];
+fn set_last_densities(scene: &Scene, path: &mut [Vertex]) {
+    let n = path.len() - 1;
+    let (head, tail) = path.split_at_mut(n);
+    let v = &mut tail[0];
+    let prev = &head[n - 1];
     v.pdf_fwd = if prev.delta {
         0.0
     } else {
-        prev.pdf(scene, if n >= 2 { Some(&path[n - 2]) } else { None }, &v)
+        prev.pdf(scene, if n >= 2 { Some(&head[n - 2]) } else { None }, v)
     };
     if n >= 2 {
-        path[n - 2].pdf_rev = if prev.delta {
+        let rev = if prev.delta {
             0.0
         } else {
-            prev.pdf(scene, Some(&v), &path[n - 2])
+            prev.pdf(scene, Some(v), &head[n - 2])
         };
+        head[n - 2].pdf_rev = rev;
     }
-    path.push(v);
 }
 
 /// Generates a camera subpath of at most `max_vertices` vertices (camera included) for the

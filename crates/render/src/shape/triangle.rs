@@ -57,7 +57,7 @@ impl TriangleMesh {
     /// indices `idx` and positions `p`, with its interpolated shading normal: pbrt-v3's rule
     /// (face-forward to the shading normal if the mesh has normals, else flip if
     /// `flip_normals`).
-    #[inline]
+    #[inline(always)]
     fn normals(&self, idx: [usize; 3], [p0, p1, p2]: [Vec3; 3], b: [f32; 3]) -> (Vec3, Vec3) {
         let mut ng = (p0 - p2).cross(p1 - p2).normalize_or_zero();
         match &self.n {
@@ -192,7 +192,7 @@ impl TriangleRay {
     }
 
     /// [`intersect_triangle`] for this ray.
-    #[inline]
+    #[inline(always)]
     pub fn intersect(&self, p0: Vec3, p1: Vec3, p2: Vec3) -> Option<(f32, f32, f32)> {
         let (p0x, p0y, p0z) = self.transform(p0);
         let (p1x, p1y, p1z) = self.transform(p1);
