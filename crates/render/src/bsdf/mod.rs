@@ -347,7 +347,17 @@ impl Bsdf {
     /// The solid-angle density of [`sample_f`](Self::sample_f) choosing `wi` through a
     /// non-specular lobe (0 for delta lobes), averaged over lobes as pbrt-v3's `BSDF::Pdf`.
     pub fn pdf(&self, wo_w: Vec3, wi_w: Vec3) -> f32 {
-        if self.n == 0 || !Self::valid_dir(wo_w) || !Self::valid_dir(wi_w) {
+        if !Self::valid_dir(wo_w) || !Self::valid_dir(wi_w) {
+            return 0.0;
+        }
+        self.pdf_unit(wo_w, wi_w)
+    }
+
+    /// [`pdf`](Self::pdf) for directions known to be finite and non-zero (the path core's,
+    /// normalised from vertex positions), without testing them again.
+    #[inline]
+    pub(crate) fn pdf_unit(&self, wo_w: Vec3, wi_w: Vec3) -> f32 {
+        if self.n == 0 {
             return 0.0;
         }
         let wo = self.to_local(wo_w);

@@ -202,8 +202,9 @@ impl Vertex {
                 if wp == Vec3::ZERO {
                     return 0.0;
                 }
+                // Both directions are normalised and non-zero: finite, as `pdf_unit` needs.
                 match &self.bsdf {
-                    Some(b) => b.pdf(wp, wn),
+                    Some(b) => b.pdf_unit(wp, wn),
                     None => 0.0,
                 }
             }
@@ -355,7 +356,7 @@ pub fn random_walk(
             Some(si) => {
                 let prim = scene.primitive(&si);
                 match prim.material.and_then(|m| scene.materials[m as usize].bsdf(&si, mode)) {
-                    // Pushed as built, then its densities set in place (no vertex copies).
+                    // Pushed as built, then its densities set in place.
                     Some(bsdf) => path.push(Vertex::surface(si, bsdf, beta, 0.0)),
                     None => {
                         ray = Scene::spawn_ray(si.p, si.n, ray.d);
