@@ -58,10 +58,15 @@ fn cases() -> Vec<Case> {
 }
 
 fn bdpt(c: &mut Criterion) {
-    let pool = rayon::ThreadPoolBuilder::new().num_threads(1).build().expect("thread pool");
+    let pool = rayon::ThreadPoolBuilder::new()
+        .num_threads(1)
+        .build()
+        .expect("thread pool");
     let stop = AtomicBool::new(false);
     let mut g = c.benchmark_group("bdpt");
-    g.sample_size(10).measurement_time(Duration::from_secs(10)).warm_up_time(Duration::from_secs(2));
+    g.sample_size(10)
+        .measurement_time(Duration::from_secs(10))
+        .warm_up_time(Duration::from_secs(2));
     for (name, scene, max_depth) in cases() {
         let (w, h) = scene.settings.resolution;
         g.throughput(Throughput::Elements(w as u64 * h as u64));
