@@ -2,6 +2,7 @@
 //! `mcmc` and `render` libraries.
 
 mod diff_cmd;
+mod merge_cmd;
 mod render_cmd;
 mod tutorial;
 
@@ -21,6 +22,8 @@ enum Command {
     Render(render_cmd::RenderArgs),
     /// Compare two float images: RMSE, relMSE, means.
     Diff(diff_cmd::DiffArgs),
+    /// Combine the partial films of `mlt render --shard` into one image.
+    Merge(merge_cmd::MergeArgs),
     /// Show what a scene contains.
     Info(render_cmd::InfoArgs),
     /// Run the examples of the seed notes (Markov chains, rejection sampling, Metropolis).
@@ -32,6 +35,7 @@ fn main() {
     let result = match &cli.command {
         Command::Render(args) => render_cmd::run(args),
         Command::Diff(args) => diff_cmd::run(args),
+        Command::Merge(args) => merge_cmd::run(args),
         Command::Info(args) => render_cmd::info(args),
         Command::Tutorial(args) => tutorial::run(args),
     };

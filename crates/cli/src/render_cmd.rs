@@ -11,7 +11,7 @@ use std::sync::atomic::AtomicBool;
 use std::time::Instant;
 
 /// The built-in scene: Bitterli's Cornell box (CC0; see scenes/cornell-box/ATTRIBUTION.md).
-const BUILTIN_SCENE: &str = include_str!("../scenes/cornell-box/scene.pbrt");
+pub(crate) const BUILTIN_SCENE: &str = include_str!("../scenes/cornell-box/scene.pbrt");
 /// Built-in defaults that keep `mlt render` well under a minute on 2 cores.
 const BUILTIN_RESOLUTION: (u32, u32) = (512, 512);
 const BUILTIN_SPP: u32 = 16;
@@ -60,6 +60,22 @@ pub struct RenderArgs {
     /// (strategies of depth ≤ 6; for short renders).
     #[arg(long = "bdpt-strategies", value_name = "DIR")]
     pub bdpt_strategies: Option<PathBuf>,
+    /// Render shard I of N (0-based; `env/N` takes I from SLURM_ARRAY_TASK_ID or
+    /// JOB_COMPLETION_INDEX): sample indices [I·spp/N, (I+1)·spp/N). Writes a partial film
+    /// (.exr) at -o for `mlt merge`.
+    #[arg(long, value_name = "I/N")]
+    pub shard: Option<String>,
+    /// Write a checkpoint (a partial film, .exr) here every --checkpoint-every seconds and at
+    /// the end, atomically.
+    #[arg(long, value_name = "FILE")]
+    pub checkpoint: Option<PathBuf>,
+    /// Seconds between checkpoints.
+    #[arg(long = "checkpoint-every", value_name = "SECONDS", default_value_t = 60.0)]
+    pub checkpoint_every: f64,
+    /// Continue the render saved in this checkpoint (same scene, settings and seed) to the
+    /// requested spp or time.
+    #[arg(long, value_name = "FILE")]
+    pub resume: Option<PathBuf>,
 }
 
 fn parse_accel(s: &str) -> std::result::Result<AccelKind, String> {
@@ -139,14 +155,16 @@ pub fn run(args: &RenderArgs) -> Result<()> {
     };
     render::film::io::ImageFormat::from_path(&output)?;
     let spp = args.spp.or(if args.scene.is_none() { Some(BUILTIN_SPP) } else { None });
-    let req = RenderRequest {
+    let mut req = RenderRequest {
         integrator: args.integrator.clone(),
         spp,
         time: args.time,
         seed: args.seed,
         max_depth: args.max_depth,
         bdpt_strategies: args.bdpt_strategies.clone(),
+        ..Default::default()
     };
+    let mut partial = crate::merge_cmd::PartialSetup::new(args, &scene, &mut req, &output)?;
     if let Some(n) = args.spp {
         if n == 0 || n as u64 > render::scene::MAX_PIXEL_SAMPLES {
             bail!("--spp must be between 1 and {}", render::scene::MAX_PIXEL_SAMPLES);
@@ -187,9 +205,10 @@ pub fn run(args: &RenderArgs) -> Result<()> {
         }
         bar.set_position(done);
     };
-    let out = pool.install(|| integrators::render(&scene, &req, &stop, &progress))?;
+    let mut on_pass = |pass: &integrators::PassReport| partial.on_pass(pass);
+    let out = pool.install(|| integrators::render_with(&scene, &req, &stop, &progress, &mut on_pass))?;
     bar.finish_and_clear();
-    render::film::io::write_image(&output, &out.image).with_context(|| format!("writing {}", output.display()))?;
+    partial.finish(&out, &output)?;
     let st = &out.stats;
     if !args.quiet {
         eprintln!(
@@ -232,6 +251,8 @@ pub fn run(args: &RenderArgs) -> Result<()> {
             "interrupted": st.interrupted,
             "path_depth_share": st.depth_share,
             "output": output.display().to_string(),
+            "shard": out.shard.to_string(),
+            "sample_range": out.samples,
             out.integrator.clone(): out.integrator_stats,
         });
         std::fs::write(path, serde_json::to_string_pretty(&json)? + "\n")

@@ -45,6 +45,7 @@ pub mod filter;
 pub mod image;
 pub mod io;
 pub mod params;
+pub mod partial;
 
 use std::sync::atomic::{AtomicU64, Ordering};
 use std::sync::{Arc, Mutex};
@@ -115,6 +116,22 @@ pub struct PixelAccumulator {
     pub weight_sum: f64,
     /// Sum of splats (RGB), unnormalised.
     pub splat: [f64; 3],
+}
+
+impl PixelAccumulator {
+    /// The pixel's value, as pbrt-v3's `WriteImage`: `max(0, Σ w·L / Σ w)` (only where
+    /// `Σ w ≠ 0`) plus `splat_scale · splat`, all times `scale`.
+    pub fn value(&self, splat_scale: f64, scale: f64) -> Rgb {
+        let mut rgb = [0.0f64; 3];
+        if self.weight_sum != 0.0 {
+            let inv = 1.0 / self.weight_sum;
+            rgb = self.rgb_sum.map(|v| (v * inv).max(0.0));
+        }
+        for c in 0..3 {
+            rgb[c] = (rgb[c] + splat_scale * self.splat[c]) * scale;
+        }
+        Rgb::new(rgb[0] as f32, rgb[1] as f32, rgb[2] as f32)
+    }
 }
 
 /// Errors of film accumulator operations.
@@ -401,24 +418,8 @@ impl Film {
     /// `splat_scale · splat`, all times `scale`.
     pub fn image(&self, splat_scale: f64) -> Image {
         let (w, h) = (self.pixel_bounds.width(), self.pixel_bounds.height());
-        let mut pixels = Vec::with_capacity(w * h);
         let scale = self.scale as f64;
-        for (y, row) in self.rows.iter().enumerate() {
-            let row = row.lock().unwrap_or_else(|e| e.into_inner());
-            for (x, s) in row.iter().enumerate() {
-                let mut rgb = [0.0f64; 3];
-                if s.weight != 0.0 {
-                    let inv = 1.0 / s.weight;
-                    rgb = s.rgb.map(|v| (v * inv).max(0.0));
-                }
-                let sp = &self.splats[y * w + x];
-                for c in 0..3 {
-                    rgb[c] += splat_scale * f64::from_bits(sp[c].load(Ordering::Relaxed));
-                    rgb[c] *= scale;
-                }
-                pixels.push(Rgb::new(rgb[0] as f32, rgb[1] as f32, rgb[2] as f32));
-            }
-        }
+        let pixels = self.accumulators().iter().map(|a| a.value(splat_scale, scale)).collect();
         Image::from_pixels(w, h, pixels)
     }
 

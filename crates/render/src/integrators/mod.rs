@@ -10,6 +10,7 @@
 pub mod bdpt;
 pub mod path;
 
+use crate::film::partial::{PartialFilm, RenderIdentity, SampleRange, Shard};
 use crate::film::{Film, PixelBounds};
 use crate::geometry::Vec2;
 use crate::sampler::Sampler;
@@ -59,7 +60,7 @@ pub trait SampleIntegrator: Sync {
 }
 
 /// How long to render and with what.
-#[derive(Clone, Debug)]
+#[derive(Clone, Debug, Default)]
 pub struct RenderOptions {
     /// Samples per pixel (when no time budget is given, or as the pass budget).
     pub spp: u32,
@@ -67,10 +68,15 @@ pub struct RenderOptions {
     pub time: Option<f64>,
     /// First sample index (shards render disjoint ranges). The seed lives in the sampler.
     pub first_sample: u64,
+    /// Samples per pixel of every pass (`None`: see `pass_seconds`).
+    pub pass_spp: Option<u32>,
+    /// Grow passes to about this many seconds each (for checkpoints). With neither this nor
+    /// `pass_spp`, a sample budget runs in one pass and a time budget in passes of about 1 s.
+    pub pass_seconds: Option<f64>,
 }
 
 /// What a render did.
-#[derive(Clone, Debug, Default, serde::Serialize)]
+#[derive(Clone, Debug, Default, PartialEq, serde::Serialize, serde::Deserialize)]
 pub struct RenderStats {
     /// Camera samples taken (pixel samples).
     pub samples: u64,
@@ -134,6 +140,27 @@ pub fn render_samples<I: SampleIntegrator>(
     stop: &AtomicBool,
     progress: &(dyn Fn(u64, u64) + Sync),
 ) -> RenderStats {
+    render_samples_with(scene, integrator, sampler, film, opts, stop, progress, &mut |_, _| {})
+}
+
+/// [`render_samples`], calling `on_pass(film, stats so far)` after every completed pass (from
+/// the calling thread, between passes: the film then holds exactly `stats.spp` samples per
+/// pixel from `opts.first_sample`, the state a checkpoint stores).
+///
+/// When the render runs in several passes (a time budget, `pass_spp` or `pass_seconds`), a
+/// pass cut short by `stop` is discarded, so that the film always holds whole passes; a
+/// single-pass render keeps the tiles it finished.
+#[allow(clippy::too_many_arguments)]
+pub fn render_samples_with<I: SampleIntegrator>(
+    scene: &Scene,
+    integrator: &I,
+    sampler: &Sampler,
+    film: &Film,
+    opts: &RenderOptions,
+    stop: &AtomicBool,
+    progress: &(dyn Fn(u64, u64) + Sync),
+    on_pass: &mut dyn FnMut(&Film, &RenderStats),
+) -> RenderStats {
     let start = Instant::now();
     let counter = RayCounter::default();
     let tile_list = tiles(film.pixel_bounds(), 16);
@@ -147,12 +174,21 @@ pub fn render_samples<I: SampleIntegrator>(
     let mut stats = RenderStats::default();
     let mut depth_total: Vec<f64> = Vec::new();
     let mut spp_done: u64 = 0;
-    let mut pass_spp: u64 = if opts.time.is_some() { 1 } else { opts.spp.max(1) as u64 };
+    let multi_pass = opts.time.is_some() || opts.pass_spp.is_some() || opts.pass_seconds.is_some();
+    let target_pass_seconds = opts.pass_seconds.unwrap_or(1.0);
+    let mut pass_spp: u64 = match (opts.pass_spp, opts.time, opts.pass_seconds) {
+        (Some(n), _, _) => n.max(1) as u64,
+        (None, None, None) => opts.spp.max(1) as u64,
+        _ => 1,
+    };
+    if opts.time.is_none() {
+        pass_spp = pass_spp.min(opts.spp.max(1) as u64);
+    }
     loop {
         let pass_start = Instant::now();
         let s0 = opts.first_sample + spp_done;
         let s1 = s0 + pass_spp;
-        let results: Vec<(crate::film::FilmTile, TileContext)> = tile_list
+        let results: Vec<(crate::film::FilmTile, TileContext, bool)> = tile_list
             .par_iter()
             .map(|tb| {
                 let mut ctx = TileContext {
@@ -161,7 +197,7 @@ pub fn render_samples<I: SampleIntegrator>(
                 };
                 let mut ft = film.tile(*tb);
                 if stop.load(Ordering::Relaxed) {
-                    return (ft, ctx);
+                    return (ft, ctx, false);
                 }
                 let mut s = sampler.clone();
                 for y in tb.min.y..tb.max.y {
@@ -180,10 +216,15 @@ pub fn render_samples<I: SampleIntegrator>(
                 ctx.rays.flush(&counter);
                 let n = done.fetch_add(tb.area() as u64 * pass_spp, Ordering::Relaxed) + tb.area() as u64 * pass_spp;
                 progress(n, total);
-                (ft, ctx)
+                (ft, ctx, true)
             })
             .collect();
-        for (ft, ctx) in results {
+        let pass_complete = results.iter().all(|r| r.2);
+        if !pass_complete && multi_pass {
+            stats.interrupted = true;
+            break;
+        }
+        for (ft, ctx, _) in results {
             film.merge_tile(ft);
             for (p, v) in ctx.splats {
                 film.add_splat(p, v);
@@ -196,25 +237,47 @@ pub fn render_samples<I: SampleIntegrator>(
                 *t += d;
             }
         }
-        if stop.load(Ordering::Relaxed) {
+        if !pass_complete {
             stats.interrupted = true;
             break;
         }
         spp_done += pass_spp;
-        match opts.time {
-            None => break,
-            Some(budget) => {
-                let elapsed = start.elapsed().as_secs_f64();
-                let pass_time = pass_start.elapsed().as_secs_f64() / pass_spp as f64;
-                let remaining = budget - elapsed;
-                if remaining < pass_time {
-                    break;
-                }
-                // Grow passes to about a second each (whole samples per pixel) while fitting the budget.
-                pass_spp = ((1.0f64.min(remaining) / pass_time.max(1e-9)).floor() as u64).clamp(1, 1 << 20);
-            }
+        on_pass(film, &finish_stats(&stats, &depth_total, spp_done, pixels, &counter, film, start));
+        if stop.load(Ordering::Relaxed) {
+            stats.interrupted = true;
+            break;
+        }
+        let elapsed = start.elapsed().as_secs_f64();
+        let pass_time = pass_start.elapsed().as_secs_f64() / pass_spp as f64;
+        let remaining = match opts.time {
+            None if spp_done >= opts.spp as u64 => break,
+            None => f64::INFINITY,
+            Some(budget) if budget - elapsed < pass_time => break,
+            Some(budget) => budget - elapsed,
+        };
+        if opts.pass_spp.is_none() {
+            // Grow passes to about `target_pass_seconds` each (whole samples per pixel) while
+            // fitting the budget.
+            pass_spp = ((target_pass_seconds.min(remaining) / pass_time.max(1e-9)).floor() as u64).clamp(1, 1 << 20);
+        }
+        if opts.time.is_none() {
+            pass_spp = pass_spp.min(opts.spp as u64 - spp_done);
         }
     }
+    finish_stats(&stats, &depth_total, spp_done, pixels, &counter, film, start)
+}
+
+/// The statistics of a sample render so far.
+fn finish_stats(
+    stats: &RenderStats,
+    depth_total: &[f64],
+    spp_done: u64,
+    pixels: u64,
+    counter: &RayCounter,
+    film: &Film,
+    start: Instant,
+) -> RenderStats {
+    let mut stats = stats.clone();
     let sum: f64 = depth_total.iter().sum();
     stats.depth_share = depth_total
         .iter()
@@ -245,6 +308,17 @@ pub struct RenderRequest {
     pub max_depth: Option<u32>,
     /// BDPT: write per-(s, t) images (weighted and unweighted) into this folder.
     pub bdpt_strategies: Option<std::path::PathBuf>,
+    /// Render only shard `(I, N)` (0-based) of the work: for the sample integrators the sample
+    /// indices [`Shard::range`] of the requested spp (see [`crate::film::partial`]).
+    pub shard: Option<(u32, u32)>,
+    /// Continue from this checkpoint (its sums are added to the film and the samples it holds
+    /// are skipped). The caller checks it with [`PartialFilm::check_resumable`] first.
+    pub resume: Option<std::sync::Arc<PartialFilm>>,
+    /// Samples per pixel of every pass (see [`RenderOptions::pass_spp`]).
+    pub pass_spp: Option<u32>,
+    /// Passes of about this many seconds (see [`RenderOptions::pass_seconds`]); set it when
+    /// checkpointing so that passes end often.
+    pub pass_seconds: Option<f64>,
 }
 
 /// The result of [`render`].
@@ -253,7 +327,7 @@ pub struct RenderOutput {
     pub film: Film,
     /// The final image.
     pub image: crate::film::image::Image,
-    /// What the render did.
+    /// What the render did (including the work of a resumed checkpoint).
     pub stats: RenderStats,
     /// The integrator that ran.
     pub integrator: String,
@@ -261,10 +335,72 @@ pub struct RenderOutput {
     pub max_depth: u32,
     /// Integrator-specific statistics (JSON object).
     pub integrator_stats: serde_json::Value,
+    /// Which shard was rendered ([`Shard::WHOLE`] unless sharded).
+    pub shard: Shard,
+    /// Sample integrators: the sample indices the film holds.
+    pub samples: Option<SampleRange>,
+}
+
+/// The state of a render after a completed pass, given to [`render_with`]'s observer: what a
+/// checkpoint stores.
+pub struct PassReport<'a> {
+    /// The film, holding exactly the samples `samples` (and a resumed checkpoint's).
+    pub film: &'a Film,
+    /// Which shard is rendered.
+    pub shard: Shard,
+    /// The sample indices in the film.
+    pub samples: SampleRange,
+    /// The statistics so far (including a resumed checkpoint's).
+    pub stats: &'a RenderStats,
 }
 
 /// Names of the integrators [`render`] knows.
 pub const INTEGRATORS: &[&str] = &["path", "bdpt"];
+
+/// The integrator, maximum depth, film and sampler a request resolves to on a scene.
+struct Resolved {
+    integrator: String,
+    max_depth: u32,
+    film: Film,
+    sampler: Sampler,
+    spp: u32,
+}
+
+fn resolve(scene: &Scene, req: &RenderRequest) -> Resolved {
+    let s = &scene.settings;
+    let film = Film::new(s.resolution, s.crop_window, s.filter, s.film_scale);
+    let sampler = make_sampler(s, req.spp, req.seed, &film);
+    Resolved {
+        integrator: req.integrator.clone().unwrap_or_else(|| s.integrator.clone()),
+        max_depth: req.max_depth.unwrap_or(s.max_depth),
+        spp: sampler.samples_per_pixel().min(MAX_PIXEL_SAMPLES) as u32,
+        film,
+        sampler,
+    }
+}
+
+/// What a render of `scene` as `req` asks must share with another to be merged with it or
+/// resumed from it. `scene_label` names the scene; `scene_hash` is
+/// [`crate::film::partial::scene_hash`] of its file.
+pub fn render_identity(scene: &Scene, req: &RenderRequest, scene_label: &str, scene_hash: &str) -> RenderIdentity {
+    let r = resolve(scene, req);
+    let b = r.film.pixel_bounds();
+    RenderIdentity {
+        mlt_version: env!("CARGO_PKG_VERSION").to_string(),
+        scene: scene_label.to_string(),
+        scene_hash: scene_hash.to_string(),
+        integrator: r.integrator,
+        max_depth: r.max_depth,
+        spp: r.spp as u64,
+        seed: req.seed,
+        resolution: r.film.full_resolution(),
+        pixel_bounds: [b.min.x, b.min.y, b.max.x, b.max.y],
+        filter: format!("{:?}", r.film.filter()),
+        film_scale: r.film.scale(),
+        sampler: r.sampler.kind().name().to_string(),
+        extra: serde_json::Value::Null,
+    }
+}
 
 /// Renders `scene` as `req` asks: builds the film, sampler and integrator and runs it.
 pub fn render(
@@ -273,21 +409,100 @@ pub fn render(
     stop: &AtomicBool,
     progress: &(dyn Fn(u64, u64) + Sync),
 ) -> crate::error::Result<RenderOutput> {
-    let s = &scene.settings;
-    let integrator = req.integrator.clone().unwrap_or_else(|| s.integrator.clone());
-    let max_depth = req.max_depth.unwrap_or(s.max_depth);
-    let film = Film::new(s.resolution, s.crop_window, s.filter, s.film_scale);
-    let sampler = make_sampler(s, req.spp, req.seed, &film);
-    let spp = sampler.samples_per_pixel().min(MAX_PIXEL_SAMPLES) as u32;
-    let opts = RenderOptions {
+    render_with(scene, req, stop, progress, &mut |_| {})
+}
+
+/// [`render`], calling `on_pass` after every completed pass (for checkpoints).
+pub fn render_with(
+    scene: &Scene,
+    req: &RenderRequest,
+    stop: &AtomicBool,
+    progress: &(dyn Fn(u64, u64) + Sync),
+    on_pass: &mut dyn FnMut(&PassReport),
+) -> crate::error::Result<RenderOutput> {
+    use crate::error::Error;
+    let Resolved {
+        integrator,
+        max_depth,
+        film,
+        sampler,
         spp,
-        time: req.time,
-        first_sample: 0,
+    } = resolve(scene, req);
+    let shard = match req.shard {
+        Some((i, n)) => Shard::new(i, n).map_err(|e| Error::msg(e.to_string()))?,
+        None => Shard::WHOLE,
     };
-    let (stats, integrator_stats) = match integrator.as_str() {
+    if shard.count > 1 && req.time.is_some() {
+        return Err(Error::msg(
+            "--shard splits a sample budget (--spp) and cannot be combined with --time",
+        ));
+    }
+    let (begin, end) = shard.range(spp as u64);
+    if begin == end {
+        return Err(Error::msg(format!(
+            "shard {shard} gets no samples: {} shards for {spp} samples per pixel (use at most {spp} shards)",
+            shard.count
+        )));
+    }
+    let mut prior = RenderStats::default();
+    let mut done0 = 0u64;
+    if let Some(cp) = &req.resume {
+        let range = cp.header.samples.ok_or_else(|| {
+            Error::msg(format!("{} holds no sample range: not a path/BDPT checkpoint", cp.label()))
+        })?;
+        if cp.header.shard != shard || range.begin != begin || (req.time.is_none() && range.end != Some(end)) {
+            return Err(Error::msg(format!(
+                "{} is shard {} (samples from {}), this render is shard {shard} (samples [{begin}, {end}))",
+                cp.label(),
+                cp.header.shard,
+                range.begin
+            )));
+        }
+        film.add_accumulators(&cp.pixels)
+            .map_err(|e| Error::msg(format!("{}: {e}", cp.label())))?;
+        prior = cp.header.stats.clone();
+        done0 = range.done;
+    }
+    let time = req.time.map(|t| t - prior.elapsed_seconds);
+    let todo = (end - begin).saturating_sub(done0);
+    let nothing_to_do = match time {
+        Some(t) => t <= 0.0,
+        None => todo == 0,
+    };
+    let opts = RenderOptions {
+        spp: todo.min(u32::MAX as u64) as u32,
+        time,
+        first_sample: begin + done0,
+        pass_spp: req.pass_spp,
+        pass_seconds: req.pass_seconds,
+    };
+    let samples_end = if req.time.is_some() { None } else { Some(end) };
+    let combine = |st: &RenderStats| {
+        let mut total = crate::film::partial::merge_stats(&[prior.clone(), st.clone()]);
+        total.interrupted = st.interrupted;
+        total
+    };
+    let mut hook = |film: &Film, st: &RenderStats| {
+        let total = combine(st);
+        on_pass(&PassReport {
+            film,
+            shard,
+            samples: SampleRange {
+                begin,
+                end: samples_end,
+                done: done0 + st.spp,
+            },
+            stats: &total,
+        });
+    };
+    let (st, integrator_stats) = match integrator.as_str() {
         "path" => {
             let pt = path::PathIntegrator::new(max_depth);
-            let st = render_samples(scene, &pt, &sampler, &film, &opts, stop, progress);
+            let st = if nothing_to_do {
+                RenderStats::default()
+            } else {
+                render_samples_with(scene, &pt, &sampler, &film, &opts, stop, progress, &mut hook)
+            };
             (
                 st,
                 serde_json::json!({ "max_depth": max_depth, "sampler": sampler.kind().name() }),
@@ -301,7 +516,11 @@ pub fn render(
                     (max_depth as usize).min(6),
                 )));
             }
-            let st = render_samples(scene, &bd, &sampler, &film, &opts, stop, progress);
+            let st = if nothing_to_do {
+                RenderStats::default()
+            } else {
+                render_samples_with(scene, &bd, &sampler, &film, &opts, stop, progress, &mut hook)
+            };
             if let (Some(dir), Some(images)) = (&req.bdpt_strategies, &bd.strategy_images) {
                 images.write(dir, st.spp)?;
             }
@@ -317,6 +536,7 @@ pub fn render(
             )))
         }
     };
+    let stats = combine(&st);
     // Splats (light tracing) are sums over all samples: divide by the samples per pixel.
     let image = film.image(if stats.spp > 0 { 1.0 / stats.spp as f64 } else { 0.0 });
     Ok(RenderOutput {
@@ -326,6 +546,12 @@ pub fn render(
         integrator,
         max_depth,
         integrator_stats,
+        shard,
+        samples: Some(SampleRange {
+            begin,
+            end: samples_end,
+            done: done0 + st.spp,
+        }),
     })
 }
 

@@ -56,6 +56,7 @@ pub fn render_image(scene: &Scene, integrator: &str, spp: u32, seed: u64, max_de
         seed,
         max_depth,
         bdpt_strategies: None,
+        ..Default::default()
     };
     render(scene, &req, &AtomicBool::new(false), &|_, _| {})
         .expect("render")
