@@ -97,7 +97,8 @@ fn four_shards_merged_equal_the_unsharded_render() {
     // power of two, so the uneven case is made by the shard count).
     for (integrator, spp, n) in [("path", 8, 4), ("bdpt", 8, 4), ("path", 8, 3)] {
         let full = render(&scene, &request(integrator, spp, 1), &AtomicBool::new(false), &|_, _| {}).unwrap();
-        let parts = shards(&scene, integrator, spp, 1, n);
+        let mut parts = shards(&scene, integrator, spp, 1, n);
+        parts.reverse(); // any order
         let merged = merge(&parts).unwrap();
         assert_eq!(merged.header.samples.unwrap().done, spp as u64);
         assert_eq!(merged.header.stats.spp, spp as u64);

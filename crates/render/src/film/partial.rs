@@ -677,7 +677,7 @@ pub fn merge(parts: &[PartialFilm]) -> Result<PartialFilm, PartialError> {
     }
     let ordered: Vec<&PartialFilm> = by_index.into_iter().flatten().collect();
     let header = merged_header(&ordered)?;
-    let mut pixels = first.pixels.clone();
+    let mut pixels = ordered[0].pixels.clone();
     for p in &ordered[1..] {
         for (a, b) in pixels.iter_mut().zip(&p.pixels) {
             for c in 0..3 {
