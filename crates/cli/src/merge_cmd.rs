@@ -4,10 +4,8 @@
 
 use anyhow::{bail, Context, Result};
 use clap::Args;
-use render::film::partial::{
-    read_partial, scene_hash, write_partial, PartialFilm, PartialHeader, RenderIdentity, Shard,
-};
-use render::integrators::{self, PassReport, RenderOutput, RenderRequest};
+use render::film::partial::{read_partial, scene_hash, write_partial, PartialFilm, PartialHeader, SceneId, Shard};
+use render::integrators::{PassReport, RenderOutput, RenderRequest};
 use render::scene::Scene;
 use std::path::{Path, PathBuf};
 use std::time::Instant;
@@ -101,7 +99,6 @@ pub fn run(args: &MergeArgs) -> Result<()> {
 
 /// What `mlt render` does about shards, checkpoints and resuming.
 pub struct PartialSetup {
-    identity: RenderIdentity,
     /// Write the output as a partial film (`--shard`).
     partial_output: bool,
     checkpoint: Option<PathBuf>,
@@ -125,11 +122,14 @@ impl PartialSetup {
             Some(s) => Some(Shard::parse(s, |k| std::env::var(k).ok())?),
             None => None,
         };
-        let identity = integrators::render_identity(scene, req, &label, &scene_hash(&source, scene));
+        req.scene_id = SceneId {
+            hash: scene_hash(&source, scene),
+            label,
+        };
         if let Some(path) = &args.resume {
+            // The render checks that the checkpoint is of the same render and shard.
             let cp = read_partial(path)?;
-            let s = *shard.get_or_insert(cp.header.shard);
-            cp.check_resumable(&identity, s)?;
+            shard.get_or_insert(cp.header.shard);
             req.resume = Some(std::sync::Arc::new(cp));
         }
         req.shard = shard.map(|s| (s.index, s.count));
@@ -152,7 +152,6 @@ impl PartialSetup {
             req.pass_seconds = Some(args.checkpoint_every.min(1.0));
         }
         Ok(PartialSetup {
-            identity,
             partial_output,
             checkpoint: args.checkpoint.clone(),
             every: args.checkpoint_every,
@@ -167,7 +166,7 @@ impl PartialSetup {
         if self.last_write.elapsed().as_secs_f64() < self.every || self.error.is_some() {
             return;
         }
-        let header = PartialHeader::for_samples(self.identity.clone(), pass.shard, pass.samples, pass.stats.clone());
+        let header = PartialHeader::for_samples(pass.identity.clone(), pass.shard, pass.samples, pass.stats.clone());
         if let Err(e) = write_partial(path, &PartialFilm::from_film(pass.film, header)) {
             self.error = Some(e.to_string());
         }
@@ -182,7 +181,7 @@ impl PartialSetup {
         }
         let samples = out.samples.context("the integrator reported no sample range")?;
         let partial = || {
-            let header = PartialHeader::for_samples(self.identity.clone(), out.shard, samples, out.stats.clone());
+            let header = PartialHeader::for_samples(out.identity.clone(), out.shard, samples, out.stats.clone());
             PartialFilm::from_film(&out.film, header)
         };
         if let Some(path) = &self.checkpoint {

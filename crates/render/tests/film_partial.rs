@@ -11,11 +11,11 @@
 
 use render::film::image::Image;
 use render::film::partial::{
-    merge, read_partial, scene_hash, write_partial, ChainsInfo, PartialFilm, PartialHeader, RenderIdentity,
-    SampleRange, Shard,
+    merge, read_partial, scene_hash, write_partial, ChainsInfo, PartialFilm, PartialHeader, SampleRange, SceneId,
+    Shard,
 };
 use render::film::PixelAccumulator;
-use render::integrators::{render, render_identity, render_with, RenderRequest, RenderStats};
+use render::integrators::{render, render_with, RenderRequest, RenderStats};
 use render::scene::{load_scene_str, LoadOptions, Scene};
 use std::path::{Path, PathBuf};
 use std::sync::atomic::{AtomicBool, AtomicU64, Ordering};
@@ -41,23 +41,24 @@ fn tmp(name: &str) -> PathBuf {
 }
 
 fn request(integrator: &str, spp: u32, seed: u64) -> RenderRequest {
+    let scene = cornell((1, 1));
     RenderRequest {
         integrator: Some(integrator.into()),
         spp: Some(spp),
         seed,
         max_depth: Some(5),
+        scene_id: SceneId {
+            label: "cornell-box".into(),
+            hash: scene_hash(CORNELL.as_bytes(), &scene),
+        },
         ..Default::default()
     }
-}
-
-fn identity(scene: &Scene, req: &RenderRequest) -> RenderIdentity {
-    render_identity(scene, req, "cornell-box", &scene_hash(CORNELL.as_bytes(), scene))
 }
 
 /// Renders `req` (possibly a shard, possibly resumed) and returns its partial film.
 fn render_partial(scene: &Scene, req: &RenderRequest) -> PartialFilm {
     let out = render(scene, req, &AtomicBool::new(false), &|_, _| {}).expect("render");
-    let header = PartialHeader::for_samples(identity(scene, req), out.shard, out.samples.unwrap(), out.stats);
+    let header = PartialHeader::for_samples(out.identity, out.shard, out.samples.unwrap(), out.stats);
     PartialFilm::from_film(&out.film, header)
 }
 
@@ -144,7 +145,7 @@ fn resumed_checkpoint_equals_uninterrupted_render() {
         assert_eq!(passes.load(Ordering::Relaxed), 1);
         let cp = PartialFilm::from_film(
             &out.film,
-            PartialHeader::for_samples(identity(&scene, &req), out.shard, samples, out.stats.clone()),
+            PartialHeader::for_samples(out.identity.clone(), out.shard, samples, out.stats.clone()),
         );
         assert!(!cp.is_complete());
         // The checkpoint holds exactly samples [0, 2): shard 0/4 of 8 spp.
@@ -156,7 +157,6 @@ fn resumed_checkpoint_equals_uninterrupted_render() {
         let path = tmp(&format!("checkpoint-{integrator}.exr"));
         write_partial(&path, &cp).unwrap();
         let cp = read_partial(&path).unwrap();
-        cp.check_resumable(&identity(&scene, &req), Shard::WHOLE).unwrap();
         req.resume = Some(std::sync::Arc::new(cp));
         let resumed = render(&scene, &req, &AtomicBool::new(false), &|_, _| {}).unwrap();
         assert_eq!(resumed.stats.spp, 8);
@@ -234,28 +234,39 @@ fn merge_refuses_mismatched_partials() {
 #[test]
 fn resume_refuses_another_render() {
     let scene = cornell((16, 16));
-    let req = request("path", 4, 5);
-    let cp = render_partial(&scene, &req);
-    cp.check_resumable(&identity(&scene, &req), Shard::WHOLE).unwrap();
-    let refuse = |other: &RenderIdentity, shard: Shard, want: &str| {
-        let e = cp.check_resumable(other, shard).unwrap_err().to_string();
+    let cp = std::sync::Arc::new(render_partial(&scene, &request("path", 4, 5)));
+    let try_resume = |mut req: RenderRequest| {
+        req.resume = Some(cp.clone());
+        render(&scene, &req, &AtomicBool::new(false), &|_, _| {}).map(|o| o.stats.spp)
+    };
+    // The same render resumes (and has nothing left to do).
+    assert_eq!(try_resume(request("path", 4, 5)).unwrap(), 4);
+    let refuse = |req: RenderRequest, want: &str| {
+        let e = try_resume(req).err().expect("refused").to_string();
         assert!(e.contains(want), "expected \"{want}\" in: {e}");
     };
-    refuse(&identity(&scene, &request("bdpt", 4, 5)), Shard::WHOLE, "integrator");
-    refuse(&identity(&scene, &request("path", 4, 9)), Shard::WHOLE, "seed");
-    refuse(&identity(&scene, &request("path", 16, 5)), Shard::WHOLE, "spp");
-    let mut v = identity(&scene, &req);
-    v.mlt_version = "0.0.0-other".into();
-    refuse(&v, Shard::WHOLE, "mlt_version");
-    let mut s = identity(&scene, &req);
-    s.scene_hash = "0000000000000000".into();
-    refuse(&s, Shard::WHOLE, "another scene");
-    refuse(&identity(&scene, &req), Shard::new(1, 2).unwrap(), "shard");
-    // render() itself refuses a checkpoint of another shard.
-    let mut r = req.clone();
-    r.shard = Some((1, 2));
-    r.resume = Some(std::sync::Arc::new(cp.clone()));
-    assert!(render(&scene, &r, &AtomicBool::new(false), &|_, _| {}).is_err());
+    refuse(request("bdpt", 4, 5), "integrator");
+    refuse(request("path", 4, 9), "seed");
+    refuse(request("path", 16, 5), "spp");
+    let mut other_scene = request("path", 4, 5);
+    other_scene.scene_id.hash = "0000000000000000".into();
+    refuse(other_scene, "another scene");
+    let mut shard = request("path", 4, 5);
+    shard.shard = Some((1, 2));
+    refuse(shard, "shard");
+    // A time-budgeted checkpoint cannot be resumed under a sample budget.
+    let mut timed = request("path", 4, 5);
+    timed.time = Some(0.05);
+    let tcp = std::sync::Arc::new(render_partial(&scene, &timed));
+    let mut req = request("path", 4, 5);
+    req.resume = Some(tcp);
+    let e = render(&scene, &req, &AtomicBool::new(false), &|_, _| {}).err().unwrap().to_string();
+    assert!(e.contains("--time"), "{e}");
+    // Another mlt version.
+    let mut v = (*cp).clone();
+    v.header.identity.mlt_version = "0.0.0-other".into();
+    let e = v.check_resumable(&cp.header.identity, Shard::WHOLE).unwrap_err().to_string();
+    assert!(e.contains("mlt_version"), "{e}");
 }
 
 #[test]
@@ -276,7 +287,7 @@ fn shard_requests_are_checked() {
 #[test]
 fn chain_partials_merge_by_chain_range() {
     let scene = cornell((4, 4));
-    let id = identity(&scene, &request("path", 1, 0));
+    let id = render_partial(&scene, &request("path", 1, 0)).header.identity;
     let part = |first: u64, end: u64, index: u32, b: f64| PartialFilm {
         header: PartialHeader {
             format: render::film::partial::FORMAT_VERSION,

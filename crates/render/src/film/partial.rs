@@ -142,6 +142,15 @@ impl std::fmt::Display for Shard {
     }
 }
 
+/// Which scene a render is of: a name for messages and a content hash ([`scene_hash`]).
+#[derive(Clone, Debug, Default, PartialEq, Eq, Serialize, Deserialize)]
+pub struct SceneId {
+    /// The scene as named on the command line.
+    pub label: String,
+    /// [`scene_hash`] of it.
+    pub hash: String,
+}
+
 /// Everything that must agree between partial films for them to be combined, and between a
 /// checkpoint and the render resuming it.
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]

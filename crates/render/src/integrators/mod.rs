@@ -10,7 +10,7 @@
 pub mod bdpt;
 pub mod path;
 
-use crate::film::partial::{PartialFilm, RenderIdentity, SampleRange, Shard};
+use crate::film::partial::{PartialFilm, RenderIdentity, SampleRange, SceneId, Shard};
 use crate::film::{Film, PixelBounds};
 use crate::geometry::Vec2;
 use crate::sampler::Sampler;
@@ -312,8 +312,10 @@ pub struct RenderRequest {
     /// indices [`Shard::range`] of the requested spp (see [`crate::film::partial`]).
     pub shard: Option<(u32, u32)>,
     /// Continue from this checkpoint (its sums are added to the film and the samples it holds
-    /// are skipped). The caller checks it with [`PartialFilm::check_resumable`] first.
+    /// are skipped); refused unless it comes from the same render ([`RenderIdentity`]).
     pub resume: Option<std::sync::Arc<PartialFilm>>,
+    /// The scene's name and content hash, recorded in partial films and checked on resume.
+    pub scene_id: SceneId,
     /// Samples per pixel of every pass (see [`RenderOptions::pass_spp`]).
     pub pass_spp: Option<u32>,
     /// Passes of about this many seconds (see [`RenderOptions::pass_seconds`]); set it when
@@ -339,6 +341,8 @@ pub struct RenderOutput {
     pub shard: Shard,
     /// Sample integrators: the sample indices the film holds.
     pub samples: Option<SampleRange>,
+    /// What must agree for the film to be merged with others or resumed.
+    pub identity: RenderIdentity,
 }
 
 /// The state of a render after a completed pass, given to [`render_with`]'s observer: what a
@@ -352,6 +356,8 @@ pub struct PassReport<'a> {
     pub samples: SampleRange,
     /// The statistics so far (including a resumed checkpoint's).
     pub stats: &'a RenderStats,
+    /// What must agree for the film to be merged or resumed.
+    pub identity: &'a RenderIdentity,
 }
 
 /// Names of the integrators [`render`] knows.
@@ -379,17 +385,15 @@ fn resolve(scene: &Scene, req: &RenderRequest) -> Resolved {
     }
 }
 
-/// What a render of `scene` as `req` asks must share with another to be merged with it or
-/// resumed from it. `scene_label` names the scene; `scene_hash` is
-/// [`crate::film::partial::scene_hash`] of its file.
-pub fn render_identity(scene: &Scene, req: &RenderRequest, scene_label: &str, scene_hash: &str) -> RenderIdentity {
-    let r = resolve(scene, req);
+/// What a render resolved as `r` from `req` must share with another to be merged with it or
+/// resumed from it.
+fn render_identity(r: &Resolved, req: &RenderRequest) -> RenderIdentity {
     let b = r.film.pixel_bounds();
     RenderIdentity {
         mlt_version: env!("CARGO_PKG_VERSION").to_string(),
-        scene: scene_label.to_string(),
-        scene_hash: scene_hash.to_string(),
-        integrator: r.integrator,
+        scene: req.scene_id.label.clone(),
+        scene_hash: req.scene_id.hash.clone(),
+        integrator: r.integrator.clone(),
         max_depth: r.max_depth,
         spp: r.spp as u64,
         seed: req.seed,
@@ -421,13 +425,15 @@ pub fn render_with(
     on_pass: &mut dyn FnMut(&PassReport),
 ) -> crate::error::Result<RenderOutput> {
     use crate::error::Error;
+    let resolved = resolve(scene, req);
+    let identity = render_identity(&resolved, req);
     let Resolved {
         integrator,
         max_depth,
         film,
         sampler,
         spp,
-    } = resolve(scene, req);
+    } = resolved;
     let shard = match req.shard {
         Some((i, n)) => Shard::new(i, n).map_err(|e| Error::msg(e.to_string()))?,
         None => Shard::WHOLE,
@@ -447,15 +453,17 @@ pub fn render_with(
     let mut prior = RenderStats::default();
     let mut done0 = 0u64;
     if let Some(cp) = &req.resume {
+        cp.check_resumable(&identity, shard).map_err(|e| Error::msg(e.to_string()))?;
         let range = cp.header.samples.ok_or_else(|| {
             Error::msg(format!("{} holds no sample range: not a path/BDPT checkpoint", cp.label()))
         })?;
-        if cp.header.shard != shard || range.begin != begin || (req.time.is_none() && range.end != Some(end)) {
+        if range.begin != begin || (req.time.is_none() && range.end != Some(end)) {
             return Err(Error::msg(format!(
-                "{} is shard {} (samples from {}), this render is shard {shard} (samples [{begin}, {end}))",
+                "{} holds samples from {} to {} (a {}), this render asks for samples [{begin}, {end})",
                 cp.label(),
-                cp.header.shard,
-                range.begin
+                range.begin,
+                range.end.map_or("a time budget".to_string(), |e| e.to_string()),
+                if range.end.is_some() { "sample budget" } else { "time budget: resume it with --time" }
             )));
         }
         film.add_accumulators(&cp.pixels)
@@ -493,6 +501,7 @@ pub fn render_with(
                 done: done0 + st.spp,
             },
             stats: &total,
+            identity: &identity,
         });
     };
     let (st, integrator_stats) = match integrator.as_str() {
@@ -552,6 +561,7 @@ pub fn render_with(
             end: samples_end,
             done: done0 + st.spp,
         }),
+        identity,
     })
 }
 
