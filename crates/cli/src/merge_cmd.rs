@@ -133,6 +133,12 @@ impl PartialSetup {
             req.resume = Some(std::sync::Arc::new(cp));
         }
         req.shard = shard.map(|s| (s.index, s.count));
+        let integrator = req.integrator.as_deref().unwrap_or(&scene.settings.integrator);
+        if !["path", "bdpt"].contains(&integrator)
+            && (args.shard.is_some() || args.checkpoint.is_some() || args.resume.is_some())
+        {
+            bail!("--shard, --checkpoint and --resume are not wired into the {integrator} integrator yet (path and bdpt have them)");
+        }
         let partial_output = args.shard.is_some();
         let is_exr = |p: &Path| p.extension().is_some_and(|e| e.eq_ignore_ascii_case("exr"));
         if partial_output && !is_exr(output) {
@@ -149,7 +155,7 @@ impl PartialSetup {
                 bail!("--checkpoint-every must be a positive number of seconds");
             }
             // Passes short enough for the checkpoints to be on time (and at most ~1 s).
-            req.pass_seconds = Some(args.checkpoint_every.min(1.0));
+            req.passes.seconds = Some(args.checkpoint_every.min(1.0));
         }
         Ok(PartialSetup {
             partial_output,

@@ -125,7 +125,7 @@ fn resumed_checkpoint_equals_uninterrupted_render() {
     for integrator in ["path", "bdpt"] {
         let full = render(&scene, &request(integrator, 8, 3), &AtomicBool::new(false), &|_, _| {}).unwrap();
         let mut req = request(integrator, 8, 3);
-        req.pass_spp = Some(2);
+        req.passes.spp = Some(2);
         let stop = AtomicBool::new(false);
         let pixels = 64 * 64u64;
         let progress = |done: u64, _total: u64| {
@@ -283,7 +283,8 @@ fn shard_requests_are_checked() {
 }
 
 /// Synthetic Metropolis partials (the chain integrators fill these for real): chain ranges
-/// must tile `[0, chains)` with one `b`; the merged splat scale is `b · pixels / Σ mutations`.
+/// must tile `[0, chains)` with one `b`; the merged chain splats are summed and scaled by
+/// `b · pixels / Σ mutations`.
 #[test]
 fn chain_partials_merge_by_chain_range() {
     let scene = cornell((4, 4));
@@ -306,13 +307,8 @@ fn chain_partials_merge_by_chain_range() {
             }),
             stats: RenderStats::default(),
         },
-        pixels: vec![
-            PixelAccumulator {
-                splat: [1.0, 2.0, 3.0],
-                ..Default::default()
-            };
-            16
-        ],
+        pixels: vec![PixelAccumulator::default(); 16],
+        chain_splats: Some(vec![[1.0, 2.0, 3.0]; 16]),
         chain_state: Some(vec![1, 2, 3, 250]),
         source: None,
     };
@@ -320,12 +316,14 @@ fn chain_partials_merge_by_chain_range() {
     // The chain state survives the file.
     let path = tmp("chains.exr");
     write_partial(&path, &a).unwrap();
-    assert_eq!(read_partial(&path).unwrap().chain_state, a.chain_state);
+    let back = read_partial(&path).unwrap();
+    assert_eq!(back.chain_state, a.chain_state);
+    assert_eq!(back.chain_splats, a.chain_splats);
     let m = merge(&[b.clone(), a.clone()]).unwrap();
     let c = m.header.chains.as_ref().unwrap();
     assert_eq!((c.first, c.end, c.mutations), (0, 10, 1000));
     let expected = 0.5 * 16.0 / 1000.0;
-    assert!((m.splat_scale() - expected).abs() < 1e-15);
+    assert!((m.chain_splat_scale() - expected).abs() < 1e-15);
     assert!((m.image().pixels[0].r as f64 - 2.0 * expected * id.film_scale as f64).abs() < 1e-6);
     // Another bootstrap, or overlapping chains, is refused.
     let e = merge(&[a.clone(), part(5, 10, 1, 0.25)]).unwrap_err().to_string();

@@ -21,15 +21,17 @@
 //!
 //! A film pixel is `max(0, Σ w·L / Σ w) + s · Σ splat`, times the film scale. The partial keeps
 //! the three sums apart, so the merged image is `Σ_shards(Σ w·L) / Σ_shards(Σ w)` plus the
-//! summed splats scaled by `s = 1 / total spp` (sample integrators) or
-//! `s = b · pixels / total mutations` (Metropolis) — exactly the unsharded image up to the
-//! order of the floating-point additions.
+//! summed splats scaled by `1 / total spp`, plus (Metropolis) the summed chain splats scaled by
+//! `b · pixels / total mutations` — exactly the unsharded image up to the order of the
+//! floating-point additions. A Metropolis partial may have both parts: its Monte Carlo pass
+//! (sharded by sample index like path/BDPT, `samples`) and its chains (`chains`).
 //!
 //! # File layout (OpenEXR, all channels f32)
 //!
 //! * `R`, `G`, `B`: this partial's own normalised image, for viewers;
 //! * `sum.R/G/B` + `sumlo.R/G/B`: `Σ w·L`; `weight.Y` + `weightlo.Y`: `Σ w`; `splat.R/G/B` +
-//!   `splatlo.R/G/B`: the splat sums. Each f64 sum `v` is stored as the pair
+//!   `splatlo.R/G/B`: the splat sums (of the sample part); with a chains section,
+//!   `chain.R/G/B` + `chainlo.R/G/B`: the chains' splat sums. Each f64 sum `v` is stored as the pair
 //!   `hi = f32(v)`, `lo = f32(v − hi)`, which restores it to about 48 significant bits
 //!   (relative error ≤ 2⁻⁴⁸ for normal values), far below the 1e-4 the merge must keep;
 //! * attribute `mlt.partial`: the [`PartialHeader`] as JSON (ASCII; other characters escaped);
@@ -284,12 +286,20 @@ impl PartialHeader {
 }
 
 /// A partial film: header, per-pixel sums and (Metropolis checkpoints) chain state.
+///
+/// Two parts, either or both present: the *sample* part (`pixels`: camera-sample sums
+/// normalised by their weight sums, plus splats scaled by `1 / spp done`; path, BDPT, or a
+/// Metropolis integrator's Monte Carlo pass), described by `header.samples`; and the *chain*
+/// part (`chain_splats`, scaled by `b · pixels / mutations`), described by `header.chains`.
 #[derive(Clone, Debug, PartialEq)]
 pub struct PartialFilm {
     /// Header.
     pub header: PartialHeader,
-    /// Raw sums, row-major over the identity's pixel bounds.
+    /// Raw sums of the sample part, row-major over the identity's pixel bounds (all zero if
+    /// there is no sample part).
     pub pixels: Vec<PixelAccumulator>,
+    /// Splat sums of the chain part, row-major (present exactly when `header.chains` is).
+    pub chain_splats: Option<Vec<[f64; 3]>>,
     /// Opaque state of the Metropolis chains for a checkpoint (the integrator's own encoding).
     pub chain_state: Option<Vec<u8>>,
     /// The file it was read from (for messages); not stored.
@@ -297,11 +307,26 @@ pub struct PartialFilm {
 }
 
 impl PartialFilm {
-    /// A partial film of `film`'s current sums with `header`.
+    /// A partial film of `film`'s current sums with `header` (a sample part only).
     pub fn from_film(film: &Film, header: PartialHeader) -> PartialFilm {
         PartialFilm {
             header,
             pixels: film.accumulators(),
+            chain_splats: None,
+            chain_state: None,
+            source: None,
+        }
+    }
+
+    /// A partial film of a Metropolis render: the Monte Carlo pass's `sample_film` (if any;
+    /// `header.samples` describes it) and the splats of `chain_film` (`header.chains`
+    /// describes them). Both films must have the same pixel bounds.
+    pub fn from_films(sample_film: Option<&Film>, chain_film: &Film, header: PartialHeader) -> PartialFilm {
+        let chain = chain_film.accumulators();
+        PartialFilm {
+            header,
+            pixels: sample_film.map_or_else(|| vec![PixelAccumulator::default(); chain.len()], |f| f.accumulators()),
+            chain_splats: Some(chain.iter().map(|a| a.splat).collect()),
             chain_state: None,
             source: None,
         }
@@ -321,33 +346,46 @@ impl PartialFilm {
         }
     }
 
-    /// True if all the work asked of this partial is in it.
+    /// True if all the work asked of this partial (both parts) is in it.
     pub fn is_complete(&self) -> bool {
-        match (&self.header.samples, &self.header.chains) {
-            (Some(s), _) => s.is_complete(),
-            (None, Some(c)) => c.mutations_requested.is_some_and(|m| c.mutations >= m),
+        let samples = self.header.samples.map(|s| s.is_complete());
+        let chains = self.header.chains.as_ref().map(|c| c.mutations_requested.is_some_and(|m| c.mutations >= m));
+        match (samples, chains) {
             (None, None) => false,
+            (s, c) => s.unwrap_or(true) && c.unwrap_or(true),
         }
     }
 
-    /// The factor of the splat sums in the image: `1 / spp done` for the sample integrators,
-    /// `b · pixels / mutations` for the Metropolis ones (0 if no work was done).
+    /// The factor of the sample part's splat sums: `1 / spp done` (0 if none).
     pub fn splat_scale(&self) -> f64 {
-        if let Some(c) = &self.header.chains {
-            let pixels = self.pixels.len() as f64;
-            return if c.mutations > 0 { c.b * pixels / c.mutations as f64 } else { 0.0 };
-        }
         match &self.header.samples {
             Some(s) if s.done > 0 => 1.0 / s.done as f64,
             _ => 0.0,
         }
     }
 
-    /// The normalised image (as [`Film::image`] with [`PartialFilm::splat_scale`]).
+    /// The factor of the chain splats: `b · pixels / mutations` (0 if none).
+    pub fn chain_splat_scale(&self) -> f64 {
+        match &self.header.chains {
+            Some(c) if c.mutations > 0 => c.b * self.pixels.len() as f64 / c.mutations as f64,
+            _ => 0.0,
+        }
+    }
+
+    /// The normalised image: the sample part as [`Film::image`] with
+    /// [`PartialFilm::splat_scale`], plus the chain splats times
+    /// [`PartialFilm::chain_splat_scale`], all times the film scale.
     pub fn image(&self) -> Image {
         let (w, h) = self.size();
         let (s, scale) = (self.splat_scale(), self.header.identity.film_scale as f64);
-        Image::from_pixels(w, h, self.pixels.iter().map(|a| a.value(s, scale)).collect())
+        let mut pixels: Vec<_> = self.pixels.iter().map(|a| a.value(s, scale)).collect();
+        if let Some(chain) = &self.chain_splats {
+            let k = self.chain_splat_scale() * scale;
+            for (p, c) in pixels.iter_mut().zip(chain) {
+                *p += crate::spectrum::Rgb::new((k * c[0]) as f32, (k * c[1]) as f32, (k * c[2]) as f32);
+            }
+        }
+        Image::from_pixels(w, h, pixels)
     }
 
     /// Refuses to resume from this partial (a checkpoint) unless it was written by a render
@@ -419,6 +457,9 @@ const SUM_CHANNELS: [(&str, usize); 7] = [
     ("splat.B", 6),
 ];
 
+/// The chain-splat channels (with `chainlo.R`, ... for the low parts).
+const CHAIN_CHANNELS: [&str; 3] = ["chain.R", "chain.G", "chain.B"];
+
 fn component(a: &PixelAccumulator, k: usize) -> f64 {
     match k {
         0..=2 => a.rgb_sum[k],
@@ -445,6 +486,20 @@ fn lo_name(hi: &str) -> String {
 fn split_f64(v: f64) -> (f32, f32) {
     let hi = v as f32;
     (hi, (v - hi as f64) as f32)
+}
+
+/// The hi and lo f32 channels of the f64 values `vs` (an error if one exceeds the f32 range).
+fn split_channel(name: &str, vs: impl Iterator<Item = f64>) -> Result<(Vec<f32>, Vec<f32>), PartialError> {
+    let (mut hi, mut lo) = (Vec::new(), Vec::new());
+    for v in vs {
+        let (vh, vl) = split_f64(v);
+        if v.is_finite() && !vh.is_finite() {
+            return err(format!("{name} = {v:e} exceeds the f32 range of the partial-film format"));
+        }
+        hi.push(vh);
+        lo.push(vl);
+    }
+    Ok((hi, lo))
 }
 
 /// JSON with every non-ASCII character escaped (EXR text attributes are 8-bit).
@@ -481,19 +536,21 @@ pub fn encode_partial(p: &PartialFilm) -> Result<Vec<u8>, PartialError> {
         channels.push(AnyChannel::new(*name, FlatSamples::F32(v)));
     }
     for (name, k) in SUM_CHANNELS {
-        let mut hi = Vec::with_capacity(w * h);
-        let mut lo = Vec::with_capacity(w * h);
-        for a in &p.pixels {
-            let v = component(a, k);
-            let (vh, vl) = split_f64(v);
-            if v.is_finite() && !vh.is_finite() {
-                return err(format!("{name} = {v:e} exceeds the f32 range of the partial-film format"));
-            }
-            hi.push(vh);
-            lo.push(vl);
-        }
+        let (hi, lo) = split_channel(name, p.pixels.iter().map(|a| component(a, k)))?;
         channels.push(AnyChannel::new(name, FlatSamples::F32(hi)));
         channels.push(AnyChannel::new(lo_name(name).as_str(), FlatSamples::F32(lo)));
+    }
+    if let Some(chain) = &p.chain_splats {
+        if chain.len() != w * h || p.header.chains.is_none() {
+            return err("chain splats without a chains section, or of the wrong size");
+        }
+        for (c, name) in CHAIN_CHANNELS.iter().enumerate() {
+            let (hi, lo) = split_channel(name, chain.iter().map(|v| v[c]))?;
+            channels.push(AnyChannel::new(*name, FlatSamples::F32(hi)));
+            channels.push(AnyChannel::new(lo_name(name).as_str(), FlatSamples::F32(lo)));
+        }
+    } else if p.header.chains.is_some() {
+        return err("a chains section without chain splats");
     }
     let mut attrs = LayerAttributes::named("mlt-partial");
     attrs.software_name = Some(Text::from("mlt"));
@@ -598,6 +655,18 @@ pub fn read_partial(path: impl AsRef<Path>) -> Result<PartialFilm, PartialError>
             *component_mut(a, k) = *vh as f64 + *vl as f64;
         }
     }
+    let chain_splats = if header.chains.is_some() {
+        let mut v = vec![[0.0f64; 3]; w * h];
+        for (c, name) in CHAIN_CHANNELS.iter().enumerate() {
+            let (hi, lo) = (channel(name)?, channel(&lo_name(name))?);
+            for (px, (vh, vl)) in v.iter_mut().zip(hi.iter().zip(&lo)) {
+                px[c] = *vh as f64 + *vl as f64;
+            }
+        }
+        Some(v)
+    } else {
+        None
+    };
     let chain_state = match text(CHAIN_STATE_ATTRIBUTE) {
         Some(t) => Some(base64_decode(&t).ok_or_else(|| fail(format!("malformed {CHAIN_STATE_ATTRIBUTE}")))?),
         None => None,
@@ -605,6 +674,7 @@ pub fn read_partial(path: impl AsRef<Path>) -> Result<PartialFilm, PartialError>
     Ok(PartialFilm {
         header,
         pixels,
+        chain_splats,
         chain_state,
         source: Some(path.to_path_buf()),
     })
@@ -687,6 +757,7 @@ pub fn merge(parts: &[PartialFilm]) -> Result<PartialFilm, PartialError> {
     let ordered: Vec<&PartialFilm> = by_index.into_iter().flatten().collect();
     let header = merged_header(&ordered)?;
     let mut pixels = ordered[0].pixels.clone();
+    let mut chain_splats = ordered[0].chain_splats.clone();
     for p in &ordered[1..] {
         for (a, b) in pixels.iter_mut().zip(&p.pixels) {
             for c in 0..3 {
@@ -695,10 +766,22 @@ pub fn merge(parts: &[PartialFilm]) -> Result<PartialFilm, PartialError> {
             }
             a.weight_sum += b.weight_sum;
         }
+        match (&mut chain_splats, &p.chain_splats) {
+            (Some(acc), Some(more)) if acc.len() == more.len() => {
+                for (a, b) in acc.iter_mut().zip(more) {
+                    for c in 0..3 {
+                        a[c] += b[c];
+                    }
+                }
+            }
+            (None, None) => {}
+            _ => return err(format!("{}: chain splats missing or of another size", p.label())),
+        }
     }
     Ok(PartialFilm {
         header,
         pixels,
+        chain_splats,
         chain_state: None,
         source: None,
     })

@@ -8,6 +8,8 @@
 //! gives the same image bit for bit whatever the thread count.
 
 pub mod bdpt;
+pub mod chains;
+pub mod mlt;
 pub mod path;
 
 use crate::film::partial::{PartialFilm, RenderIdentity, SampleRange, SceneId, Shard};
@@ -60,7 +62,7 @@ pub trait SampleIntegrator: Sync {
 }
 
 /// How long to render and with what.
-#[derive(Clone, Debug, Default)]
+#[derive(Clone, Debug)]
 pub struct RenderOptions {
     /// Samples per pixel (when no time budget is given, or as the pass budget).
     pub spp: u32,
@@ -68,11 +70,16 @@ pub struct RenderOptions {
     pub time: Option<f64>,
     /// First sample index (shards render disjoint ranges). The seed lives in the sampler.
     pub first_sample: u64,
-    /// Samples per pixel of every pass (`None`: see `pass_seconds`).
-    pub pass_spp: Option<u32>,
-    /// Grow passes to about this many seconds each (for checkpoints). With neither this nor
-    /// `pass_spp`, a sample budget runs in one pass and a time budget in passes of about 1 s.
-    pub pass_seconds: Option<f64>,
+}
+
+/// How [`render_samples_with`] splits a render into passes. By default a sample budget runs in
+/// one pass and a time budget in passes of about 1 s.
+#[derive(Clone, Copy, Debug, Default, PartialEq)]
+pub struct PassPlan {
+    /// Samples per pixel of every pass.
+    pub spp: Option<u32>,
+    /// Otherwise, grow passes to about this many seconds each (for checkpoints).
+    pub seconds: Option<f64>,
 }
 
 /// What a render did.
@@ -140,14 +147,24 @@ pub fn render_samples<I: SampleIntegrator>(
     stop: &AtomicBool,
     progress: &(dyn Fn(u64, u64) + Sync),
 ) -> RenderStats {
-    render_samples_with(scene, integrator, sampler, film, opts, stop, progress, &mut |_, _| {})
+    render_samples_with(
+        scene,
+        integrator,
+        sampler,
+        film,
+        opts,
+        PassPlan::default(),
+        stop,
+        progress,
+        &mut |_, _| {},
+    )
 }
 
 /// [`render_samples`], calling `on_pass(film, stats so far)` after every completed pass (from
 /// the calling thread, between passes: the film then holds exactly `stats.spp` samples per
 /// pixel from `opts.first_sample`, the state a checkpoint stores).
 ///
-/// When the render runs in several passes (a time budget, `pass_spp` or `pass_seconds`), a
+/// When the render runs in several passes (a time budget, or a [`PassPlan`] set), a
 /// pass cut short by `stop` is discarded, so that the film always holds whole passes; a
 /// single-pass render keeps the tiles it finished.
 #[allow(clippy::too_many_arguments)]
@@ -157,6 +174,7 @@ pub fn render_samples_with<I: SampleIntegrator>(
     sampler: &Sampler,
     film: &Film,
     opts: &RenderOptions,
+    passes: PassPlan,
     stop: &AtomicBool,
     progress: &(dyn Fn(u64, u64) + Sync),
     on_pass: &mut dyn FnMut(&Film, &RenderStats),
@@ -174,9 +192,9 @@ pub fn render_samples_with<I: SampleIntegrator>(
     let mut stats = RenderStats::default();
     let mut depth_total: Vec<f64> = Vec::new();
     let mut spp_done: u64 = 0;
-    let multi_pass = opts.time.is_some() || opts.pass_spp.is_some() || opts.pass_seconds.is_some();
-    let target_pass_seconds = opts.pass_seconds.unwrap_or(1.0);
-    let mut pass_spp: u64 = match (opts.pass_spp, opts.time, opts.pass_seconds) {
+    let multi_pass = opts.time.is_some() || passes != PassPlan::default();
+    let target_pass_seconds = passes.seconds.unwrap_or(1.0);
+    let mut pass_spp: u64 = match (passes.spp, opts.time, passes.seconds) {
         (Some(n), _, _) => n.max(1) as u64,
         (None, None, None) => opts.spp.max(1) as u64,
         _ => 1,
@@ -255,7 +273,7 @@ pub fn render_samples_with<I: SampleIntegrator>(
             Some(budget) if budget - elapsed < pass_time => break,
             Some(budget) => budget - elapsed,
         };
-        if opts.pass_spp.is_none() {
+        if passes.spp.is_none() {
             // Grow passes to about `target_pass_seconds` each (whole samples per pixel) while
             // fitting the budget.
             pass_spp = ((target_pass_seconds.min(remaining) / pass_time.max(1e-9)).floor() as u64).clamp(1, 1 << 20);
@@ -316,11 +334,21 @@ pub struct RenderRequest {
     pub resume: Option<std::sync::Arc<PartialFilm>>,
     /// The scene's name and content hash, recorded in partial films and checked on resume.
     pub scene_id: SceneId,
-    /// Samples per pixel of every pass (see [`RenderOptions::pass_spp`]).
-    pub pass_spp: Option<u32>,
-    /// Passes of about this many seconds (see [`RenderOptions::pass_seconds`]); set it when
-    /// checkpointing so that passes end often.
-    pub pass_seconds: Option<f64>,
+    /// How to split the render into passes; set [`PassPlan::seconds`] when checkpointing so
+    /// that passes end often.
+    pub passes: PassPlan,
+    /// Metropolis integrators: mutations per pixel.
+    pub mpp: Option<u64>,
+    /// Metropolis integrators: bootstrap candidates.
+    pub bootstrap: Option<usize>,
+    /// Metropolis integrators: number of chains.
+    pub chains: Option<usize>,
+    /// MLT: samples per pixel of the Monte Carlo pass (direct lighting); 0 hands it to MLT.
+    pub direct_spp: Option<u32>,
+    /// Write the image so far about every this many seconds (Metropolis integrators) …
+    pub preview_every: Option<f64>,
+    /// … to this path.
+    pub preview_path: Option<std::path::PathBuf>,
 }
 
 /// The result of [`render`].
@@ -361,7 +389,7 @@ pub struct PassReport<'a> {
 }
 
 /// Names of the integrators [`render`] knows.
-pub const INTEGRATORS: &[&str] = &["path", "bdpt"];
+pub const INTEGRATORS: &[&str] = &["path", "bdpt", "mlt"];
 
 /// The integrator, maximum depth, film and sampler a request resolves to on a scene.
 struct Resolved {
@@ -481,8 +509,6 @@ pub fn render_with(
         spp: todo.min(u32::MAX as u64) as u32,
         time,
         first_sample: begin + done0,
-        pass_spp: req.pass_spp,
-        pass_seconds: req.pass_seconds,
     };
     let samples_end = if req.time.is_some() { None } else { Some(end) };
     let combine = |st: &RenderStats| {
@@ -510,7 +536,7 @@ pub fn render_with(
             let st = if nothing_to_do {
                 RenderStats::default()
             } else {
-                render_samples_with(scene, &pt, &sampler, &film, &opts, stop, progress, &mut hook)
+                render_samples_with(scene, &pt, &sampler, &film, &opts, req.passes, stop, progress, &mut hook)
             };
             (
                 st,
@@ -528,7 +554,7 @@ pub fn render_with(
             let st = if nothing_to_do {
                 RenderStats::default()
             } else {
-                render_samples_with(scene, &bd, &sampler, &film, &opts, stop, progress, &mut hook)
+                render_samples_with(scene, &bd, &sampler, &film, &opts, req.passes, stop, progress, &mut hook)
             };
             if let (Some(dir), Some(images)) = (&req.bdpt_strategies, &bd.strategy_images) {
                 images.write(dir, st.spp)?;
@@ -537,6 +563,12 @@ pub fn render_with(
                 st,
                 serde_json::json!({ "max_depth": max_depth, "sampler": sampler.kind().name(), "mis": "power" }),
             )
+        }
+        "mlt" => {
+            if shard.count > 1 || req.resume.is_some() {
+                return Err(Error::msg("--shard and --resume are not wired into the mlt integrator yet"));
+            }
+            return render_mlt_request(scene, req, max_depth, identity, stop, progress);
         }
         other => {
             return Err(crate::error::Error::msg(format!(
@@ -563,6 +595,105 @@ pub fn render_with(
         }),
         identity,
     })
+}
+
+/// [`render`] for `mlt`: the Monte Carlo pass and the chains, their images summed.
+fn render_mlt_request(
+    scene: &Scene,
+    req: &RenderRequest,
+    max_depth: u32,
+    identity: RenderIdentity,
+    stop: &AtomicBool,
+    progress: &(dyn Fn(u64, u64) + Sync),
+) -> crate::error::Result<RenderOutput> {
+    let s = &scene.settings;
+    let film = Film::new(s.resolution, s.crop_window, s.filter, s.film_scale);
+    let direct_film = Film::new(s.resolution, s.crop_window, s.filter, s.film_scale);
+    let mut settings = mlt::MltSettings::new(max_depth, s.resolution);
+    settings.seed = req.seed;
+    if let Some(m) = req.mpp {
+        settings.mpp = m as f64;
+    }
+    if let Some(b) = req.bootstrap {
+        settings.bootstrap = b.max(1);
+    }
+    if let Some(c) = req.chains {
+        settings.chains = c.max(1);
+    }
+    if let Some(d) = req.direct_spp {
+        settings.direct_spp = d;
+    }
+    let start = std::time::Instant::now();
+    // The preview is the Monte Carlo pass's image plus the chains' so far.
+    let mut direct_image: Option<crate::film::image::Image> = None;
+    let mut preview = |f: &Film, scale: f64| {
+        let Some(path) = &req.preview_path else { return };
+        let d = direct_image.get_or_insert_with(|| direct_film.image(1.0 / settings.direct_spp.max(1) as f64));
+        let img = add_images(d, &f.image(scale));
+        let _ = crate::film::io::write_image(path, &img);
+    };
+    let time = req.time.map(|t| (t - start.elapsed().as_secs_f64()).max(0.0));
+    let (stats, scale, direct_spp) = mlt::render_mlt(
+        scene,
+        &settings,
+        &film,
+        &direct_film,
+        time,
+        req.preview_every,
+        stop,
+        progress,
+        &mut preview,
+    );
+    let direct = direct_film.image(if direct_spp > 0 { 1.0 / direct_spp as f64 } else { 0.0 });
+    let image = add_images(&direct, &film.image(scale));
+    let d = stats.direct.clone().unwrap_or_default();
+    let render_stats = RenderStats {
+        samples: d.samples + stats.mutations,
+        spp: d.spp,
+        rays: d.rays,
+        intersect_rays: d.intersect_rays,
+        shadow_rays: d.shadow_rays,
+        elapsed_seconds: start.elapsed().as_secs_f64(),
+        nan_or_inf_samples: d.nan_or_inf_samples + stats.nan_or_inf_samples,
+        interrupted: stats.interrupted || d.interrupted,
+        depth_share: Vec::new(),
+    };
+    let integrator_stats = serde_json::json!({
+        "max_depth": max_depth,
+        "b": stats.b,
+        "b_std_error": stats.b_std_error,
+        "bootstrap_samples": stats.bootstrap_samples,
+        "chains": stats.chains,
+        "mutations": stats.mutation_counts.iter().map(|(n, c)| (n.clone(), serde_json::json!({
+            "proposed": c.proposed, "accepted": c.accepted,
+            "acceptance_rate": if c.proposed > 0 { c.accepted as f64 / c.proposed as f64 } else { 0.0 },
+        }))).collect::<serde_json::Map<_, _>>(),
+        "total_mutations": stats.mutations,
+        "mutations_per_pixel": stats.mutations as f64 / film.pixel_bounds().area().max(1) as f64,
+        "path_lengths": stats.path_lengths,
+        "seed_failures": stats.seed_failures,
+        "nan_or_inf_samples": stats.nan_or_inf_samples,
+        "chain_seconds": stats.chain_seconds,
+        "direct_spp": direct_spp,
+        "message": stats.message,
+    });
+    Ok(RenderOutput {
+        film: direct_film,
+        image,
+        stats: render_stats,
+        integrator: "mlt".into(),
+        max_depth,
+        integrator_stats,
+        shard: Shard::WHOLE,
+        samples: None,
+        identity,
+    })
+}
+
+/// The pixelwise sum of two images of the same size.
+fn add_images(a: &crate::film::image::Image, b: &crate::film::image::Image) -> crate::film::image::Image {
+    let pixels = a.pixels.iter().zip(&b.pixels).map(|(x, y)| *x + *y).collect();
+    crate::film::image::Image::from_pixels(a.width, a.height, pixels)
 }
 
 /// The scene's sampler, with `spp` samples per pixel when the user overrides the count (for
