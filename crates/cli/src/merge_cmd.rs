@@ -34,11 +34,7 @@ pub struct MergeArgs {
 pub fn run(args: &MergeArgs) -> Result<()> {
     let t = Instant::now();
     render::film::io::ImageFormat::from_path(&args.output)?;
-    let parts = args
-        .partials
-        .iter()
-        .map(read_partial)
-        .collect::<Result<Vec<_>, _>>()?;
+    let parts = args.partials.iter().map(read_partial).collect::<Result<Vec<_>, _>>()?;
     let merged = render::film::partial::merge(&parts)?;
     render::film::io::write_image(&args.output, &merged.image())
         .with_context(|| format!("writing {}", args.output.display()))?;
@@ -196,7 +192,8 @@ impl PartialSetup {
         if self.partial_output {
             write_partial(output, &partial())?;
         } else {
-            render::film::io::write_image(output, &out.image).with_context(|| format!("writing {}", output.display()))?;
+            render::film::io::write_image(output, &out.image)
+                .with_context(|| format!("writing {}", output.display()))?;
         }
         Ok(())
     }

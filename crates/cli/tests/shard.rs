@@ -62,21 +62,8 @@ fn render_shard(index: u32, count: u32, seed: &str, out: &Path, scene: Option<&P
 }
 
 fn max_rel_diff(a: &Path, b: &Path) -> f64 {
-    let (a, b) = (
-        render::film::io::read_image(a).unwrap(),
-        render::film::io::read_image(b).unwrap(),
-    );
-    assert_eq!((a.width, a.height), (b.width, b.height));
-    let mut worst = 0.0f64;
-    for (pa, pb) in a.pixels.iter().zip(&b.pixels) {
-        for (x, y) in [(pa.r, pb.r), (pa.g, pb.g), (pa.b, pb.b)] {
-            let d = (x as f64 - y as f64).abs();
-            if d > 0.0 {
-                worst = worst.max(d / (y as f64).abs().max(f32::MIN_POSITIVE as f64));
-            }
-        }
-    }
-    worst
+    let read = |p: &Path| render::film::io::read_image(p).unwrap();
+    read(a).max_relative_difference(&read(b))
 }
 
 #[test]
@@ -90,17 +77,35 @@ fn four_concurrent_shard_processes_merge_to_the_unsharded_render() {
     let parts: Vec<PathBuf> = (0..4).map(|i| tmp(&format!("part{i}.exr"))).collect();
     let children: Vec<_> = (0..4)
         .map(|i| {
-            let var = if i % 2 == 0 { "SLURM_ARRAY_TASK_ID" } else { "JOB_COMPLETION_INDEX" };
+            let var = if i % 2 == 0 {
+                "SLURM_ARRAY_TASK_ID"
+            } else {
+                "JOB_COMPLETION_INDEX"
+            };
             let mut c = mlt();
             c.args(COMMON)
-                .args(["--seed", "4", "--threads", "1", "--shard", "env/4", "-o", s(&parts[i]), "-q"])
+                .args([
+                    "--seed",
+                    "4",
+                    "--threads",
+                    "1",
+                    "--shard",
+                    "env/4",
+                    "-o",
+                    s(&parts[i]),
+                    "-q",
+                ])
                 .env(var, i.to_string());
             c.spawn().unwrap()
         })
         .collect();
     for c in children {
         let out = c.wait_with_output().unwrap();
-        assert!(out.status.success(), "shard failed: {}", String::from_utf8_lossy(&out.stderr));
+        assert!(
+            out.status.success(),
+            "shard failed: {}",
+            String::from_utf8_lossy(&out.stderr)
+        );
     }
 
     let merged = tmp("merged.pfm");
@@ -154,7 +159,17 @@ fn checkpoint_and_resume() {
     // A complete checkpoint resumes to the same image with nothing left to do.
     let (a, b, cp) = (tmp("cp-a.pfm"), tmp("cp-b.pfm"), tmp("cp.exr"));
     let mut args: Vec<&str> = COMMON.to_vec();
-    args.extend(["--seed", "2", "-q", "--checkpoint", s(&cp), "--checkpoint-every", "0.01", "-o", s(&a)]);
+    args.extend([
+        "--seed",
+        "2",
+        "-q",
+        "--checkpoint",
+        s(&cp),
+        "--checkpoint-every",
+        "0.01",
+        "-o",
+        s(&a),
+    ]);
     run_ok(&args);
     let mut args: Vec<&str> = COMMON.to_vec();
     args.extend(["--seed", "2", "-q", "--resume", s(&cp), "-o", s(&b)]);
@@ -166,15 +181,35 @@ fn checkpoint_and_resume() {
     run_err(&args, "seed");
     run_err(
         &[
-            "render", "--integrator", "path", "--spp", "8", "--resolution", "48x48", "--seed", "2", "--resume",
-            s(&cp), "-o", s(&b),
+            "render",
+            "--integrator",
+            "path",
+            "--spp",
+            "8",
+            "--resolution",
+            "48x48",
+            "--seed",
+            "2",
+            "--resume",
+            s(&cp),
+            "-o",
+            s(&b),
         ],
         "integrator",
     );
 
     // A time-budgeted render continues past its checkpoint.
     let (cpt, st1, st2) = (tmp("cpt.exr"), tmp("t1.json"), tmp("t2.json"));
-    let base = ["render", "--integrator", "path", "--resolution", "32x32", "-q", "-o", s(&a)];
+    let base = [
+        "render",
+        "--integrator",
+        "path",
+        "--resolution",
+        "32x32",
+        "-q",
+        "-o",
+        s(&a),
+    ];
     let mut args = base.to_vec();
     args.extend(["--time", "0.3", "--checkpoint", s(&cpt), "--stats", s(&st1)]);
     run_ok(&args);
@@ -185,5 +220,10 @@ fn checkpoint_and_resume() {
     let mut args = base.to_vec();
     args.extend(["--time", &more, "--resume", s(&cpt), "--stats", s(&st2)]);
     run_ok(&args);
-    assert!(spp(&st2) > spp(&st1), "resumed {} spp, checkpoint {} spp", spp(&st2), spp(&st1));
+    assert!(
+        spp(&st2) > spp(&st1),
+        "resumed {} spp, checkpoint {} spp",
+        spp(&st2),
+        spp(&st1)
+    );
 }

@@ -11,8 +11,7 @@
 
 use render::film::image::Image;
 use render::film::partial::{
-    merge, read_partial, scene_hash, write_partial, ChainsInfo, PartialFilm, PartialHeader, SampleRange, SceneId,
-    Shard,
+    merge, read_partial, scene_hash, write_partial, ChainsInfo, PartialFilm, PartialHeader, SampleRange, SceneId, Shard,
 };
 use render::film::PixelAccumulator;
 use render::integrators::{render, render_with, RenderRequest, RenderStats};
@@ -76,19 +75,8 @@ fn shards(scene: &Scene, integrator: &str, spp: u32, seed: u64, n: u32) -> Vec<P
         .collect()
 }
 
-/// The largest `|a − b| / |b|` over pixels and channels (pixels where both are 0 count 0).
 fn max_rel_diff(a: &Image, b: &Image) -> f64 {
-    assert_eq!((a.width, a.height), (b.width, b.height));
-    let mut worst = 0.0f64;
-    for (pa, pb) in a.pixels.iter().zip(&b.pixels) {
-        for (x, y) in [(pa.r, pb.r), (pa.g, pb.g), (pa.b, pb.b)] {
-            let d = (x as f64 - y as f64).abs();
-            if d > 0.0 {
-                worst = worst.max(d / (y as f64).abs().max(f32::MIN_POSITIVE as f64));
-            }
-        }
-    }
-    worst
+    a.max_relative_difference(b)
 }
 
 #[test]
@@ -97,7 +85,13 @@ fn four_shards_merged_equal_the_unsharded_render() {
     // 8 spp in 3 shards: shares of 2, 3 and 3 samples (the sobol sampler rounds the spp to a
     // power of two, so the uneven case is made by the shard count).
     for (integrator, spp, n) in [("path", 8, 4), ("bdpt", 8, 4), ("path", 8, 3)] {
-        let full = render(&scene, &request(integrator, spp, 1), &AtomicBool::new(false), &|_, _| {}).unwrap();
+        let full = render(
+            &scene,
+            &request(integrator, spp, 1),
+            &AtomicBool::new(false),
+            &|_, _| {},
+        )
+        .unwrap();
         let mut parts = shards(&scene, integrator, spp, 1, n);
         parts.reverse(); // any order
         let merged = merge(&parts).unwrap();
@@ -105,13 +99,22 @@ fn four_shards_merged_equal_the_unsharded_render() {
         assert_eq!(merged.header.stats.spp, spp as u64);
         assert_eq!(merged.header.stats.samples, full.stats.samples);
         let d = max_rel_diff(&merged.image(), &full.image);
-        assert!(d < 1e-4, "{integrator} {spp} spp: merged vs unsharded max relative difference {d}");
+        assert!(
+            d < 1e-4,
+            "{integrator} {spp} spp: merged vs unsharded max relative difference {d}"
+        );
         // The f64 sums themselves agree to summation order.
         for (a, b) in merged.pixels.iter().zip(full.film.accumulators()) {
             assert!((a.weight_sum - b.weight_sum).abs() <= 1e-12 * b.weight_sum.abs());
         }
         // Negative control: another seed's render differs far beyond the tolerance.
-        let other = render(&scene, &request(integrator, spp, 2), &AtomicBool::new(false), &|_, _| {}).unwrap();
+        let other = render(
+            &scene,
+            &request(integrator, spp, 2),
+            &AtomicBool::new(false),
+            &|_, _| {},
+        )
+        .unwrap();
         let d_other = max_rel_diff(&merged.image(), &other.image);
         assert!(d_other > 1e-2, "{integrator}: another seed differs only by {d_other}");
     }
@@ -141,7 +144,10 @@ fn resumed_checkpoint_equals_uninterrupted_render() {
         .unwrap();
         assert!(out.stats.interrupted);
         let samples = out.samples.unwrap();
-        assert_eq!(samples.done, 2, "the interrupted pass is discarded: only pass 1 is kept");
+        assert_eq!(
+            samples.done, 2,
+            "the interrupted pass is discarded: only pass 1 is kept"
+        );
         assert_eq!(passes.load(Ordering::Relaxed), 1);
         let cp = PartialFilm::from_film(
             &out.film,
@@ -163,7 +169,10 @@ fn resumed_checkpoint_equals_uninterrupted_render() {
         assert_eq!(resumed.stats.samples, full.stats.samples);
         assert!(!resumed.stats.interrupted);
         let d = max_rel_diff(&resumed.image, &full.image);
-        assert!(d < 1e-4, "{integrator}: resumed vs uninterrupted max relative difference {d}");
+        assert!(
+            d < 1e-4,
+            "{integrator}: resumed vs uninterrupted max relative difference {d}"
+        );
     }
 }
 
@@ -200,23 +209,40 @@ fn merge_refuses_mismatched_partials() {
         assert!(e.contains(want), "expected \"{want}\" in: {e}");
     };
     // Missing and duplicated shards are named.
-    expect_err(&[parts[0].clone(), parts[1].clone(), parts[3].clone()], "missing shard 2/4");
+    expect_err(
+        &[parts[0].clone(), parts[1].clone(), parts[3].clone()],
+        "missing shard 2/4",
+    );
     expect_err(
         &[parts[0].clone(), parts[1].clone(), parts[1].clone(), parts[3].clone()],
         "shard 1/4 given twice",
     );
     // Another seed.
     let other_seed = shards(&scene, "path", 4, 6, 4);
-    expect_err(&[parts[0].clone(), parts[1].clone(), other_seed[2].clone(), parts[3].clone()], "seed");
+    expect_err(
+        &[
+            parts[0].clone(),
+            parts[1].clone(),
+            other_seed[2].clone(),
+            parts[3].clone(),
+        ],
+        "seed",
+    );
     // Another scene (same settings, other content).
     let mut other_scene = parts[2].clone();
     other_scene.header.identity.scene_hash = scene_hash(b"another scene", &scene);
-    expect_err(&[parts[0].clone(), parts[1].clone(), other_scene, parts[3].clone()], "another scene");
+    expect_err(
+        &[parts[0].clone(), parts[1].clone(), other_scene, parts[3].clone()],
+        "another scene",
+    );
     // Another integrator.
     let mut req = request("bdpt", 4, 5);
     req.shard = Some((2, 4));
     let bdpt = render_partial(&scene, &req);
-    expect_err(&[parts[0].clone(), parts[1].clone(), bdpt, parts[3].clone()], "integrator");
+    expect_err(
+        &[parts[0].clone(), parts[1].clone(), bdpt, parts[3].clone()],
+        "integrator",
+    );
     // Other shard counts.
     let halves = shards(&scene, "path", 4, 5, 2);
     expect_err(&[parts[0].clone(), halves[1].clone()], "different shard counts");
@@ -226,7 +252,10 @@ fn merge_refuses_mismatched_partials() {
         done: 0,
         ..cut.header.samples.unwrap()
     });
-    expect_err(&[parts[0].clone(), cut, parts[2].clone(), parts[3].clone()], "incomplete");
+    expect_err(
+        &[parts[0].clone(), cut, parts[2].clone(), parts[3].clone()],
+        "incomplete",
+    );
     // Sanity: the right set merges.
     assert!(merge(&parts).is_ok());
 }
@@ -242,7 +271,7 @@ fn resume_refuses_another_render() {
     // The same render resumes (and has nothing left to do).
     assert_eq!(try_resume(request("path", 4, 5)).unwrap(), 4);
     let refuse = |req: RenderRequest, want: &str| {
-        let e = try_resume(req).err().expect("refused").to_string();
+        let e = try_resume(req).expect_err("refused").to_string();
         assert!(e.contains(want), "expected \"{want}\" in: {e}");
     };
     refuse(request("bdpt", 4, 5), "integrator");
@@ -260,12 +289,18 @@ fn resume_refuses_another_render() {
     let tcp = std::sync::Arc::new(render_partial(&scene, &timed));
     let mut req = request("path", 4, 5);
     req.resume = Some(tcp);
-    let e = render(&scene, &req, &AtomicBool::new(false), &|_, _| {}).err().unwrap().to_string();
+    let e = render(&scene, &req, &AtomicBool::new(false), &|_, _| {})
+        .err()
+        .unwrap()
+        .to_string();
     assert!(e.contains("--time"), "{e}");
     // Another mlt version.
     let mut v = (*cp).clone();
     v.header.identity.mlt_version = "0.0.0-other".into();
-    let e = v.check_resumable(&cp.header.identity, Shard::WHOLE).unwrap_err().to_string();
+    let e = v
+        .check_resumable(&cp.header.identity, Shard::WHOLE)
+        .unwrap_err()
+        .to_string();
     assert!(e.contains("mlt_version"), "{e}");
 }
 
@@ -274,11 +309,17 @@ fn shard_requests_are_checked() {
     let scene = cornell((16, 16));
     let mut req = request("path", 2, 0);
     req.shard = Some((2, 4)); // [⌊2·2/4⌋, ⌊3·2/4⌋) = [1, 1)
-    let e = render(&scene, &req, &AtomicBool::new(false), &|_, _| {}).err().unwrap().to_string();
+    let e = render(&scene, &req, &AtomicBool::new(false), &|_, _| {})
+        .err()
+        .unwrap()
+        .to_string();
     assert!(e.contains("no samples"), "{e}");
     req.shard = Some((1, 2));
     req.time = Some(1.0);
-    let e = render(&scene, &req, &AtomicBool::new(false), &|_, _| {}).err().unwrap().to_string();
+    let e = render(&scene, &req, &AtomicBool::new(false), &|_, _| {})
+        .err()
+        .unwrap()
+        .to_string();
     assert!(e.contains("--time"), "{e}");
 }
 

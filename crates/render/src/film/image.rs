@@ -85,6 +85,33 @@ impl Image {
         self.pixels.iter().filter(|p| !p.is_finite()).count()
     }
 
+    /// The largest `|self − reference| / |reference|` over every pixel and channel (a channel
+    /// equal in both counts 0, a nonzero difference from 0 as huge, a NaN as infinite): how far two images
+    /// that should agree to rounding are apart.
+    ///
+    /// # Panics
+    /// If the sizes differ.
+    pub fn max_relative_difference(&self, reference: &Image) -> f64 {
+        assert_eq!(
+            (self.width, self.height),
+            (reference.width, reference.height),
+            "image sizes differ"
+        );
+        let mut worst = 0.0f64;
+        for (pa, pb) in self.pixels.iter().zip(&reference.pixels) {
+            for (x, y) in [(pa.r, pb.r), (pa.g, pb.g), (pa.b, pb.b)] {
+                let d = (x as f64 - y as f64).abs();
+                if d.is_nan() {
+                    return f64::INFINITY;
+                }
+                if d > 0.0 {
+                    worst = worst.max(d / (y as f64).abs().max(f32::MIN_POSITIVE as f64));
+                }
+            }
+        }
+        worst
+    }
+
     /// Every pixel multiplied by `s`.
     pub fn scaled(&self, s: f32) -> Image {
         Image::from_pixels(self.width, self.height, self.pixels.iter().map(|&p| p * s).collect())

@@ -127,8 +127,8 @@ impl PixelAccumulator {
             let inv = 1.0 / self.weight_sum;
             rgb = self.rgb_sum.map(|v| (v * inv).max(0.0));
         }
-        for c in 0..3 {
-            rgb[c] = (rgb[c] + splat_scale * self.splat[c]) * scale;
+        for (v, s) in rgb.iter_mut().zip(self.splat) {
+            *v = (*v + splat_scale * s) * scale;
         }
         Rgb::new(rgb[0] as f32, rgb[1] as f32, rgb[2] as f32)
     }
@@ -419,7 +419,11 @@ impl Film {
     pub fn image(&self, splat_scale: f64) -> Image {
         let (w, h) = (self.pixel_bounds.width(), self.pixel_bounds.height());
         let scale = self.scale as f64;
-        let pixels = self.accumulators().iter().map(|a| a.value(splat_scale, scale)).collect();
+        let pixels = self
+            .accumulators()
+            .iter()
+            .map(|a| a.value(splat_scale, scale))
+            .collect();
         Image::from_pixels(w, h, pixels)
     }
 

@@ -200,7 +200,10 @@ impl RenderIdentity {
             let vb = b.get(k).unwrap_or(&serde_json::Value::Null);
             if va != vb {
                 let what = if k == "scene_hash" {
-                    format!("scene ({} vs {}: another scene, or its file changed)", self.scene, other.scene)
+                    format!(
+                        "scene ({} vs {}: another scene, or its file changed)",
+                        self.scene, other.scene
+                    )
                 } else {
                     k.clone()
                 };
@@ -273,7 +276,12 @@ pub struct PartialHeader {
 
 impl PartialHeader {
     /// The header of a sample-integrator (path, BDPT) partial film.
-    pub fn for_samples(identity: RenderIdentity, shard: Shard, samples: SampleRange, stats: RenderStats) -> PartialHeader {
+    pub fn for_samples(
+        identity: RenderIdentity,
+        shard: Shard,
+        samples: SampleRange,
+        stats: RenderStats,
+    ) -> PartialHeader {
         PartialHeader {
             format: FORMAT_VERSION,
             identity,
@@ -349,7 +357,11 @@ impl PartialFilm {
     /// True if all the work asked of this partial (both parts) is in it.
     pub fn is_complete(&self) -> bool {
         let samples = self.header.samples.map(|s| s.is_complete());
-        let chains = self.header.chains.as_ref().map(|c| c.mutations_requested.is_some_and(|m| c.mutations >= m));
+        let chains = self
+            .header
+            .chains
+            .as_ref()
+            .map(|c| c.mutations_requested.is_some_and(|m| c.mutations >= m));
         match (samples, chains) {
             (None, None) => false,
             (s, c) => s.unwrap_or(true) && c.unwrap_or(true),
@@ -392,7 +404,10 @@ impl PartialFilm {
     /// identical to `identity`, for the same shard: the message names what differs.
     pub fn check_resumable(&self, identity: &RenderIdentity, shard: Shard) -> Result<(), PartialError> {
         if let Some(d) = self.header.identity.difference(identity) {
-            return err(format!("cannot resume from {}: it differs from this render in {d}", self.label()));
+            return err(format!(
+                "cannot resume from {}: it differs from this render in {d}",
+                self.label()
+            ));
         }
         if self.header.shard != shard {
             return err(format!(
@@ -494,7 +509,9 @@ fn split_channel(name: &str, vs: impl Iterator<Item = f64>) -> Result<(Vec<f32>,
     for v in vs {
         let (vh, vl) = split_f64(v);
         if v.is_finite() && !vh.is_finite() {
-            return err(format!("{name} = {v:e} exceeds the f32 range of the partial-film format"));
+            return err(format!(
+                "{name} = {v:e} exceeds the f32 range of the partial-film format"
+            ));
         }
         hi.push(vh);
         lo.push(vl);
@@ -644,7 +661,7 @@ pub fn read_partial(path: impl AsRef<Path>) -> Result<PartialFilm, PartialError>
             .channel_data
             .list
             .iter()
-            .find(|c| c.name == exr::prelude::Text::from(name))
+            .find(|c| c.name == *name)
             .ok_or_else(|| fail(format!("channel {name} missing")))?;
         Ok(c.sample_data.values_as_f32().collect())
     };
@@ -690,7 +707,9 @@ pub fn read_partial(path: impl AsRef<Path>) -> Result<PartialFilm, PartialError>
 /// duplicated shard is named); each complete (not an interrupted checkpoint); and their sample
 /// ranges (or chain ranges, with the same `b`) disjoint and covering the whole.
 pub fn merge(parts: &[PartialFilm]) -> Result<PartialFilm, PartialError> {
-    let first = parts.first().ok_or_else(|| PartialError("no partial films to merge".into()))?;
+    let first = parts
+        .first()
+        .ok_or_else(|| PartialError("no partial films to merge".into()))?;
     let n = first.header.shard.count;
     for p in parts {
         if let Some(d) = p.header.identity.difference(&first.header.identity) {
@@ -726,7 +745,13 @@ pub fn merge(parts: &[PartialFilm]) -> Result<PartialFilm, PartialError> {
             ));
         }
         if p.pixels.len() != first.pixels.len() {
-            return err(format!("{}: {} pixels, {} has {}", p.label(), p.pixels.len(), first.label(), first.pixels.len()));
+            return err(format!(
+                "{}: {} pixels, {} has {}",
+                p.label(),
+                p.pixels.len(),
+                first.label(),
+                first.pixels.len()
+            ));
         }
     }
     let mut by_index: Vec<Option<&PartialFilm>> = vec![None; n as usize];
@@ -857,7 +882,10 @@ fn merged_header(parts: &[&PartialFilm]) -> Result<PartialHeader, PartialError> 
                 }
                 next = c.end;
                 merged.mutations += c.mutations;
-                merged.mutations_requested = merged.mutations_requested.zip(c.mutations_requested).map(|(a, b)| a + b);
+                merged.mutations_requested = merged
+                    .mutations_requested
+                    .zip(c.mutations_requested)
+                    .map(|(a, b)| a + b);
             }
             if next != c0.chains {
                 return err(format!("the shards cover chains [0, {next}) of {}", c0.chains));
@@ -980,7 +1008,10 @@ mod tests {
         assert!(Shard::parse("4/4", none).is_err());
         assert!(Shard::parse("1/0", none).is_err());
         assert!(Shard::parse("x/4", none).is_err());
-        assert!(Shard::parse("env/4", none).unwrap_err().0.contains("SLURM_ARRAY_TASK_ID"));
+        assert!(Shard::parse("env/4", none)
+            .unwrap_err()
+            .0
+            .contains("SLURM_ARRAY_TASK_ID"));
         let k8s = |k: &str| (k == "JOB_COMPLETION_INDEX").then(|| "3".to_string());
         assert_eq!(Shard::parse("env/4", k8s).unwrap(), Shard { index: 3, count: 4 });
         let slurm = |k: &str| (k == "SLURM_ARRAY_TASK_ID").then(|| "4".to_string());
@@ -990,7 +1021,7 @@ mod tests {
 
     #[test]
     fn f64_split_keeps_48_bits() {
-        for v in [0.0, 1.0, 1.0 / 3.0, 12345.678_901_234_5, 1e-20, 3.0e30] {
+        for v in [0.0, 1.0, 1.0 / 3.0, 12_345.678_901_234_5, 1e-20, 3.0e30] {
             let (h, l) = split_f64(v);
             let r = h as f64 + l as f64;
             assert!((r - v).abs() <= v.abs() * 2f64.powi(-47), "{v} -> {r}");

@@ -260,7 +260,10 @@ pub fn render_samples_with<I: SampleIntegrator>(
             break;
         }
         spp_done += pass_spp;
-        on_pass(film, &finish_stats(&stats, &depth_total, spp_done, pixels, &counter, film, start));
+        on_pass(
+            film,
+            &finish_stats(&stats, &depth_total, spp_done, pixels, &counter, film, start),
+        );
         if stop.load(Ordering::Relaxed) {
             stats.interrupted = true;
             break;
@@ -481,9 +484,13 @@ pub fn render_with(
     let mut prior = RenderStats::default();
     let mut done0 = 0u64;
     if let Some(cp) = &req.resume {
-        cp.check_resumable(&identity, shard).map_err(|e| Error::msg(e.to_string()))?;
+        cp.check_resumable(&identity, shard)
+            .map_err(|e| Error::msg(e.to_string()))?;
         let range = cp.header.samples.ok_or_else(|| {
-            Error::msg(format!("{} holds no sample range: not a path/BDPT checkpoint", cp.label()))
+            Error::msg(format!(
+                "{} holds no sample range: not a path/BDPT checkpoint",
+                cp.label()
+            ))
         })?;
         if range.begin != begin || (req.time.is_none() && range.end != Some(end)) {
             return Err(Error::msg(format!(
@@ -491,7 +498,11 @@ pub fn render_with(
                 cp.label(),
                 range.begin,
                 range.end.map_or("a time budget".to_string(), |e| e.to_string()),
-                if range.end.is_some() { "sample budget" } else { "time budget: resume it with --time" }
+                if range.end.is_some() {
+                    "sample budget"
+                } else {
+                    "time budget: resume it with --time"
+                }
             )));
         }
         film.add_accumulators(&cp.pixels)
@@ -536,7 +547,9 @@ pub fn render_with(
             let st = if nothing_to_do {
                 RenderStats::default()
             } else {
-                render_samples_with(scene, &pt, &sampler, &film, &opts, req.passes, stop, progress, &mut hook)
+                render_samples_with(
+                    scene, &pt, &sampler, &film, &opts, req.passes, stop, progress, &mut hook,
+                )
             };
             (
                 st,
@@ -554,7 +567,9 @@ pub fn render_with(
             let st = if nothing_to_do {
                 RenderStats::default()
             } else {
-                render_samples_with(scene, &bd, &sampler, &film, &opts, req.passes, stop, progress, &mut hook)
+                render_samples_with(
+                    scene, &bd, &sampler, &film, &opts, req.passes, stop, progress, &mut hook,
+                )
             };
             if let (Some(dir), Some(images)) = (&req.bdpt_strategies, &bd.strategy_images) {
                 images.write(dir, st.spp)?;
@@ -566,7 +581,9 @@ pub fn render_with(
         }
         "mlt" => {
             if shard.count > 1 || req.resume.is_some() {
-                return Err(Error::msg("--shard and --resume are not wired into the mlt integrator yet"));
+                return Err(Error::msg(
+                    "--shard and --resume are not wired into the mlt integrator yet",
+                ));
             }
             return render_mlt_request(scene, req, max_depth, identity, stop, progress);
         }
