@@ -3,6 +3,7 @@
 
 mod compare_cmd;
 mod diff_cmd;
+mod merge_cmd;
 mod render_cmd;
 mod tutorial;
 
@@ -16,6 +17,8 @@ struct Cli {
     command: Command,
 }
 
+// Parsed once per run: the size of the render arguments does not matter.
+#[allow(clippy::large_enum_variant)]
 #[derive(Subcommand)]
 enum Command {
     /// Render a pbrt-v3 scene (or the built-in Cornell box).
@@ -25,6 +28,8 @@ enum Command {
     /// Equal-time comparison of integrators against a reference (images, relMSE maps,
     /// convergence plot, table).
     Compare(compare_cmd::CompareArgs),
+    /// Combine the partial films of `mlt render --shard` into one image.
+    Merge(merge_cmd::MergeArgs),
     /// Show what a scene contains.
     Info(render_cmd::InfoArgs),
     /// Run the examples of the seed notes (Markov chains, rejection sampling, Metropolis).
@@ -36,6 +41,7 @@ fn main() {
     let result = match &cli.command {
         Command::Render(args) => render_cmd::run(args),
         Command::Diff(args) => diff_cmd::run(args),
+        Command::Merge(args) => merge_cmd::run(args),
         Command::Info(args) => render_cmd::info(args),
         Command::Compare(args) => compare_cmd::run(args),
         Command::Tutorial(args) => tutorial::run(args),

@@ -14,6 +14,7 @@ pub mod mmlt;
 pub mod path;
 pub mod pssmlt;
 
+use crate::film::partial::{PartialFilm, RenderIdentity, SampleRange, SceneId, Shard};
 use crate::film::{Film, PixelBounds};
 use crate::geometry::Vec2;
 use crate::sampler::Sampler;
@@ -73,8 +74,18 @@ pub struct RenderOptions {
     pub first_sample: u64,
 }
 
+/// How [`render_samples_with`] splits a render into passes. By default a sample budget runs in
+/// one pass and a time budget in passes of about 1 s.
+#[derive(Clone, Copy, Debug, Default, PartialEq)]
+pub struct PassPlan {
+    /// Samples per pixel of every pass.
+    pub spp: Option<u32>,
+    /// Otherwise, grow passes to about this many seconds each (for checkpoints).
+    pub seconds: Option<f64>,
+}
+
 /// What a render did.
-#[derive(Clone, Debug, Default, serde::Serialize)]
+#[derive(Clone, Debug, Default, PartialEq, serde::Serialize, serde::Deserialize)]
 pub struct RenderStats {
     /// Camera samples taken (pixel samples).
     pub samples: u64,
@@ -138,6 +149,38 @@ pub fn render_samples<I: SampleIntegrator>(
     stop: &AtomicBool,
     progress: &(dyn Fn(u64, u64) + Sync),
 ) -> RenderStats {
+    render_samples_with(
+        scene,
+        integrator,
+        sampler,
+        film,
+        opts,
+        PassPlan::default(),
+        stop,
+        progress,
+        &mut |_, _| {},
+    )
+}
+
+/// [`render_samples`], calling `on_pass(film, stats so far)` after every completed pass (from
+/// the calling thread, between passes: the film then holds exactly `stats.spp` samples per
+/// pixel from `opts.first_sample`, the state a checkpoint stores).
+///
+/// When the render runs in several passes (a time budget, or a [`PassPlan`] set), a
+/// pass cut short by `stop` is discarded, so that the film always holds whole passes; a
+/// single-pass render keeps the tiles it finished.
+#[allow(clippy::too_many_arguments)]
+pub fn render_samples_with<I: SampleIntegrator>(
+    scene: &Scene,
+    integrator: &I,
+    sampler: &Sampler,
+    film: &Film,
+    opts: &RenderOptions,
+    passes: PassPlan,
+    stop: &AtomicBool,
+    progress: &(dyn Fn(u64, u64) + Sync),
+    on_pass: &mut dyn FnMut(&Film, &RenderStats),
+) -> RenderStats {
     let start = Instant::now();
     let counter = RayCounter::default();
     let tile_list = tiles(film.pixel_bounds(), 16);
@@ -151,12 +194,21 @@ pub fn render_samples<I: SampleIntegrator>(
     let mut stats = RenderStats::default();
     let mut depth_total: Vec<f64> = Vec::new();
     let mut spp_done: u64 = 0;
-    let mut pass_spp: u64 = if opts.time.is_some() { 1 } else { opts.spp.max(1) as u64 };
+    let multi_pass = opts.time.is_some() || passes != PassPlan::default();
+    let target_pass_seconds = passes.seconds.unwrap_or(1.0);
+    let mut pass_spp: u64 = match (passes.spp, opts.time, passes.seconds) {
+        (Some(n), _, _) => n.max(1) as u64,
+        (None, None, None) => opts.spp.max(1) as u64,
+        _ => 1,
+    };
+    if opts.time.is_none() {
+        pass_spp = pass_spp.min(opts.spp.max(1) as u64);
+    }
     loop {
         let pass_start = Instant::now();
         let s0 = opts.first_sample + spp_done;
         let s1 = s0 + pass_spp;
-        let results: Vec<(crate::film::FilmTile, TileContext)> = tile_list
+        let results: Vec<(crate::film::FilmTile, TileContext, bool)> = tile_list
             .par_iter()
             .map(|tb| {
                 let mut ctx = TileContext {
@@ -165,7 +217,7 @@ pub fn render_samples<I: SampleIntegrator>(
                 };
                 let mut ft = film.tile(*tb);
                 if stop.load(Ordering::Relaxed) {
-                    return (ft, ctx);
+                    return (ft, ctx, false);
                 }
                 let mut s = sampler.clone();
                 for y in tb.min.y..tb.max.y {
@@ -184,10 +236,15 @@ pub fn render_samples<I: SampleIntegrator>(
                 ctx.rays.flush(&counter);
                 let n = done.fetch_add(tb.area() as u64 * pass_spp, Ordering::Relaxed) + tb.area() as u64 * pass_spp;
                 progress(n, total);
-                (ft, ctx)
+                (ft, ctx, true)
             })
             .collect();
-        for (ft, ctx) in results {
+        let pass_complete = results.iter().all(|r| r.2);
+        if !pass_complete && multi_pass {
+            stats.interrupted = true;
+            break;
+        }
+        for (ft, ctx, _) in results {
             film.merge_tile(ft);
             for (p, v) in ctx.splats {
                 film.add_splat(p, v);
@@ -200,25 +257,50 @@ pub fn render_samples<I: SampleIntegrator>(
                 *t += d;
             }
         }
-        if stop.load(Ordering::Relaxed) {
+        if !pass_complete {
             stats.interrupted = true;
             break;
         }
         spp_done += pass_spp;
-        match opts.time {
-            None => break,
-            Some(budget) => {
-                let elapsed = start.elapsed().as_secs_f64();
-                let pass_time = pass_start.elapsed().as_secs_f64() / pass_spp as f64;
-                let remaining = budget - elapsed;
-                if remaining < pass_time {
-                    break;
-                }
-                // Grow passes to about a second each (whole samples per pixel) while fitting the budget.
-                pass_spp = ((1.0f64.min(remaining) / pass_time.max(1e-9)).floor() as u64).clamp(1, 1 << 20);
-            }
+        on_pass(
+            film,
+            &finish_stats(&stats, &depth_total, spp_done, pixels, &counter, film, start),
+        );
+        if stop.load(Ordering::Relaxed) {
+            stats.interrupted = true;
+            break;
+        }
+        let elapsed = start.elapsed().as_secs_f64();
+        let pass_time = pass_start.elapsed().as_secs_f64() / pass_spp as f64;
+        let remaining = match opts.time {
+            None if spp_done >= opts.spp as u64 => break,
+            None => f64::INFINITY,
+            Some(budget) if budget - elapsed < pass_time => break,
+            Some(budget) => budget - elapsed,
+        };
+        if passes.spp.is_none() {
+            // Grow passes to about `target_pass_seconds` each (whole samples per pixel) while
+            // fitting the budget.
+            pass_spp = ((target_pass_seconds.min(remaining) / pass_time.max(1e-9)).floor() as u64).clamp(1, 1 << 20);
+        }
+        if opts.time.is_none() {
+            pass_spp = pass_spp.min(opts.spp as u64 - spp_done);
         }
     }
+    finish_stats(&stats, &depth_total, spp_done, pixels, &counter, film, start)
+}
+
+/// The statistics of a sample render so far.
+fn finish_stats(
+    stats: &RenderStats,
+    depth_total: &[f64],
+    spp_done: u64,
+    pixels: u64,
+    counter: &RayCounter,
+    film: &Film,
+    start: Instant,
+) -> RenderStats {
+    let mut stats = stats.clone();
     let sum: f64 = depth_total.iter().sum();
     stats.depth_share = depth_total
         .iter()
@@ -315,6 +397,17 @@ pub struct RenderRequest {
     pub max_depth: Option<u32>,
     /// BDPT: write per-(s, t) images (weighted and unweighted) into this folder.
     pub bdpt_strategies: Option<std::path::PathBuf>,
+    /// Render only shard `(I, N)` (0-based) of the work: for the sample integrators the sample
+    /// indices [`Shard::range`] of the requested spp (see [`crate::film::partial`]).
+    pub shard: Option<(u32, u32)>,
+    /// Continue from this checkpoint (its sums are added to the film and the samples it holds
+    /// are skipped); refused unless it comes from the same render ([`RenderIdentity`]).
+    pub resume: Option<std::sync::Arc<PartialFilm>>,
+    /// The scene's name and content hash, recorded in partial films and checked on resume.
+    pub scene_id: SceneId,
+    /// How to split the render into passes; set [`PassPlan::seconds`] when checkpointing so
+    /// that passes end often.
+    pub passes: PassPlan,
     /// Metropolis integrators: mutations per pixel (default: mlt 16; pssmlt/mmlt the samples
     /// per pixel).
     pub mpp: Option<u64>,
@@ -345,7 +438,7 @@ pub struct RenderOutput {
     pub film: Film,
     /// The final image.
     pub image: crate::film::image::Image,
-    /// What the render did.
+    /// What the render did (including the work of a resumed checkpoint).
     pub stats: RenderStats,
     /// The integrator that ran.
     pub integrator: String,
@@ -353,6 +446,27 @@ pub struct RenderOutput {
     pub max_depth: u32,
     /// Integrator-specific statistics (JSON object).
     pub integrator_stats: serde_json::Value,
+    /// Which shard was rendered ([`Shard::WHOLE`] unless sharded).
+    pub shard: Shard,
+    /// Sample integrators: the sample indices the film holds.
+    pub samples: Option<SampleRange>,
+    /// What must agree for the film to be merged with others or resumed.
+    pub identity: RenderIdentity,
+}
+
+/// The state of a render after a completed pass, given to [`render_with`]'s observer: what a
+/// checkpoint stores.
+pub struct PassReport<'a> {
+    /// The film, holding exactly the samples `samples` (and a resumed checkpoint's).
+    pub film: &'a Film,
+    /// Which shard is rendered.
+    pub shard: Shard,
+    /// The sample indices in the film.
+    pub samples: SampleRange,
+    /// The statistics so far (including a resumed checkpoint's).
+    pub stats: &'a RenderStats,
+    /// What must agree for the film to be merged or resumed.
+    pub identity: &'a RenderIdentity,
 }
 
 /// Names of the integrators [`render`] knows.
@@ -365,6 +479,50 @@ pub const DEFAULT_CHAINS: usize = 1000;
 /// Default large-step probability (pbrt-v3's `largestepprobability`).
 pub const DEFAULT_LARGE_STEP: f64 = 0.3;
 
+
+/// The integrator, maximum depth, film and sampler a request resolves to on a scene.
+struct Resolved {
+    integrator: String,
+    max_depth: u32,
+    film: Film,
+    sampler: Sampler,
+    spp: u32,
+}
+
+fn resolve(scene: &Scene, req: &RenderRequest) -> Resolved {
+    let s = &scene.settings;
+    let film = Film::new(s.resolution, s.crop_window, s.filter, s.film_scale);
+    let sampler = make_sampler(s, req.spp, req.seed, &film);
+    Resolved {
+        integrator: req.integrator.clone().unwrap_or_else(|| s.integrator.clone()),
+        max_depth: req.max_depth.unwrap_or(s.max_depth),
+        spp: sampler.samples_per_pixel().min(MAX_PIXEL_SAMPLES) as u32,
+        film,
+        sampler,
+    }
+}
+
+/// What a render resolved as `r` from `req` must share with another to be merged with it or
+/// resumed from it.
+fn render_identity(r: &Resolved, req: &RenderRequest) -> RenderIdentity {
+    let b = r.film.pixel_bounds();
+    RenderIdentity {
+        mlt_version: env!("CARGO_PKG_VERSION").to_string(),
+        scene: req.scene_id.label.clone(),
+        scene_hash: req.scene_id.hash.clone(),
+        integrator: r.integrator.clone(),
+        max_depth: r.max_depth,
+        spp: r.spp as u64,
+        seed: req.seed,
+        resolution: r.film.full_resolution(),
+        pixel_bounds: [b.min.x, b.min.y, b.max.x, b.max.y],
+        filter: format!("{:?}", r.film.filter()),
+        film_scale: r.film.scale(),
+        sampler: r.sampler.kind().name().to_string(),
+        extra: serde_json::Value::Null,
+    }
+}
+
 /// Renders `scene` as `req` asks: builds the film, sampler and integrator and runs it.
 pub fn render(
     scene: &Scene,
@@ -372,7 +530,18 @@ pub fn render(
     stop: &AtomicBool,
     progress: &(dyn Fn(u64, u64) + Sync),
 ) -> crate::error::Result<RenderOutput> {
-    render_with_preview(scene, req, stop, progress, &mut |_, _| {})
+    render_full(scene, req, stop, progress, &mut |_| {}, &mut |_, _| {})
+}
+
+/// [`render`], calling `on_pass` after every completed pass (for checkpoints).
+pub fn render_with(
+    scene: &Scene,
+    req: &RenderRequest,
+    stop: &AtomicBool,
+    progress: &(dyn Fn(u64, u64) + Sync),
+    on_pass: &mut dyn FnMut(&PassReport),
+) -> crate::error::Result<RenderOutput> {
+    render_full(scene, req, stop, progress, on_pass, &mut |_, _| {})
 }
 
 /// [`render`], calling `preview(image, work_done)` about every `req.preview_every` seconds
@@ -386,16 +555,105 @@ pub fn render_with_preview(
     progress: &(dyn Fn(u64, u64) + Sync),
     preview: &mut dyn FnMut(&crate::film::image::Image, u64),
 ) -> crate::error::Result<RenderOutput> {
-    let s = &scene.settings;
-    let integrator = req.integrator.clone().unwrap_or_else(|| s.integrator.clone());
-    let max_depth = req.max_depth.unwrap_or(s.max_depth);
-    let film = Film::new(s.resolution, s.crop_window, s.filter, s.film_scale);
-    let sampler = make_sampler(s, req.spp, req.seed, &film);
-    let spp = sampler.samples_per_pixel().min(MAX_PIXEL_SAMPLES) as u32;
-    let opts = RenderOptions {
+    render_full(scene, req, stop, progress, &mut |_| {}, preview)
+}
+
+/// [`render`] with both observers: `on_pass` after every completed pass of a sample integrator
+/// (checkpoints; not called while previews slice a time budget), `preview` as in
+/// [`render_with_preview`].
+pub fn render_full(
+    scene: &Scene,
+    req: &RenderRequest,
+    stop: &AtomicBool,
+    progress: &(dyn Fn(u64, u64) + Sync),
+    on_pass: &mut dyn FnMut(&PassReport),
+    preview: &mut dyn FnMut(&crate::film::image::Image, u64),
+) -> crate::error::Result<RenderOutput> {
+    use crate::error::Error;
+    let resolved = resolve(scene, req);
+    let identity = render_identity(&resolved, req);
+    let Resolved {
+        integrator,
+        max_depth,
+        film,
+        sampler,
         spp,
-        time: req.time,
-        first_sample: 0,
+    } = resolved;
+    let shard = match req.shard {
+        Some((i, n)) => Shard::new(i, n).map_err(|e| Error::msg(e.to_string()))?,
+        None => Shard::WHOLE,
+    };
+    if shard.count > 1 && req.time.is_some() {
+        return Err(Error::msg(
+            "--shard splits a sample budget (--spp) and cannot be combined with --time",
+        ));
+    }
+    let (begin, end) = shard.range(spp as u64);
+    if begin == end {
+        return Err(Error::msg(format!(
+            "shard {shard} gets no samples: {} shards for {spp} samples per pixel (use at most {spp} shards)",
+            shard.count
+        )));
+    }
+    let mut prior = RenderStats::default();
+    let mut done0 = 0u64;
+    if let Some(cp) = &req.resume {
+        cp.check_resumable(&identity, shard)
+            .map_err(|e| Error::msg(e.to_string()))?;
+        let range = cp.header.samples.ok_or_else(|| {
+            Error::msg(format!(
+                "{} holds no sample range: not a path/BDPT checkpoint",
+                cp.label()
+            ))
+        })?;
+        if range.begin != begin || (req.time.is_none() && range.end != Some(end)) {
+            return Err(Error::msg(format!(
+                "{} holds samples from {} to {} (a {}), this render asks for samples [{begin}, {end})",
+                cp.label(),
+                range.begin,
+                range.end.map_or("a time budget".to_string(), |e| e.to_string()),
+                if range.end.is_some() {
+                    "sample budget"
+                } else {
+                    "time budget: resume it with --time"
+                }
+            )));
+        }
+        film.add_accumulators(&cp.pixels)
+            .map_err(|e| Error::msg(format!("{}: {e}", cp.label())))?;
+        prior = cp.header.stats.clone();
+        done0 = range.done;
+    }
+    let time = req.time.map(|t| t - prior.elapsed_seconds);
+    let todo = (end - begin).saturating_sub(done0);
+    let nothing_to_do = match time {
+        Some(t) => t <= 0.0,
+        None => todo == 0,
+    };
+    let opts = RenderOptions {
+        spp: todo.min(u32::MAX as u64) as u32,
+        time,
+        first_sample: begin + done0,
+    };
+    let samples_end = if req.time.is_some() { None } else { Some(end) };
+    let combine = |st: &RenderStats| {
+        let mut total = crate::film::partial::merge_stats(&[prior.clone(), st.clone()]);
+        total.interrupted = st.interrupted;
+        total
+    };
+    let mut hook = |film: &Film, st: &RenderStats| {
+        let total = combine(st);
+        on_pass(&PassReport {
+            film,
+            shard,
+            samples: SampleRange {
+                begin,
+                end: samples_end,
+                done: done0 + st.spp,
+            },
+            stats: &total,
+            identity: &identity,
+        });
     };
     // Previews go to the caller and, when asked, to `preview_path` (`mlt` writes its own).
     let writes_own_preview = integrator == "mlt";
@@ -406,20 +664,20 @@ pub fn render_with_preview(
         preview(img, work);
     };
     let preview: &mut dyn FnMut(&crate::film::image::Image, u64) = &mut preview_to_path;
-    let (stats, integrator_stats, splat_scale) = match integrator.as_str() {
+    // Time slices for previews, or passes reported to `on_pass`.
+    let sliced = req.preview_every.is_some() && opts.time.is_some();
+    let (st, integrator_stats, splat_scale) = match integrator.as_str() {
         "path" => {
             let pt = path::PathIntegrator::new(max_depth);
-            let st = render_sliced(
-                scene,
-                &pt,
-                &sampler,
-                &film,
-                &opts,
-                req.preview_every,
-                stop,
-                progress,
-                preview,
-            );
+            let st = if nothing_to_do {
+                RenderStats::default()
+            } else if sliced {
+                render_sliced(scene, &pt, &sampler, &film, &opts, req.preview_every, stop, progress, preview)
+            } else {
+                render_samples_with(
+                    scene, &pt, &sampler, &film, &opts, req.passes, stop, progress, &mut hook,
+                )
+            };
             (
                 st,
                 serde_json::json!({ "max_depth": max_depth, "sampler": sampler.kind().name() }),
@@ -434,17 +692,15 @@ pub fn render_with_preview(
                     (max_depth as usize).min(6),
                 )));
             }
-            let st = render_sliced(
-                scene,
-                &bd,
-                &sampler,
-                &film,
-                &opts,
-                req.preview_every,
-                stop,
-                progress,
-                preview,
-            );
+            let st = if nothing_to_do {
+                RenderStats::default()
+            } else if sliced {
+                render_sliced(scene, &bd, &sampler, &film, &opts, req.preview_every, stop, progress, preview)
+            } else {
+                render_samples_with(
+                    scene, &bd, &sampler, &film, &opts, req.passes, stop, progress, &mut hook,
+                )
+            };
             if let (Some(dir), Some(images)) = (&req.bdpt_strategies, &bd.strategy_images) {
                 images.write(dir, st.spp)?;
             }
@@ -455,6 +711,11 @@ pub fn render_with_preview(
             )
         }
         "pssmlt" | "mmlt" => {
+            if shard.count > 1 || req.resume.is_some() {
+                return Err(Error::msg(
+                    "--shard and --resume are not wired into the pssmlt and mmlt integrators yet",
+                ));
+            }
             let settings = pssmlt::PrimarySettings {
                 mpp: req.mpp.unwrap_or(spp as u64),
                 time: req.time,
@@ -495,7 +756,14 @@ pub fn render_with_preview(
             };
             (st, json, Some(scale))
         }
-        "mlt" => return render_mlt_request(scene, req, max_depth, stop, progress, preview),
+        "mlt" => {
+            if shard.count > 1 || req.resume.is_some() {
+                return Err(Error::msg(
+                    "--shard and --resume are not wired into the mlt integrator yet",
+                ));
+            }
+            return render_mlt_request(scene, req, max_depth, identity, stop, progress, preview);
+        }
         other => {
             return Err(crate::error::Error::msg(format!(
                 "unknown integrator \"{other}\" (known: {})",
@@ -503,6 +771,7 @@ pub fn render_with_preview(
             )))
         }
     };
+    let stats = combine(&st);
     // Splats (light tracing) are sums over all samples: divide by the samples per pixel
     // (chain integrators: b · pixels / mutations).
     let image = film.image(splat_scale.unwrap_or(if stats.spp > 0 { 1.0 / stats.spp as f64 } else { 0.0 }));
@@ -513,6 +782,13 @@ pub fn render_with_preview(
         integrator,
         max_depth,
         integrator_stats,
+        shard,
+        samples: Some(SampleRange {
+            begin,
+            end: samples_end,
+            done: done0 + st.spp,
+        }),
+        identity,
     })
 }
 
@@ -521,6 +797,7 @@ fn render_mlt_request(
     scene: &Scene,
     req: &RenderRequest,
     max_depth: u32,
+    identity: RenderIdentity,
     stop: &AtomicBool,
     progress: &(dyn Fn(u64, u64) + Sync),
     image_preview: &mut dyn FnMut(&crate::film::image::Image, u64),
@@ -608,6 +885,9 @@ fn render_mlt_request(
         integrator: "mlt".into(),
         max_depth,
         integrator_stats,
+        shard: Shard::WHOLE,
+        samples: None,
+        identity,
     })
 }
 
