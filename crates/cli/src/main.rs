@@ -3,6 +3,7 @@
 
 mod diff_cmd;
 mod render_cmd;
+mod signals;
 mod tutorial;
 
 use clap::{Parser, Subcommand};

@@ -7,7 +7,6 @@ use render::integrators::{self, RenderRequest};
 use render::scene::{load_scene, load_scene_str, AccelKind, LoadOptions, Scene};
 use std::io::IsTerminal;
 use std::path::{Path, PathBuf};
-use std::sync::atomic::AtomicBool;
 use std::time::Instant;
 
 /// The built-in scene: Bitterli's Cornell box (CC0; see scenes/cornell-box/ATTRIBUTION.md).
@@ -52,6 +51,9 @@ pub struct RenderArgs {
     /// No progress bar or summary.
     #[arg(long, short = 'q')]
     pub quiet: bool,
+    /// Also describe the first few NaN/Inf/negative samples (pixel, sample, path).
+    #[arg(long, short = 'v')]
+    pub verbose: bool,
     /// Ray-casting back-end: bvh (the default CWBVH), embree (with the `embree` feature), brute
     /// (test every primitive; for debugging tiny scenes).
     #[arg(long, default_value = "bvh", value_parser = parse_accel)]
@@ -180,14 +182,14 @@ pub fn run(args: &RenderArgs) -> Result<()> {
         );
         bar.set_style(style);
     }
-    let stop = AtomicBool::new(false);
+    let stop = crate::signals::stop_flag();
     let progress = |done: u64, total: u64| {
         if total > 0 && bar.length() != Some(total) {
             bar.set_length(total);
         }
         bar.set_position(done);
     };
-    let out = pool.install(|| integrators::render(&scene, &req, &stop, &progress))?;
+    let out = pool.install(|| integrators::render(&scene, &req, stop, &progress))?;
     bar.finish_and_clear();
     render::film::io::write_image(&output, &out.image).with_context(|| format!("writing {}", output.display()))?;
     let st = &out.stats;
@@ -204,11 +206,32 @@ pub fn run(args: &RenderArgs) -> Result<()> {
             st.rays as f64 / st.elapsed_seconds.max(1e-9) / 1e6,
             output.display()
         );
+        if st.interrupted {
+            let pixels = (scene.settings.resolution.0 as u64 * scene.settings.resolution.1 as u64).max(1);
+            eprintln!(
+                "interrupted: wrote the image of the {} samples taken ({:.2} per pixel on average)",
+                st.samples,
+                st.samples as f64 / pixels as f64
+            );
+        }
+        if let Some(rss) = peak_rss_bytes() {
+            eprintln!("peak memory (RSS): {:.1} MB", rss as f64 / 1e6);
+        }
         if st.nan_or_inf_samples > 0 {
             eprintln!(
-                "warning: {} NaN/Inf/negative samples were dropped",
-                st.nan_or_inf_samples
+                "warning: {} NaN/Inf/negative samples were dropped{}",
+                st.nan_or_inf_samples,
+                if args.verbose {
+                    ":"
+                } else {
+                    " (-v describes the first few)"
+                }
             );
+        }
+    }
+    if args.verbose {
+        for e in &st.nan_or_inf_examples {
+            eprintln!("  {e}");
         }
     }
     if let Some(path) = &args.stats {
@@ -230,6 +253,8 @@ pub fn run(args: &RenderArgs) -> Result<()> {
             "shadow_rays": st.shadow_rays,
             "nan_or_inf_samples": st.nan_or_inf_samples,
             "interrupted": st.interrupted,
+            "nan_or_inf_examples": st.nan_or_inf_examples,
+            "peak_rss_bytes": peak_rss_bytes(),
             "path_depth_share": st.depth_share,
             "output": output.display().to_string(),
             out.integrator.clone(): out.integrator_stats,
@@ -238,6 +263,15 @@ pub fn run(args: &RenderArgs) -> Result<()> {
             .with_context(|| format!("writing {}", path.display()))?;
     }
     Ok(())
+}
+
+/// The peak resident set size of this process (`VmHWM` of /proc/self/status), where the
+/// system reports it (Linux); `None` elsewhere.
+pub fn peak_rss_bytes() -> Option<u64> {
+    let status = std::fs::read_to_string("/proc/self/status").ok()?;
+    let line = status.lines().find(|l| l.starts_with("VmHWM:"))?;
+    let kb: u64 = line.split_whitespace().nth(1)?.parse().ok()?;
+    Some(kb * 1024)
 }
 
 /// Arguments of `mlt info`.

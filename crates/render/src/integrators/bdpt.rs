@@ -131,7 +131,12 @@ impl SampleIntegrator for BdptIntegrator {
                 };
                 let v = if light_tracing { c.l } else { c.l * c.weight };
                 if !v.is_finite() || v.has_negative() {
-                    ctx.bad_samples += 1;
+                    ctx.record_bad_sample(|| {
+                        format!(
+                            "BDPT strategy s={s} t={t}: contribution {:?}, MIS weight {}",
+                            c.l, c.weight
+                        )
+                    });
                     continue;
                 }
                 ctx.record_depth(depth as usize, v);

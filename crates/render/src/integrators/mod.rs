@@ -31,6 +31,8 @@ pub struct TileContext {
     pub splats: Vec<(Vec2, Rgb)>,
     /// Samples whose value was NaN, infinite or negative (not added).
     pub bad_samples: u64,
+    /// Descriptions of the first [`MAX_BAD_SAMPLE_NOTES`] of them (pixel, sample, path).
+    pub bad_sample_notes: Vec<String>,
     /// Luminance contributed by paths of each depth (number of scattering vertices).
     pub depth_luminance: Vec<f64>,
     /// Scratch subpaths reused from sample to sample (BDPT).
@@ -88,12 +90,40 @@ pub struct RenderStats {
     pub nan_or_inf_samples: u64,
     /// True if the render stopped early because of an interruption.
     pub interrupted: bool,
+    /// The first few NaN/Inf/negative samples: pixel, sample index and path description.
+    pub nan_or_inf_examples: Vec<String>,
     /// Share of the image's luminance carried by paths of each depth (index = number of
     /// scattering vertices, pbrt-v3's depth).
     pub depth_share: Vec<f64>,
 }
 
+impl RenderStats {
+    /// The factor that turns the film's splat sums into an estimate: pixels over the camera
+    /// samples taken (1/spp for a complete render; 0 if nothing was rendered).
+    pub fn splat_scale(&self, pixels: u64) -> f64 {
+        if self.samples > 0 {
+            pixels as f64 / self.samples as f64
+        } else {
+            0.0
+        }
+    }
+}
+
+/// How many NaN/Inf/negative samples are described (per tile and per render).
+pub const MAX_BAD_SAMPLE_NOTES: usize = 8;
+
 impl TileContext {
+    /// Counts a NaN, infinite or negative sample (which the caller drops) and, for the first
+    /// few, keeps `describe()` (the path: strategy, depth, value); the pixel and sample index
+    /// are prepended by [`render_samples`].
+    #[cold]
+    pub fn record_bad_sample(&mut self, describe: impl FnOnce() -> String) {
+        self.bad_samples += 1;
+        if self.bad_sample_notes.len() < MAX_BAD_SAMPLE_NOTES {
+            self.bad_sample_notes.push(describe());
+        }
+    }
+
     /// Records that a path of `depth` scattering vertices contributed `v`.
     #[inline]
     pub fn record_depth(&mut self, depth: usize, v: Rgb) {
@@ -123,8 +153,24 @@ fn tiles(bounds: PixelBounds, size: i32) -> Vec<PixelBounds> {
     out
 }
 
+/// The samples per pixel of the next pass of a fixed-count render, after `done` of `total`:
+/// one, then growing by an eighth of what is done, so that an interruption (which keeps the
+/// tiles finished in the pass it cuts short) leaves every pixel within 1/8 (or one sample) of
+/// the same count, and a render of N samples takes about 8 ln N passes. Depends only on the
+/// counts, so images stay bit-for-bit reproducible.
+fn next_pass_spp(done: u64, total: u64) -> u64 {
+    (done / 8).max(1).min(total.saturating_sub(done))
+}
+
 /// Renders with a sample integrator into `film`. `progress(done, total)` is called after each
-/// tile (in units of pixel samples; total is 0 for time-budgeted renders); `stop` interrupts.
+/// tile (in units of pixel samples; total is 0 for time-budgeted renders).
+///
+/// `stop` interrupts: every worker checks it before each sample, so the render returns within
+/// one sample's time of it being set. The tiles of the interrupted pass that were finished are
+/// kept (their pixels have one pass more, which the filter-weight normalisation of the film
+/// accounts for), the tile being computed is discarded, and [`RenderStats::samples`] counts
+/// exactly the samples kept, so that splats normalised by it ([`render`]) stay unbiased.
+/// [`RenderStats::spp`] is the number of passes' worth of samples every pixel has.
 pub fn render_samples<I: SampleIntegrator>(
     scene: &Scene,
     integrator: &I,
@@ -138,41 +184,51 @@ pub fn render_samples<I: SampleIntegrator>(
     let counter = RayCounter::default();
     let tile_list = tiles(film.pixel_bounds(), 16);
     let pixels: u64 = film.pixel_bounds().area() as u64;
-    let total = if opts.time.is_some() {
-        0
-    } else {
-        pixels * opts.spp as u64
-    };
+    let total_spp = opts.spp.max(1) as u64;
+    let total = if opts.time.is_some() { 0 } else { pixels * total_spp };
     let done = std::sync::atomic::AtomicU64::new(0);
     let mut stats = RenderStats::default();
     let mut depth_total: Vec<f64> = Vec::new();
     let mut spp_done: u64 = 0;
-    let mut pass_spp: u64 = if opts.time.is_some() { 1 } else { opts.spp.max(1) as u64 };
+    let mut samples_kept: u64 = 0;
+    let mut pass_spp: u64 = if opts.time.is_some() {
+        1
+    } else {
+        next_pass_spp(0, total_spp)
+    };
     loop {
         let pass_start = Instant::now();
         let s0 = opts.first_sample + spp_done;
         let s1 = s0 + pass_spp;
-        let results: Vec<(crate::film::FilmTile, TileContext)> = tile_list
+        let results: Vec<(crate::film::FilmTile, TileContext, u64)> = tile_list
             .par_iter()
-            .map(|tb| {
+            .filter_map(|tb| {
+                if stop.load(Ordering::Relaxed) {
+                    return None;
+                }
                 let mut ctx = TileContext {
                     strategies: integrator.strategy_images(),
                     ..Default::default()
                 };
                 let mut ft = film.tile(*tb);
-                if stop.load(Ordering::Relaxed) {
-                    return (ft, ctx);
-                }
                 let mut s = sampler.clone();
                 for y in tb.min.y..tb.max.y {
                     for x in tb.min.x..tb.max.x {
                         for i in s0..s1 {
+                            if stop.load(Ordering::Relaxed) {
+                                ctx.rays.flush(&counter);
+                                return None;
+                            }
                             s.start_pixel_sample((x, y), i);
                             let p_film = Vec2::new(x as f32, y as f32) + s.get_pixel_2d();
                             let _time = s.get_1d();
                             let u_lens = s.get_2d();
                             let ray = scene.camera.generate_ray(p_film, u_lens);
+                            let noted = ctx.bad_sample_notes.len();
                             let l = integrator.li(scene, ray, p_film, &mut s, &mut ctx);
+                            for n in &mut ctx.bad_sample_notes[noted..] {
+                                *n = format!("pixel ({x}, {y}) sample {i}: {n}");
+                            }
                             ft.add_sample(p_film, l, 1.0);
                         }
                     }
@@ -180,15 +236,20 @@ pub fn render_samples<I: SampleIntegrator>(
                 ctx.rays.flush(&counter);
                 let n = done.fetch_add(tb.area() as u64 * pass_spp, Ordering::Relaxed) + tb.area() as u64 * pass_spp;
                 progress(n, total);
-                (ft, ctx)
+                Some((ft, ctx, tb.area() as u64))
             })
             .collect();
-        for (ft, ctx) in results {
+        for (ft, ctx, tile_pixels) in results {
+            samples_kept += tile_pixels * pass_spp;
             film.merge_tile(ft);
             for (p, v) in ctx.splats {
                 film.add_splat(p, v);
             }
             stats.nan_or_inf_samples += ctx.bad_samples;
+            let room = MAX_BAD_SAMPLE_NOTES - stats.nan_or_inf_examples.len().min(MAX_BAD_SAMPLE_NOTES);
+            stats
+                .nan_or_inf_examples
+                .extend(ctx.bad_sample_notes.into_iter().take(room));
             if depth_total.len() < ctx.depth_luminance.len() {
                 depth_total.resize(ctx.depth_luminance.len(), 0.0);
             }
@@ -202,7 +263,12 @@ pub fn render_samples<I: SampleIntegrator>(
         }
         spp_done += pass_spp;
         match opts.time {
-            None => break,
+            None => {
+                pass_spp = next_pass_spp(spp_done, total_spp);
+                if pass_spp == 0 {
+                    break;
+                }
+            }
             Some(budget) => {
                 let elapsed = start.elapsed().as_secs_f64();
                 let pass_time = pass_start.elapsed().as_secs_f64() / pass_spp as f64;
@@ -221,7 +287,7 @@ pub fn render_samples<I: SampleIntegrator>(
         .map(|d| if sum > 0.0 { d / sum } else { 0.0 })
         .collect();
     stats.spp = spp_done;
-    stats.samples = spp_done * pixels;
+    stats.samples = samples_kept;
     stats.intersect_rays = counter.intersect.load(Ordering::Relaxed);
     stats.shadow_rays = counter.occluded.load(Ordering::Relaxed);
     stats.rays = stats.intersect_rays + stats.shadow_rays;
@@ -317,8 +383,9 @@ pub fn render(
             )))
         }
     };
-    // Splats (light tracing) are sums over all samples: divide by the samples per pixel.
-    let image = film.image(if stats.spp > 0 { 1.0 / stats.spp as f64 } else { 0.0 });
+    // Splats (light tracing) are sums over all samples: divide by the samples per pixel
+    // (samples taken over pixels: exact for an interrupted render too).
+    let image = film.image(stats.splat_scale(film.pixel_bounds().area() as u64));
     Ok(RenderOutput {
         film,
         image,

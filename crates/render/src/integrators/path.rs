@@ -151,7 +151,7 @@ impl SampleIntegrator for PathIntegrator {
             }
         }
         if !l.is_finite() || l.has_negative() {
-            ctx.bad_samples += 1;
+            ctx.record_bad_sample(|| format!("path tracing, {bounces} bounces: L = {l:?}"));
             return Rgb::BLACK;
         }
         l

@@ -166,13 +166,12 @@ pub fn build(desc: &SceneDesc, opts: &LoadOptions, name: String) -> Result<Scene
                         al.loc, al.name
                     ));
                 }
-                let l = rgb_param(&al.params, "L", Rgb::WHITE)?;
-                let scale = rgb_param(&al.params, "scale", Rgb::WHITE)?;
+                let l_emit = emission(&al.params, "L", &al.loc)?;
                 let two_sided = al.params.bool("twosided", false)?;
                 al.params.find_int("samples")?;
                 al.params.find_int("nsamples")?;
                 warn_unused(&al.params, "AreaLightSource", &al.loc, &mut warnings);
-                Some((l * scale, two_sided))
+                Some((l_emit, two_sided))
             }
             None => None,
         };
@@ -273,7 +272,12 @@ pub fn build(desc: &SceneDesc, opts: &LoadOptions, name: String) -> Result<Scene
                 shape.params.mark_all_used();
             }
         }
+        let mut unusable = 0usize;
         for s in new_shapes {
+            if !usable_geometry(&s, &meshes) {
+                unusable += 1;
+                continue;
+            }
             let area_light = area.map(|(l_emit, two_sided)| {
                 let a = s.area(&meshes);
                 lights.push(Light::Area {
@@ -291,6 +295,11 @@ pub fn build(desc: &SceneDesc, opts: &LoadOptions, name: String) -> Result<Scene
                 area_light,
             });
         }
+        if unusable > 0 {
+            warnings.push(format!(
+                "{loc}: {unusable} primitives with non-finite, huge (beyond {MAX_COORDINATE:e}) or zero-area geometry skipped"
+            ));
+        }
     }
     let meshes = Arc::new(meshes);
     let bounds = prims
@@ -301,13 +310,12 @@ pub fn build(desc: &SceneDesc, opts: &LoadOptions, name: String) -> Result<Scene
     for ld in &desc.lights {
         let d = &ld.directive;
         let t = transform(&ld.light_to_world, &d.loc)?;
-        let scale = rgb_param(&d.params, "scale", Rgb::WHITE)?;
         let light = match d.name.as_str() {
             "point" => {
                 let from = d.params.point3("from")?.map(v3).unwrap_or(Vec3::ZERO);
                 Some(Light::Point {
                     pos: t.point(from),
-                    intensity: rgb_param(&d.params, "I", Rgb::WHITE)? * scale,
+                    intensity: emission(&d.params, "I", &d.loc)?,
                 })
             }
             "spot" => {
@@ -322,7 +330,7 @@ pub fn build(desc: &SceneDesc, opts: &LoadOptions, name: String) -> Result<Scene
                 Some(Light::Spot {
                     pos: t.point(from),
                     frame: Frame::from_normal(axis),
-                    intensity: rgb_param(&d.params, "I", Rgb::WHITE)? * scale,
+                    intensity: emission(&d.params, "I", &d.loc)?,
                     cos_total_width: cone.to_radians().cos(),
                     cos_falloff_start: (cone - delta).to_radians().cos(),
                 })
@@ -336,19 +344,39 @@ pub fn build(desc: &SceneDesc, opts: &LoadOptions, name: String) -> Result<Scene
                 }
                 Some(Light::Distant {
                     w,
-                    l: rgb_param(&d.params, "L", Rgb::WHITE)? * scale,
+                    l: emission(&d.params, "L", &d.loc)?,
                     world: (Vec3::ZERO, 1.0),
                 })
             }
             "infinite" => {
-                let l = rgb_param(&d.params, "L", Rgb::WHITE)? * scale;
+                let l = emission(&d.params, "L", &d.loc)?;
                 d.params.find_int("samples")?;
                 let map = match d.params.find_string("mapname")? {
                     Some(file) => {
                         let path = desc.resolve_at(file, &d.loc);
                         let img =
                             crate::film::io::read_image(&path).map_err(|e| Error::msg(format!("{}: {e}", d.loc)))?;
-                        Some(Arc::new(crate::light::EnvMap::new(img.width, img.height, img.pixels)))
+                        let mut pixels = img.pixels;
+                        let mut bad = 0usize;
+                        for p in &mut pixels {
+                            if !(p.r >= 0.0
+                                && p.g >= 0.0
+                                && p.b >= 0.0
+                                && p.r.is_finite()
+                                && p.g.is_finite()
+                                && p.b.is_finite())
+                            {
+                                *p = Rgb::BLACK;
+                                bad += 1;
+                            }
+                        }
+                        if bad > 0 {
+                            warnings.push(format!(
+                                "{}: {bad} NaN, infinite or negative texels of \"{file}\" set to black",
+                                d.loc
+                            ));
+                        }
+                        Some(Arc::new(crate::light::EnvMap::new(img.width, img.height, pixels)))
                     }
                     None => None,
                 };
@@ -379,6 +407,16 @@ pub fn build(desc: &SceneDesc, opts: &LoadOptions, name: String) -> Result<Scene
         warnings.push("the scene has no lights: the image will be black".to_string());
     } else if powers.iter().all(|&p| !(p > 0.0)) {
         warnings.push("every light has zero power: the image will be black".to_string());
+    } else if let n @ 1.. = powers.iter().filter(|&&p| !(p > 0.0)).count() {
+        warnings.push(format!(
+            "{n} of the {} lights have zero power (never sampled)",
+            lights.len()
+        ));
+    }
+    if powers.iter().any(|p| !p.is_finite()) {
+        return Err(Error::msg(
+            "a light's total power overflows single precision (huge emission times a huge area or scene)",
+        ));
     }
     let light_distribution = Distribution1D::new(&powers);
     let infinite_lights = lights
@@ -433,6 +471,36 @@ pub fn build(desc: &SceneDesc, opts: &LoadOptions, name: String) -> Result<Scene
         warnings,
         name,
     })
+}
+
+/// The largest world-space coordinate accepted: farther geometry (surely a mistake, or an
+/// overflow of a huge transform) would overflow the ray-casting arithmetic.
+const MAX_COORDINATE: f32 = 1e30;
+
+/// Whether a shape can be put in the acceleration structure and sampled: finite bounds within
+/// [`MAX_COORDINATE`] and a finite, positive area (the BVH builder indexes by centroid and
+/// light sampling divides by the area: a NaN or infinity there would panic or poison the image).
+fn usable_geometry(s: &Shape, meshes: &[TriangleMesh]) -> bool {
+    let b = s.bounds(meshes);
+    let inside = |v: Vec3| v.is_finite() && v.abs().max_element() <= MAX_COORDINATE;
+    let area = s.area(meshes);
+    inside(b.min) && inside(b.max) && area.is_finite() && area > 0.0
+}
+
+/// An emission or intensity: every channel finite (as f32) and non-negative, else an error at
+/// the directive.
+fn emission(params: &ParamSet, name: &str, loc: &Loc) -> Result<Rgb> {
+    let v = rgb_param(params, name, Rgb::WHITE)? * rgb_param(params, "scale", Rgb::WHITE)?;
+    if !(v.r.is_finite() && v.g.is_finite() && v.b.is_finite()) {
+        return Err(Error::at(
+            loc,
+            format!("\"{name}\" (times \"scale\") is not finite in single precision"),
+        ));
+    }
+    if v.r < 0.0 || v.g < 0.0 || v.b < 0.0 {
+        return Err(Error::at(loc, format!("\"{name}\" (times \"scale\") is negative")));
+    }
+    Ok(v)
 }
 
 fn triangle_mesh_from_params(params: &ParamSet, loc: &Loc) -> Result<TriangleMesh> {
