@@ -37,7 +37,16 @@ fn main() {
         Command::Tutorial(args) => tutorial::run(args),
     };
     if let Err(err) = result {
-        eprintln!("error: {err:#}");
+        // The chain of causes, skipping those whose text the message already includes (the
+        // library errors repeat their source's located message).
+        let mut msg = err.to_string();
+        for cause in err.chain().skip(1) {
+            let c = cause.to_string();
+            if !msg.contains(&c) {
+                msg = format!("{msg}: {c}");
+            }
+        }
+        eprintln!("error: {msg}");
         std::process::exit(1);
     }
 }

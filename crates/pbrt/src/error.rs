@@ -93,3 +93,30 @@ impl fmt::Display for Warning {
         write!(f, "{}: warning: {}", self.loc, self.message)
     }
 }
+
+/// The largest scene, include or mesh file read (a bigger one is surely not a scene, and
+/// reading it would exhaust memory).
+pub const MAX_FILE_BYTES: u64 = 16 << 30;
+
+/// Reads a whole file, refusing anything but a regular file (a directory, a device such as
+/// `/dev/zero`, a FIFO) and files larger than [`MAX_FILE_BYTES`], which would otherwise block
+/// or read forever.
+pub fn read_regular_file(path: &Path) -> std::io::Result<Vec<u8>> {
+    let meta = std::fs::metadata(path)?;
+    if !meta.is_file() {
+        return Err(std::io::Error::new(
+            std::io::ErrorKind::InvalidInput,
+            "not a regular file (a directory, device or pipe)",
+        ));
+    }
+    if meta.len() > MAX_FILE_BYTES {
+        return Err(std::io::Error::new(
+            std::io::ErrorKind::InvalidInput,
+            format!(
+                "{} bytes is larger than the limit of {MAX_FILE_BYTES} bytes",
+                meta.len()
+            ),
+        ));
+    }
+    std::fs::read(path)
+}

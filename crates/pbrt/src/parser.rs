@@ -16,7 +16,7 @@ use crate::scene::{
 const MAX_INCLUDE_DEPTH: usize = 64;
 
 pub(crate) fn parse_file(path: &Path) -> Result<SceneDesc, Error> {
-    let bytes = std::fs::read(path).map_err(|e| Error::io(path, &e))?;
+    let bytes = crate::error::read_regular_file(path).map_err(|e| Error::io(path, &e))?;
     parse_bytes(&bytes, path)
 }
 
@@ -65,7 +65,19 @@ struct Tokens<'a> {
 }
 
 impl<'a> Tokens<'a> {
+    /// The next token of the current file: at the end of an included file this is `None` (a
+    /// directive cannot continue into the including file, so a truncated include is reported
+    /// in that file); [`next_directive`](Self::next_directive) moves on to the including file.
     fn next(&mut self) -> Result<Option<Token>, Error> {
+        self.pull(false)
+    }
+
+    /// The next token, continuing into the including file at the end of an included one.
+    fn next_directive(&mut self) -> Result<Option<Token>, Error> {
+        self.pull(true)
+    }
+
+    fn pull(&mut self, cross_files: bool) -> Result<Option<Token>, Error> {
         if let Some(t) = self.peeked.take() {
             return Ok(Some(t));
         }
@@ -74,6 +86,9 @@ impl<'a> Tokens<'a> {
                 return Ok(Some(t));
             }
             self.eof_loc = lex.loc();
+            if !cross_files && self.stack.len() > 1 {
+                return Ok(None);
+            }
             self.stack.pop();
             self.names.pop();
         }
@@ -530,7 +545,7 @@ impl<'a> Parser<'a> {
     }
 
     fn run(&mut self) -> Result<(), Error> {
-        while let Some(tok) = self.toks.next()? {
+        while let Some(tok) = self.toks.next_directive()? {
             let loc = tok.loc.clone();
             let word = match tok.kind {
                 TokenKind::Word(w) => w,
@@ -1083,7 +1098,7 @@ impl<'a> Parser<'a> {
                 format!("includes nested more than {MAX_INCLUDE_DEPTH} deep"),
             ));
         }
-        let bytes = std::fs::read(&path)
+        let bytes = crate::error::read_regular_file(&path)
             .map_err(|e| Error::at(loc, format!("cannot read included file '{}': {e}", path.display())))?;
         self.scene.files.push(path.clone());
         // A token peeked before the include belongs to the including file: keep it first.

@@ -32,7 +32,7 @@ impl PlyMesh {
 
 /// Reads the PLY file at `path`. Errors name the path.
 pub fn read_ply(path: &Path) -> Result<PlyMesh, Error> {
-    let bytes = std::fs::read(path).map_err(|e| Error::io(path, &e))?;
+    let bytes = crate::error::read_regular_file(path).map_err(|e| Error::io(path, &e))?;
     parse_ply(&bytes).map_err(|m| Error::msg(format!("{}: {m}", path.display())))
 }
 

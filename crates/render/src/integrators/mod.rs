@@ -377,10 +377,15 @@ pub fn render(
             )
         }
         other => {
+            // Name the scene's Integrator directive when the name came from there.
+            let at = match (&req.integrator, &s.integrator_directive) {
+                (None, Some(d)) => format!("{}: ", d.loc),
+                _ => String::new(),
+            };
             return Err(crate::error::Error::msg(format!(
-                "unknown integrator \"{other}\" (known: {})",
+                "{at}unknown integrator \"{other}\" (known: {})",
                 INTEGRATORS.join(", ")
-            )))
+            )));
         }
     };
     // Splats (light tracing) are sums over all samples: divide by the samples per pixel

@@ -130,13 +130,19 @@ pub fn build(desc: &SceneDesc, opts: &LoadOptions, name: String) -> Result<Scene
         _ => sampler_config.pixel_samples,
     };
     if pixel_samples > MAX_PIXEL_SAMPLES {
+        let at = desc
+            .sampler
+            .as_ref()
+            .map(|d| format!("{}: ", d.loc))
+            .unwrap_or_default();
         return Err(Error::msg(format!(
-            "{pixel_samples} samples per pixel is more than the limit {MAX_PIXEL_SAMPLES}"
+            "{at}{pixel_samples} samples per pixel is more than the limit {MAX_PIXEL_SAMPLES}"
         )));
     }
     let pixel_samples = pixel_samples as u32;
 
     // --- Materials.
+    check_names_and_references(desc)?;
     let (materials, default_material) = build_materials(desc, &mut warnings)?;
 
     // --- Shapes.
@@ -160,12 +166,6 @@ pub fn build(desc: &SceneDesc, opts: &LoadOptions, name: String) -> Result<Scene
         };
         let area = match &shape.area_light {
             Some(al) => {
-                if al.name != "diffuse" {
-                    warnings.push(format!(
-                        "{}: unknown area light \"{}\": using \"diffuse\"",
-                        al.loc, al.name
-                    ));
-                }
                 let l_emit = emission(&al.params, "L", &al.loc)?;
                 let two_sided = al.params.bool("twosided", false)?;
                 al.params.find_int("samples")?;
@@ -247,6 +247,9 @@ pub fn build(desc: &SceneDesc, opts: &LoadOptions, name: String) -> Result<Scene
                     ));
                 }
                 warn_unused(&shape.params, "Shape", loc, &mut warnings);
+                if radius < 0.0 {
+                    return Err(Error::at(loc, format!("sphere with negative radius {radius}")));
+                }
                 if radius > 0.0 {
                     new_shapes.push(Shape::Sphere(Sphere::new(t, radius, flip)));
                 } else {
@@ -258,6 +261,12 @@ pub fn build(desc: &SceneDesc, opts: &LoadOptions, name: String) -> Result<Scene
                 let radius = shape.params.float("radius", 1.0)? as f32;
                 let inner_radius = shape.params.float("innerradius", 0.0)? as f32;
                 shape.params.find_float("phimax")?;
+                if radius < 0.0 || inner_radius < 0.0 || inner_radius > radius {
+                    return Err(Error::at(
+                        loc,
+                        format!("disk radii must satisfy 0 <= innerradius <= radius (innerradius {inner_radius}, radius {radius})"),
+                    ));
+                }
                 warn_unused(&shape.params, "Shape", loc, &mut warnings);
                 new_shapes.push(Shape::Disk(Disk {
                     object_to_world: t,
@@ -354,6 +363,7 @@ pub fn build(desc: &SceneDesc, opts: &LoadOptions, name: String) -> Result<Scene
                 let map = match d.params.find_string("mapname")? {
                     Some(file) => {
                         let path = desc.resolve_at(file, &d.loc);
+                        check_regular_file(&path, &d.loc)?;
                         let img =
                             crate::film::io::read_image(&path).map_err(|e| Error::msg(format!("{}: {e}", d.loc)))?;
                         let mut pixels = img.pixels;
@@ -501,6 +511,145 @@ fn emission(params: &ParamSet, name: &str, loc: &Loc) -> Result<Rgb> {
         return Err(Error::at(loc, format!("\"{name}\" (times \"scale\") is negative")));
     }
     Ok(v)
+}
+
+/// pbrt-v3's shape names (those this renderer does not implement are skipped with a warning;
+/// any other name is an error).
+const PBRT_SHAPES: &[&str] = &[
+    "sphere",
+    "cylinder",
+    "disk",
+    "cone",
+    "paraboloid",
+    "hyperboloid",
+    "curve",
+    "trianglemesh",
+    "plymesh",
+    "heightfield",
+    "loopsubdiv",
+    "nurbs",
+];
+/// pbrt-v3's light names.
+const PBRT_LIGHTS: &[&str] = &[
+    "point",
+    "spot",
+    "goniometric",
+    "projection",
+    "distant",
+    "infinite",
+    "exinfinite",
+];
+/// pbrt-v3's material names (`""`, `none` and `interface` mean no material).
+const PBRT_MATERIALS: &[&str] = &[
+    "",
+    "none",
+    "interface",
+    "matte",
+    "plastic",
+    "translucent",
+    "glass",
+    "mirror",
+    "hair",
+    "disney",
+    "mix",
+    "metal",
+    "substrate",
+    "uber",
+    "subsurface",
+    "kdsubsurface",
+    "fourier",
+];
+/// pbrt-v3's texture classes.
+const PBRT_TEXTURES: &[&str] = &[
+    "constant",
+    "scale",
+    "mix",
+    "bilerp",
+    "imagemap",
+    "uv",
+    "checkerboard",
+    "dots",
+    "fbm",
+    "wrinkled",
+    "windy",
+    "marble",
+    "ptex",
+];
+
+fn check_name(kind: &str, name: &str, known: &[&str], loc: &Loc) -> Result<()> {
+    if known.contains(&name) {
+        return Ok(());
+    }
+    Err(Error::at(
+        loc,
+        format!(
+            "unknown {kind} \"{name}\" (pbrt-v3 has: {})",
+            known
+                .iter()
+                .filter(|k| !k.is_empty())
+                .copied()
+                .collect::<Vec<_>>()
+                .join(", ")
+        ),
+    ))
+}
+
+/// Every `texture` parameter names a texture defined before it (in either namespace).
+fn check_texture_refs(params: &ParamSet, scope: &pbrt::TextureScope) -> Result<()> {
+    for p in &params.params {
+        if let (pbrt::ParamType::Texture, pbrt::ParamValue::Str(names)) = (p.ty, &p.value) {
+            for n in names {
+                if scope.float(n).is_none() && scope.spectrum(n).is_none() {
+                    return Err(Error::at(
+                        &p.loc,
+                        format!("parameter '{}': no texture named \"{n}\" is defined here", p.decl()),
+                    ));
+                }
+            }
+        }
+    }
+    Ok(())
+}
+
+/// Names that pbrt-v3 does not know (shapes, lights, materials, texture classes, area lights)
+/// and references to undefined textures are errors at their directive; image files that
+/// textures and lights read must be regular files.
+fn check_names_and_references(desc: &SceneDesc) -> Result<()> {
+    for t in &desc.textures {
+        check_name("texture class", &t.class, PBRT_TEXTURES, &t.loc)?;
+        check_texture_refs(&t.params, &t.texture_scope)?;
+        if let Some(p) = t.params.get("filename") {
+            if let pbrt::ParamValue::Str(v) = &p.value {
+                for f in v {
+                    check_regular_file(&desc.resolve_at(f, &t.loc), &p.loc)?;
+                }
+            }
+        }
+    }
+    for m in &desc.materials {
+        check_name("material type", &m.ty, PBRT_MATERIALS, &m.loc)?;
+        check_texture_refs(&m.params, &m.texture_scope)?;
+    }
+    for (s, _) in desc.world_shapes() {
+        check_name("shape", &s.name, PBRT_SHAPES, &s.loc)?;
+        check_texture_refs(&s.params, &s.texture_scope)?;
+        if let Some(al) = &s.area_light {
+            check_name("area light", &al.name, &["diffuse"], &al.loc)?;
+        }
+    }
+    for l in &desc.lights {
+        check_name("light", &l.directive.name, PBRT_LIGHTS, &l.directive.loc)?;
+    }
+    Ok(())
+}
+
+/// A file the scene names must exist and be a regular file (not a directory or a device).
+fn check_regular_file(path: &Path, loc: &Loc) -> Result<()> {
+    match std::fs::metadata(path) {
+        Ok(m) if m.is_file() => Ok(()),
+        Ok(_) => Err(Error::at(loc, format!("'{}' is not a regular file", path.display()))),
+        Err(e) => Err(Error::at(loc, format!("cannot read '{}': {e}", path.display()))),
+    }
 }
 
 fn triangle_mesh_from_params(params: &ParamSet, loc: &Loc) -> Result<TriangleMesh> {
