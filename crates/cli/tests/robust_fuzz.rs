@@ -438,6 +438,26 @@ fn ply_seeds() -> Vec<(String, Vec<u8>)> {
     out
 }
 
+/// Replaces a number of the text with a boundary value of `dict` (its numeric entries).
+fn replace_number(rng: &mut Rng, data: &mut Vec<u8>, dict: &[&str]) {
+    let len = data.len();
+    let starts: Vec<usize> = (0..len)
+        .filter(|&i| data[i].is_ascii_digit() && (i == 0 || !data[i - 1].is_ascii_alphanumeric()))
+        .collect();
+    if let Some(&s) = starts.get(rng.below(starts.len())) {
+        let e = (s..len)
+            .find(|&i| !(data[i].is_ascii_alphanumeric() || matches!(data[i], b'.' | b'-' | b'+')))
+            .unwrap_or(len);
+        let nums: Vec<&str> = dict
+            .iter()
+            .copied()
+            .filter(|t| t.as_bytes()[0].is_ascii_digit() || t.starts_with('-') || t.starts_with("nan"))
+            .collect();
+        let v = nums[rng.below(nums.len())].trim_end();
+        data.splice(s..e, v.bytes());
+    }
+}
+
 /// One random edit of `data`.
 fn mutate_once(rng: &mut Rng, data: &mut Vec<u8>, kind: Kind, seeds: &[(String, Vec<u8>)]) {
     let len = data.len();
@@ -469,28 +489,14 @@ fn mutate_once(rng: &mut Rng, data: &mut Vec<u8>, kind: Kind, seeds: &[(String, 
             let at = rng.below(len + 1);
             data.splice(at..at, chunk);
         }
-        6 => {
-            // Replace a number with a boundary value.
-            let starts: Vec<usize> = (0..len)
-                .filter(|&i| data[i].is_ascii_digit() && (i == 0 || !data[i - 1].is_ascii_alphanumeric()))
-                .collect();
-            if let Some(&s) = starts.get(rng.below(starts.len())) {
-                let e = (s..len)
-                    .find(|&i| !(data[i].is_ascii_alphanumeric() || matches!(data[i], b'.' | b'-' | b'+')))
-                    .unwrap_or(len);
-                let dict = match kind {
-                    Kind::Scene => SCENE_DICT,
-                    Kind::Ply => PLY_DICT,
-                };
-                let nums: Vec<&str> = dict
-                    .iter()
-                    .copied()
-                    .filter(|t| t.as_bytes()[0].is_ascii_digit() || t.starts_with('-') || t.starts_with("nan"))
-                    .collect();
-                let v = nums[rng.below(nums.len())].trim_end();
-                data.splice(s..e, v.bytes());
-            }
-        }
+        6 => replace_number(
+            rng,
+            data,
+            match kind {
+                Kind::Scene => SCENE_DICT,
+                Kind::Ply => PLY_DICT,
+            },
+        ),
         7 => {
             // Splice a piece of another seed in.
             let (_, other) = &seeds[rng.below(seeds.len())];
@@ -510,8 +516,111 @@ fn mutate_once(rng: &mut Rng, data: &mut Vec<u8>, kind: Kind, seeds: &[(String, 
     }
 }
 
+/// Whole directives (valid syntax, odd values) to insert as lines of a scene.
+const SCENE_LINES: &[&str] = &[
+    "Shape \"sphere\" \"float radius\" 0.5",
+    "Shape \"disk\" \"float radius\" 1 \"float innerradius\" 1",
+    "Shape \"trianglemesh\" \"integer indices\" [ 0 1 2 ] \"point P\" [ 0 0 0 0 0 0 1 1 1 ]",
+    "Shape \"trianglemesh\" \"integer indices\" [ 0 1 2 ] \"point P\" [ 0 0 0 1 0 0 0 1 0 ] \"normal N\" [ 0 0 0 0 0 0 0 0 0 ]",
+    "Shape \"plymesh\" \"string filename\" \"mesh.ply\"",
+    "Material \"glass\" \"float index\" 1",
+    "Material \"metal\" \"float roughness\" 0",
+    "Material \"plastic\" \"float roughness\" 0 \"rgb Ks\" [ 1 1 1 ]",
+    "Material \"uber\" \"rgb opacity\" [ 0 0 0 ]",
+    "Material \"mirror\" \"rgb Kr\" [ 2 2 2 ]",
+    "Material \"none\"",
+    "Material \"mix\" \"string namedmaterial1\" \"a\" \"string namedmaterial2\" \"b\"",
+    "MakeNamedMaterial \"a\" \"string type\" \"substrate\"",
+    "MakeNamedMaterial \"b\" \"string type\" \"translucent\"",
+    "AreaLightSource \"diffuse\" \"rgb L\" [ 0 0 0 ]",
+    "AreaLightSource \"diffuse\" \"rgb L\" [ 1e30 1e30 1e30 ]",
+    "LightSource \"spot\" \"float coneangle\" 0 \"float conedelta\" 0",
+    "LightSource \"point\" \"rgb I\" [ 0 0 0 ]",
+    "LightSource \"distant\" \"point from\" [ 0 0 0 ] \"point to\" [ 0 0 1e-30 ]",
+    "LightSource \"infinite\" \"string mapname\" \"tex.tga\"",
+    "Texture \"t\" \"spectrum\" \"imagemap\" \"string filename\" \"tex.tga\" \"float uscale\" 0",
+    "Texture \"f\" \"float\" \"scale\" \"float tex1\" 0",
+    "Scale -1 1 1",
+    "Scale 1e-30 1e-30 1e-30",
+    "Scale 1e30 1 1",
+    "Translate 0 1e30 0",
+    "Rotate 90 0 0 1",
+    "Rotate 1e30 1 1 1",
+    "LookAt 0 0 0 0 0 1 0 0 1",
+    "ReverseOrientation",
+    "AttributeBegin",
+    "AttributeEnd",
+    "TransformBegin",
+    "TransformEnd",
+    "ObjectBegin \"o\"",
+    "ObjectEnd",
+    "ObjectInstance \"o\"",
+    "CoordinateSystem \"c\"",
+    "CoordSysTransform \"c\"",
+    "Include \"other.pbrt\"",
+    "Camera \"perspective\" \"float fov\" 179.999",
+    "Camera \"perspective\" \"float lensradius\" 1 \"float focaldistance\" 0",
+    "Camera \"perspective\" \"float screenwindow\" [ 0 0 0 0 ]",
+    "Film \"image\" \"float cropwindow\" [ 0.5 0.5 0.5 0.5 ]",
+    "Sampler \"stratified\" \"integer xsamples\" 1 \"integer ysamples\" 1 \"bool jitter\" \"false\"",
+    "Sampler \"02sequence\" \"integer pixelsamples\" 3",
+    "PixelFilter \"gaussian\" \"float xwidth\" 0.001",
+    "PixelFilter \"mitchell\" \"float B\" 10 \"float C\" -10",
+    "PixelFilter \"sinc\" \"float tau\" 0",
+    "Integrator \"path\" \"integer maxdepth\" 0",
+    "WorldBegin",
+    "WorldEnd",
+];
+
+/// A syntax-preserving edit of scene text: a line deleted, duplicated, swapped or inserted
+/// (from [`SCENE_LINES`]), or a number replaced by a boundary value.
+fn mutate_lines(rng: &mut Rng, data: &mut Vec<u8>) {
+    let mut lines: Vec<Vec<u8>> = data.split(|&b| b == b'\n').map(|l| l.to_vec()).collect();
+    let n = lines.len();
+    match rng.below(5) {
+        0 if n > 1 => {
+            lines.remove(rng.below(n));
+        }
+        1 => {
+            let l = lines[rng.below(n)].clone();
+            lines.insert(rng.below(n + 1), l);
+        }
+        2 if n > 1 => {
+            let (a, b) = (rng.below(n), rng.below(n));
+            lines.swap(a, b);
+        }
+        3 => lines.insert(rng.below(n + 1), SCENE_LINES[rng.below(SCENE_LINES.len())].as_bytes().to_vec()),
+        _ => {
+            *data = lines.join(&b'\n');
+            replace_number(rng, data, SCENE_DICT);
+            return;
+        }
+    }
+    *data = lines.join(&b'\n');
+}
+
 fn mutate(rng: &mut Rng, seed: &[u8], kind: Kind, seeds: &[(String, Vec<u8>)]) -> Vec<u8> {
     let mut data = seed.to_vec();
+    if kind == Kind::Scene && rng.below(4) != 0 {
+        // Mostly edits that keep the syntax valid, so that the loader and renderer are reached.
+        for _ in 0..1 + rng.below(3) {
+            mutate_lines(rng, &mut data);
+        }
+        return data;
+    }
+    if kind == Kind::Ply && rng.below(2) == 0 {
+        // Byte overwrites and number swaps keep a binary (or ASCII) PLY's layout.
+        for _ in 0..1 + rng.below(3) {
+            match rng.below(3) {
+                0 if !data.is_empty() => {
+                    let i = rng.below(data.len());
+                    data[i] = rng.next() as u8;
+                }
+                _ => replace_number(rng, &mut data, PLY_DICT),
+            }
+        }
+        return data;
+    }
     let n = 1 + rng.below(4) + if rng.below(8) == 0 { rng.below(16) } else { 0 };
     for _ in 0..n {
         mutate_once(rng, &mut data, kind, seeds);
@@ -585,18 +694,33 @@ fn work_dir(tag: &str) -> PathBuf {
     d
 }
 
+/// How far an input got (for the coverage figures of a run).
+#[derive(Clone, Copy, Debug, PartialEq, Eq, PartialOrd, Ord)]
+enum Reached {
+    /// Rejected by the tokenizer, parser or PLY reader (with an error).
+    ParseError,
+    /// Parsed, rejected by the loader (with an error).
+    LoadError,
+    /// Loaded and rendered (path and BDPT, 4x4 at 1 spp).
+    Rendered,
+}
+
 /// Runs one input through everything that reads it. `Err` is a finding.
-fn execute(kind: Kind, data: &[u8], dir: &Path) -> Result<(), String> {
-    let result = catch_unwind(AssertUnwindSafe(|| -> Result<(), String> {
+fn execute(kind: Kind, data: &[u8], dir: &Path) -> Result<Reached, String> {
+    let result = catch_unwind(AssertUnwindSafe(|| -> Result<Reached, String> {
         let file = match kind {
             Kind::Scene => {
-                let _ = pbrt::parse_bytes(data, &dir.join("fuzz.pbrt"));
+                if pbrt::parse_bytes(data, &dir.join("fuzz.pbrt")).is_err() {
+                    return Ok(Reached::ParseError);
+                }
                 let f = dir.join("fuzz.pbrt");
                 std::fs::write(&f, data).unwrap();
                 f
             }
             Kind::Ply => {
-                let _ = pbrt::ply::read_ply_bytes(data);
+                if pbrt::ply::read_ply_bytes(data).is_err() {
+                    return Ok(Reached::ParseError);
+                }
                 std::fs::write(dir.join("fuzz.ply"), data).unwrap();
                 let f = dir.join("ply-scene.pbrt");
                 std::fs::write(
@@ -614,7 +738,7 @@ fn execute(kind: Kind, data: &[u8], dir: &Path) -> Result<(), String> {
             ..Default::default()
         };
         let Ok(scene) = render::scene::load_scene(&file, &opts) else {
-            return Ok(());
+            return Ok(Reached::LoadError);
         };
         let stop = AtomicBool::new(false);
         for integrator in ["path", "bdpt"] {
@@ -631,7 +755,7 @@ fn execute(kind: Kind, data: &[u8], dir: &Path) -> Result<(), String> {
                 }
             }
         }
-        Ok(())
+        Ok(Reached::Rendered)
     }));
     match result {
         Ok(r) => r,
@@ -658,6 +782,8 @@ fn fnv(data: &[u8]) -> u64 {
 #[derive(Default)]
 struct Report {
     executions: u64,
+    /// Executions per [`Reached`] outcome: parse error, load error, rendered.
+    reached: [u64; 3],
     findings: Vec<(String, PathBuf)>,
 }
 
@@ -710,6 +836,9 @@ fn fuzz(seed: u64, max_execs: Option<u64>, max_time: Option<Duration>, out: Opti
         let r = execute(kind, &data, &dir);
         EXEC_START_MS.store(u64::MAX, Ordering::Relaxed);
         report.executions += 1;
+        if let Ok(how_far) = r {
+            report.reached[how_far as usize] += 1;
+        }
         if let Err(what) = r {
             // Deduplicate by where it panicked (the message after the location varies).
             let key = what.split(": ").next().unwrap_or("").to_string();
@@ -738,14 +867,22 @@ fn fuzz(seed: u64, max_execs: Option<u64>, max_time: Option<Duration>, out: Opti
             );
         }
     }
-    QUIET.store(false, Ordering::Relaxed);
     let _ = std::fs::remove_dir_all(&dir);
     report
 }
 
 #[test]
 fn fuzz_smoke() {
-    let r = fuzz(1, Some(1500), None, None);
+    // Findings are written here for inspection (and for adding to the corpus once fixed).
+    let out = std::env::temp_dir().join(format!("mlt-fuzz-smoke-{}", std::process::id()));
+    std::fs::create_dir_all(&out).unwrap();
+    let r = fuzz(1, Some(1500), None, Some(&out));
+    eprintln!(
+        "fuzz_smoke: {} executions: {} parse errors, {} load errors, {} rendered",
+        r.executions, r.reached[0], r.reached[1], r.reached[2]
+    );
+    // The mutations must leave many inputs valid, or the loader and renderer go untested.
+    assert!(r.reached[2] * 10 > r.executions, "too few inputs got to the render");
     let msgs: Vec<String> = r
         .findings
         .iter()
@@ -776,7 +913,6 @@ fn corpus_replays() {
             failures.push(format!("{}: {what}", p.display()));
         }
     }
-    QUIET.store(false, Ordering::Relaxed);
     let _ = std::fs::remove_dir_all(&dir);
     eprintln!("replayed {n} corpus inputs");
     assert!(failures.is_empty(), "corpus regressions:\n{}", failures.join("\n"));
@@ -799,9 +935,12 @@ fn fuzz_long() {
     std::fs::create_dir_all(&out).unwrap();
     let r = fuzz(seed, None, Some(Duration::from_secs(secs)), Some(&out));
     eprintln!(
-        "fuzz_long: {} executions in {secs} s (seed {seed}), {} findings",
+        "fuzz_long: {} executions in {secs} s (seed {seed}), {} findings; {} parse errors, {} load errors, {} rendered",
         r.executions,
-        r.findings.len()
+        r.findings.len(),
+        r.reached[0],
+        r.reached[1],
+        r.reached[2]
     );
     for (w, p) in &r.findings {
         eprintln!("  {w} ({})", p.display());

@@ -354,7 +354,9 @@ fn parse_ply(bytes: &[u8]) -> Result<PlyMesh, String> {
                         }
                         PropKind::List(c, t) if k == list => {
                             let cnt = r.index(c, "list count")?;
-                            if cnt.saturating_mul(t.size() as u64) > r.remaining() as u64 {
+                            // At least one byte per ASCII value, the type's size per binary one.
+                            let min_size = if format == Format::Ascii { 1 } else { t.size() as u64 };
+                            if cnt.saturating_mul(min_size) > r.remaining() as u64 {
                                 return Err(format!(
                                     "truncated file or bad count: face {face} declares {cnt} vertices, more than the rest of the file holds"
                                 ));

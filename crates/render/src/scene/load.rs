@@ -484,8 +484,9 @@ pub fn build(desc: &SceneDesc, opts: &LoadOptions, name: String) -> Result<Scene
 }
 
 /// The largest world-space coordinate accepted: farther geometry (surely a mistake, or an
-/// overflow of a huge transform) would overflow the ray-casting arithmetic.
-const MAX_COORDINATE: f32 = 1e30;
+/// overflow of a huge transform) would overflow the ray-casting arithmetic (the BVH builder's
+/// surface areas, extent², overflowed f32 and made it index out of bounds at 1e30).
+const MAX_COORDINATE: f32 = 1e12;
 
 /// Whether a shape can be put in the acceleration structure and sampled: finite bounds within
 /// [`MAX_COORDINATE`] and a finite, positive area (the BVH builder indexes by centroid and
