@@ -589,7 +589,10 @@ fn mutate_lines(rng: &mut Rng, data: &mut Vec<u8>) {
             let (a, b) = (rng.below(n), rng.below(n));
             lines.swap(a, b);
         }
-        3 => lines.insert(rng.below(n + 1), SCENE_LINES[rng.below(SCENE_LINES.len())].as_bytes().to_vec()),
+        3 => lines.insert(
+            rng.below(n + 1),
+            SCENE_LINES[rng.below(SCENE_LINES.len())].as_bytes().to_vec(),
+        ),
         _ => {
             *data = lines.join(&b'\n');
             replace_number(rng, data, SCENE_DICT);
@@ -694,6 +697,14 @@ fn work_dir(tag: &str) -> PathBuf {
     d
 }
 
+/// The integrators every loaded input is rendered with: `path` and `bdpt`, or the
+/// comma-separated list in `MLT_FUZZ_INTEGRATORS` (e.g. `path,bdpt,mlt`).
+fn integrators() -> Vec<String> {
+    std::env::var("MLT_FUZZ_INTEGRATORS")
+        .map(|s| s.split(',').map(str::to_string).collect())
+        .unwrap_or_else(|_| vec!["path".into(), "bdpt".into()])
+}
+
 /// How far an input got (for the coverage figures of a run).
 #[derive(Clone, Copy, Debug, PartialEq, Eq, PartialOrd, Ord)]
 enum Reached {
@@ -701,7 +712,7 @@ enum Reached {
     ParseError,
     /// Parsed, rejected by the loader (with an error).
     LoadError,
-    /// Loaded and rendered (path and BDPT, 4x4 at 1 spp).
+    /// Loaded and rendered ([`integrators`], 4x4 at 1 spp or 2 mutations per pixel).
     Rendered,
 }
 
@@ -741,11 +752,15 @@ fn execute(kind: Kind, data: &[u8], dir: &Path) -> Result<Reached, String> {
             return Ok(Reached::LoadError);
         };
         let stop = AtomicBool::new(false);
-        for integrator in ["path", "bdpt"] {
+        for integrator in integrators() {
             let req = render::integrators::RenderRequest {
                 integrator: Some(integrator.to_string()),
                 spp: Some(1),
                 max_depth: Some(4),
+                mpp: Some(2),
+                bootstrap: Some(64),
+                chains: Some(2),
+                direct_spp: Some(1),
                 ..Default::default()
             };
             if let Ok(out) = render::integrators::render(&scene, &req, &stop, &|_, _| {}) {

@@ -348,7 +348,9 @@ impl Bsdf {
             // just below (c+1)/n the same lobe with u ≈ 1 (its transmission).
             let lo = (c as f32 + 1e-4) / n as f32;
             let hi = ((c as f32 + 1.0 - 1e-4) / n as f32).min(ONE_MINUS_EPSILON);
-            let first = self.sample_f(wo_w, Vec2::new(lo, 0.5), mode).filter(|s| s.is_specular());
+            let first = self
+                .sample_f(wo_w, Vec2::new(lo, 0.5), mode)
+                .filter(|s| s.is_specular());
             let second = self
                 .sample_f(wo_w, Vec2::new(hi, 0.5), mode)
                 .filter(|s| s.is_specular() && first.is_none_or(|f| f.flags != s.flags));

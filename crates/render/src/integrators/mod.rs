@@ -462,7 +462,13 @@ fn render_mlt_request(
         progress,
         &mut preview,
     );
-    let direct = direct_film.image(if direct_spp > 0 { 1.0 / direct_spp as f64 } else { 0.0 });
+    // The Monte Carlo pass's splats over the samples it took (exact if it was interrupted).
+    let direct_scale = match &stats.direct {
+        Some(d) => d.splat_scale(direct_film.pixel_bounds().area() as u64),
+        None if direct_spp > 0 => 1.0 / direct_spp as f64,
+        None => 0.0,
+    };
+    let direct = direct_film.image(direct_scale);
     let image = add_images(&direct, &film.image(scale));
     let d = stats.direct.clone().unwrap_or_default();
     let render_stats = RenderStats {
@@ -474,6 +480,7 @@ fn render_mlt_request(
         elapsed_seconds: start.elapsed().as_secs_f64(),
         nan_or_inf_samples: d.nan_or_inf_samples + stats.nan_or_inf_samples,
         interrupted: stats.interrupted || d.interrupted,
+        nan_or_inf_examples: d.nan_or_inf_examples.clone(),
         depth_share: Vec::new(),
     };
     let integrator_stats = serde_json::json!({
