@@ -19,6 +19,11 @@ struct Cli {
 #[derive(Subcommand)]
 enum Command {
     /// Render a pbrt-v3 scene (or the built-in Cornell box).
+    ///
+    /// Ctrl-C (SIGINT), SIGTERM or SIGHUP during the render stops it: the image of the samples
+    /// taken so far is written, normalised for them, with "interrupted": true in the stats, and
+    /// the exit status is 0. A second Ctrl-C aborts at once, writing nothing more (status 130).
+    /// Scene errors exit with status 1.
     Render(render_cmd::RenderArgs),
     /// Compare two float images: RMSE, relMSE, means.
     Diff(diff_cmd::DiffArgs),

@@ -364,3 +364,34 @@ fn degenerate_scenes_render_finite_images_with_warnings() {
     );
     renders_with_warning("empty world", &scene(""), "");
 }
+
+#[test]
+fn overflowing_samples_are_counted_described_and_dropped() {
+    // Emission and reflectance of 1e30 overflow single precision on the first bounce: every
+    // such sample is infinite. They are counted, the first few described with -v, and the
+    // image stays finite (the other pixels see the black background).
+    let dir = dir_for("overflowing samples");
+    let text = scene("Material \"matte\" \"rgb Kd\" [ 1e30 1e30 1e30 ]\nShape \"trianglemesh\" \"integer indices\" [ 0 1 2 0 2 3 ] \"point P\" [ -1 -1 0 1 -1 0 1 1 0 -1 1 0 ]")
+        .replace("[ 10 10 10 ]", "[ 1e30 1e30 1e30 ]");
+    std::fs::write(dir.join("scene.pbrt"), text).unwrap();
+    let stats = dir.join("stats.json");
+    let out = run(
+        &dir,
+        &["--integrator", "path", "-v", "--stats", stats.to_str().unwrap()],
+    );
+    let err = String::from_utf8_lossy(&out.stderr);
+    assert!(out.status.success(), "{err}");
+    let st: serde_json::Value = serde_json::from_str(&std::fs::read_to_string(&stats).unwrap()).unwrap();
+    let bad = st["nan_or_inf_samples"].as_u64().unwrap();
+    assert!(bad > 0, "{st}");
+    let examples = st["nan_or_inf_examples"].as_array().unwrap();
+    assert_eq!(examples.len() as u64, bad.min(8), "{st}");
+    assert!(err.contains("NaN/Inf/negative samples were dropped"), "{err}");
+    assert!(
+        err.contains("  pixel (") && err.contains("inf"),
+        "-v describes them: {err}"
+    );
+    let img = render::film::io::read_image(dir.join("out.pfm")).unwrap();
+    assert_eq!(img.count_nonfinite(), 0);
+    let _ = std::fs::remove_dir_all(&dir);
+}
