@@ -142,6 +142,7 @@ fn catalogue() -> Vec<Case> {
         case("missing environment map", scene("LightSource \"infinite\" \"string mapname\" \"sky.exr\""), &[&at(W, 1), "sky.exr"]),
         // --- Film, sampler, camera, integrator.
         case("absurd resolution", "Film \"image\" \"integer xresolution\" 1000000 \"integer yresolution\" 1000000\nWorldBegin\n", &["scene.pbrt:1:1: ", "resolution"]),
+        case("resolution within the per-side limit but too many pixels", "Film \"image\" \"integer xresolution\" 60000 \"integer yresolution\" 60000\nWorldBegin\n", &["scene.pbrt:1:1: ", "pixels"]),
         case("zero resolution", "Film \"image\" \"integer xresolution\" 0\nWorldBegin\n", &["scene.pbrt:1:"]),
         case("negative resolution", "Film \"image\" \"integer yresolution\" -4\nWorldBegin\n", &["scene.pbrt:1:"]),
         case("absurd pixel samples", "Sampler \"halton\" \"integer pixelsamples\" 1000000000000\nWorldBegin\n", &["scene.pbrt:1:", "samples"]),

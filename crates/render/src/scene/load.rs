@@ -21,6 +21,11 @@ use std::sync::Arc;
 /// The largest film side accepted (a larger one is surely a typo and would exhaust memory).
 pub const MAX_RESOLUTION: u32 = 65536;
 
+/// The largest film accepted, in pixels (16384²): the film keeps about 60 bytes per pixel
+/// (sums, weights, splats and a tile copy while rendering), so this is already ~16 GB; more
+/// would exhaust the memory of any machine this runs on.
+pub const MAX_FILM_PIXELS: u64 = 1 << 28;
+
 /// The largest samples-per-pixel count accepted from a scene or the command line.
 pub const MAX_PIXEL_SAMPLES: u64 = 1 << 24;
 
@@ -94,6 +99,16 @@ pub fn build(desc: &SceneDesc, opts: &LoadOptions, name: String) -> Result<Scene
         return Err(Error::msg(format!(
             "{at}film resolution {}x{} is larger than the limit {MAX_RESOLUTION}x{MAX_RESOLUTION}",
             resolution.0, resolution.1
+        )));
+    }
+    let pixels = resolution.0 as u64 * resolution.1 as u64;
+    if pixels > MAX_FILM_PIXELS {
+        let at = desc.film.as_ref().map(|f| format!("{}: ", f.loc)).unwrap_or_default();
+        return Err(Error::msg(format!(
+            "{at}film resolution {}x{} is {pixels} pixels, more than the limit {MAX_FILM_PIXELS} (the film would need about {} GB)",
+            resolution.0,
+            resolution.1,
+            pixels * std::mem::size_of::<crate::film::PixelAccumulator>() as u64 / 1_000_000_000
         )));
     }
     let (crop_window, film_scale, filename) = (film.crop_window, film.scale, Some(film.filename.clone()));

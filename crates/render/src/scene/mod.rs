@@ -4,7 +4,9 @@
 
 mod load;
 
-pub use load::{load_scene, load_scene_str, AccelKind, LoadOptions, MAX_PIXEL_SAMPLES, MAX_RESOLUTION};
+pub use load::{
+    load_scene, load_scene_str, AccelKind, LoadOptions, MAX_FILM_PIXELS, MAX_PIXEL_SAMPLES, MAX_RESOLUTION,
+};
 
 use crate::accel::RayCaster;
 use crate::camera::Camera;
