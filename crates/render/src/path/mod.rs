@@ -290,6 +290,8 @@ pub struct SpecularScatter {
     /// |dω_eye / dω_light| of the specular map at the vertex: 1 for reflection,
     /// η_L² |cos θ_L| / (η_E² |cos θ_E|) for refraction (étendue).
     pub jacobian: f32,
+    /// Which kind of lobe (reflection or transmission).
+    pub flags: crate::bsdf::BxdfFlags,
 }
 
 impl Vertex {
@@ -313,6 +315,7 @@ impl Vertex {
             r: s.f * cl,
             pdf: s.pdf,
             jacobian: s.eta * s.eta * cl / ce,
+            flags: s.flags,
         })
     }
 }
@@ -553,12 +556,6 @@ pub fn sample_light_origin(scene: &Scene, u: f32, u1: Vec2, u2: Vec2) -> Option<
     let beta = le.le * (cos / (light_pdf * le.pdf_pos * le.pdf_dir));
     let ray = Ray::new(crate::geometry::offset_ray_origin(le.ray.o, le.n, le.ray.d), le.ray.d);
     Some((v, ray, beta))
-}
-
-/// True if the path of strategy (s, t) scatters by a delta distribution at one of its vertices
-/// (the connection vertices never do: they are joined by evaluating their BSDFs).
-pub fn strategy_has_delta(light: &[Vertex], camera: &[Vertex], s: usize, t: usize) -> bool {
-    light[..s.saturating_sub(1)].iter().any(|v| v.delta) || camera[..t.saturating_sub(1)].iter().any(|v| v.delta)
 }
 
 /// Which MIS heuristic combines the strategies.

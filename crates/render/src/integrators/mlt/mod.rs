@@ -9,24 +9,25 @@
 //! position. The image is the splat sum × b · pixels / mutations, b = ∫f* from the start-up
 //! bootstrap (§11.3), whose resampled candidates also seed the chains: no start-up bias.
 //!
-//! The Monte Carlo part (§11.5): direct lighting (paths of one or two edges) is rendered by
-//! BDPT restricted to those paths when `direct_spp > 0`; so are, for now, the paths with a
-//! vertex scattering by a delta distribution (glass, mirrors), which the caustic and
-//! multi-chain perturbations will bring into the chains. The chains sample the rest.
+//! The Monte Carlo part (§11.5): direct lighting (paths of one or two edges) is rendered by a
+//! path tracer of depth 1 when `direct_spp > 0`; the chains sample the rest. Paths through
+//! delta vertices (glass, mirrors) are chain states like any other, with f̃ and the densities of
+//! the reduced measure (`FullPath::reduced_densities`).
 
 pub mod bidirectional;
+pub mod caustic;
 pub mod lens;
 pub mod state;
 
 use self::lens::LensPerturbation;
 use self::state::{MltPath, PathDomain};
-use super::bdpt::{BdptIntegrator, PathFilter};
 use super::chains::{run_chains, Bootstrap, ChainBudget, MarkovChain, Splats};
+use super::path::PathIntegrator;
 use super::{render_samples, RenderOptions, RenderStats};
 use crate::film::Film;
 use crate::geometry::Vec2;
 use crate::path::full::FullPath;
-use crate::path::{camera_subpath, connect, light_subpath, strategy_has_delta, MisHeuristic};
+use crate::path::{camera_subpath, connect, light_subpath, MisHeuristic};
 use crate::sampler::{Sampler, SamplerConfig};
 use crate::scene::{LocalRayCount, Scene};
 use glam::IVec2;
@@ -104,14 +105,15 @@ pub struct MltSettings {
     pub weights: [f64; 5],
     /// Lens perturbation offsets.
     pub lens: LensPerturbation,
+    /// Caustic perturbation angles.
+    pub caustic: caustic::CausticPerturbation,
     /// Bootstrap candidates (BDPT samples).
     pub bootstrap: usize,
     /// Number of chains.
     pub chains: usize,
     /// Mutations per pixel.
     pub mpp: f64,
-    /// Samples per pixel of the Monte Carlo pass (direct lighting and delta paths); 0 hands
-    /// direct lighting to the chains (the pass then still renders the delta paths, at 16 spp).
+    /// Samples per pixel of the Monte Carlo pass for direct lighting; 0 hands it to the chains.
     pub direct_spp: u32,
     /// Splat through the reconstruction filter.
     pub filtered: bool,
@@ -130,6 +132,10 @@ impl MltSettings {
             lens: LensPerturbation {
                 r1: 0.1,
                 r2: 0.1 * resolution.0.max(resolution.1) as f32,
+            },
+            caustic: caustic::CausticPerturbation {
+                theta1: 1e-4,
+                theta2: 0.1,
             },
             bootstrap: 100_000,
             chains: 128,
@@ -167,8 +173,9 @@ fn suitable(scene: &Scene, kind: MutationKind, x: &MltPath) -> bool {
     match kind {
         MutationKind::Bidirectional | MutationKind::LensSubpath => true,
         MutationKind::LensPerturbation => LensPerturbation::suitable(scene, x),
-        // Paths with specular chains are not yet chain states (see the module docs).
-        MutationKind::CausticPerturbation | MutationKind::MultiChainPerturbation => false,
+        MutationKind::CausticPerturbation => caustic::CausticPerturbation::suitable(scene, x),
+        // Not written yet: those paths move by the other four.
+        MutationKind::MultiChainPerturbation => false,
     }
 }
 
@@ -200,7 +207,8 @@ pub fn propose(
         MutationKind::Bidirectional => bidirectional::propose(cx, x),
         MutationKind::LensSubpath => lens::propose_lens_subpath(cx, x, u_image),
         MutationKind::LensPerturbation => settings.lens.propose(cx, x),
-        MutationKind::CausticPerturbation | MutationKind::MultiChainPerturbation => None,
+        MutationKind::CausticPerturbation => settings.caustic.propose(cx, x),
+        MutationKind::MultiChainPerturbation => None,
     }
 }
 
@@ -339,9 +347,6 @@ fn bootstrap_sample(
             if (s == 1 && t == 1) || k < 2 || k - 1 < domain.min_edges || k - 1 > domain.max_edges {
                 continue;
             }
-            if strategy_has_delta(&light, &camera, s, t) {
-                continue;
-            }
             let Some(c) = connect(
                 scene,
                 &mut light,
@@ -478,30 +483,27 @@ pub fn render_mlt(
 ) -> (MltStats, f64, u64) {
     let mut stats = MltStats::default();
     let domain = settings.domain(film);
-    // The Monte Carlo pass: BDPT restricted to direct lighting and paths with delta vertices.
-    let direct_spp = if settings.direct_spp > 0 {
-        settings.direct_spp
-    } else {
-        16
-    };
-    let mut bd = BdptIntegrator::new(settings.max_depth);
-    bd.filter = PathFilter::DeltaOrShort {
-        max_short_edges: if settings.direct_spp > 0 { 2 } else { 0 },
-    };
-    let sampler = Sampler::new(
-        &SamplerConfig::random(direct_spp as u64),
-        film.sample_bounds().min,
-        film.sample_bounds().max,
-        settings.seed,
-    );
-    // With a time budget, the pass gets a quarter of it (whole passes) and the chains the rest.
+    // The Monte Carlo pass: direct lighting (paths of at most two edges) by a depth-1 path
+    // tracer. With a time budget, it gets a quarter of it (whole passes), the chains the rest.
     let start = std::time::Instant::now();
-    let opts = RenderOptions {
-        spp: direct_spp,
-        time: time.map(|t| t * MONTE_CARLO_SHARE),
-        first_sample: 0,
+    let direct_spp = settings.direct_spp;
+    let dstats = if direct_spp > 0 {
+        let pt = PathIntegrator::new(1);
+        let sampler = Sampler::new(
+            &SamplerConfig::random(direct_spp as u64),
+            film.sample_bounds().min,
+            film.sample_bounds().max,
+            settings.seed,
+        );
+        let opts = RenderOptions {
+            spp: direct_spp,
+            time: time.map(|t| t * MONTE_CARLO_SHARE),
+            first_sample: 0,
+        };
+        render_samples(scene, &pt, &sampler, direct_film, &opts, stop, &|_, _| {})
+    } else {
+        RenderStats::default()
     };
-    let dstats = render_samples(scene, &bd, &sampler, direct_film, &opts, stop, &|_, _| {});
     let direct_spp_done = dstats.spp;
     stats.direct = Some(dstats);
 
