@@ -5,6 +5,7 @@ mod compare_cmd;
 mod diff_cmd;
 mod merge_cmd;
 mod render_cmd;
+mod signals;
 mod tutorial;
 
 use clap::{Parser, Subcommand};
@@ -22,6 +23,11 @@ struct Cli {
 #[derive(Subcommand)]
 enum Command {
     /// Render a pbrt-v3 scene (or the built-in Cornell box).
+    ///
+    /// Ctrl-C (SIGINT), SIGTERM or SIGHUP during the render stops it: the image of the samples
+    /// taken so far is written, normalised for them, with "interrupted": true in the stats, and
+    /// the exit status is 0. A second Ctrl-C aborts at once, writing nothing more (status 130).
+    /// Scene errors exit with status 1.
     Render(render_cmd::RenderArgs),
     /// Compare two float images: RMSE, relMSE, means.
     Diff(diff_cmd::DiffArgs),
@@ -47,7 +53,16 @@ fn main() {
         Command::Tutorial(args) => tutorial::run(args),
     };
     if let Err(err) = result {
-        eprintln!("error: {err:#}");
+        // The chain of causes, skipping those whose text the message already includes (the
+        // library errors repeat their source's located message).
+        let mut msg = err.to_string();
+        for cause in err.chain().skip(1) {
+            let c = cause.to_string();
+            if !msg.contains(&c) {
+                msg = format!("{msg}: {c}");
+            }
+        }
+        eprintln!("error: {msg}");
         std::process::exit(1);
     }
 }

@@ -919,6 +919,9 @@ pub fn merge_stats(all: &[RenderStats]) -> RenderStats {
         out.shadow_rays += s.shadow_rays;
         out.elapsed_seconds += s.elapsed_seconds;
         out.nan_or_inf_samples += s.nan_or_inf_samples;
+        let room = crate::integrators::MAX_BAD_SAMPLE_NOTES.saturating_sub(out.nan_or_inf_examples.len());
+        out.nan_or_inf_examples
+            .extend(s.nan_or_inf_examples.iter().take(room).cloned());
         out.interrupted |= s.interrupted;
         if out.depth_share.len() < s.depth_share.len() {
             out.depth_share.resize(s.depth_share.len(), 0.0);

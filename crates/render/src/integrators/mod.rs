@@ -36,6 +36,8 @@ pub struct TileContext {
     pub splats: Vec<(Vec2, Rgb)>,
     /// Samples whose value was NaN, infinite or negative (not added).
     pub bad_samples: u64,
+    /// Descriptions of the first [`MAX_BAD_SAMPLE_NOTES`] of them (pixel, sample, path).
+    pub bad_sample_notes: Vec<String>,
     /// Luminance contributed by paths of each depth (number of scattering vertices).
     pub depth_luminance: Vec<f64>,
     /// Scratch subpaths reused from sample to sample (BDPT).
@@ -103,12 +105,40 @@ pub struct RenderStats {
     pub nan_or_inf_samples: u64,
     /// True if the render stopped early because of an interruption.
     pub interrupted: bool,
+    /// The first few NaN/Inf/negative samples: pixel, sample index and path description.
+    pub nan_or_inf_examples: Vec<String>,
     /// Share of the image's luminance carried by paths of each depth (index = number of
     /// scattering vertices, pbrt-v3's depth).
     pub depth_share: Vec<f64>,
 }
 
+impl RenderStats {
+    /// The factor that turns the film's splat sums into an estimate: pixels over the camera
+    /// samples taken (1/spp for a complete render; 0 if nothing was rendered).
+    pub fn splat_scale(&self, pixels: u64) -> f64 {
+        if self.samples > 0 {
+            pixels as f64 / self.samples as f64
+        } else {
+            0.0
+        }
+    }
+}
+
+/// How many NaN/Inf/negative samples are described (per tile and per render).
+pub const MAX_BAD_SAMPLE_NOTES: usize = 8;
+
 impl TileContext {
+    /// Counts a NaN, infinite or negative sample (which the caller drops) and, for the first
+    /// few, keeps `describe()` (the path: strategy, depth, value); the pixel and sample index
+    /// are prepended by [`render_samples`].
+    #[cold]
+    pub fn record_bad_sample(&mut self, describe: impl FnOnce() -> String) {
+        self.bad_samples += 1;
+        if self.bad_sample_notes.len() < MAX_BAD_SAMPLE_NOTES {
+            self.bad_sample_notes.push(describe());
+        }
+    }
+
     /// Records that a path of `depth` scattering vertices contributed `v`.
     #[inline]
     pub fn record_depth(&mut self, depth: usize, v: Rgb) {
@@ -138,8 +168,25 @@ fn tiles(bounds: PixelBounds, size: i32) -> Vec<PixelBounds> {
     out
 }
 
+/// The samples per pixel of the next pass of a fixed-count render, after `done` of `total`:
+/// one, then growing by an eighth of what is done, so that an interruption (which keeps the
+/// tiles finished in the pass it cuts short) leaves every pixel within 1/8 (or one sample) of
+/// the same count, and a render of N samples takes about 8 ln N passes. Depends only on the
+/// counts, so images stay bit-for-bit reproducible.
+fn next_pass_spp(done: u64, total: u64) -> u64 {
+    (done / 8).max(1).min(total.saturating_sub(done))
+}
+
 /// Renders with a sample integrator into `film`. `progress(done, total)` is called after each
-/// tile (in units of pixel samples; total is 0 for time-budgeted renders); `stop` interrupts.
+/// tile (in units of pixel samples; total is 0 for time-budgeted renders).
+///
+/// `stop` interrupts: every worker checks it before each sample, so the render returns within
+/// one sample's time of it being set. A render of a fixed sample count keeps the tiles of the
+/// interrupted pass that were finished (their pixels have one pass more, which the
+/// filter-weight normalisation of the film accounts for) and discards the tile being computed;
+/// a time-budgeted one discards the interrupted pass (see [`render_samples_with`]).
+/// [`RenderStats::samples`] counts exactly the samples kept, so that splats normalised by it
+/// ([`render`]) stay unbiased; [`RenderStats::spp`] is the number of whole passes.
 pub fn render_samples<I: SampleIntegrator>(
     scene: &Scene,
     integrator: &I,
@@ -185,50 +232,57 @@ pub fn render_samples_with<I: SampleIntegrator>(
     let counter = RayCounter::default();
     let tile_list = tiles(film.pixel_bounds(), 16);
     let pixels: u64 = film.pixel_bounds().area() as u64;
-    let total = if opts.time.is_some() {
-        0
-    } else {
-        pixels * opts.spp as u64
-    };
+    let total_spp = opts.spp.max(1) as u64;
+    let total = if opts.time.is_some() { 0 } else { pixels * total_spp };
     let done = std::sync::atomic::AtomicU64::new(0);
     let mut stats = RenderStats::default();
     let mut depth_total: Vec<f64> = Vec::new();
     let mut spp_done: u64 = 0;
+    let mut samples_kept: u64 = 0;
     let multi_pass = opts.time.is_some() || passes != PassPlan::default();
+    let timed_passes = opts.time.is_some() || passes.seconds.is_some();
     let target_pass_seconds = passes.seconds.unwrap_or(1.0);
-    let mut pass_spp: u64 = match (passes.spp, opts.time, passes.seconds) {
-        (Some(n), _, _) => n.max(1) as u64,
-        (None, None, None) => opts.spp.max(1) as u64,
-        _ => 1,
+    let mut pass_spp: u64 = match (passes.spp, timed_passes) {
+        (Some(n), _) => n.max(1) as u64,
+        (None, true) => 1,
+        (None, false) => next_pass_spp(0, total_spp),
     };
     if opts.time.is_none() {
-        pass_spp = pass_spp.min(opts.spp.max(1) as u64);
+        pass_spp = pass_spp.min(total_spp);
     }
     loop {
         let pass_start = Instant::now();
         let s0 = opts.first_sample + spp_done;
         let s1 = s0 + pass_spp;
-        let results: Vec<(crate::film::FilmTile, TileContext, bool)> = tile_list
+        let results: Vec<(crate::film::FilmTile, TileContext, u64)> = tile_list
             .par_iter()
-            .map(|tb| {
+            .filter_map(|tb| {
+                if stop.load(Ordering::Relaxed) {
+                    return None;
+                }
                 let mut ctx = TileContext {
                     strategies: integrator.strategy_images(),
                     ..Default::default()
                 };
                 let mut ft = film.tile(*tb);
-                if stop.load(Ordering::Relaxed) {
-                    return (ft, ctx, false);
-                }
                 let mut s = sampler.clone();
                 for y in tb.min.y..tb.max.y {
                     for x in tb.min.x..tb.max.x {
                         for i in s0..s1 {
+                            if stop.load(Ordering::Relaxed) {
+                                ctx.rays.flush(&counter);
+                                return None;
+                            }
                             s.start_pixel_sample((x, y), i);
                             let p_film = Vec2::new(x as f32, y as f32) + s.get_pixel_2d();
                             let _time = s.get_1d();
                             let u_lens = s.get_2d();
                             let ray = scene.camera.generate_ray(p_film, u_lens);
+                            let noted = ctx.bad_sample_notes.len();
                             let l = integrator.li(scene, ray, p_film, &mut s, &mut ctx);
+                            for n in &mut ctx.bad_sample_notes[noted..] {
+                                *n = format!("pixel ({x}, {y}) sample {i}: {n}");
+                            }
                             ft.add_sample(p_film, l, 1.0);
                         }
                     }
@@ -236,20 +290,27 @@ pub fn render_samples_with<I: SampleIntegrator>(
                 ctx.rays.flush(&counter);
                 let n = done.fetch_add(tb.area() as u64 * pass_spp, Ordering::Relaxed) + tb.area() as u64 * pass_spp;
                 progress(n, total);
-                (ft, ctx, true)
+                Some((ft, ctx, tb.area() as u64))
             })
             .collect();
-        let pass_complete = results.iter().all(|r| r.2);
+        let pass_complete = results.len() == tile_list.len();
         if !pass_complete && multi_pass {
+            // Several passes (a time budget, a pass plan for checkpoints): the film keeps
+            // whole passes only, so that it holds exactly `spp_done` samples per pixel.
             stats.interrupted = true;
             break;
         }
-        for (ft, ctx, _) in results {
+        for (ft, ctx, tile_pixels) in results {
+            samples_kept += tile_pixels * pass_spp;
             film.merge_tile(ft);
             for (p, v) in ctx.splats {
                 film.add_splat(p, v);
             }
             stats.nan_or_inf_samples += ctx.bad_samples;
+            let room = MAX_BAD_SAMPLE_NOTES - stats.nan_or_inf_examples.len().min(MAX_BAD_SAMPLE_NOTES);
+            stats
+                .nan_or_inf_examples
+                .extend(ctx.bad_sample_notes.into_iter().take(room));
             if depth_total.len() < ctx.depth_luminance.len() {
                 depth_total.resize(ctx.depth_luminance.len(), 0.0);
             }
@@ -258,13 +319,15 @@ pub fn render_samples_with<I: SampleIntegrator>(
             }
         }
         if !pass_complete {
+            // One pass of a fixed sample count: the finished tiles are kept, and the samples
+            // they hold normalise the splats (`RenderStats::splat_scale`).
             stats.interrupted = true;
             break;
         }
         spp_done += pass_spp;
         on_pass(
             film,
-            &finish_stats(&stats, &depth_total, spp_done, pixels, &counter, film, start),
+            &finish_stats(&stats, &depth_total, spp_done, samples_kept, &counter, film, start),
         );
         if stop.load(Ordering::Relaxed) {
             stats.interrupted = true;
@@ -273,21 +336,25 @@ pub fn render_samples_with<I: SampleIntegrator>(
         let elapsed = start.elapsed().as_secs_f64();
         let pass_time = pass_start.elapsed().as_secs_f64() / pass_spp as f64;
         let remaining = match opts.time {
-            None if spp_done >= opts.spp as u64 => break,
+            None if spp_done >= total_spp => break,
             None => f64::INFINITY,
             Some(budget) if budget - elapsed < pass_time => break,
             Some(budget) => budget - elapsed,
         };
-        if passes.spp.is_none() {
+        pass_spp = match (passes.spp, timed_passes) {
+            (Some(n), _) => n.max(1) as u64,
             // Grow passes to about `target_pass_seconds` each (whole samples per pixel) while
             // fitting the budget.
-            pass_spp = ((target_pass_seconds.min(remaining) / pass_time.max(1e-9)).floor() as u64).clamp(1, 1 << 20);
-        }
+            (None, true) => {
+                ((target_pass_seconds.min(remaining) / pass_time.max(1e-9)).floor() as u64).clamp(1, 1 << 20)
+            }
+            (None, false) => next_pass_spp(spp_done, total_spp),
+        };
         if opts.time.is_none() {
-            pass_spp = pass_spp.min(opts.spp as u64 - spp_done);
+            pass_spp = pass_spp.min(total_spp - spp_done);
         }
     }
-    finish_stats(&stats, &depth_total, spp_done, pixels, &counter, film, start)
+    finish_stats(&stats, &depth_total, spp_done, samples_kept, &counter, film, start)
 }
 
 /// The statistics of a sample render so far.
@@ -295,7 +362,7 @@ fn finish_stats(
     stats: &RenderStats,
     depth_total: &[f64],
     spp_done: u64,
-    pixels: u64,
+    samples: u64,
     counter: &RayCounter,
     film: &Film,
     start: Instant,
@@ -307,7 +374,7 @@ fn finish_stats(
         .map(|d| if sum > 0.0 { d / sum } else { 0.0 })
         .collect();
     stats.spp = spp_done;
-    stats.samples = spp_done * pixels;
+    stats.samples = samples;
     stats.intersect_rays = counter.intersect.load(Ordering::Relaxed);
     stats.shadow_rays = counter.occluded.load(Ordering::Relaxed);
     stats.rays = stats.intersect_rays + stats.shadow_rays;
@@ -358,6 +425,10 @@ fn render_sliced<I: SampleIntegrator>(
         total.intersect_rays += st.intersect_rays;
         total.shadow_rays += st.shadow_rays;
         total.interrupted |= st.interrupted;
+        let room = MAX_BAD_SAMPLE_NOTES - total.nan_or_inf_examples.len().min(MAX_BAD_SAMPLE_NOTES);
+        total
+            .nan_or_inf_examples
+            .extend(st.nan_or_inf_examples.into_iter().take(room));
         tile_bad += st.nan_or_inf_samples - film.nan_or_inf_samples();
         if depth_total.len() < st.depth_share.len() {
             depth_total.resize(st.depth_share.len(), 0.0);
@@ -478,7 +549,6 @@ pub const DEFAULT_BOOTSTRAP: usize = 100_000;
 pub const DEFAULT_CHAINS: usize = 1000;
 /// Default large-step probability (pbrt-v3's `largestepprobability`).
 pub const DEFAULT_LARGE_STEP: f64 = 0.3;
-
 
 /// The integrator, maximum depth, film and sampler a request resolves to on a scene.
 struct Resolved {
@@ -672,7 +742,17 @@ pub fn render_full(
             let st = if nothing_to_do {
                 RenderStats::default()
             } else if sliced {
-                render_sliced(scene, &pt, &sampler, &film, &opts, req.preview_every, stop, progress, preview)
+                render_sliced(
+                    scene,
+                    &pt,
+                    &sampler,
+                    &film,
+                    &opts,
+                    req.preview_every,
+                    stop,
+                    progress,
+                    preview,
+                )
             } else {
                 render_samples_with(
                     scene, &pt, &sampler, &film, &opts, req.passes, stop, progress, &mut hook,
@@ -695,7 +775,17 @@ pub fn render_full(
             let st = if nothing_to_do {
                 RenderStats::default()
             } else if sliced {
-                render_sliced(scene, &bd, &sampler, &film, &opts, req.preview_every, stop, progress, preview)
+                render_sliced(
+                    scene,
+                    &bd,
+                    &sampler,
+                    &film,
+                    &opts,
+                    req.preview_every,
+                    stop,
+                    progress,
+                    preview,
+                )
             } else {
                 render_samples_with(
                     scene, &bd, &sampler, &film, &opts, req.passes, stop, progress, &mut hook,
@@ -747,6 +837,7 @@ pub fn render_full(
                 elapsed_seconds: run.elapsed_seconds,
                 nan_or_inf_samples: run.run.bad_samples + run.bad_samples + film.nan_or_inf_samples(),
                 interrupted: run.run.interrupted,
+                nan_or_inf_examples: Vec::new(),
                 depth_share: Vec::new(),
             };
             let scale = if run.run.mutations > 0 {
@@ -765,16 +856,22 @@ pub fn render_full(
             return render_mlt_request(scene, req, max_depth, identity, stop, progress, preview);
         }
         other => {
+            // Name the scene's Integrator directive when the name came from there.
+            let at = match (&req.integrator, &scene.settings.integrator_directive) {
+                (None, Some(d)) => format!("{}: ", d.loc),
+                _ => String::new(),
+            };
             return Err(crate::error::Error::msg(format!(
-                "unknown integrator \"{other}\" (known: {})",
+                "{at}unknown integrator \"{other}\" (known: {})",
                 INTEGRATORS.join(", ")
-            )))
+            )));
         }
     };
     let stats = combine(&st);
     // Splats (light tracing) are sums over all samples: divide by the samples per pixel
-    // (chain integrators: b · pixels / mutations).
-    let image = film.image(splat_scale.unwrap_or(if stats.spp > 0 { 1.0 / stats.spp as f64 } else { 0.0 }));
+    // (samples taken over pixels: exact for an interrupted render too; chain integrators:
+    // b · pixels / mutations).
+    let image = film.image(splat_scale.unwrap_or_else(|| stats.splat_scale(film.pixel_bounds().area() as u64)));
     Ok(RenderOutput {
         film,
         image,
@@ -845,7 +942,13 @@ fn render_mlt_request(
         progress,
         &mut preview,
     );
-    let direct = direct_film.image(if direct_spp > 0 { 1.0 / direct_spp as f64 } else { 0.0 });
+    // The Monte Carlo pass's splats over the samples it took (exact if it was interrupted).
+    let direct_scale = match &stats.direct {
+        Some(d) => d.splat_scale(direct_film.pixel_bounds().area() as u64),
+        None if direct_spp > 0 => 1.0 / direct_spp as f64,
+        None => 0.0,
+    };
+    let direct = direct_film.image(direct_scale);
     let image = add_images(&direct, &film.image(scale));
     let d = stats.direct.clone().unwrap_or_default();
     let render_stats = RenderStats {
@@ -857,6 +960,7 @@ fn render_mlt_request(
         elapsed_seconds: start.elapsed().as_secs_f64(),
         nan_or_inf_samples: d.nan_or_inf_samples + stats.nan_or_inf_samples,
         interrupted: stats.interrupted || d.interrupted,
+        nan_or_inf_examples: d.nan_or_inf_examples.clone(),
         depth_share: Vec::new(),
     };
     let integrator_stats = serde_json::json!({

@@ -21,6 +21,11 @@ use std::sync::Arc;
 /// The largest film side accepted (a larger one is surely a typo and would exhaust memory).
 pub const MAX_RESOLUTION: u32 = 65536;
 
+/// The largest film accepted, in pixels (16384²): the film keeps about 60 bytes per pixel
+/// (sums, weights, splats and a tile copy while rendering), so this is already ~16 GB; more
+/// would exhaust the memory of any machine this runs on.
+pub const MAX_FILM_PIXELS: u64 = 1 << 28;
+
 /// The largest samples-per-pixel count accepted from a scene or the command line.
 pub const MAX_PIXEL_SAMPLES: u64 = 1 << 24;
 
@@ -96,6 +101,16 @@ pub fn build(desc: &SceneDesc, opts: &LoadOptions, name: String) -> Result<Scene
             resolution.0, resolution.1
         )));
     }
+    let pixels = resolution.0 as u64 * resolution.1 as u64;
+    if pixels > MAX_FILM_PIXELS {
+        let at = desc.film.as_ref().map(|f| format!("{}: ", f.loc)).unwrap_or_default();
+        return Err(Error::msg(format!(
+            "{at}film resolution {}x{} is {pixels} pixels, more than the limit {MAX_FILM_PIXELS} (the film would need about {} GB)",
+            resolution.0,
+            resolution.1,
+            pixels * std::mem::size_of::<crate::film::PixelAccumulator>() as u64 / 1_000_000_000
+        )));
+    }
     let (crop_window, film_scale, filename) = (film.crop_window, film.scale, Some(film.filename.clone()));
     let (filter, filter_warning) = Filter::from_directive(desc.filter.as_ref())?;
     warnings.extend(filter_warning.map(|w| w.to_string()));
@@ -130,13 +145,19 @@ pub fn build(desc: &SceneDesc, opts: &LoadOptions, name: String) -> Result<Scene
         _ => sampler_config.pixel_samples,
     };
     if pixel_samples > MAX_PIXEL_SAMPLES {
+        let at = desc
+            .sampler
+            .as_ref()
+            .map(|d| format!("{}: ", d.loc))
+            .unwrap_or_default();
         return Err(Error::msg(format!(
-            "{pixel_samples} samples per pixel is more than the limit {MAX_PIXEL_SAMPLES}"
+            "{at}{pixel_samples} samples per pixel is more than the limit {MAX_PIXEL_SAMPLES}"
         )));
     }
     let pixel_samples = pixel_samples as u32;
 
     // --- Materials.
+    check_names_and_references(desc)?;
     let (materials, default_material) = build_materials(desc, &mut warnings)?;
 
     // --- Shapes.
@@ -160,19 +181,12 @@ pub fn build(desc: &SceneDesc, opts: &LoadOptions, name: String) -> Result<Scene
         };
         let area = match &shape.area_light {
             Some(al) => {
-                if al.name != "diffuse" {
-                    warnings.push(format!(
-                        "{}: unknown area light \"{}\": using \"diffuse\"",
-                        al.loc, al.name
-                    ));
-                }
-                let l = rgb_param(&al.params, "L", Rgb::WHITE)?;
-                let scale = rgb_param(&al.params, "scale", Rgb::WHITE)?;
+                let l_emit = emission(&al.params, "L", &al.loc)?;
                 let two_sided = al.params.bool("twosided", false)?;
                 al.params.find_int("samples")?;
                 al.params.find_int("nsamples")?;
                 warn_unused(&al.params, "AreaLightSource", &al.loc, &mut warnings);
-                Some((l * scale, two_sided))
+                Some((l_emit, two_sided))
             }
             None => None,
         };
@@ -248,6 +262,9 @@ pub fn build(desc: &SceneDesc, opts: &LoadOptions, name: String) -> Result<Scene
                     ));
                 }
                 warn_unused(&shape.params, "Shape", loc, &mut warnings);
+                if radius < 0.0 {
+                    return Err(Error::at(loc, format!("sphere with negative radius {radius}")));
+                }
                 if radius > 0.0 {
                     new_shapes.push(Shape::Sphere(Sphere::new(t, radius, flip)));
                 } else {
@@ -259,6 +276,12 @@ pub fn build(desc: &SceneDesc, opts: &LoadOptions, name: String) -> Result<Scene
                 let radius = shape.params.float("radius", 1.0)? as f32;
                 let inner_radius = shape.params.float("innerradius", 0.0)? as f32;
                 shape.params.find_float("phimax")?;
+                if radius < 0.0 || inner_radius < 0.0 || inner_radius > radius {
+                    return Err(Error::at(
+                        loc,
+                        format!("disk radii must satisfy 0 <= innerradius <= radius (innerradius {inner_radius}, radius {radius})"),
+                    ));
+                }
                 warn_unused(&shape.params, "Shape", loc, &mut warnings);
                 new_shapes.push(Shape::Disk(Disk {
                     object_to_world: t,
@@ -273,7 +296,12 @@ pub fn build(desc: &SceneDesc, opts: &LoadOptions, name: String) -> Result<Scene
                 shape.params.mark_all_used();
             }
         }
+        let mut unusable = 0usize;
         for s in new_shapes {
+            if !usable_geometry(&s, &meshes) {
+                unusable += 1;
+                continue;
+            }
             let area_light = area.map(|(l_emit, two_sided)| {
                 let a = s.area(&meshes);
                 lights.push(Light::Area {
@@ -291,6 +319,11 @@ pub fn build(desc: &SceneDesc, opts: &LoadOptions, name: String) -> Result<Scene
                 area_light,
             });
         }
+        if unusable > 0 {
+            warnings.push(format!(
+                "{loc}: {unusable} primitives with non-finite, huge (beyond {MAX_COORDINATE:e}) or zero-area geometry skipped"
+            ));
+        }
     }
     let meshes = Arc::new(meshes);
     let bounds = prims
@@ -301,13 +334,12 @@ pub fn build(desc: &SceneDesc, opts: &LoadOptions, name: String) -> Result<Scene
     for ld in &desc.lights {
         let d = &ld.directive;
         let t = transform(&ld.light_to_world, &d.loc)?;
-        let scale = rgb_param(&d.params, "scale", Rgb::WHITE)?;
         let light = match d.name.as_str() {
             "point" => {
                 let from = d.params.point3("from")?.map(v3).unwrap_or(Vec3::ZERO);
                 Some(Light::Point {
                     pos: t.point(from),
-                    intensity: rgb_param(&d.params, "I", Rgb::WHITE)? * scale,
+                    intensity: emission(&d.params, "I", &d.loc)?,
                 })
             }
             "spot" => {
@@ -322,7 +354,7 @@ pub fn build(desc: &SceneDesc, opts: &LoadOptions, name: String) -> Result<Scene
                 Some(Light::Spot {
                     pos: t.point(from),
                     frame: Frame::from_normal(axis),
-                    intensity: rgb_param(&d.params, "I", Rgb::WHITE)? * scale,
+                    intensity: emission(&d.params, "I", &d.loc)?,
                     cos_total_width: cone.to_radians().cos(),
                     cos_falloff_start: (cone - delta).to_radians().cos(),
                 })
@@ -336,19 +368,40 @@ pub fn build(desc: &SceneDesc, opts: &LoadOptions, name: String) -> Result<Scene
                 }
                 Some(Light::Distant {
                     w,
-                    l: rgb_param(&d.params, "L", Rgb::WHITE)? * scale,
+                    l: emission(&d.params, "L", &d.loc)?,
                     world: (Vec3::ZERO, 1.0),
                 })
             }
             "infinite" => {
-                let l = rgb_param(&d.params, "L", Rgb::WHITE)? * scale;
+                let l = emission(&d.params, "L", &d.loc)?;
                 d.params.find_int("samples")?;
                 let map = match d.params.find_string("mapname")? {
                     Some(file) => {
                         let path = desc.resolve_at(file, &d.loc);
+                        check_regular_file(&path, &d.loc)?;
                         let img =
                             crate::film::io::read_image(&path).map_err(|e| Error::msg(format!("{}: {e}", d.loc)))?;
-                        Some(Arc::new(crate::light::EnvMap::new(img.width, img.height, img.pixels)))
+                        let mut pixels = img.pixels;
+                        let mut bad = 0usize;
+                        for p in &mut pixels {
+                            if !(p.r >= 0.0
+                                && p.g >= 0.0
+                                && p.b >= 0.0
+                                && p.r.is_finite()
+                                && p.g.is_finite()
+                                && p.b.is_finite())
+                            {
+                                *p = Rgb::BLACK;
+                                bad += 1;
+                            }
+                        }
+                        if bad > 0 {
+                            warnings.push(format!(
+                                "{}: {bad} NaN, infinite or negative texels of \"{file}\" set to black",
+                                d.loc
+                            ));
+                        }
+                        Some(Arc::new(crate::light::EnvMap::new(img.width, img.height, pixels)))
                     }
                     None => None,
                 };
@@ -379,6 +432,16 @@ pub fn build(desc: &SceneDesc, opts: &LoadOptions, name: String) -> Result<Scene
         warnings.push("the scene has no lights: the image will be black".to_string());
     } else if powers.iter().all(|&p| !(p > 0.0)) {
         warnings.push("every light has zero power: the image will be black".to_string());
+    } else if let n @ 1.. = powers.iter().filter(|&&p| !(p > 0.0)).count() {
+        warnings.push(format!(
+            "{n} of the {} lights have zero power (never sampled)",
+            lights.len()
+        ));
+    }
+    if powers.iter().any(|p| !p.is_finite()) {
+        return Err(Error::msg(
+            "a light's total power overflows single precision (huge emission times a huge area or scene)",
+        ));
     }
     let light_distribution = Distribution1D::new(&powers);
     let infinite_lights = lights
@@ -433,6 +496,176 @@ pub fn build(desc: &SceneDesc, opts: &LoadOptions, name: String) -> Result<Scene
         warnings,
         name,
     })
+}
+
+/// The largest world-space coordinate accepted: farther geometry (surely a mistake, or an
+/// overflow of a huge transform) would overflow the ray-casting arithmetic (the BVH builder's
+/// surface areas, extent², overflowed f32 and made it index out of bounds at 1e30).
+const MAX_COORDINATE: f32 = 1e12;
+
+/// Whether a shape can be put in the acceleration structure and sampled: finite bounds within
+/// [`MAX_COORDINATE`] and a finite, positive area (the BVH builder indexes by centroid and
+/// light sampling divides by the area: a NaN or infinity there would panic or poison the image).
+fn usable_geometry(s: &Shape, meshes: &[TriangleMesh]) -> bool {
+    let b = s.bounds(meshes);
+    let inside = |v: Vec3| v.is_finite() && v.abs().max_element() <= MAX_COORDINATE;
+    let area = s.area(meshes);
+    inside(b.min) && inside(b.max) && area.is_finite() && area > 0.0
+}
+
+/// An emission or intensity: every channel finite (as f32) and non-negative, else an error at
+/// the directive.
+fn emission(params: &ParamSet, name: &str, loc: &Loc) -> Result<Rgb> {
+    let v = rgb_param(params, name, Rgb::WHITE)? * rgb_param(params, "scale", Rgb::WHITE)?;
+    if !(v.r.is_finite() && v.g.is_finite() && v.b.is_finite()) {
+        return Err(Error::at(
+            loc,
+            format!("\"{name}\" (times \"scale\") is not finite in single precision"),
+        ));
+    }
+    if v.r < 0.0 || v.g < 0.0 || v.b < 0.0 {
+        return Err(Error::at(loc, format!("\"{name}\" (times \"scale\") is negative")));
+    }
+    Ok(v)
+}
+
+/// pbrt-v3's shape names (those this renderer does not implement are skipped with a warning;
+/// any other name is an error).
+const PBRT_SHAPES: &[&str] = &[
+    "sphere",
+    "cylinder",
+    "disk",
+    "cone",
+    "paraboloid",
+    "hyperboloid",
+    "curve",
+    "trianglemesh",
+    "plymesh",
+    "heightfield",
+    "loopsubdiv",
+    "nurbs",
+];
+/// pbrt-v3's light names.
+const PBRT_LIGHTS: &[&str] = &[
+    "point",
+    "spot",
+    "goniometric",
+    "projection",
+    "distant",
+    "infinite",
+    "exinfinite",
+];
+/// pbrt-v3's material names (`""`, `none` and `interface` mean no material).
+const PBRT_MATERIALS: &[&str] = &[
+    "",
+    "none",
+    "interface",
+    "matte",
+    "plastic",
+    "translucent",
+    "glass",
+    "mirror",
+    "hair",
+    "disney",
+    "mix",
+    "metal",
+    "substrate",
+    "uber",
+    "subsurface",
+    "kdsubsurface",
+    "fourier",
+];
+/// pbrt-v3's texture classes.
+const PBRT_TEXTURES: &[&str] = &[
+    "constant",
+    "scale",
+    "mix",
+    "bilerp",
+    "imagemap",
+    "uv",
+    "checkerboard",
+    "dots",
+    "fbm",
+    "wrinkled",
+    "windy",
+    "marble",
+    "ptex",
+];
+
+fn check_name(kind: &str, name: &str, known: &[&str], loc: &Loc) -> Result<()> {
+    if known.contains(&name) {
+        return Ok(());
+    }
+    Err(Error::at(
+        loc,
+        format!(
+            "unknown {kind} \"{name}\" (pbrt-v3 has: {})",
+            known
+                .iter()
+                .filter(|k| !k.is_empty())
+                .copied()
+                .collect::<Vec<_>>()
+                .join(", ")
+        ),
+    ))
+}
+
+/// Every `texture` parameter names a texture defined before it (in either namespace).
+fn check_texture_refs(params: &ParamSet, scope: &pbrt::TextureScope) -> Result<()> {
+    for p in &params.params {
+        if let (pbrt::ParamType::Texture, pbrt::ParamValue::Str(names)) = (p.ty, &p.value) {
+            for n in names {
+                if scope.float(n).is_none() && scope.spectrum(n).is_none() {
+                    return Err(Error::at(
+                        &p.loc,
+                        format!("parameter '{}': no texture named \"{n}\" is defined here", p.decl()),
+                    ));
+                }
+            }
+        }
+    }
+    Ok(())
+}
+
+/// Names that pbrt-v3 does not know (shapes, lights, materials, texture classes, area lights)
+/// and references to undefined textures are errors at their directive; image files that
+/// textures and lights read must be regular files.
+fn check_names_and_references(desc: &SceneDesc) -> Result<()> {
+    for t in &desc.textures {
+        check_name("texture class", &t.class, PBRT_TEXTURES, &t.loc)?;
+        check_texture_refs(&t.params, &t.texture_scope)?;
+        if let Some(p) = t.params.get("filename") {
+            if let pbrt::ParamValue::Str(v) = &p.value {
+                for f in v {
+                    check_regular_file(&desc.resolve_at(f, &t.loc), &p.loc)?;
+                }
+            }
+        }
+    }
+    for m in &desc.materials {
+        check_name("material type", &m.ty, PBRT_MATERIALS, &m.loc)?;
+        check_texture_refs(&m.params, &m.texture_scope)?;
+    }
+    for (s, _) in desc.world_shapes() {
+        check_name("shape", &s.name, PBRT_SHAPES, &s.loc)?;
+        check_texture_refs(&s.params, &s.texture_scope)?;
+        if let Some(al) = &s.area_light {
+            check_name("area light", &al.name, &["diffuse"], &al.loc)?;
+        }
+    }
+    for l in &desc.lights {
+        check_name("light", &l.directive.name, PBRT_LIGHTS, &l.directive.loc)?;
+    }
+    Ok(())
+}
+
+/// A file the scene names must exist and be a regular file (not a directory or a device).
+fn check_regular_file(path: &Path, loc: &Loc) -> Result<()> {
+    match std::fs::metadata(path) {
+        Ok(m) if m.is_file() => Ok(()),
+        Ok(_) => Err(Error::at(loc, format!("'{}' is not a regular file", path.display()))),
+        Err(e) => Err(Error::at(loc, format!("cannot read '{}': {e}", path.display()))),
+    }
 }
 
 fn triangle_mesh_from_params(params: &ParamSet, loc: &Loc) -> Result<TriangleMesh> {
