@@ -181,16 +181,18 @@ impl PartialSetup {
         if let Some(e) = &self.error {
             bail!("writing the checkpoint: {e}");
         }
-        let samples = out.samples.context("the integrator reported no sample range")?;
-        let partial = || {
+        let partial = || -> Result<PartialFilm> {
+            // Only path and BDPT report a sample range (the Metropolis integrators refuse
+            // --shard and --checkpoint before rendering).
+            let samples = out.samples.context("the integrator reported no sample range")?;
             let header = PartialHeader::for_samples(out.identity.clone(), out.shard, samples, out.stats.clone());
-            PartialFilm::from_film(&out.film, header)
+            Ok(PartialFilm::from_film(&out.film, header))
         };
         if let Some(path) = &self.checkpoint {
-            write_partial(path, &partial()).context("writing the checkpoint")?;
+            write_partial(path, &partial()?).context("writing the checkpoint")?;
         }
         if self.partial_output {
-            write_partial(output, &partial())?;
+            write_partial(output, &partial()?)?;
         } else {
             render::film::io::write_image(output, &out.image)
                 .with_context(|| format!("writing {}", output.display()))?;

@@ -62,6 +62,69 @@ fn builtin_scene_renders_with_stats() {
 }
 
 #[test]
+fn mlt_renders_with_its_stats_and_previews() {
+    let out = tmp("mlt.pfm");
+    let stats = tmp("mlt.json");
+    run_ok(&[
+        "render",
+        "--integrator",
+        "mlt",
+        "--resolution",
+        "32x32",
+        "--mpp",
+        "8",
+        "--bootstrap",
+        "2000",
+        "--chains",
+        "16",
+        "--preview-every",
+        "0.01",
+        "-o",
+        out.to_str().unwrap(),
+        "--stats",
+        stats.to_str().unwrap(),
+        "--quiet",
+    ]);
+    let img = render::film::io::read_image(&out).unwrap();
+    assert_eq!(img.count_nonfinite(), 0);
+    assert!(img.mean_luminance() > 0.01, "mean {}", img.mean_luminance());
+    let json: serde_json::Value = serde_json::from_str(&std::fs::read_to_string(&stats).unwrap()).unwrap();
+    let m = &json["mlt"];
+    assert!(m["b"].as_f64().unwrap() > 0.0, "{m}");
+    assert_eq!(m["bootstrap_samples"], serde_json::json!(2000));
+    assert_eq!(m["total_mutations"], serde_json::json!(8 * 32 * 32));
+    for name in [
+        "bidirectional",
+        "lens_subpath",
+        "lens_perturbation",
+        "caustic_perturbation",
+        "multi_chain_perturbation",
+    ] {
+        let c = &m["mutations"][name];
+        assert!(c["proposed"].is_u64() && c["accepted"].is_u64(), "{name}: {m}");
+    }
+    assert!(m["mutations"]["bidirectional"]["accepted"].as_u64().unwrap() > 0);
+    assert!(m["path_lengths"].is_array());
+    // A wrong mutation name is a clear error.
+    let bad = mlt()
+        .args([
+            "render",
+            "--integrator",
+            "mlt",
+            "--resolution",
+            "8x8",
+            "--mutations",
+            "lens=1",
+            "-o",
+        ])
+        .arg(tmp("bad.pfm"))
+        .output()
+        .unwrap();
+    assert_eq!(bad.status.code(), Some(1));
+    assert!(String::from_utf8_lossy(&bad.stderr).contains("unknown mutation"));
+}
+
+#[test]
 fn same_seed_same_image_bit_for_bit() {
     for integrator in ["path", "bdpt"] {
         let mut files = Vec::new();

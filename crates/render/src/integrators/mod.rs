@@ -801,9 +801,9 @@ pub fn render_full(
             )
         }
         "pssmlt" | "mmlt" => {
-            if shard.count > 1 || req.resume.is_some() {
+            if shard.count > 1 || req.resume.is_some() || req.passes != PassPlan::default() {
                 return Err(Error::msg(
-                    "--shard and --resume are not wired into the pssmlt and mmlt integrators yet",
+                    "--shard, --checkpoint and --resume are not wired into the pssmlt and mmlt integrators yet",
                 ));
             }
             let settings = pssmlt::PrimarySettings {
@@ -848,9 +848,9 @@ pub fn render_full(
             (st, json, Some(scale))
         }
         "mlt" => {
-            if shard.count > 1 || req.resume.is_some() {
+            if shard.count > 1 || req.resume.is_some() || req.passes != PassPlan::default() {
                 return Err(Error::msg(
-                    "--shard and --resume are not wired into the mlt integrator yet",
+                    "--shard, --checkpoint and --resume are not wired into the mlt integrator yet",
                 ));
             }
             return render_mlt_request(scene, req, max_depth, identity, stop, progress, preview);

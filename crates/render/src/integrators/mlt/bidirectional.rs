@@ -284,6 +284,13 @@ pub fn propose(cx: &mut MutationContext, x: &MltPath) -> Option<Proposal> {
             camera_ray(scene, rng).0
         } else {
             let (ray, delta) = scatter(&xv[m], &xv[m + 1], TransportMode::Radiance, rng_2d(rng))?;
+            if delta || xv[m].delta {
+                // A delta x_m with its kept neighbour x_{m+1} fixes the direction to x_{m−1}:
+                // the "new" x_{m−1} would be the old one again as often as the same lobe is
+                // chosen (a second decomposition of the move that T does not count), and a
+                // delta lobe sampled at a non-delta x_m could not be undone.
+                return None;
+            }
             m_delta = delta;
             ray
         };
