@@ -250,6 +250,13 @@ pub fn propose(cx: &mut MutationContext, x: &MltPath) -> Option<Proposal> {
     if l >= 0 && !keeps_measure(&x.path, l as usize) {
         return None;
     }
+    if m < k && xv[m].delta {
+        // A delta x_m with its kept neighbour x_{m+1} fixes the direction to x_{m−1}: the
+        // "new" x_{m−1} would be the old one again as often as the same lobe is chosen (a
+        // second decomposition of the move, which T does not count). The rule depends on
+        // x̄ and ȳ only, not on the split, so T's sum over splits stays exact.
+        return None;
+    }
     if let Some(end) = light.last_mut() {
         end.delta = false;
     }
@@ -284,13 +291,6 @@ pub fn propose(cx: &mut MutationContext, x: &MltPath) -> Option<Proposal> {
             camera_ray(scene, rng).0
         } else {
             let (ray, delta) = scatter(&xv[m], &xv[m + 1], TransportMode::Radiance, rng_2d(rng))?;
-            if delta || xv[m].delta {
-                // A delta x_m with its kept neighbour x_{m+1} fixes the direction to x_{m−1}:
-                // the "new" x_{m−1} would be the old one again as often as the same lobe is
-                // chosen (a second decomposition of the move that T does not count), and a
-                // delta lobe sampled at a non-delta x_m could not be undone.
-                return None;
-            }
             m_delta = delta;
             ray
         };
@@ -302,7 +302,11 @@ pub fn propose(cx: &mut MutationContext, x: &MltPath) -> Option<Proposal> {
     vertices.extend(eye.into_iter().rev());
     let x_m = vertices.len();
     vertices.extend_from_slice(&xv[m..]);
-    vertices[x_m].delta = m_delta;
+    if m_delta {
+        // (And ȳ's x_m must not be a delta vertex either, whichever split made it.)
+        return None;
+    }
+    vertices[x_m].delta = false;
     let y = FullPath { vertices };
     if l >= 0 && !keeps_measure(&y, l as usize) {
         return None;
