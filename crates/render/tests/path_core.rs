@@ -58,21 +58,7 @@ fn check_scene(scene: &Scene, max_depth: usize, samples: usize, tol: f32) -> (us
                 ) else {
                     continue;
                 };
-                let mut lv = light.clone();
-                let mut cv = camera.clone();
-                if let Some(v) = c.sampled {
-                    if s == 1 {
-                        lv[0] = v;
-                    } else if t == 1 {
-                        cv[0] = v;
-                    }
-                }
-                // The connection vertices scatter non-specularly by construction.
-                if s > 0 {
-                    lv[s - 1].delta = false;
-                }
-                cv[t - 1].delta = false;
-                let path = FullPath::from_subpaths(&lv, &cv, s, t);
+                let path = FullPath::from_connection(&light, &camera, s, t, c.sampled);
                 if path.vertices[0].is_infinite_light(scene) || matches!(path.vertices[0].kind, VertexKind::Camera) {
                     continue;
                 }

@@ -37,6 +37,33 @@ impl FullPath {
         FullPath { vertices }
     }
 
+    /// The path a connection of strategy (s, t) made: like [`Self::from_subpaths`], with the
+    /// vertex the connection sampled (`sampled`: the light point for s = 1, the lens point for
+    /// t = 1) in place of the subpath's end, and the two joined vertices not flagged `delta`
+    /// (a connection evaluates their BSDFs, whatever lobe their subpaths sampled next).
+    pub fn from_connection(
+        light: &[Vertex],
+        camera: &[Vertex],
+        s: usize,
+        t: usize,
+        sampled: Option<Vertex>,
+    ) -> FullPath {
+        let mut path = FullPath::from_subpaths(light, camera, s, t);
+        let x = &mut path.vertices;
+        if let Some(v) = sampled {
+            if s == 1 {
+                x[0] = v;
+            } else if t == 1 {
+                x[s] = v;
+            }
+        }
+        if s > 0 {
+            x[s - 1].delta = false;
+        }
+        x[s].delta = false;
+        path
+    }
+
     /// Number of edges k.
     pub fn edges(&self) -> usize {
         self.vertices.len().saturating_sub(1)

@@ -138,9 +138,16 @@ pub fn agree(name: &str, a: &[Image], b: &[Image]) {
 /// camera samples are blurred over a pixel more than pbrt-v3's unfiltered splats, which moves
 /// block means near high-contrast edges by several percent at this resolution).
 pub fn cornell() -> Scene {
+    cornell_32(CORNELL, "cornell.pbrt")
+}
+
+const CORNELL: &str = include_str!("../../../cli/scenes/cornell-box/scene.pbrt");
+
+/// A Cornell-box text at 32×32 with the box filter of [`cornell`].
+fn cornell_32(text: &str, name: &str) -> Scene {
     let mut scene = load_scene_str(
-        include_str!("../../../cli/scenes/cornell-box/scene.pbrt"),
-        std::path::Path::new("cornell.pbrt"),
+        text,
+        std::path::Path::new(name),
         &LoadOptions {
             resolution: Some((32, 32)),
             ..Default::default()
@@ -154,21 +161,11 @@ pub fn cornell() -> Scene {
 /// [`cornell`] with a glass sphere on the short box and a mirror sphere on the floor: paths
 /// with delta vertices (caustics, reflections, refraction chains) in a small scene.
 pub fn cornell_glass() -> Scene {
-    let text = include_str!("../../../cli/scenes/cornell-box/scene.pbrt").replace(
+    let text = CORNELL.replace(
         "WorldEnd",
         "AttributeBegin Material \"glass\" \"float index\" 1.5 Translate 0.33 0.85 0.37 Shape \"sphere\" \"float radius\" 0.25 AttributeEnd
          AttributeBegin Material \"mirror\" Translate -0.55 0.25 0.45 Shape \"sphere\" \"float radius\" 0.25 AttributeEnd
          WorldEnd",
     );
-    let mut scene = load_scene_str(
-        &text,
-        std::path::Path::new("cornell-glass.pbrt"),
-        &LoadOptions {
-            resolution: Some((32, 32)),
-            ..Default::default()
-        },
-    )
-    .unwrap();
-    scene.settings.filter = render::film::filter::Filter::box_filter(render::geometry::Vec2::splat(0.5));
-    scene
+    cornell_32(&text, "cornell-glass.pbrt")
 }

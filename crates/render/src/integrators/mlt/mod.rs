@@ -392,21 +392,7 @@ fn bootstrap_sample(
             if !(w > 0.0) || !w.is_finite() {
                 continue;
             }
-            let path = keep_paths.then(|| {
-                let (mut lv, mut cv) = (light[..s].to_vec(), camera[..t].to_vec());
-                if let Some(v) = c.sampled {
-                    if s == 1 {
-                        lv[0] = v;
-                    } else if t == 1 {
-                        cv[0] = v;
-                    }
-                }
-                if s > 0 {
-                    lv[s - 1].delta = false;
-                }
-                cv[t - 1].delta = false;
-                FullPath::from_subpaths(&lv, &cv, s, t)
-            });
+            let path = keep_paths.then(|| FullPath::from_connection(&light, &camera, s, t, c.sampled));
             out.push((w, path));
         }
     }
