@@ -40,71 +40,65 @@ fn check_scene(scene: &Scene, max_depth: usize, samples: usize, tol: f32) -> (us
         let ray = scene.camera.generate_ray(p_film, sampler.get_2d());
         camera_subpath(scene, ray, &mut sampler, max_depth + 2, &mut camera, &mut rays);
         light_subpath(scene, &mut sampler, max_depth + 1, &mut light, &mut rays);
-        for t in 1..=camera.len() {
-            for s in 0..=light.len() {
-                let depth = s as isize + t as isize - 2;
-                if (s == 1 && t == 1) || depth < 0 || depth > max_depth as isize {
-                    continue;
-                }
-                let Some(c) = connect(
-                    scene,
-                    &mut light,
-                    &mut camera,
-                    s,
-                    t,
-                    &mut sampler,
-                    MisHeuristic::Power,
-                    &mut rays,
-                ) else {
-                    continue;
-                };
-                let path = FullPath::from_connection(&light, &camera, s, t, c.sampled);
-                if path.vertices[0].is_infinite_light(scene) || matches!(path.vertices[0].kind, VertexKind::Camera) {
-                    continue;
-                }
-                let d = path.densities(scene);
-                let w_full = path.mis_weight(scene, &d, s, MisHeuristic::Power);
-                assert!(
-                    rel(c.weight, w_full) < 2e-3,
-                    "(s={s}, t={t}): incremental weight {} vs full-path {w_full}",
-                    c.weight
-                );
-                // Sphere lights are sampled by the cone they subtend for s = 1, which the MIS
-                // densities (area measure, as pbrt-v3) do not describe: skip that ratio there.
-                let cone = s == 1
-                    && matches!(
-                        path.vertices[0].light_index(scene).map(|l| &scene.lights[l as usize]),
-                        Some(render::light::Light::Area {
-                            shape: Shape::Sphere(_),
-                            ..
-                        })
-                    );
-                if !cone {
-                    // Paths through delta vertices are checked in the reduced measure, in which
-                    // f̃/p̃_s must equal the estimate whichever subpath crossed the delta.
-                    let Some((f, _)) = path.contribution(scene, &mut rays) else {
-                        panic!("(s={s}, t={t}): no contribution");
-                    };
-                    let p = path.strategy_pdf(&path.reduced_densities(scene), s);
-                    if path.vertices.iter().any(|v| v.delta) {
-                        delta_checked += 1;
-                    }
-                    let expect = f.luminance() / p;
-                    assert!(
-                        rel(c.l.luminance(), expect) < tol,
-                        "(s={s}, t={t}): estimate {} vs f/p {expect}",
-                        c.l.luminance()
-                    );
-                }
-                checked += 1;
-                // All strategies of this path: weights sum to one.
-                let total: f32 = (0..path.vertices.len())
-                    .filter(|&i| path.strategy_possible(scene, i))
-                    .map(|i| path.mis_weight(scene, &d, i, MisHeuristic::Power))
-                    .sum();
-                assert!((total - 1.0).abs() < 2e-3, "(s={s}, t={t}): weights sum to {total}");
-                sums += 1;
+        for (s, t) in render::path::strategies(light.len(), camera.len(), 0..=max_depth) {
+            let Some(c) = connect(
+                scene,
+                &mut light,
+                &mut camera,
+                s,
+                t,
+                &mut sampler,
+                MisHeuristic::Power,
+                &mut rays,
+            ) else {
+                continue;
+            };
+            let path = FullPath::from_connection(&light, &camera, s, t, c.sampled);
+            if path.vertices[0].is_infinite_light(scene) || matches!(path.vertices[0].kind, VertexKind::Camera) {
+                continue;
             }
+            let d = path.densities(scene);
+            let w_full = path.mis_weight(scene, &d, s, MisHeuristic::Power);
+            assert!(
+                rel(c.weight, w_full) < 2e-3,
+                "(s={s}, t={t}): incremental weight {} vs full-path {w_full}",
+                c.weight
+            );
+            // Sphere lights are sampled by the cone they subtend for s = 1, which the MIS
+            // densities (area measure, as pbrt-v3) do not describe: skip that ratio there.
+            let cone = s == 1
+                && matches!(
+                    path.vertices[0].light_index(scene).map(|l| &scene.lights[l as usize]),
+                    Some(render::light::Light::Area {
+                        shape: Shape::Sphere(_),
+                        ..
+                    })
+                );
+            if !cone {
+                // Paths through delta vertices are checked in the reduced measure, in which
+                // f̃/p̃_s must equal the estimate whichever subpath crossed the delta.
+                let Some((f, _)) = path.contribution(scene, &mut rays) else {
+                    panic!("(s={s}, t={t}): no contribution");
+                };
+                let p = path.strategy_pdf(&path.reduced_densities(scene), s);
+                if path.vertices.iter().any(|v| v.delta) {
+                    delta_checked += 1;
+                }
+                let expect = f.luminance() / p;
+                assert!(
+                    rel(c.l.luminance(), expect) < tol,
+                    "(s={s}, t={t}): estimate {} vs f/p {expect}",
+                    c.l.luminance()
+                );
+            }
+            checked += 1;
+            // All strategies of this path: weights sum to one.
+            let total: f32 = (0..path.vertices.len())
+                .filter(|&i| path.strategy_possible(scene, i))
+                .map(|i| path.mis_weight(scene, &d, i, MisHeuristic::Power))
+                .sum();
+            assert!((total - 1.0).abs() < 2e-3, "(s={s}, t={t}): weights sum to {total}");
+            sums += 1;
         }
     }
     (checked, sums, delta_checked)

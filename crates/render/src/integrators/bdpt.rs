@@ -6,7 +6,7 @@
 use super::{SampleIntegrator, TileContext};
 use crate::film::Film;
 use crate::geometry::{Ray, Vec2};
-use crate::path::{camera_subpath, connect, light_subpath, MisHeuristic};
+use crate::path::{camera_subpath, connect, light_subpath, strategies, MisHeuristic};
 use crate::sampler::primary::{CONNECTION_STREAM, LIGHT_STREAM};
 use crate::sampler::Sampler;
 use crate::scene::Scene;
@@ -112,46 +112,41 @@ impl SampleIntegrator for BdptIntegrator {
         light_subpath(scene, sampler, max_depth + 1, &mut light, &mut ctx.rays);
         sampler.start_stream(CONNECTION_STREAM);
         let mut l = Rgb::BLACK;
-        for t in 1..=camera.len() {
-            for s in 0..=light.len() {
-                let depth = s as isize + t as isize - 2;
-                if (s == 1 && t == 1) || depth < 0 || depth > max_depth as isize {
-                    continue;
-                }
-                let light_tracing = self.strategies == Strategies::LightTracing;
-                if light_tracing && !(t == 1 || (s == 0 && t == 2)) {
-                    continue;
-                }
-                let Some(c) = connect(
-                    scene,
-                    &mut light,
-                    &mut camera,
-                    s,
-                    t,
-                    sampler,
-                    self.heuristic,
-                    &mut ctx.rays,
-                ) else {
-                    continue;
-                };
-                let v = if light_tracing { c.l } else { c.l * c.weight };
-                if !v.is_finite() || v.has_negative() {
-                    ctx.record_bad_sample(|| {
-                        format!(
-                            "BDPT strategy s={s} t={t}: contribution {:?}, MIS weight {}",
-                            c.l, c.weight
-                        )
-                    });
-                    continue;
-                }
-                ctx.record_depth(depth as usize, v);
-                if let Some(images) = &ctx.strategies {
-                    images.add(s, t, c.p_raster.unwrap_or(p_film), v, c.l);
-                }
-                match c.p_raster {
-                    Some(p) if t == 1 => ctx.splats.push((p, v)),
-                    _ => l += v,
-                }
+        for (s, t) in strategies(light.len(), camera.len(), 0..=max_depth) {
+            let depth = s + t - 2;
+            let light_tracing = self.strategies == Strategies::LightTracing;
+            if light_tracing && !(t == 1 || (s == 0 && t == 2)) {
+                continue;
+            }
+            let Some(c) = connect(
+                scene,
+                &mut light,
+                &mut camera,
+                s,
+                t,
+                sampler,
+                self.heuristic,
+                &mut ctx.rays,
+            ) else {
+                continue;
+            };
+            let v = if light_tracing { c.l } else { c.l * c.weight };
+            if !v.is_finite() || v.has_negative() {
+                ctx.record_bad_sample(|| {
+                    format!(
+                        "BDPT strategy s={s} t={t}: contribution {:?}, MIS weight {}",
+                        c.l, c.weight
+                    )
+                });
+                continue;
+            }
+            ctx.record_depth(depth, v);
+            if let Some(images) = &ctx.strategies {
+                images.add(s, t, c.p_raster.unwrap_or(p_film), v, c.l);
+            }
+            match c.p_raster {
+                Some(p) if t == 1 => ctx.splats.push((p, v)),
+                _ => l += v,
             }
         }
         ctx.camera_path = camera;

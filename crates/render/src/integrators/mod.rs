@@ -734,30 +734,22 @@ pub fn render_full(
         preview(img, work);
     };
     let preview: &mut dyn FnMut(&crate::film::image::Image, u64) = &mut preview_to_path;
-    // Time slices for previews, or passes reported to `on_pass`.
-    let sliced = req.preview_every.is_some() && opts.time.is_some();
     let (st, integrator_stats, splat_scale) = match integrator.as_str() {
         "path" => {
             let pt = path::PathIntegrator::new(max_depth);
-            let st = if nothing_to_do {
-                RenderStats::default()
-            } else if sliced {
-                render_sliced(
-                    scene,
-                    &pt,
-                    &sampler,
-                    &film,
-                    &opts,
-                    req.preview_every,
-                    stop,
-                    progress,
-                    preview,
-                )
-            } else {
-                render_samples_with(
-                    scene, &pt, &sampler, &film, &opts, req.passes, stop, progress, &mut hook,
-                )
-            };
+            let st = run_samples(
+                scene,
+                &pt,
+                &sampler,
+                &film,
+                &opts,
+                req,
+                nothing_to_do,
+                stop,
+                progress,
+                preview,
+                &mut hook,
+            );
             (
                 st,
                 serde_json::json!({ "max_depth": max_depth, "sampler": sampler.kind().name() }),
@@ -772,25 +764,19 @@ pub fn render_full(
                     (max_depth as usize).min(6),
                 )));
             }
-            let st = if nothing_to_do {
-                RenderStats::default()
-            } else if sliced {
-                render_sliced(
-                    scene,
-                    &bd,
-                    &sampler,
-                    &film,
-                    &opts,
-                    req.preview_every,
-                    stop,
-                    progress,
-                    preview,
-                )
-            } else {
-                render_samples_with(
-                    scene, &bd, &sampler, &film, &opts, req.passes, stop, progress, &mut hook,
-                )
-            };
+            let st = run_samples(
+                scene,
+                &bd,
+                &sampler,
+                &film,
+                &opts,
+                req,
+                nothing_to_do,
+                stop,
+                progress,
+                preview,
+                &mut hook,
+            );
             if let (Some(dir), Some(images)) = (&req.bdpt_strategies, &bd.strategy_images) {
                 images.write(dir, st.spp)?;
             }
@@ -887,6 +873,43 @@ pub fn render_full(
         }),
         identity,
     })
+}
+
+/// Runs a sample integrator for [`render_full`]: nothing when nothing is left to do, time
+/// slices when previews are asked with a time budget, else passes reported to `on_pass`.
+#[allow(clippy::too_many_arguments)]
+fn run_samples<I: SampleIntegrator>(
+    scene: &Scene,
+    integrator: &I,
+    sampler: &Sampler,
+    film: &Film,
+    opts: &RenderOptions,
+    req: &RenderRequest,
+    nothing_to_do: bool,
+    stop: &AtomicBool,
+    progress: &(dyn Fn(u64, u64) + Sync),
+    preview: &mut dyn FnMut(&crate::film::image::Image, u64),
+    on_pass: &mut dyn FnMut(&Film, &RenderStats),
+) -> RenderStats {
+    if nothing_to_do {
+        RenderStats::default()
+    } else if req.preview_every.is_some() && opts.time.is_some() {
+        render_sliced(
+            scene,
+            integrator,
+            sampler,
+            film,
+            opts,
+            req.preview_every,
+            stop,
+            progress,
+            preview,
+        )
+    } else {
+        render_samples_with(
+            scene, integrator, sampler, film, opts, req.passes, stop, progress, on_pass,
+        )
+    }
 }
 
 /// [`render`] for `mlt`: the Monte Carlo pass and the chains, their images summed.

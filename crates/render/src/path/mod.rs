@@ -562,6 +562,22 @@ pub fn sample_light_origin(scene: &Scene, u: f32, u1: Vec2, u2: Vec2) -> Option<
     Some((v, ray, beta))
 }
 
+/// The (s, t) strategies BDPT evaluates for a light subpath of `light` vertices and a camera
+/// subpath of `camera` vertices, in BDPT's order (t outer, s inner): every s + t − 2 (the
+/// depth, pbrt-v3's count of scattering vertices) in `depths`, except s = t = 1.
+pub fn strategies(
+    light: usize,
+    camera: usize,
+    depths: std::ops::RangeInclusive<usize>,
+) -> impl Iterator<Item = (usize, usize)> {
+    (1..=camera).flat_map(move |t| {
+        let depths = depths.clone();
+        (0..=light)
+            .filter(move |&s| s + t >= 2 && depths.contains(&(s + t - 2)) && !(s == 1 && t == 1))
+            .map(move |s| (s, t))
+    })
+}
+
 /// Which MIS heuristic combines the strategies.
 #[derive(Clone, Copy, Debug, PartialEq, Eq, Default)]
 pub enum MisHeuristic {

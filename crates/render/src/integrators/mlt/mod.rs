@@ -27,7 +27,7 @@ use super::{render_samples, RenderOptions, RenderStats};
 use crate::film::Film;
 use crate::geometry::Vec2;
 use crate::path::full::FullPath;
-use crate::path::{camera_subpath, connect, light_subpath, MisHeuristic};
+use crate::path::{camera_subpath, connect, light_subpath, strategies, MisHeuristic};
 use crate::sampler::{Sampler, SamplerConfig};
 use crate::scene::{LocalRayCount, Scene};
 use glam::IVec2;
@@ -370,31 +370,27 @@ fn bootstrap_sample(
     camera_subpath(scene, ray, &mut sampler, max_depth + 2, &mut camera, rays);
     light_subpath(scene, &mut sampler, max_depth + 1, &mut light, rays);
     let mut out = Vec::new();
-    for t in 1..=camera.len() {
-        for s in 0..=light.len() {
-            let k = s + t;
-            if (s == 1 && t == 1) || k < 2 || k - 1 < domain.min_edges || k - 1 > domain.max_edges {
-                continue;
-            }
-            let Some(c) = connect(
-                scene,
-                &mut light,
-                &mut camera,
-                s,
-                t,
-                &mut sampler,
-                MisHeuristic::Power,
-                rays,
-            ) else {
-                continue;
-            };
-            let w = (c.l * c.weight).luminance() as f64;
-            if !(w > 0.0) || !w.is_finite() {
-                continue;
-            }
-            let path = keep_paths.then(|| FullPath::from_connection(&light, &camera, s, t, c.sampled));
-            out.push((w, path));
+    // Paths of k edges have depth k − 1.
+    let depths = domain.min_edges.saturating_sub(1)..=domain.max_edges - 1;
+    for (s, t) in strategies(light.len(), camera.len(), depths) {
+        let Some(c) = connect(
+            scene,
+            &mut light,
+            &mut camera,
+            s,
+            t,
+            &mut sampler,
+            MisHeuristic::Power,
+            rays,
+        ) else {
+            continue;
+        };
+        let w = (c.l * c.weight).luminance() as f64;
+        if !(w > 0.0) || !w.is_finite() {
+            continue;
         }
+        let path = keep_paths.then(|| FullPath::from_connection(&light, &camera, s, t, c.sampled));
+        out.push((w, path));
     }
     out
 }
