@@ -13,7 +13,7 @@ use super::state::{MltPath, PathDomain};
 use super::{MutationContext, Proposal};
 use crate::bsdf::TransportMode;
 use crate::geometry::{Ray, Vec2};
-use crate::path::full::{FullPath, PathDensities};
+use crate::path::full::FullPath;
 use crate::path::{sample_light_origin, trace_vertex, Vertex, VertexKind};
 use crate::scene::{LocalRayCount, Scene};
 use crate::spectrum::Rgb;
@@ -76,16 +76,8 @@ fn split_allowed(l: isize, m: usize, k: usize, la: usize, ma: usize, pinhole: bo
 /// T restricted to one deletion: P_d · P(l) · P_a · Σ_splits P(split) · p_split(ȳ), for the
 /// path `y` whose new vertices are y[l+1 .. l+ka] (indices in ȳ), given that `x` had k edges.
 #[allow(clippy::too_many_arguments)]
-fn density_of(
-    scene: &Scene,
-    k: usize,
-    l: isize,
-    kd: usize,
-    ka: usize,
-    y: &FullPath,
-    dy: &PathDensities,
-    domain: &PathDomain,
-) -> f64 {
+fn density_of(scene: &Scene, k: usize, l: isize, kd: usize, ka: usize, y: &MltPath, domain: &PathDomain) -> f64 {
+    let dy = y.densities();
     let pinhole = scene.camera.lens_radius == 0.0;
     let m = (l + kd as isize) as usize;
     let p = deletion_probability(kd, k) * (1.0 / (k - kd + 2) as f64) * addition_probability(ka, kd, k - kd, domain);
@@ -104,7 +96,7 @@ fn density_of(
     for &la in &splits {
         // The connection joins ȳ[c] and ȳ[c+1], c = l + la: strategy s = c + 1.
         let s = (l + la as isize + 1) as usize;
-        if !y.strategy_possible(scene, s) {
+        if !y.path.strategy_possible(scene, s) {
             continue;
         }
         let mut ps = 1.0f64;
@@ -318,10 +310,8 @@ pub fn propose(cx: &mut MutationContext, x: &MltPath) -> Option<Proposal> {
         return None;
     }
     let y = MltPath::evaluate(scene, y, domain, &test, rays)?;
-    let dx = x.densities(scene);
-    let dy = y.densities(scene);
-    let forward = density_of(scene, k, l, kd, ka, &y.path, &dy, domain);
-    let backward = density_of(scene, y.edges(), l, ka, kd, &x.path, &dx, domain);
+    let forward = density_of(scene, k, l, kd, ka, &y, domain);
+    let backward = density_of(scene, y.edges(), l, ka, kd, x, domain);
     Some(Proposal { y, forward, backward })
 }
 
@@ -349,6 +339,5 @@ pub fn density(scene: &Scene, x: &MltPath, y: &MltPath, domain: &PathDomain) -> 
     if kd == 1 && ka == 1 {
         return 0.0;
     }
-    let dy = y.densities(scene);
-    density_of(scene, k, l, kd, ka, &y.path, &dy, domain)
+    density_of(scene, k, l, kd, ka, y, domain)
 }

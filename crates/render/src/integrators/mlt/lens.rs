@@ -111,7 +111,7 @@ fn lens_subpath_density(scene: &Scene, x: &MltPath) -> f64 {
     if v[j + 1..k].iter().any(|w| w.is_connectible(scene)) || (j > 0 && !v[j].is_connectible(scene)) {
         return 0.0;
     }
-    let d = x.densities(scene);
+    let d = x.densities();
     (j..k).map(|i| d.rev[i] as f64).product()
 }
 
@@ -186,8 +186,8 @@ impl LensPerturbation {
             return None;
         }
         let scale = self.offset_density(d.length()) * (w as f64 * h as f64);
-        let forward = scale * y.densities(cx.scene).rev[k - 1] as f64;
-        let backward = scale * x.densities(cx.scene).rev[k - 1] as f64;
+        let forward = scale * y.densities().rev[k - 1] as f64;
+        let backward = scale * x.densities().rev[k - 1] as f64;
         Some(Proposal { y, forward, backward })
     }
 }

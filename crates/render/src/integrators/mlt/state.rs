@@ -38,6 +38,9 @@ pub struct MltPath {
     pub p_raster: Vec2,
     /// f*(x̄) = luminance of f(x̄), the chain's target density (unnormalised).
     pub fstar: f64,
+    /// The per-vertex densities in the reduced measure of [`FullPath::reduced_densities`],
+    /// computed once with f: every mutation's T(x̄→ȳ) and T(ȳ→x̄) reads them.
+    densities: PathDensities,
 }
 
 impl MltPath {
@@ -51,8 +54,8 @@ impl MltPath {
     }
     /// The per-vertex densities (both directions) of the path, in the reduced measure of
     /// [`FullPath::reduced_densities`] in which its f is f̃.
-    pub fn densities(&self, scene: &Scene) -> PathDensities {
-        self.path.reduced_densities(scene)
+    pub fn densities(&self) -> &PathDensities {
+        &self.densities
     }
 
     /// Evaluates a candidate path: `None` unless it lies in the domain, ends at the camera,
@@ -81,7 +84,9 @@ impl MltPath {
                 return None;
             }
         }
+        let densities = path.reduced_densities(scene);
         Some(MltPath {
+            densities,
             path,
             f,
             p_raster,
