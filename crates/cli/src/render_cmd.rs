@@ -116,6 +116,11 @@ pub struct ChainArgs {
     /// multi_chain_perturbation 0.1; unsuitable mutations are skipped for each path).
     #[arg(long)]
     pub mutations: Option<String>,
+    /// MLT: two-stage mode (thesis §11.5): a pilot pass of --bootstrap BDPT samples estimates
+    /// the image's brightness in tiles of 1/32 of the image, and f* is divided by it, so dark
+    /// regions get their share of mutations.
+    #[arg(long = "two-stage")]
+    pub two_stage: bool,
 }
 
 impl ChainArgs {
@@ -127,6 +132,7 @@ impl ChainArgs {
             large_step: self.large_step,
             sigma: self.sigma,
             mutations: self.mutations.clone(),
+            two_stage: self.two_stage,
             ..req
         }
     }

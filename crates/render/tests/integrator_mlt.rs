@@ -16,7 +16,9 @@ use mcmc::Rng;
 use render::film::image::Image;
 use render::film::Film;
 use render::integrators::mlt::state::{MltPath, PathDomain};
-use render::integrators::mlt::{bidirectional, lens::LensPerturbation, render_mlt, MltSettings, MutationKind};
+use render::integrators::mlt::{
+    bidirectional, lens::LensPerturbation, render_mlt, MltSettings, MutationKind, TwoStage,
+};
 use render::scene::{LocalRayCount, Scene};
 use std::sync::atomic::AtomicBool;
 
@@ -92,6 +94,19 @@ fn mlt_agrees_with_bdpt_with_every_mutation_mix() {
         let m = mlt_images(&scene, w, Acceptance::MetropolisHastings);
         agree(&format!("mlt ({name}) vs bdpt"), &m, &bd);
     }
+    // Two-stage MLT: f* divided by a pilot image of 4×4-pixel tiles; the image is the same.
+    let m: Vec<Image> = (0..K)
+        .map(|seed| {
+            let mut s = settings(&scene, 3000 + seed, MltSettings::new(DEPTH, (32, 32)).weights);
+            s.two_stage = Some(TwoStage {
+                samples: 20_000,
+                tile: 4,
+                floor: 0.05,
+            });
+            mlt_image(&scene, &s)
+        })
+        .collect();
+    agree("mlt (two-stage) vs bdpt", &m, &bd);
 }
 
 /// Glass and a mirror: chains whose states pass through delta vertices (reduced measure).
@@ -99,11 +114,12 @@ fn mlt_agrees_with_bdpt_with_every_mutation_mix() {
 fn mlt_agrees_with_bdpt_through_glass_and_mirrors() {
     let scene = cornell_glass();
     let bd = bdpt_images(&scene);
-    let mixes: [(&str, [f64; 5]); 4] = [
+    let mixes: [(&str, [f64; 5]); 5] = [
         ("all mutations", MltSettings::new(DEPTH, (32, 32)).weights),
         ("bidirectional + lens subpath", [0.5, 0.5, 0.0, 0.0, 0.0]),
         ("bidirectional + lens perturbation", [0.3, 0.0, 0.7, 0.0, 0.0]),
         ("bidirectional + caustic perturbation", [0.3, 0.0, 0.0, 0.7, 0.0]),
+        ("bidirectional + multi-chain perturbation", [0.3, 0.0, 0.0, 0.0, 0.7]),
     ];
     for (name, w) in mixes {
         let m = mlt_images(&scene, w, Acceptance::MetropolisHastings);
@@ -119,12 +135,13 @@ fn mlt_agrees_with_bdpt_through_glass_and_mirrors() {
         .collect();
     agree("mlt (glass, direct lighting apart) vs bdpt", &m, &bd);
     // The perturbations did move paths through the delta chains.
-    let (_, stats) = mlt_run(&scene, &settings(&scene, 9, [0.2, 0.2, 0.3, 0.3, 0.0]));
+    let (_, stats) = mlt_run(&scene, &settings(&scene, 9, [0.2, 0.2, 0.2, 0.2, 0.2]));
     for (name, c) in &stats.mutation_counts {
         eprintln!("{name}: {} proposed, {} accepted", c.proposed, c.accepted);
-        if name != "multi_chain_perturbation" {
-            assert!(c.accepted > 100, "{name}: {} accepted", c.accepted);
-        }
+        // Paths the multi-chain perturbation applies to (a diffuse vertex seen through glass or
+        // a mirror, lit through a delta chain) are rare here: ~1% of the proposals.
+        let least = if name == "multi_chain_perturbation" { 30 } else { 100 };
+        assert!(c.accepted > least, "{name}: {} accepted", c.accepted);
     }
 }
 
@@ -147,6 +164,7 @@ fn some_states(scene: &Scene, n: usize) -> (Vec<MltPath>, PathDomain) {
         max_edges: DEPTH as usize + 1,
         min_edges: 1,
         raster: (b.min.as_vec2(), b.max.as_vec2()),
+        pilot: None,
     };
     let mut s = settings(scene, 7, [1.0, 0.0, 0.0, 0.0, 0.0]);
     s.chains = n;

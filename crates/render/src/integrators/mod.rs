@@ -492,6 +492,8 @@ pub struct RenderRequest {
     pub sigma: Option<f64>,
     /// MLT: samples per pixel of the Monte Carlo pass (direct lighting); 0 hands it to MLT.
     pub direct_spp: Option<u32>,
+    /// MLT: two-stage mode (f* divided by a pilot image; thesis §11.5).
+    pub two_stage: bool,
     /// Write the image so far about every this many seconds (Metropolis integrators between
     /// rounds; sample integrators with a time budget in time slices) to `preview_path` and to
     /// [`render_with_preview`]'s callback …
@@ -942,6 +944,12 @@ fn render_mlt_request(
     if let Some(spec) = &req.mutations {
         settings.set_weights(spec).map_err(crate::error::Error::msg)?;
     }
+    if req.two_stage {
+        settings.two_stage = Some(mlt::TwoStage {
+            samples: settings.bootstrap,
+            ..Default::default()
+        });
+    }
     let start = std::time::Instant::now();
     // The preview is the Monte Carlo pass's image plus the chains' so far.
     let mut direct_image: Option<crate::film::image::Image> = None;
@@ -1003,6 +1011,7 @@ fn render_mlt_request(
         "nan_or_inf_samples": stats.nan_or_inf_samples,
         "chain_seconds": stats.chain_seconds,
         "direct_spp": direct_spp,
+        "two_stage_pilot_tiles": stats.pilot_tiles,
         "message": stats.message,
     });
     Ok(RenderOutput {

@@ -47,16 +47,23 @@ fn addition_weight(ka: usize, kd: usize) -> f64 {
     }
 }
 
+/// The edges of x̄ a deletion of kd keeps, counted so that the new path has
+/// `kept + ka` edges: k − kd, which is −1 when everything but the camera is deleted (kd = k + 1:
+/// the new subpath's ka − 1 real edges then make the whole path).
+fn kept_edges(k: usize, kd: usize) -> isize {
+    k as isize - kd as isize
+}
+
 /// The range of added lengths ka that keep the new path (kept + ka edges) in the domain.
-fn addition_range(kept: usize, domain: &PathDomain) -> Option<(usize, usize)> {
-    let lo = domain.min_edges.saturating_sub(kept).max(1);
-    let hi = domain.max_edges.checked_sub(kept)?;
-    (lo <= hi).then_some((lo, hi))
+fn addition_range(kept: isize, domain: &PathDomain) -> Option<(usize, usize)> {
+    let lo = (domain.min_edges as isize - kept).max(1) as usize;
+    let hi = domain.max_edges as isize - kept;
+    (hi >= 1 && lo <= hi as usize).then_some((lo, hi as usize))
 }
 
 /// P_a(ka | kd, kept): the probability of adding ka edges, normalised over the lengths the
 /// domain allows.
-pub fn addition_probability(ka: usize, kd: usize, kept: usize, domain: &PathDomain) -> f64 {
+pub fn addition_probability(ka: usize, kd: usize, kept: isize, domain: &PathDomain) -> f64 {
     let Some((lo, hi)) = addition_range(kept, domain) else {
         return 0.0;
     };
@@ -80,7 +87,9 @@ fn density_of(scene: &Scene, k: usize, l: isize, kd: usize, ka: usize, y: &MltPa
     let dy = y.densities();
     let pinhole = scene.camera.lens_radius == 0.0;
     let m = (l + kd as isize) as usize;
-    let p = deletion_probability(kd, k) * (1.0 / (k - kd + 2) as f64) * addition_probability(ka, kd, k - kd, domain);
+    let p = deletion_probability(kd, k)
+        * (1.0 / (k + 2 - kd) as f64)
+        * addition_probability(ka, kd, kept_edges(k, kd), domain);
     if p == 0.0 {
         return 0.0;
     }
@@ -217,11 +226,10 @@ pub fn propose(cx: &mut MutationContext, x: &MltPath) -> Option<Proposal> {
     let pinhole = scene.camera.lens_radius == 0.0;
     // Deletion: kd edges, then its position l ∈ [−1, k − kd].
     let kd = draw((1..=k + 1).map(|j| (j, deletion_weight(j))), rng.uniform_f64())?;
-    let l = rng.below((k - kd + 2) as u32) as isize - 1;
+    let l = rng.below((k + 2 - kd) as u32) as isize - 1;
     let m = (l + kd as isize) as usize;
     // Addition: ka edges (ka − 1 new vertices), split la from the light end, ma from the eye.
-    let kept = k - kd;
-    let (lo, hi) = addition_range(kept, domain)?;
+    let (lo, hi) = addition_range(kept_edges(k, kd), domain)?;
     let ka = draw((lo..=hi).map(|j| (j, addition_weight(j, kd))), rng.uniform_f64())?;
     if kd == 1 && ka == 1 {
         // Deleting one edge and adding it back is the null move: ȳ = x̄.

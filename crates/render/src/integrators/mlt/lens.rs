@@ -157,9 +157,11 @@ impl LensPerturbation {
     }
 
     /// True if the perturbation applies: a pinhole camera (a thin lens would need its lens
-    /// sample kept too).
+    /// sample kept too), and the lens subpath's end can be joined to its light-side neighbour
+    /// (not a delta vertex: those paths are the multi-chain perturbation's).
     pub fn suitable(scene: &Scene, x: &MltPath) -> bool {
-        scene.camera.lens_radius == 0.0 && x.edges() >= 1
+        let j = lens_subpath_start(x);
+        scene.camera.lens_radius == 0.0 && x.edges() >= 1 && (j == 0 || !x.vertices()[j - 1].delta)
     }
 
     /// Proposes ȳ by moving the image point of x̄ and retracing its lens subpath through the

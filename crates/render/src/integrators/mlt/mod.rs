@@ -17,10 +17,11 @@
 pub mod bidirectional;
 pub mod caustic;
 pub mod lens;
+pub mod multichain;
 pub mod state;
 
 use self::lens::LensPerturbation;
-use self::state::{MltPath, PathDomain};
+use self::state::{MltPath, PathDomain, Pilot};
 use super::chains::{run_chains, Bootstrap, ChainBudget, MarkovChain, Splats};
 use super::path::PathIntegrator;
 use super::{render_samples, RenderOptions, RenderStats};
@@ -121,6 +122,30 @@ pub struct MltSettings {
     pub acceptance: Acceptance,
     /// Seed.
     pub seed: u64,
+    /// Two-stage MLT: divide f* by a pilot image's brightness (None: plain f*).
+    pub two_stage: Option<TwoStage>,
+}
+
+/// Two-stage MLT's settings (thesis §11.5): the pilot is an independent bootstrap-like pass of
+/// BDPT samples whose contributions are summed into tiles.
+#[derive(Clone, Copy, Debug)]
+pub struct TwoStage {
+    /// BDPT samples of the pilot pass.
+    pub samples: usize,
+    /// Tile size in pixels (0: 1/32 of the image's larger side, at least 4).
+    pub tile: u32,
+    /// Tiles darker than this fraction of the mean are raised to it.
+    pub floor: f64,
+}
+
+impl Default for TwoStage {
+    fn default() -> TwoStage {
+        TwoStage {
+            samples: 100_000,
+            tile: 0,
+            floor: 0.05,
+        }
+    }
 }
 
 impl MltSettings {
@@ -144,6 +169,16 @@ impl MltSettings {
             filtered: false,
             acceptance: Acceptance::MetropolisHastings,
             seed: 0,
+            two_stage: None,
+        }
+    }
+
+    /// The multi-chain perturbation: the lens perturbation's offsets, the caustic
+    /// perturbation's angles.
+    pub fn multi_chain(&self) -> multichain::MultiChainPerturbation {
+        multichain::MultiChainPerturbation {
+            lens: self.lens,
+            turn: self.caustic,
         }
     }
 
@@ -182,6 +217,7 @@ impl MltSettings {
             max_edges: self.max_depth as usize + 1,
             min_edges: if self.direct_spp > 0 { 3 } else { 1 },
             raster: (b.min.as_vec2(), b.max.as_vec2()),
+            pilot: None,
         }
     }
 }
@@ -203,8 +239,7 @@ fn suitable(scene: &Scene, kind: MutationKind, x: &MltPath) -> bool {
         MutationKind::Bidirectional | MutationKind::LensSubpath => true,
         MutationKind::LensPerturbation => LensPerturbation::suitable(scene, x),
         MutationKind::CausticPerturbation => caustic::CausticPerturbation::suitable(scene, x),
-        // Not written yet: those paths move by the other four.
-        MutationKind::MultiChainPerturbation => false,
+        MutationKind::MultiChainPerturbation => multichain::MultiChainPerturbation::suitable(scene, x),
     }
 }
 
@@ -237,7 +272,7 @@ pub fn propose(
         MutationKind::LensSubpath => lens::propose_lens_subpath(cx, x, u_image),
         MutationKind::LensPerturbation => settings.lens.propose(cx, x),
         MutationKind::CausticPerturbation => settings.caustic.propose(cx, x),
-        MutationKind::MultiChainPerturbation => None,
+        MutationKind::MultiChainPerturbation => settings.multi_chain().propose(cx, x),
     }
 }
 
@@ -342,9 +377,19 @@ impl MarkovChain for MltChain<'_> {
     }
 }
 
+/// Which stream of BDPT samples a bootstrap-like pass draws.
+#[derive(Clone, Copy)]
+enum Pass {
+    /// The start-up (b and the seeds).
+    Bootstrap,
+    /// Two-stage MLT's pilot, independent of the start-up.
+    Pilot,
+}
+
 /// One bootstrap candidate: the BDPT sample with index `i` through a uniformly chosen point of
 /// the film, and for each of its (s, t) paths inside the chains' domain the MIS-weighted
-/// f*/p with the path itself.
+/// f*/p, the raster position and (with `keep_paths`) the path itself.
+#[allow(clippy::too_many_arguments)]
 fn bootstrap_sample(
     scene: &Scene,
     settings: &MltSettings,
@@ -352,15 +397,15 @@ fn bootstrap_sample(
     film: &Film,
     i: usize,
     keep_paths: bool,
+    pass: Pass,
     rays: &mut LocalRayCount,
-) -> Vec<(f64, Option<FullPath>)> {
+) -> Vec<(f64, Vec2, Option<FullPath>)> {
     let max_depth = settings.max_depth as usize;
-    let mut sampler = Sampler::new(
-        &SamplerConfig::random(1),
-        IVec2::ZERO,
-        IVec2::ONE,
-        settings.seed ^ 0xB0075,
-    );
+    let stream = match pass {
+        Pass::Bootstrap => settings.seed ^ 0xB0075,
+        Pass::Pilot => settings.seed ^ 0x9170_7000,
+    };
+    let mut sampler = Sampler::new(&SamplerConfig::random(1), IVec2::ZERO, IVec2::ONE, stream);
     sampler.start_pixel_sample((0, 0), i as u64);
     let b = film.pixel_bounds();
     let u = sampler.get_2d();
@@ -385,14 +430,92 @@ fn bootstrap_sample(
         ) else {
             continue;
         };
-        let w = (c.l * c.weight).luminance() as f64;
+        let p_raster = c.p_raster.unwrap_or(p_film);
+        let pilot = domain.pilot.as_ref().map_or(1.0, |p| p.weight(p_raster));
+        let w = (c.l * c.weight).luminance() as f64 * pilot;
         if !(w > 0.0) || !w.is_finite() {
             continue;
         }
         let path = keep_paths.then(|| FullPath::from_connection(&light, &camera, s, t, c.sampled));
-        out.push((w, path));
+        out.push((w, p_raster, path));
     }
     out
+}
+
+/// The chain states the BDPT sample with index `i` offers (see [`start_up`]), each with its
+/// MIS-weighted f*/p: averaged over `i`, Σ w·h(x̄) estimates ∫ f* h dμ for any h. The tests
+/// use them as draws from the chains' target distribution (importance-weighted).
+pub fn bootstrap_candidates(
+    scene: &Scene,
+    settings: &MltSettings,
+    domain: &PathDomain,
+    film: &Film,
+    i: usize,
+) -> Vec<(f64, MltPath)> {
+    let mut rays = LocalRayCount::default();
+    bootstrap_sample(scene, settings, domain, film, i, true, Pass::Bootstrap, &mut rays)
+        .into_iter()
+        .filter_map(|(w, _, p)| Some((w, MltPath::evaluate(scene, p?, domain, &[], &mut rays)?)))
+        .collect()
+}
+
+/// Two-stage MLT's pilot (thesis §11.5): `two.samples` BDPT samples, independent of the
+/// start-up's, summed tile by tile into the mean luminance of the chains' part of the image.
+/// `None` if they found no light.
+pub fn pilot(scene: &Scene, settings: &MltSettings, two: &TwoStage, domain: &PathDomain, film: &Film) -> Option<Pilot> {
+    use rayon::prelude::*;
+    let b = film.pixel_bounds();
+    let (w, h) = (b.width(), b.height());
+    let tile = if two.tile > 0 {
+        two.tile
+    } else {
+        (w.max(h) as u32 / 32).max(4)
+    };
+    let tiles = (w.div_ceil(tile as usize), h.div_ceil(tile as usize));
+    let plain = PathDomain {
+        pilot: None,
+        ..domain.clone()
+    };
+    let origin = b.min.as_vec2();
+    let grid = Pilot {
+        tile,
+        tiles,
+        origin,
+        inverse: vec![1.0; tiles.0 * tiles.1],
+    };
+    let sums = (0..two.samples)
+        .into_par_iter()
+        .fold(
+            || vec![0.0f64; tiles.0 * tiles.1],
+            |mut acc, i| {
+                let mut rays = LocalRayCount::default();
+                for (wt, p, _) in bootstrap_sample(scene, settings, &plain, film, i, false, Pass::Pilot, &mut rays) {
+                    acc[grid.tile_of(p)] += wt;
+                }
+                acc
+            },
+        )
+        .reduce(
+            || vec![0.0f64; tiles.0 * tiles.1],
+            |mut a, b| {
+                a.iter_mut().zip(b).for_each(|(x, y)| *x += y);
+                a
+            },
+        );
+    // Σ w / n is the image's mean luminance; a tile's share of it, over its share of the
+    // pixels, is the tile's mean.
+    let pixels = (w * h) as f64;
+    let means: Vec<f64> = sums
+        .iter()
+        .enumerate()
+        .map(|(t, s)| {
+            let (tx, ty) = (t % tiles.0, t / tiles.0);
+            let tw = (w - tx * tile as usize).min(tile as usize);
+            let th = (h - ty * tile as usize).min(tile as usize);
+            s / two.samples.max(1) as f64 * pixels / (tw * th) as f64
+        })
+        .collect();
+    Pilot::from_tile_means(tile, tiles, origin, &means, two.floor)
 }
 
 /// The start-up (thesis §11.3): `settings.bootstrap` BDPT samples estimate b, and
@@ -407,9 +530,9 @@ pub fn start_up(
 ) -> (Bootstrap, Vec<MltPath>, u64) {
     let boot = Bootstrap::run(settings.bootstrap, |i| {
         let mut rays = LocalRayCount::default();
-        bootstrap_sample(scene, settings, domain, film, i, false, &mut rays)
+        bootstrap_sample(scene, settings, domain, film, i, false, Pass::Bootstrap, &mut rays)
             .iter()
-            .map(|(w, _)| w)
+            .map(|(w, _, _)| w)
             .sum()
     });
     let seeds = boot.select(settings.chains, settings.seed);
@@ -417,12 +540,12 @@ pub fn start_up(
     let mut failures = 0;
     for (c, &i) in seeds.iter().enumerate() {
         let mut rays = LocalRayCount::default();
-        let cands = bootstrap_sample(scene, settings, domain, film, i, true, &mut rays);
-        let total: f64 = cands.iter().map(|(w, _)| w).sum();
+        let cands = bootstrap_sample(scene, settings, domain, film, i, true, Pass::Bootstrap, &mut rays);
+        let total: f64 = cands.iter().map(|(w, _, _)| w).sum();
         let mut rng = Rng::new(settings.seed, 0x5EED_0000 + c as u64);
         let mut u = rng.uniform_f64() * total;
         let mut chosen = None;
-        for (w, p) in cands {
+        for (w, _, p) in cands {
             chosen = p;
             if u < w {
                 break;
@@ -474,6 +597,8 @@ pub struct MltStats {
     pub interrupted: bool,
     /// A message when no bootstrap path carried light.
     pub message: Option<String>,
+    /// Two-stage MLT: the pilot's tiles (columns, rows).
+    pub pilot_tiles: Option<(usize, usize)>,
 }
 
 /// Renders with MLT: the Monte Carlo pass into `direct_film`, the chains into `film`; the
@@ -493,7 +618,7 @@ pub fn render_mlt(
     preview: &mut dyn FnMut(&Film, f64),
 ) -> (MltStats, f64, u64) {
     let mut stats = MltStats::default();
-    let domain = settings.domain(film);
+    let mut domain = settings.domain(film);
     // The Monte Carlo pass: direct lighting (paths of at most two edges) by a depth-1 path
     // tracer. With a time budget, it gets a quarter of it (whole passes), the chains the rest.
     let start = std::time::Instant::now();
@@ -518,6 +643,18 @@ pub fn render_mlt(
     let direct_spp_done = dstats.spp;
     stats.direct = Some(dstats);
 
+    // Two-stage MLT: the pilot image divides f* (and the bootstrap's weights with it).
+    if let Some(two) = &settings.two_stage {
+        match pilot(scene, settings, two, &domain, film) {
+            Some(p) => {
+                stats.pilot_tiles = Some(p.tiles);
+                domain.pilot = Some(std::sync::Arc::new(p));
+            }
+            None => {
+                stats.message = Some("the two-stage pilot found no light: plain f* used".into());
+            }
+        }
+    }
     // Start-up: the bootstrap estimates b and seeds the chains.
     let (boot, states, failures) = start_up(scene, settings, &domain, film);
     stats.b = boot.b;
@@ -534,7 +671,7 @@ pub fn render_mlt(
     let mut chains: Vec<MltChain> = states
         .into_iter()
         .enumerate()
-        .map(|(c, state)| MltChain::new(settings, domain, state, c as u64))
+        .map(|(c, state)| MltChain::new(settings, domain.clone(), state, c as u64))
         .collect();
     let pixels = film.pixel_bounds().area() as f64;
     let total = (settings.mpp * pixels).round() as u64;

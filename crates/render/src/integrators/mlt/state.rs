@@ -1,5 +1,6 @@
 //! The state of a path-space Markov chain: a complete path x̄ with its measurement contribution
-//! f(x̄), the image point it lands on and the scalar target f*(x̄) = luminance f(x̄).
+//! f(x̄), the image point it lands on and the scalar target f*(x̄) = luminance f(x̄) (divided by
+//! a pilot image's brightness in two-stage MLT).
 
 use crate::geometry::Vec2;
 use crate::path::full::{FullPath, PathDensities};
@@ -7,9 +8,58 @@ use crate::path::{Vertex, VertexKind};
 use crate::scene::{LocalRayCount, Scene};
 use crate::spectrum::Rgb;
 
+/// The pilot image of two-stage MLT (thesis §11.5): a low-resolution estimate I of the chains'
+/// part of the image, tile by tile, by which f* is divided (f* = luminance f / I), so that the
+/// chains spend their mutations evenly over the image instead of in proportion to brightness.
+/// Tiles darker than `floor` × the mean are raised to it, which bounds f* where the pilot saw
+/// (almost) nothing.
+#[derive(Clone, Debug)]
+pub struct Pilot {
+    /// Tile size, pixels.
+    pub tile: u32,
+    /// Tiles per row and per column.
+    pub tiles: (usize, usize),
+    /// The raster position of the first tile's corner (the film's pixel bounds' minimum).
+    pub origin: Vec2,
+    /// 1 / I for each tile, row by row.
+    pub inverse: Vec<f64>,
+}
+
+impl Pilot {
+    /// The pilot of the tiles' mean luminances `means` (row by row), each raised to at least
+    /// `floor` × their mean. `None` if the image is black.
+    pub fn from_tile_means(tile: u32, tiles: (usize, usize), origin: Vec2, means: &[f64], floor: f64) -> Option<Pilot> {
+        let mean = means.iter().sum::<f64>() / means.len().max(1) as f64;
+        if !(mean > 0.0) || !mean.is_finite() {
+            return None;
+        }
+        let inverse = means.iter().map(|&m| 1.0 / m.max(floor * mean)).collect();
+        Some(Pilot {
+            tile,
+            tiles,
+            origin,
+            inverse,
+        })
+    }
+
+    /// The tile of a raster position (clamped to the image).
+    pub fn tile_of(&self, p: Vec2) -> usize {
+        let t = self.tile as f32;
+        let p = p - self.origin;
+        let x = ((p.x / t).floor().max(0.0) as usize).min(self.tiles.0 - 1);
+        let y = ((p.y / t).floor().max(0.0) as usize).min(self.tiles.1 - 1);
+        y * self.tiles.0 + x
+    }
+
+    /// 1 / I at a raster position: the factor f* gets there.
+    pub fn weight(&self, p: Vec2) -> f64 {
+        self.inverse[self.tile_of(p)]
+    }
+}
+
 /// Which paths the chains sample. Paths outside it have f* = 0 (they are never a chain state);
 /// the short ones are rendered by the ordinary Monte Carlo pass instead (thesis §11.5).
-#[derive(Clone, Copy, Debug)]
+#[derive(Clone, Debug)]
 pub struct PathDomain {
     /// Largest number of edges k (pbrt-v3's maxdepth + 1).
     pub max_edges: usize,
@@ -17,6 +67,8 @@ pub struct PathDomain {
     pub min_edges: usize,
     /// The raster region the film records, `[min, max)`: paths landing elsewhere have f* = 0.
     pub raster: (Vec2, Vec2),
+    /// Two-stage MLT's pilot, by which f* is divided (None: f* = luminance f).
+    pub pilot: Option<std::sync::Arc<Pilot>>,
 }
 
 impl PathDomain {
@@ -36,7 +88,8 @@ pub struct MltPath {
     pub f: Rgb,
     /// Where it meets the image.
     pub p_raster: Vec2,
-    /// f*(x̄) = luminance of f(x̄), the chain's target density (unnormalised).
+    /// f*(x̄) = luminance of f(x̄) (over the pilot's I in two-stage MLT), the chain's target
+    /// density (unnormalised).
     pub fstar: f64,
     /// The per-vertex densities in the reduced measure of [`FullPath::reduced_densities`],
     /// computed once with f: every mutation's T(x̄→ȳ) and T(ȳ→x̄) reads them.
@@ -73,7 +126,7 @@ impl MltPath {
             return None;
         }
         let (f, p_raster) = path.unoccluded_contribution(scene)?;
-        let fstar = f.luminance() as f64;
+        let fstar = f.luminance() as f64 * domain.pilot.as_ref().map_or(1.0, |p| p.weight(p_raster));
         let (lo, hi) = domain.raster;
         let inside = p_raster.x >= lo.x && p_raster.y >= lo.y && p_raster.x < hi.x && p_raster.y < hi.y;
         if !inside || !(fstar > 0.0) || !f.is_finite() || f.has_negative() {

@@ -1,0 +1,154 @@
+//! The multi-chain perturbation (thesis §11.4.3): for paths whose lens subpath E S* D is
+//! followed by more delta chains, …x_h S⁺ x_j S* E with x_j and x_h not delta vertices (a
+//! caustic seen through glass, L S⁺ D S⁺ E), a lens perturbation moves the image point and
+//! retraces the lens subpath through the same lobes to the new x'_j; then the direction leaving
+//! x'_j towards the light is the old one turned by a small angle θ (density ∝ 1/θ on [θ₁, θ₂],
+//! as the caustic perturbation), and the chain behind it is retraced through the same lobes to
+//! the next vertex that is not a delta one. This repeats, chain after chain, until the vertex
+//! reached can be joined to the kept part of the path (its light-side neighbour is not a delta
+//! vertex), or it is x'_0 and must emit.
+//!
+//! Everything is traced in the eye direction, so the densities are those of the chains' own
+//! (eye-direction) reduced measure: the vertex the camera sees has the density of the image
+//! point carried to it, and the first vertex of each retraced chain the density of the turned
+//! direction carried to it; the other delta vertices are determined by them.
+
+use super::caustic::CausticPerturbation;
+use super::lens::{lens_subpath_start, LensPerturbation};
+use super::state::MltPath;
+use super::{MutationContext, Proposal};
+use crate::bsdf::{BxdfFlags, TransportMode};
+use crate::geometry::{Frame, Vec2, Vec3};
+use crate::path::full::FullPath;
+use crate::path::{trace_vertex, Vertex};
+use crate::scene::Scene;
+use crate::spectrum::Rgb;
+
+/// The multi-chain perturbation: the lens perturbation's image-plane offsets and the caustic
+/// perturbation's angles.
+#[derive(Clone, Copy, Debug)]
+pub struct MultiChainPerturbation {
+    /// Image-plane offsets of the lens subpath.
+    pub lens: LensPerturbation,
+    /// Turning angles of the following chains.
+    pub turn: CausticPerturbation,
+}
+
+/// The perturbed vertices of `x`, eye → light: the non-delta vertices x_j (the end of the lens
+/// subpath) and then the end of each following chain, down to the first non-delta vertex whose
+/// light-side neighbour is not a delta vertex (or x₀). `None` if the path is not of the form
+/// the mutation handles.
+fn chain_ends(scene: &Scene, x: &MltPath) -> Option<Vec<usize>> {
+    let v = x.vertices();
+    let k = v.len() - 1;
+    if scene.camera.lens_radius > 0.0 || k < 3 {
+        return None;
+    }
+    let j = lens_subpath_start(x);
+    if j == 0 || !v[j - 1].delta {
+        // The lens perturbation's case (or no surface between the camera and the light).
+        return None;
+    }
+    let mut ends = vec![j];
+    let mut i = j;
+    while i > 0 && v[i - 1].delta {
+        let h = (0..i - 1).rev().find(|&h| !v[h].delta).unwrap_or(0);
+        if v[h].is_infinite_light(scene) {
+            return None;
+        }
+        ends.push(h);
+        i = h;
+    }
+    Some(ends)
+}
+
+impl MultiChainPerturbation {
+    /// True if the perturbation applies to `x`: a pinhole camera, and a delta vertex on the
+    /// light side of the lens subpath's end.
+    pub fn suitable(scene: &Scene, x: &MltPath) -> bool {
+        chain_ends(scene, x).is_some()
+    }
+
+    /// The density of the turned directions of `y`'s retraced chains relative to `x`'s, per
+    /// unit area of each chain's first vertex: Π p(θ_c) · conv(y_i → y_{i−1}).
+    fn turns_density(&self, scene: &Scene, ends: &[usize], x: &[Vertex], y: &[Vertex]) -> f64 {
+        let mut p = 1.0f64;
+        for &i in &ends[..ends.len() - 1] {
+            let dx = (x[i - 1].p - x[i].p).normalize_or_zero();
+            let dy = (y[i - 1].p - y[i].p).normalize_or_zero();
+            let theta = dx.dot(dy).clamp(-1.0, 1.0).acos();
+            p *= self.turn.turn_density(theta) * y[i].convert_density(1.0, &y[i - 1], scene) as f64;
+        }
+        p
+    }
+
+    /// Proposes ȳ: the lens perturbation of the lens subpath, then each following chain turned
+    /// and retraced, the last vertex joined to the kept light end (or required to emit).
+    pub fn propose(&self, cx: &mut MutationContext, x: &MltPath) -> Option<Proposal> {
+        let scene = cx.scene;
+        let ends = chain_ends(scene, x)?;
+        let v = x.vertices();
+        let k = v.len() - 1;
+        let (w, h) = scene.camera.resolution;
+        let offset = self.lens.sample_offset(cx.rng);
+        let p = x.p_raster + offset;
+        if !(p.x >= 0.0 && p.y >= 0.0 && p.x < w as f32 && p.y < h as f32) {
+            return None;
+        }
+        // The new vertices, indexed as in x̄ (the path length is kept).
+        let mut y: Vec<Vertex> = v.to_vec();
+        let camera_ray = scene.camera.generate_ray(p, Vec2::splat(0.5));
+        y[k] = Vertex::camera(camera_ray.o, Rgb::WHITE);
+        // Each chain: from the vertex `from` along `ray`, through the delta vertices `from−1`
+        // … `to+1` with x̄'s lobes, to the non-delta `to`.
+        let mut ray = camera_ray;
+        let mut from = k;
+        for &to in &ends {
+            for i in (to + 1..from).rev() {
+                let want: BxdfFlags = v[i].specular_scatter(&v[i + 1], &v[i - 1])?.flags;
+                let mut vi = trace_vertex(scene, ray, Rgb::WHITE, TransportMode::Radiance, cx.rays)?;
+                let si = vi.si?;
+                let s = vi
+                    .bsdf
+                    .as_ref()?
+                    .specular_samples(-ray.d, TransportMode::Radiance)
+                    .find(|s| s.flags == want)?;
+                vi.delta = true;
+                y[i] = vi;
+                ray = Scene::spawn_ray(si.p, si.n, s.wi);
+            }
+            let mut end = trace_vertex(scene, ray, Rgb::WHITE, TransportMode::Radiance, cx.rays)?;
+            end.delta = false;
+            if to > 0 && !end.is_connectible(scene) {
+                return None;
+            }
+            y[to] = end;
+            if to == 0 || !v[to - 1].delta {
+                break;
+            }
+            // Turn the old direction towards the next chain and leave the new vertex along it.
+            let old = (v[to - 1].p - v[to].p).normalize_or_zero();
+            let theta = self.turn.theta2 * (self.turn.theta1 / self.turn.theta2).powf(cx.rng.uniform_f32());
+            let phi = 2.0 * std::f32::consts::PI * cx.rng.uniform_f32();
+            let dir = Frame::from_normal(old)
+                .to_world(Vec3::new(theta.sin() * phi.cos(), theta.sin() * phi.sin(), theta.cos()))
+                .normalize();
+            let si = y[to].si?;
+            ray = Scene::spawn_ray(si.p, si.n, dir);
+            from = to;
+        }
+        let last = *ends.last()?;
+        let y = FullPath { vertices: y };
+        if !y.strategy_possible(scene, last) {
+            return None;
+        }
+        // Traced edges are unblocked; only the join x_{last−1} — y_last is new.
+        let test: Vec<usize> = if last >= 1 { vec![last - 1] } else { Vec::new() };
+        let y = MltPath::evaluate(scene, y, cx.domain, &test, cx.rays)?;
+        let yv = y.vertices();
+        let scale = self.lens.offset_density(offset.length()) * (w as f64 * h as f64);
+        let forward = scale * y.densities().rev[k - 1] as f64 * self.turns_density(scene, &ends, v, yv);
+        let backward = scale * x.densities().rev[k - 1] as f64 * self.turns_density(scene, &ends, yv, v);
+        Some(Proposal { y, forward, backward })
+    }
+}

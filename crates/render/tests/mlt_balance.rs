@@ -1,0 +1,226 @@
+//! Detailed balance of every path-space mutation, integrated over the chains' target: with x̄
+//! drawn from f* (importance-weighted BDPT candidates, each weighted by its MIS-weighted f*/p,
+//! so that Σ w·h(x̄)/n estimates ∫ f* h dμ) and ȳ proposed from x̄, the accepted flow between
+//! two classes of paths,
+//!
+//!   F(A→B) = ∫∫ f*(x̄) T(x̄→ȳ) a(x̄→ȳ) 1[x̄ ∈ A, ȳ ∈ B] dμ(x̄) dμ(ȳ),
+//!
+//! equals F(B→A) (thesis eq. 11.2 integrated over A × B). This checks a mutation's sampling, the
+//! densities it reports and its rules together: a T that is not the density of what the
+//! mutation proposes, or a rule applied one way but not the other, unbalances some pair.
+//!
+//! Classes: the path's signature (L, then S for a delta vertex and D for any other, then E) and
+//! the 16×16-pixel quarter of the image it lands in. Error bars: each BDPT sample i gives an
+//! independent term z_i = Σ over its candidates and proposals of w·a·(1[A→B] − 1[B→A]), so the
+//! difference of the flows has standard error sd(z)/√n; the test asks every pair seen in at
+//! least 40 samples to be within 5 standard errors (the largest of a few hundred normal
+//! deviates is below 4 with probability ~0.99; the candidates' weights have heavier tails
+//! than normal, hence the margin), and the omnibus statistic (Σ z² − P)/√(2P) over the P pairs
+//! (Σ z² is χ²_P in balance, so the statistic is ~N(0, 1)) to be below 4. Negative control: an
+//! acceptance that favours longer paths by a factor 1.5 (a wrong T ratio for length-changing
+//! moves) must push the omnibus statistic above 8.
+
+mod common;
+use common::*;
+use mcmc::Rng;
+use rayon::prelude::*;
+use render::film::Film;
+use render::integrators::mlt::state::{MltPath, PathDomain};
+use render::integrators::mlt::{bootstrap_candidates, propose, MltSettings, MutationContext, MutationKind};
+use render::path::VertexKind;
+use render::scene::{LocalRayCount, Scene};
+use std::collections::HashMap;
+
+/// The class of a path: its signature and image cell (`cell` pixels square).
+fn class(x: &MltPath, cell: f32) -> String {
+    let cell = (x.p_raster / cell).floor();
+    let sig: String = x
+        .vertices()
+        .iter()
+        .enumerate()
+        .map(|(i, v)| match () {
+            _ if i == 0 => 'L',
+            _ if v.kind == VertexKind::Camera => 'E',
+            _ if v.delta => 'S',
+            _ => 'D',
+        })
+        .collect();
+    format!("{sig}@{},{}", cell.x, cell.y)
+}
+
+/// One pair of classes: the flows both ways and the difference in standard errors.
+struct Pair {
+    from: String,
+    to: String,
+    forward: f64,
+    backward: f64,
+    z: f64,
+}
+
+type Flows = HashMap<(String, String), f64>;
+
+/// The flows between classes for `kind`, from `n` BDPT samples and `r` proposals per candidate.
+/// `distort` multiplies the acceptance ratio (1 for the real one).
+fn flows(
+    scene: &Scene,
+    kind: MutationKind,
+    (n, r, cell, max_edges): (usize, usize, f32, usize),
+    distort: fn(&MltPath, &MltPath) -> f64,
+) -> Vec<Pair> {
+    let film = Film::new(scene.settings.resolution, [0.0, 1.0, 0.0, 1.0], Default::default(), 1.0);
+    let b = film.pixel_bounds();
+    let domain = PathDomain {
+        max_edges,
+        min_edges: 2,
+        raster: (b.min.as_vec2(), b.max.as_vec2()),
+        pilot: None,
+    };
+    let mut settings = MltSettings::new(max_edges as u32 - 1, scene.settings.resolution);
+    settings.seed = 11;
+    let per_sample: Vec<Flows> = (0..n)
+        .into_par_iter()
+        .map(|i| {
+            let mut rng = Rng::new(5, i as u64);
+            let mut rays = LocalRayCount::default();
+            let mut mine = Flows::new();
+            for (w, x) in bootstrap_candidates(scene, &settings, &domain, &film, i) {
+                let cx_class = class(&x, cell);
+                for _ in 0..r {
+                    let mut cx = MutationContext {
+                        scene,
+                        domain: &domain,
+                        rng: &mut rng,
+                        rays: &mut rays,
+                    };
+                    let u = render::geometry::Vec2::new(cx.rng.uniform_f32(), cx.rng.uniform_f32());
+                    let Some(p) = propose(&mut cx, &settings, kind, &x, u) else {
+                        continue;
+                    };
+                    let ratio = p.y.fstar * p.backward / (x.fstar * p.forward) * distort(&x, &p.y);
+                    let a = if ratio.is_finite() { ratio.min(1.0) } else { 0.0 };
+                    let cy = class(&p.y, cell);
+                    if a > 0.0 && cy != cx_class {
+                        *mine.entry((cx_class.clone(), cy)).or_default() += w * a / r as f64;
+                    }
+                }
+            }
+            mine
+        })
+        .collect();
+    let mut keys: Vec<(String, String)> = per_sample
+        .iter()
+        .flat_map(|m| m.keys().cloned())
+        .filter(|(a, b)| a < b)
+        .collect();
+    // Pairs seen only the other way round count too.
+    keys.extend(
+        per_sample
+            .iter()
+            .flat_map(|m| m.keys().cloned())
+            .filter(|(a, b)| a > b)
+            .map(|(a, b)| (b, a)),
+    );
+    keys.sort();
+    keys.dedup();
+    let mut pairs = Vec::new();
+    for (a, b) in keys {
+        let ab = (a.clone(), b.clone());
+        let ba = (b.clone(), a.clone());
+        let z: Vec<f64> = per_sample
+            .iter()
+            .map(|m| m.get(&ab).copied().unwrap_or(0.0) - m.get(&ba).copied().unwrap_or(0.0))
+            .collect();
+        if z.iter().filter(|v| **v != 0.0).count() < 40 {
+            continue;
+        }
+        let mean = z.iter().sum::<f64>() / n as f64;
+        let var = z.iter().map(|v| (v - mean).powi(2)).sum::<f64>() / (n - 1) as f64;
+        let se = (var / n as f64).sqrt();
+        let total = |k: &(String, String)| per_sample.iter().filter_map(|m| m.get(k)).sum::<f64>() / n as f64;
+        pairs.push(Pair {
+            forward: total(&ab),
+            backward: total(&ba),
+            from: a,
+            to: b,
+            z: if se > 0.0 { mean / se } else { 0.0 },
+        });
+    }
+    pairs.sort_by(|p, q| q.z.abs().total_cmp(&p.z.abs()));
+    pairs
+}
+
+/// The largest |z| and the omnibus statistic (Σ z² − P)/√(2P), standard normal for P pairs
+/// in balance (Σ z² is then χ² with P degrees of freedom).
+fn report(name: &str, pairs: &[Pair]) -> (f64, f64) {
+    let p = pairs.len() as f64;
+    let chi = (pairs.iter().map(|q| q.z * q.z).sum::<f64>() - p) / (2.0 * p).sqrt();
+    eprintln!("{name}: {} pairs of classes, omnibus {chi:.2}", pairs.len());
+    for p in pairs.iter().take(4) {
+        eprintln!(
+            "  {:>12} ⇄ {:<12} {:.3e} vs {:.3e}  z = {:.1}",
+            p.from, p.to, p.forward, p.backward, p.z
+        );
+    }
+    (pairs.first().map_or(0.0, |p| p.z.abs()), chi)
+}
+
+fn real(_: &MltPath, _: &MltPath) -> f64 {
+    1.0
+}
+
+fn favours_longer_paths(x: &MltPath, y: &MltPath) -> f64 {
+    if y.edges() > x.edges() {
+        1.5
+    } else {
+        1.0
+    }
+}
+
+#[test]
+fn every_mutation_balances_its_flows_between_classes_of_paths() {
+    let scene = cornell_glass();
+    // (mutation, (BDPT samples, proposals per candidate, cell size, longest path), pairs
+    // expected at least): the perturbations move paths by a few pixels, so their classes are
+    // smaller cells; the paths they apply to are rarer, so they get more proposals; the
+    // multi-chain perturbation's L S⁺ D S⁺ E needs six edges.
+    let runs = [
+        (MutationKind::Bidirectional, (60_000, 2, 16.0, 5), 60),
+        (MutationKind::LensSubpath, (30_000, 2, 16.0, 5), 30),
+        (MutationKind::LensPerturbation, (30_000, 2, 4.0, 5), 150),
+        (MutationKind::CausticPerturbation, (200_000, 16, 4.0, 5), 40),
+        (MutationKind::MultiChainPerturbation, (200_000, 16, 4.0, 7), 30),
+    ];
+    for (kind, sizes, min_pairs) in runs {
+        let pairs = flows(&scene, kind, sizes, real);
+        let (worst, chi) = report(kind.name(), &pairs);
+        assert!(
+            pairs.len() >= min_pairs,
+            "{}: only {} pairs of classes exchange paths",
+            kind.name(),
+            pairs.len()
+        );
+        assert!(
+            worst < 5.0,
+            "{}: flows unbalanced by {worst:.1} standard errors",
+            kind.name()
+        );
+        assert!(
+            chi < 4.0,
+            "{}: the flows are unbalanced overall (omnibus {chi:.1})",
+            kind.name()
+        );
+    }
+}
+
+#[test]
+fn a_wrong_acceptance_ratio_unbalances_the_flows() {
+    let scene = cornell_glass();
+    let pairs = flows(
+        &scene,
+        MutationKind::Bidirectional,
+        (60_000, 2, 16.0, 5),
+        favours_longer_paths,
+    );
+    let (_, chi) = report("bidirectional, longer paths favoured 1.5×", &pairs);
+    assert!(chi > 8.0, "the wrong ratio went unnoticed: omnibus {chi:.1}");
+}
