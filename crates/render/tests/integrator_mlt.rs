@@ -101,7 +101,7 @@ fn mlt_agrees_with_bdpt_with_every_mutation_mix() {
             s.two_stage = Some(TwoStage {
                 samples: 20_000,
                 tile: 4,
-                floor: 0.05,
+                floor: 0.1,
             });
             mlt_image(&scene, &s)
         })

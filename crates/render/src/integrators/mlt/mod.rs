@@ -143,7 +143,7 @@ impl Default for TwoStage {
         TwoStage {
             samples: 100_000,
             tile: 0,
-            floor: 0.05,
+            floor: 0.1,
         }
     }
 }
@@ -515,7 +515,23 @@ pub fn pilot(scene: &Scene, settings: &MltSettings, two: &TwoStage, domain: &Pat
             s / two.samples.max(1) as f64 * pixels / (tw * th) as f64
         })
         .collect();
-    Pilot::from_tile_means(tile, tiles, origin, &means, two.floor)
+    // A 3×3 box blur over the tiles: a pilot that errs low in a tile gives the bootstrap's and
+    // the chains' paths there large weights, so it is smoothed rather than trusted tile by tile.
+    let (cols, rows) = (tiles.0 as isize, tiles.1 as isize);
+    let blurred: Vec<f64> = (0..means.len() as isize)
+        .map(|t| {
+            let (tx, ty) = (t % cols, t / cols);
+            let (mut sum, mut n) = (0.0, 0.0);
+            for y in (ty - 1).max(0)..=(ty + 1).min(rows - 1) {
+                for x in (tx - 1).max(0)..=(tx + 1).min(cols - 1) {
+                    sum += means[(y * cols + x) as usize];
+                    n += 1.0;
+                }
+            }
+            sum / n
+        })
+        .collect();
+    Pilot::from_tile_means(tile, tiles, origin, &blurred, two.floor)
 }
 
 /// The start-up (thesis §11.3): `settings.bootstrap` BDPT samples estimate b, and
