@@ -4,7 +4,7 @@
 
 use anyhow::{bail, Context, Result};
 use clap::Args;
-use render::film::partial::{read_partial, scene_hash, write_partial, PartialFilm, PartialHeader, SceneId, Shard};
+use render::film::partial::{read_partial, scene_hash, write_partial, PartialFilm, SceneId, Shard};
 use render::integrators::{PassReport, RenderOutput, RenderRequest};
 use render::scene::Scene;
 use std::path::{Path, PathBuf};
@@ -129,12 +129,6 @@ impl PartialSetup {
             req.resume = Some(std::sync::Arc::new(cp));
         }
         req.shard = shard.map(|s| (s.index, s.count));
-        let integrator = req.integrator.as_deref().unwrap_or(&scene.settings.integrator);
-        if !["path", "bdpt"].contains(&integrator)
-            && (args.shard.is_some() || args.checkpoint.is_some() || args.resume.is_some())
-        {
-            bail!("--shard, --checkpoint and --resume are not wired into the {integrator} integrator yet (path and bdpt have them)");
-        }
         let partial_output = args.shard.is_some();
         let is_exr = |p: &Path| p.extension().is_some_and(|e| e.eq_ignore_ascii_case("exr"));
         if partial_output && !is_exr(output) {
@@ -150,8 +144,10 @@ impl PartialSetup {
             if !(args.checkpoint_every > 0.0 && args.checkpoint_every.is_finite()) {
                 bail!("--checkpoint-every must be a positive number of seconds");
             }
-            // Passes short enough for the checkpoints to be on time (and at most ~1 s).
+            // Passes short enough for the checkpoints to be on time (and at most ~1 s); the
+            // Metropolis integrators report their chains between rounds.
             req.passes.seconds = Some(args.checkpoint_every.min(1.0));
+            req.checkpoints = true;
         }
         Ok(PartialSetup {
             partial_output,
@@ -168,8 +164,7 @@ impl PartialSetup {
         if self.last_write.elapsed().as_secs_f64() < self.every || self.error.is_some() {
             return;
         }
-        let header = PartialHeader::for_samples(pass.identity.clone(), pass.shard, pass.samples, pass.stats.clone());
-        if let Err(e) = write_partial(path, &PartialFilm::from_film(pass.film, header)) {
+        if let Err(e) = write_partial(path, &pass.partial()) {
             self.error = Some(e.to_string());
         }
         self.last_write = Instant::now();
@@ -181,18 +176,12 @@ impl PartialSetup {
         if let Some(e) = &self.error {
             bail!("writing the checkpoint: {e}");
         }
-        let partial = || -> Result<PartialFilm> {
-            // Only path and BDPT report a sample range (the Metropolis integrators refuse
-            // --shard and --checkpoint before rendering).
-            let samples = out.samples.context("the integrator reported no sample range")?;
-            let header = PartialHeader::for_samples(out.identity.clone(), out.shard, samples, out.stats.clone());
-            Ok(PartialFilm::from_film(&out.film, header))
-        };
         if let Some(path) = &self.checkpoint {
-            write_partial(path, &partial()?).context("writing the checkpoint")?;
+            // With the chains' state: an interrupted Metropolis render continues from it.
+            write_partial(path, &out.partial(true)?).context("writing the checkpoint")?;
         }
         if self.partial_output {
-            write_partial(output, &partial()?)?;
+            write_partial(output, &out.partial(false)?)?;
         } else {
             render::film::io::write_image(output, &out.image)
                 .with_context(|| format!("writing {}", output.display()))?;

@@ -113,6 +113,21 @@ impl Rng {
         weights.iter().rposition(|&w| w > 0.0).unwrap_or(0)
     }
 
+    /// The generator's whole state, `[state, increment]`, e.g. to save a chain in a checkpoint;
+    /// [`Rng::from_raw`] restores it exactly.
+    pub fn to_raw(&self) -> [u64; 2] {
+        [self.state, self.inc]
+    }
+
+    /// The generator saved by [`Rng::to_raw`]; `None` if the increment is even (not a state
+    /// any generator can be in).
+    pub fn from_raw(raw: [u64; 2]) -> Option<Rng> {
+        (raw[1] & 1 == 1).then_some(Rng {
+            state: raw[0],
+            inc: raw[1],
+        })
+    }
+
     /// Skips `delta` 32-bit outputs in O(log delta) time (Brown 1994, "Random number generation
     /// with arbitrary strides"), e.g. to give each pixel a disjoint piece of one stream.
     pub fn advance(&mut self, delta: u64) {
@@ -135,6 +150,18 @@ impl Rng {
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    #[test]
+    fn raw_state_round_trips() {
+        let mut a = Rng::new(7, 3);
+        a.next_u32();
+        let mut b = Rng::from_raw(a.to_raw()).unwrap();
+        assert_eq!(
+            (0..8).map(|_| a.next_u32()).collect::<Vec<_>>(),
+            (0..8).map(|_| b.next_u32()).collect::<Vec<_>>()
+        );
+        assert!(Rng::from_raw([1, 2]).is_none());
+    }
 
     #[test]
     fn reproducible_and_streams_differ() {

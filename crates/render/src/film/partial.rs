@@ -216,7 +216,7 @@ impl RenderIdentity {
 
 /// The sample indices a partial film covers: `[begin, end)` was asked for (`end = None` under
 /// a time budget) and the first `done` of them, from `begin`, are in its sums.
-#[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize, Deserialize)]
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq, Serialize, Deserialize)]
 pub struct SampleRange {
     /// First sample index.
     pub begin: u64,
@@ -235,7 +235,7 @@ impl SampleRange {
 }
 
 /// The Metropolis section of a partial film: which chains of a shared bootstrap it ran.
-#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+#[derive(Clone, Debug, Default, PartialEq, Serialize, Deserialize)]
 pub struct ChainsInfo {
     /// Chains of the whole render (all shards).
     pub chains: u64,
@@ -253,6 +253,34 @@ pub struct ChainsInfo {
     pub b_std_error: f64,
     /// Bootstrap candidates used to estimate `b`.
     pub bootstrap_samples: u64,
+    /// PSSMLT: the large steps' f* sums of this partial's chains, which refine `b` (they are
+    /// independent uniform samples like the bootstrap's: [`ChainsInfo::image_b`]); summed by
+    /// [`merge`].
+    #[serde(default)]
+    pub large_steps: Option<LargeStepSums>,
+}
+
+/// The large-step proposals of PSSMLT chains: how many, and the sum of their f*.
+#[derive(Clone, Copy, Debug, Default, PartialEq, Serialize, Deserialize)]
+pub struct LargeStepSums {
+    /// Large steps proposed.
+    pub proposed: u64,
+    /// Σ f* over them.
+    pub f_sum: f64,
+}
+
+impl ChainsInfo {
+    /// The b that normalises the chain splats: the bootstrap's, or with [`Self::large_steps`]
+    /// the pooled mean f* of the bootstrap candidates and the large steps,
+    /// `(b·n + Σf*) / (n + large steps)`.
+    pub fn image_b(&self) -> f64 {
+        match self.large_steps {
+            Some(l) if self.bootstrap_samples + l.proposed > 0 => {
+                (self.b * self.bootstrap_samples as f64 + l.f_sum) / (self.bootstrap_samples + l.proposed) as f64
+            }
+            _ => self.b,
+        }
+    }
 }
 
 /// The header of a partial film (the `mlt.partial` attribute).
@@ -376,10 +404,11 @@ impl PartialFilm {
         }
     }
 
-    /// The factor of the chain splats: `b · pixels / mutations` (0 if none).
+    /// The factor of the chain splats: `b · pixels / mutations` (0 if none; b as
+    /// [`ChainsInfo::image_b`]).
     pub fn chain_splat_scale(&self) -> f64 {
         match &self.header.chains {
-            Some(c) if c.mutations > 0 => c.b * self.pixels.len() as f64 / c.mutations as f64,
+            Some(c) if c.mutations > 0 => c.image_b() * self.pixels.len() as f64 / c.mutations as f64,
             _ => 0.0,
         }
     }
@@ -855,6 +884,7 @@ fn merged_header(parts: &[&PartialFilm]) -> Result<PartialHeader, PartialError> 
             let mut merged = c0.clone();
             merged.mutations = 0;
             merged.mutations_requested = Some(0);
+            merged.large_steps = c0.large_steps.map(|_| LargeStepSums::default());
             for p in parts {
                 let c = p
                     .header
@@ -882,6 +912,20 @@ fn merged_header(parts: &[&PartialFilm]) -> Result<PartialHeader, PartialError> 
                 }
                 next = c.end;
                 merged.mutations += c.mutations;
+                merged.large_steps = match (merged.large_steps, c.large_steps) {
+                    (Some(a), Some(b)) => Some(LargeStepSums {
+                        proposed: a.proposed + b.proposed,
+                        f_sum: a.f_sum + b.f_sum,
+                    }),
+                    (None, None) => None,
+                    _ => {
+                        return err(format!(
+                            "{} and {} disagree on whether large steps refine b",
+                            p.label(),
+                            parts[0].label()
+                        ))
+                    }
+                };
                 merged.mutations_requested = merged
                     .mutations_requested
                     .zip(c.mutations_requested)

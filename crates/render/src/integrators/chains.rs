@@ -110,12 +110,44 @@ pub fn run_chains<C: MarkovChain>(
     progress: &(dyn Fn(u64, u64) + Sync),
     preview: &mut dyn FnMut(&Film, u64),
 ) -> ChainRun {
+    let done = vec![0; chains.len()];
+    run_chains_from(
+        scene,
+        chains,
+        film,
+        budget,
+        &done,
+        stop,
+        progress,
+        preview,
+        &mut |_, _, _| {},
+    )
+}
+
+/// [`run_chains`] continuing chains that have made `done[i]` mutations already (a resumed
+/// checkpoint): each chain runs on to its share of `budget.mutations`, which counts the
+/// mutations done; the returned [`ChainRun`] counts them too (its time and bad splats are this
+/// call's). `after_round(film, chains, run so far)` is called after every round but the last
+/// (checkpoints: the film and the chains then agree with the counts).
+#[allow(clippy::too_many_arguments)]
+pub fn run_chains_from<C: MarkovChain>(
+    scene: &Scene,
+    chains: &mut [C],
+    film: &Film,
+    budget: &ChainBudget,
+    done: &[u64],
+    stop: &AtomicBool,
+    progress: &(dyn Fn(u64, u64) + Sync),
+    preview: &mut dyn FnMut(&Film, u64),
+    after_round: &mut dyn FnMut(&Film, &[C], &ChainRun),
+) -> ChainRun {
     let start = Instant::now();
     let m = chains.len();
     let mut run = ChainRun {
-        per_chain: vec![0; m],
+        per_chain: (0..m).map(|i| done.get(i).copied().unwrap_or(0)).collect(),
         ..Default::default()
     };
+    run.mutations = run.per_chain.iter().sum();
     if m == 0 {
         return run;
     }
@@ -179,6 +211,7 @@ pub fn run_chains<C: MarkovChain>(
                 last_preview = Instant::now();
             }
         }
+        after_round(film, chains, &run);
     }
     run.elapsed_seconds = start.elapsed().as_secs_f64();
     run

@@ -14,7 +14,8 @@
 //! by the candidates per depth, pbrt-v3's normalisation). Mutations and the estimator are
 //! PSSMLT's ([`super::pssmlt`]).
 
-use super::pssmlt::{run_primary, Contribution, FilmArea, PrimaryEvaluator, PrimaryRun, PrimarySettings};
+use super::chain_checkpoint::{ChainJob, StateError};
+use super::pssmlt::{run_primary, Contribution, FilmArea, PrimaryEvaluator, PrimaryKind, PrimaryRun, PrimarySettings};
 use super::TileContext;
 use crate::film::image::Image;
 use crate::film::Film;
@@ -92,23 +93,31 @@ impl PrimaryEvaluator for DepthStrategy {
     }
 }
 
-/// Renders with MMLT up to `max_depth` (module docs). The run's chain groups are the depths.
+/// Renders with MMLT up to `max_depth` (module docs), the chains of `job`'s shard. The run's
+/// chain groups are the depths.
+#[allow(clippy::too_many_arguments)]
 pub fn render_mmlt(
     scene: &Scene,
     max_depth: u32,
     film: &Film,
     settings: &PrimarySettings,
+    job: &mut ChainJob,
     stop: &AtomicBool,
     progress: &(dyn Fn(u64, u64) + Sync),
     preview: &mut dyn FnMut(&Image, u64),
-) -> PrimaryRun {
+) -> Result<PrimaryRun, StateError> {
     let depths = max_depth as usize + 1;
+    let kind = PrimaryKind {
+        integrator: "mmlt",
+        b_factor: depths as f64,
+        refine_b: false,
+    };
     run_primary(
         scene,
         film,
         settings,
         settings.bootstrap.saturating_mul(depths),
-        depths as f64,
+        kind,
         |i| {
             let depth = i % depths;
             (
@@ -119,6 +128,7 @@ pub fn render_mmlt(
                 },
             )
         },
+        job,
         stop,
         progress,
         preview,

@@ -8,18 +8,20 @@
 //! gives the same image bit for bit whatever the thread count.
 
 pub mod bdpt;
+pub mod chain_checkpoint;
 pub mod chains;
 pub mod mlt;
 pub mod mmlt;
 pub mod path;
 pub mod pssmlt;
 
-use crate::film::partial::{PartialFilm, RenderIdentity, SampleRange, SceneId, Shard};
-use crate::film::{Film, PixelBounds};
+use crate::film::partial::{ChainsInfo, PartialFilm, PartialHeader, RenderIdentity, SampleRange, SceneId, Shard};
+use crate::film::{Film, PixelAccumulator, PixelBounds};
 use crate::geometry::Vec2;
 use crate::sampler::Sampler;
 use crate::scene::{LocalRayCount, RayCounter, Scene, MAX_PIXEL_SAMPLES};
 use crate::spectrum::Rgb;
+use chain_checkpoint::{ChainJob, ChainResume, ChainSnapshot};
 use rayon::prelude::*;
 use std::sync::atomic::{AtomicBool, Ordering};
 use std::time::Instant;
@@ -501,6 +503,9 @@ pub struct RenderRequest {
     /// MLT: mutation selection weights, `name=weight,…` (names as in `--stats`; unnamed
     /// mutations keep their defaults).
     pub mutations: Option<String>,
+    /// The caller writes checkpoints from `on_pass` ([`render_with`]): the Metropolis
+    /// integrators then report their chains' state between rounds and keep it at the end.
+    pub checkpoints: bool,
 }
 
 /// The result of [`render`].
@@ -519,10 +524,55 @@ pub struct RenderOutput {
     pub integrator_stats: serde_json::Value,
     /// Which shard was rendered ([`Shard::WHOLE`] unless sharded).
     pub shard: Shard,
-    /// Sample integrators: the sample indices the film holds.
+    /// Sample integrators and MLT's Monte Carlo pass: the sample indices the film holds.
     pub samples: Option<SampleRange>,
     /// What must agree for the film to be merged with others or resumed.
     pub identity: RenderIdentity,
+    /// Metropolis integrators: the chains' part.
+    pub chains: Option<ChainOutput>,
+}
+
+/// The chains' part of a Metropolis render's output.
+#[derive(Clone, Debug)]
+pub struct ChainOutput {
+    /// The chains' splat sums (unscaled), row-major over the pixel bounds.
+    pub splats: Vec<[f64; 3]>,
+    /// The chains section of a partial film of them.
+    pub info: ChainsInfo,
+    /// The chains' state (when the request asked for checkpoints).
+    pub state: Option<Vec<u8>>,
+}
+
+impl RenderOutput {
+    /// The render as a partial film (a shard's output, a checkpoint): the film's sums if it
+    /// has a sample part, the chains' splats and (with `state`, for a checkpoint) their state.
+    pub fn partial(&self, state: bool) -> Result<PartialFilm, crate::error::Error> {
+        let header = PartialHeader {
+            format: crate::film::partial::FORMAT_VERSION,
+            identity: self.identity.clone(),
+            shard: self.shard,
+            samples: self.samples,
+            chains: self.chains.as_ref().map(|c| c.info.clone()),
+            stats: self.stats.clone(),
+        };
+        if self.samples.is_none() && self.chains.is_none() {
+            return Err(crate::error::Error::msg(format!(
+                "the {} render reported neither samples nor chains",
+                self.integrator
+            )));
+        }
+        let pixels = match self.samples {
+            Some(_) => self.film.accumulators(),
+            None => vec![PixelAccumulator::default(); self.film.pixel_bounds().area()],
+        };
+        Ok(PartialFilm {
+            header,
+            pixels,
+            chain_splats: self.chains.as_ref().map(|c| c.splats.clone()),
+            chain_state: self.chains.as_ref().and_then(|c| c.state.clone()).filter(|_| state),
+            source: None,
+        })
+    }
 }
 
 /// The state of a render after a completed pass, given to [`render_with`]'s observer: what a
@@ -532,12 +582,41 @@ pub struct PassReport<'a> {
     pub film: &'a Film,
     /// Which shard is rendered.
     pub shard: Shard,
-    /// The sample indices in the film.
-    pub samples: SampleRange,
+    /// The sample indices in the film (`None`: no sample part, PSSMLT and MMLT).
+    pub samples: Option<SampleRange>,
     /// The statistics so far (including a resumed checkpoint's).
     pub stats: &'a RenderStats,
     /// What must agree for the film to be merged or resumed.
     pub identity: &'a RenderIdentity,
+    /// Metropolis integrators: the chains' state between two rounds.
+    pub chains: Option<&'a ChainSnapshot<'a>>,
+}
+
+impl PassReport<'_> {
+    /// The state reported as a partial film (a checkpoint), the chains' state encoded.
+    pub fn partial(&self) -> PartialFilm {
+        let info = self.chains.and_then(|c| c.info.clone());
+        let header = PartialHeader {
+            format: crate::film::partial::FORMAT_VERSION,
+            identity: self.identity.clone(),
+            shard: self.shard,
+            samples: self.samples,
+            chains: info.clone(),
+            stats: self.stats.clone(),
+        };
+        let pixels = match self.samples {
+            Some(_) => self.film.accumulators(),
+            None => vec![PixelAccumulator::default(); self.film.pixel_bounds().area()],
+        };
+        let chains = self.chains.filter(|_| info.is_some());
+        PartialFilm {
+            header,
+            pixels,
+            chain_splats: chains.map(|c| c.film.accumulators().iter().map(|a| a.splat).collect()),
+            chain_state: chains.and_then(|c| (c.encode)()),
+            source: None,
+        }
+    }
 }
 
 /// Names of the integrators [`render`] knows.
@@ -653,6 +732,17 @@ pub fn render_full(
         Some((i, n)) => Shard::new(i, n).map_err(|e| Error::msg(e.to_string()))?,
         None => Shard::WHOLE,
     };
+    if CHAIN_INTEGRATORS.contains(&integrator.as_str()) {
+        let r = ChainRequest {
+            integrator,
+            max_depth,
+            film,
+            spp,
+            identity,
+            shard,
+        };
+        return render_chains(scene, req, r, stop, progress, on_pass, preview);
+    }
     if shard.count > 1 && req.time.is_some() {
         return Err(Error::msg(
             "--shard splits a sample budget (--spp) and cannot be combined with --time",
@@ -716,19 +806,19 @@ pub fn render_full(
         on_pass(&PassReport {
             film,
             shard,
-            samples: SampleRange {
+            samples: Some(SampleRange {
                 begin,
                 end: samples_end,
                 done: done0 + st.spp,
-            },
+            }),
             stats: &total,
             identity: &identity,
+            chains: None,
         });
     };
-    // Previews go to the caller and, when asked, to `preview_path` (`mlt` writes its own).
-    let writes_own_preview = integrator == "mlt";
+    // Previews go to the caller and, when asked, to `preview_path`.
     let mut preview_to_path = |img: &crate::film::image::Image, work: u64| {
-        if let (Some(path), false) = (&req.preview_path, writes_own_preview) {
+        if let Some(path) = &req.preview_path {
             let _ = crate::film::io::write_image(path, img);
         }
         preview(img, work);
@@ -786,61 +876,6 @@ pub fn render_full(
                 None,
             )
         }
-        "pssmlt" | "mmlt" => {
-            if shard.count > 1 || req.resume.is_some() || req.passes != PassPlan::default() {
-                return Err(Error::msg(
-                    "--shard, --checkpoint and --resume are not wired into the pssmlt and mmlt integrators yet",
-                ));
-            }
-            let settings = pssmlt::PrimarySettings {
-                mpp: req.mpp.unwrap_or(spp as u64),
-                time: req.time,
-                bootstrap: req.bootstrap.unwrap_or(DEFAULT_BOOTSTRAP),
-                chains: req.chains.unwrap_or(DEFAULT_CHAINS),
-                large_step: req.large_step.unwrap_or(DEFAULT_LARGE_STEP),
-                sigma: req.sigma.unwrap_or(crate::sampler::primary::DEFAULT_SIGMA),
-                seed: req.seed,
-                preview_every: req.preview_every,
-            };
-            settings.validate()?;
-            let (run, json) = if integrator == "pssmlt" {
-                let bd = bdpt::BdptIntegrator::new(max_depth);
-                let run = pssmlt::render_pssmlt(scene, &bd, &film, &settings, stop, progress, preview);
-                let json = pssmlt::stats_json(&run, &settings, max_depth);
-                (run, json)
-            } else {
-                let run = mmlt::render_mmlt(scene, max_depth, &film, &settings, stop, progress, preview);
-                let json = mmlt::stats_json(&run, &settings, max_depth);
-                (run, json)
-            };
-            let pixels = film.pixel_bounds().area() as u64;
-            let st = RenderStats {
-                samples: run.run.mutations,
-                spp: run.run.mutations / pixels.max(1),
-                rays: run.rays.0 + run.rays.1,
-                intersect_rays: run.rays.0,
-                shadow_rays: run.rays.1,
-                elapsed_seconds: run.elapsed_seconds,
-                nan_or_inf_samples: run.run.bad_samples + run.bad_samples + film.nan_or_inf_samples(),
-                interrupted: run.run.interrupted,
-                nan_or_inf_examples: Vec::new(),
-                depth_share: Vec::new(),
-            };
-            let scale = if run.run.mutations > 0 {
-                run.b * pixels as f64 / run.run.mutations as f64
-            } else {
-                0.0
-            };
-            (st, json, Some(scale))
-        }
-        "mlt" => {
-            if shard.count > 1 || req.resume.is_some() || req.passes != PassPlan::default() {
-                return Err(Error::msg(
-                    "--shard, --checkpoint and --resume are not wired into the mlt integrator yet",
-                ));
-            }
-            return render_mlt_request(scene, req, max_depth, identity, stop, progress, preview);
-        }
         other => {
             // Name the scene's Integrator directive when the name came from there.
             let at = match (&req.integrator, &scene.settings.integrator_directive) {
@@ -872,6 +907,7 @@ pub fn render_full(
             done: done0 + st.spp,
         }),
         identity,
+        chains: None,
     })
 }
 
@@ -912,18 +948,269 @@ fn run_samples<I: SampleIntegrator>(
     }
 }
 
-/// [`render`] for `mlt`: the Monte Carlo pass and the chains, their images summed.
+/// The integrators driven by Markov chains ([`chains`]).
+pub const CHAIN_INTEGRATORS: &[&str] = &["mlt", "pssmlt", "mmlt"];
+
+/// What [`render_full`] resolved for a Metropolis render.
+struct ChainRequest {
+    integrator: String,
+    max_depth: u32,
+    film: Film,
+    spp: u32,
+    identity: RenderIdentity,
+    shard: Shard,
+}
+
+/// The partial-film side of a Metropolis render: its shard, the checkpoint it continues (with
+/// that checkpoint's statistics) and where checkpoints go.
+struct ChainPlumbing<'a> {
+    shard: Shard,
+    identity: &'a RenderIdentity,
+    resume: Option<&'a PartialFilm>,
+    prior: RenderStats,
+    start: Instant,
+    on_pass: &'a mut dyn FnMut(&PassReport),
+}
+
+impl ChainPlumbing<'_> {
+    /// Mutations a resumed checkpoint had made.
+    fn prior_mutations(&self) -> u64 {
+        self.resume
+            .and_then(|cp| cp.header.chains.as_ref())
+            .map_or(0, |c| c.mutations)
+    }
+
+    /// A resumed chain state that does not decode, as an error naming the checkpoint.
+    fn resume_error(&self, e: chain_checkpoint::StateError) -> crate::error::Error {
+        let from = self.resume.map_or("a checkpoint".to_string(), |cp| cp.label());
+        crate::error::Error::msg(format!("cannot resume from {from}: {e}"))
+    }
+
+    /// This run's statistics with the resumed checkpoint's: `new` counts this run's work
+    /// (its samples the Monte Carlo pass's and the new mutations).
+    fn total_stats(&self, new: &RenderStats) -> RenderStats {
+        let mut total = crate::film::partial::merge_stats(&[self.prior.clone(), new.clone()]);
+        total.interrupted = new.interrupted;
+        total
+    }
+
+    /// Reports a snapshot to the checkpoint writer (`sample_film`: the Monte Carlo pass's film
+    /// for MLT, else the chains').
+    fn report(&mut self, sample_film: &Film, snap: &ChainSnapshot) {
+        let mutations = snap.info.as_ref().map_or(0, |c| c.mutations);
+        let mut new = snap.sample_stats.cloned().unwrap_or_default();
+        new.samples += mutations.saturating_sub(self.prior_mutations());
+        new.elapsed_seconds = self.start.elapsed().as_secs_f64();
+        let st = self.total_stats(&new);
+        (self.on_pass)(&PassReport {
+            film: sample_film,
+            shard: self.shard,
+            samples: snap.samples,
+            stats: &st,
+            identity: self.identity,
+            chains: Some(snap),
+        });
+    }
+}
+
+/// What a Metropolis integrator continues from a checkpoint.
+fn chain_resume(resume: Option<&PartialFilm>) -> Option<ChainResume<'_>> {
+    resume.map(|cp| ChainResume {
+        info: cp.header.chains.as_ref(),
+        state: cp.chain_state.as_deref(),
+        samples: cp.header.samples,
+    })
+}
+
+/// The chains' splat sums of `film`.
+fn chain_splats(film: &Film) -> Vec<[f64; 3]> {
+    film.accumulators().iter().map(|a| a.splat).collect()
+}
+
+/// [`render_full`] for the Metropolis integrators: checks the shard and the checkpoint to
+/// continue, puts the checkpoint's chain splats in the film, and runs the integrator.
+fn render_chains(
+    scene: &Scene,
+    req: &RenderRequest,
+    r: ChainRequest,
+    stop: &AtomicBool,
+    progress: &(dyn Fn(u64, u64) + Sync),
+    on_pass: &mut dyn FnMut(&PassReport),
+    preview: &mut dyn FnMut(&crate::film::image::Image, u64),
+) -> crate::error::Result<RenderOutput> {
+    use crate::error::Error;
+    let ChainRequest {
+        integrator,
+        max_depth,
+        film,
+        spp,
+        mut identity,
+        shard,
+    } = r;
+    let is_mlt = integrator == "mlt";
+    let chains = match (req.chains, is_mlt) {
+        (Some(c), _) => c.max(1),
+        (None, true) => mlt::MltSettings::new(max_depth, scene.settings.resolution).chains,
+        (None, false) => DEFAULT_CHAINS,
+    };
+    // What must agree between shards and with a checkpoint, beyond the common identity.
+    identity.extra = serde_json::json!({
+        "mpp": req.mpp,
+        "bootstrap": req.bootstrap,
+        "chains": chains,
+        "large_step": req.large_step,
+        "sigma": req.sigma,
+        "direct_spp": req.direct_spp,
+        "mutations": req.mutations,
+    });
+    if shard.count > 1 && req.time.is_some() {
+        return Err(Error::msg(
+            "--shard splits a mutation budget (--mpp) and cannot be combined with --time",
+        ));
+    }
+    if shard.count as usize > chains {
+        return Err(Error::msg(format!(
+            "shard {shard} gets no chains: {} shards for {chains} chains (use at most {chains} shards, or more --chains)",
+            shard.count
+        )));
+    }
+    let resume = req.resume.as_deref();
+    if let Some(cp) = resume {
+        cp.check_resumable(&identity, shard)
+            .map_err(|e| Error::msg(e.to_string()))?;
+        if cp.header.chains.is_none() && !(is_mlt && cp.header.samples.is_some()) {
+            return Err(Error::msg(format!(
+                "{} holds no chains: not a checkpoint of the {integrator} integrator",
+                cp.label()
+            )));
+        }
+        let splats: Vec<PixelAccumulator> = cp
+            .chain_splats
+            .iter()
+            .flatten()
+            .map(|&splat| PixelAccumulator {
+                splat,
+                ..Default::default()
+            })
+            .collect();
+        if !splats.is_empty() {
+            film.add_accumulators(&splats)
+                .map_err(|e| Error::msg(format!("{}: {e}", cp.label())))?;
+        }
+    }
+    let mut plumbing = ChainPlumbing {
+        shard,
+        identity: &identity,
+        resume,
+        prior: resume.map(|cp| cp.header.stats.clone()).unwrap_or_default(),
+        start: Instant::now(),
+        on_pass,
+    };
+    if is_mlt {
+        return render_mlt_request(scene, req, max_depth, film, &mut plumbing, stop, progress, preview);
+    }
+    let settings = pssmlt::PrimarySettings {
+        mpp: req.mpp.unwrap_or(spp as u64),
+        time: req.time.map(|t| t - plumbing.prior.elapsed_seconds),
+        bootstrap: req.bootstrap.unwrap_or(DEFAULT_BOOTSTRAP),
+        chains,
+        large_step: req.large_step.unwrap_or(DEFAULT_LARGE_STEP),
+        sigma: req.sigma.unwrap_or(crate::sampler::primary::DEFAULT_SIGMA),
+        seed: req.seed,
+        preview_every: req.preview_every,
+    };
+    settings.validate()?;
+    let mut preview_to_path = |img: &crate::film::image::Image, work: u64| {
+        if let Some(path) = &req.preview_path {
+            let _ = crate::film::io::write_image(path, img);
+        }
+        preview(img, work);
+    };
+    let resumed = chain_resume(resume);
+    let mut report = |snap: &ChainSnapshot| plumbing.report(snap.film, snap);
+    let mut job = ChainJob {
+        shard,
+        resume: resumed,
+        on_round: req.checkpoints.then_some(&mut report as &mut dyn FnMut(&ChainSnapshot)),
+        keep_state: req.checkpoints,
+    };
+    let bd = bdpt::BdptIntegrator::new(max_depth);
+    let result = if integrator == "pssmlt" {
+        pssmlt::render_pssmlt(
+            scene,
+            &bd,
+            &film,
+            &settings,
+            &mut job,
+            stop,
+            progress,
+            &mut preview_to_path,
+        )
+    } else {
+        mmlt::render_mmlt(
+            scene,
+            max_depth,
+            &film,
+            &settings,
+            &mut job,
+            stop,
+            progress,
+            &mut preview_to_path,
+        )
+    };
+    drop(job);
+    let run = result.map_err(|e| plumbing.resume_error(e))?;
+    let integrator_stats = if integrator == "pssmlt" {
+        pssmlt::stats_json(&run, &settings, max_depth)
+    } else {
+        mmlt::stats_json(&run, &settings, max_depth)
+    };
+    let pixels = film.pixel_bounds().area() as u64;
+    let new = RenderStats {
+        samples: run.run.mutations.saturating_sub(plumbing.prior_mutations()),
+        rays: run.rays.0 + run.rays.1,
+        intersect_rays: run.rays.0,
+        shadow_rays: run.rays.1,
+        elapsed_seconds: run.elapsed_seconds,
+        nan_or_inf_samples: run.run.bad_samples + run.bad_samples + film.nan_or_inf_samples(),
+        interrupted: run.run.interrupted,
+        ..Default::default()
+    };
+    let mut stats = plumbing.total_stats(&new);
+    stats.spp = run.run.mutations / pixels.max(1);
+    let image = run.image(&film);
+    Ok(RenderOutput {
+        chains: Some(ChainOutput {
+            splats: chain_splats(&film),
+            info: run.info,
+            state: run.chain_state,
+        }),
+        film,
+        image,
+        stats,
+        integrator,
+        max_depth,
+        integrator_stats,
+        shard,
+        samples: None,
+        identity,
+    })
+}
+
+/// [`render_chains`] for `mlt`: the Monte Carlo pass and the chains (into `film`), their
+/// images summed.
+#[allow(clippy::too_many_arguments)]
 fn render_mlt_request(
     scene: &Scene,
     req: &RenderRequest,
     max_depth: u32,
-    identity: RenderIdentity,
+    film: Film,
+    plumbing: &mut ChainPlumbing,
     stop: &AtomicBool,
     progress: &(dyn Fn(u64, u64) + Sync),
     image_preview: &mut dyn FnMut(&crate::film::image::Image, u64),
 ) -> crate::error::Result<RenderOutput> {
     let s = &scene.settings;
-    let film = Film::new(s.resolution, s.crop_window, s.filter, s.film_scale);
     let direct_film = Film::new(s.resolution, s.crop_window, s.filter, s.film_scale);
     let mut settings = mlt::MltSettings::new(max_depth, s.resolution);
     settings.seed = req.seed;
@@ -942,6 +1229,23 @@ fn render_mlt_request(
     if let Some(spec) = &req.mutations {
         settings.set_weights(spec).map_err(crate::error::Error::msg)?;
     }
+    if let Some(cp) = plumbing.resume {
+        // The Monte Carlo pass's sums; its sample range must be this shard's.
+        let (begin, end) = plumbing.shard.range(settings.direct_spp as u64);
+        if let Some(r) = cp.header.samples {
+            if (r.begin, r.end) != (begin, Some(end)) {
+                return Err(crate::error::Error::msg(format!(
+                    "{} holds Monte Carlo samples [{}, {:?}), this render asks for [{begin}, {end})",
+                    cp.label(),
+                    r.begin,
+                    r.end
+                )));
+            }
+        }
+        direct_film
+            .add_accumulators(&cp.pixels)
+            .map_err(|e| crate::error::Error::msg(format!("{}: {e}", cp.label())))?;
+    }
     let start = std::time::Instant::now();
     // The preview is the Monte Carlo pass's image plus the chains' so far.
     let mut direct_image: Option<crate::film::image::Image> = None;
@@ -953,29 +1257,43 @@ fn render_mlt_request(
         }
         image_preview(&img, 0);
     };
-    let time = req.time.map(|t| (t - start.elapsed().as_secs_f64()).max(0.0));
-    let (stats, scale, direct_spp) = mlt::render_mlt(
-        scene,
-        &settings,
-        &film,
-        &direct_film,
-        time,
-        req.preview_every,
-        stop,
-        progress,
-        &mut preview,
-    );
-    // The Monte Carlo pass's splats over the samples it took (exact if it was interrupted).
-    let direct_scale = match &stats.direct {
-        Some(d) => d.splat_scale(direct_film.pixel_bounds().area() as u64),
-        None if direct_spp > 0 => 1.0 / direct_spp as f64,
-        None => 0.0,
+    let time = req
+        .time
+        .map(|t| (t - plumbing.prior.elapsed_seconds - start.elapsed().as_secs_f64()).max(0.0));
+    let resumed = chain_resume(plumbing.resume);
+    let prior_mutations = plumbing.prior_mutations();
+    let shard = plumbing.shard;
+    let result = {
+        let mut report = |snap: &ChainSnapshot| plumbing.report(&direct_film, snap);
+        let mut job = ChainJob {
+            shard,
+            resume: resumed,
+            on_round: req.checkpoints.then_some(&mut report as &mut dyn FnMut(&ChainSnapshot)),
+            keep_state: req.checkpoints,
+        };
+        mlt::render_mlt_job(
+            scene,
+            &settings,
+            &film,
+            &direct_film,
+            time,
+            req.preview_every,
+            &mut job,
+            stop,
+            progress,
+            &mut preview,
+        )
     };
+    let run = result.map_err(|e| plumbing.resume_error(e))?;
+    let stats = &run.stats;
+    let direct_spp = run.samples.done;
+    // The Monte Carlo pass's splats over the samples it took (none: a path tracer).
+    let direct_scale = if direct_spp > 0 { 1.0 / direct_spp as f64 } else { 0.0 };
     let direct = direct_film.image(direct_scale);
-    let image = add_images(&direct, &film.image(scale));
+    let image = add_images(&direct, &film.image(run.scale));
     let d = stats.direct.clone().unwrap_or_default();
-    let render_stats = RenderStats {
-        samples: d.samples + stats.mutations,
+    let new = RenderStats {
+        samples: d.samples + stats.mutations.saturating_sub(prior_mutations),
         spp: d.spp,
         rays: d.rays,
         intersect_rays: d.intersect_rays,
@@ -986,12 +1304,14 @@ fn render_mlt_request(
         nan_or_inf_examples: d.nan_or_inf_examples.clone(),
         depth_share: Vec::new(),
     };
+    let render_stats = plumbing.total_stats(&new);
     let integrator_stats = serde_json::json!({
         "max_depth": max_depth,
         "b": stats.b,
         "b_std_error": stats.b_std_error,
         "bootstrap_samples": stats.bootstrap_samples,
         "chains": stats.chains,
+        "chain_range": run.info.as_ref().map(|c| [c.first, c.end]),
         "mutations": stats.mutation_counts.iter().map(|(n, c)| (n.clone(), serde_json::json!({
             "proposed": c.proposed, "accepted": c.accepted,
             "acceptance_rate": if c.proposed > 0 { c.accepted as f64 / c.proposed as f64 } else { 0.0 },
@@ -1000,10 +1320,16 @@ fn render_mlt_request(
         "mutations_per_pixel": stats.mutations as f64 / film.pixel_bounds().area().max(1) as f64,
         "path_lengths": stats.path_lengths,
         "seed_failures": stats.seed_failures,
+        "resume_reseeded": stats.resume_reseeded,
         "nan_or_inf_samples": stats.nan_or_inf_samples,
         "chain_seconds": stats.chain_seconds,
         "direct_spp": direct_spp,
         "message": stats.message,
+    });
+    let chains = run.info.clone().map(|info| ChainOutput {
+        splats: chain_splats(&film),
+        info,
+        state: run.chain_state.clone(),
     });
     Ok(RenderOutput {
         film: direct_film,
@@ -1012,9 +1338,10 @@ fn render_mlt_request(
         integrator: "mlt".into(),
         max_depth,
         integrator_stats,
-        shard: Shard::WHOLE,
-        samples: None,
-        identity,
+        shard: plumbing.shard,
+        samples: Some(run.samples),
+        identity: plumbing.identity.clone(),
+        chains,
     })
 }
 

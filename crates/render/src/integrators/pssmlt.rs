@@ -21,12 +21,15 @@
 //! no burn-in) and run in parallel through [`super::chains::run_chains`].
 
 use super::bdpt::BdptIntegrator;
-use super::chains::{run_chains, Bootstrap, ChainBudget, ChainRun, MarkovChain, Splats};
+use super::chain_checkpoint::{decode, encode, shard_chains, ChainJob, ChainSnapshot, StateError, StateHeader};
+use super::chain_checkpoint::{StateReader, StateWriter};
+use super::chains::{run_chains_from, Bootstrap, ChainBudget, ChainRun, MarkovChain, Splats};
 use super::{SampleIntegrator, TileContext};
 use crate::film::image::Image;
+use crate::film::partial::{ChainsInfo, LargeStepSums};
 use crate::film::Film;
 use crate::geometry::{Ray, Vec2};
-use crate::sampler::primary::{PrimarySampleVector, CAMERA_STREAM, STREAMS};
+use crate::sampler::primary::{PrimarySampleVector, VectorState, CAMERA_STREAM, STREAMS};
 use crate::sampler::Sampler;
 use crate::scene::{RayCounter, Scene};
 use crate::spectrum::Rgb;
@@ -381,6 +384,10 @@ pub struct PrimaryRun {
     pub bad_samples: u64,
     /// Wall time, seconds.
     pub elapsed_seconds: f64,
+    /// The chains section of a partial film of this run (its shard's chains).
+    pub info: ChainsInfo,
+    /// The chains' final state, when the job asked to keep it (for a checkpoint).
+    pub chain_state: Option<Vec<u8>>,
 }
 
 impl PrimaryRun {
@@ -400,15 +407,10 @@ impl PrimaryRun {
     }
 }
 
-/// Adds a slice's account to the run's.
+/// Adds a slice's account to the run's (`r` counts the mutations of earlier slices too).
 fn add_run(total: &mut ChainRun, r: &ChainRun) {
-    total.mutations += r.mutations;
-    if total.per_chain.len() < r.per_chain.len() {
-        total.per_chain.resize(r.per_chain.len(), 0);
-    }
-    for (t, n) in total.per_chain.iter_mut().zip(&r.per_chain) {
-        *t += n;
-    }
+    total.mutations = r.mutations;
+    total.per_chain.clone_from(&r.per_chain);
     total.elapsed_seconds += r.elapsed_seconds;
     total.interrupted |= r.interrupted;
     total.bad_samples += r.bad_samples;
@@ -426,23 +428,130 @@ fn image_scale(b: f64, film: &Film, mutations: u64) -> f64 {
 /// index)`).
 const CHAIN_SALT: u64 = 0xC4A1_5EED_0FC4_A15E;
 
+impl<E: PrimaryEvaluator> PrimarySampleChain<E> {
+    /// Writes the chain's state between steps (vector, current contribution, statistics) for
+    /// a checkpoint.
+    pub fn write_state(&self, w: &mut StateWriter) {
+        let v = self.vector().state();
+        v.rng.into_iter().for_each(|x| w.u64(x));
+        w.f64(v.sigma);
+        w.u32(v.streams);
+        w.u64(v.iteration);
+        w.u64(v.last_large_step);
+        w.bool(v.large_step);
+        w.u64(v.values.len() as u64);
+        for (value, modified) in v.values {
+            w.f64(value);
+            w.u64(modified);
+        }
+        w.f64(self.current.f);
+        w.u64(self.current.splats.len() as u64);
+        for (p, c) in &self.current.splats {
+            w.vec2(*p);
+            w.rgb(*c);
+        }
+        let st = &self.stats;
+        for x in [
+            st.large.proposed,
+            st.large.accepted,
+            st.small.proposed,
+            st.small.accepted,
+        ] {
+            w.u64(x);
+        }
+        w.f64(st.large_f_sum);
+        w.u64(self.ctx.bad_samples);
+    }
+
+    /// The chain of a state written by [`Self::write_state`], with the meaning `evaluator`
+    /// (which the checkpoint does not store: it follows from the chain's seed).
+    pub fn read_state(r: &mut StateReader, evaluator: E, area: FilmArea, large_step: f64) -> Result<Self, StateError> {
+        let rng = [r.u64()?, r.u64()?];
+        let (sigma, streams, iteration, last_large_step, large) = (r.f64()?, r.u32()?, r.u64()?, r.u64()?, r.bool()?);
+        let n = r.count(16)?;
+        let values = (0..n)
+            .map(|_| Ok((r.f64()?, r.u64()?)))
+            .collect::<Result<Vec<_>, StateError>>()?;
+        let vector = PrimarySampleVector::from_state(VectorState {
+            rng,
+            sigma,
+            streams,
+            iteration,
+            last_large_step,
+            large_step: large,
+            values,
+        })
+        .map_err(|e| StateError(format!("chain state: {e}")))?;
+        let f = r.f64()?;
+        let n = r.count(20)?;
+        let mut current = Contribution::default();
+        for _ in 0..n {
+            current.splats.push((r.vec2()?, r.rgb()?));
+        }
+        current.finish();
+        if current.f.to_bits() != f.to_bits() || !(f > 0.0) {
+            return Err(StateError(format!(
+                "chain state: the current sample's f* = {f} does not match its splats ({})",
+                current.f
+            )));
+        }
+        let mut stats = ChainStats::default();
+        for x in [
+            &mut stats.large.proposed,
+            &mut stats.large.accepted,
+            &mut stats.small.proposed,
+            &mut stats.small.accepted,
+        ] {
+            *x = r.u64()?;
+        }
+        stats.large_f_sum = r.f64()?;
+        let ctx = TileContext {
+            bad_samples: r.u64()?,
+            ..Default::default()
+        };
+        Ok(PrimarySampleChain {
+            evaluator,
+            area,
+            sampler: Sampler::Primary(vector),
+            ctx,
+            current,
+            proposed: Contribution::default(),
+            large_step_probability: large_step,
+            stats,
+        })
+    }
+}
+
+/// How the chains of a primary-sample render are normalised and named in checkpoints.
+#[derive(Clone, Copy, Debug)]
+pub struct PrimaryKind {
+    /// The integrator's name (checked when a checkpoint is resumed).
+    pub integrator: &'static str,
+    /// Scales the bootstrap mean into b (MMLT: the number of depths).
+    pub b_factor: f64,
+    /// Refine b with the large steps' f* (PSSMLT: they are independent uniform samples too).
+    pub refine_b: bool,
+}
+
 /// Runs primary-sample chains on `film`: a bootstrap of `candidates` independent vectors
 /// (candidate i is the first evaluation of a vector with generator `Rng::new(seed, i)`, by
-/// `evaluator_of(i)`), then `settings.chains` chains seeded ∝ f* and run by the chain driver.
-/// `b_factor` scales the bootstrap mean into b (MMLT: the number of depths). `preview(image,
-/// mutations)` gets the scaled image between rounds.
+/// `evaluator_of(i)`), then the chains of `job`'s shard among the `settings.chains` chains
+/// seeded ∝ f*, run by the chain driver (continuing `job`'s checkpoint if it has one).
+/// `preview(image, mutations)` gets the scaled image between rounds. An error if the
+/// checkpoint's chain state does not belong to this render.
 #[allow(clippy::too_many_arguments)]
 pub fn run_primary<E: PrimaryEvaluator>(
     scene: &Scene,
     film: &Film,
     settings: &PrimarySettings,
     candidates: usize,
-    b_factor: f64,
+    kind: PrimaryKind,
     evaluator_of: impl Fn(usize) -> (usize, E) + Sync,
+    job: &mut ChainJob,
     stop: &AtomicBool,
     progress: &(dyn Fn(u64, u64) + Sync),
     preview: &mut dyn FnMut(&Image, u64),
-) -> PrimaryRun {
+) -> Result<PrimaryRun, StateError> {
     let start = Instant::now();
     let area = FilmArea::of(film);
     let counter = RayCounter::default();
@@ -459,30 +568,95 @@ pub fn run_primary<E: PrimaryEvaluator>(
         ctx.rays.flush(&counter);
         c.f
     });
+    // An interrupted bootstrap has no b to continue from: its run keeps no chain state.
+    let bootstrap_interrupted = stop.load(Ordering::Relaxed);
     let bootstrap_seconds = start.elapsed().as_secs_f64();
-    let b_boot = bootstrap.b * b_factor;
+    let b_boot = bootstrap.b * kind.b_factor;
     let mut out = PrimaryRun {
         bootstrap_seconds,
         b: b_boot,
         b_bootstrap: b_boot,
         ..Default::default()
     };
+    // Every shard draws the same seeds; this one runs chains [first, end) of them.
     let seeds = bootstrap.select(settings.chains, settings.seed);
-    let mut chains: Vec<PrimarySampleChain<E>> = {
-        use rayon::prelude::*;
-        seeds
-            .par_iter()
-            .enumerate()
-            .map(|(j, &i)| {
-                let (_, e) = evaluator_of(i);
-                let mut c = PrimarySampleChain::new(scene, e, area, vector(i), settings.large_step);
-                c.set_rng(Rng::new(settings.seed ^ CHAIN_SALT, j as u64));
-                c
-            })
-            .collect()
-    };
-    let groups: Vec<usize> = seeds.iter().map(|&i| evaluator_of(i).0).collect();
     let mutations = settings.mpp.saturating_mul(area.pixels() as u64);
+    let (first, end, shard_mutations) = shard_chains(job.shard, seeds.len() as u64, mutations);
+    let header = StateHeader {
+        integrator: kind.integrator.to_string(),
+        chains: seeds.len() as u64,
+        first,
+        end,
+        b: b_boot,
+    };
+    let new_chain = |j: usize| {
+        let i = seeds[j];
+        let mut c = PrimarySampleChain::new(scene, evaluator_of(i).1, area, vector(i), settings.large_step);
+        c.set_rng(Rng::new(settings.seed ^ CHAIN_SALT, j as u64));
+        c
+    };
+    let (mut chains, done): (Vec<PrimarySampleChain<E>>, Vec<u64>) = match job.resume.and_then(|r| r.state) {
+        Some(bytes) => {
+            let saved = decode(bytes, &header)?;
+            let mut chains = Vec::with_capacity(saved.len());
+            let mut done = Vec::with_capacity(saved.len());
+            for (k, (d, payload)) in saved.into_iter().enumerate() {
+                let i = seeds[first as usize + k];
+                let mut r = StateReader::new(payload);
+                let c = PrimarySampleChain::read_state(&mut r, evaluator_of(i).1, area, settings.large_step)
+                    .map_err(|e| StateError(format!("chain {}: {e}", first as usize + k)))?;
+                chains.push(c);
+                done.push(d);
+            }
+            (chains, done)
+        }
+        None => {
+            use rayon::prelude::*;
+            let chains: Vec<_> = (first as usize..end as usize).into_par_iter().map(new_chain).collect();
+            let done = vec![0; chains.len()];
+            (chains, done)
+        }
+    };
+    let groups: Vec<usize> = (first as usize..end as usize)
+        .map(|j| evaluator_of(seeds[j]).0)
+        .collect();
+    let requested = settings.time.is_none().then_some(shard_mutations);
+    // The chains section of a partial film of the chains as they are.
+    let info_of = |chains: &[PrimarySampleChain<E>], run: &ChainRun| {
+        let mut large = LargeStepSums::default();
+        for c in chains {
+            large.proposed += c.stats.large.proposed;
+            large.f_sum += c.stats.large_f_sum;
+        }
+        ChainsInfo {
+            chains: header.chains,
+            first,
+            end,
+            mutations: run.mutations,
+            mutations_requested: requested,
+            b: b_boot,
+            b_std_error: bootstrap.b_std_error * kind.b_factor,
+            bootstrap_samples: candidates as u64,
+            large_steps: kind.refine_b.then_some(large),
+        }
+    };
+    let encode_state = |chains: &[PrimarySampleChain<E>], run: &ChainRun| {
+        encode(&header, &run.per_chain, |k, w| chains[k].write_state(w))
+    };
+    let mut on_round = job.on_round.take();
+    let mut after_round = |f: &Film, chains: &[PrimarySampleChain<E>], run: &ChainRun| {
+        if let Some(cb) = on_round.as_mut() {
+            cb(&ChainSnapshot {
+                film: f,
+                samples: None,
+                sample_stats: None,
+                info: Some(info_of(chains, run)),
+                encode: &|| Some(encode_state(chains, run)),
+            });
+        }
+    };
+    out.run.per_chain.clone_from(&done);
+    out.run.mutations = done.iter().sum();
     let chain_time = settings.time.map(|t| (t - bootstrap_seconds).max(0.0));
     if !chains.is_empty() && !stop.load(Ordering::Relaxed) {
         match (chain_time, settings.preview_every) {
@@ -493,18 +667,30 @@ pub fn run_primary<E: PrimaryEvaluator>(
                 let chain_start = Instant::now();
                 loop {
                     let remaining = t - chain_start.elapsed().as_secs_f64();
-                    if remaining <= 0.0 || out.run.mutations >= mutations {
+                    if remaining <= 0.0 || out.run.mutations >= shard_mutations {
                         break;
                     }
                     let budget = ChainBudget {
-                        mutations: mutations - out.run.mutations,
+                        mutations: shard_mutations,
                         time: Some(every.min(remaining)),
                         preview_every: None,
                         filtered: false,
                     };
-                    let r = run_chains(scene, &mut chains, film, &budget, stop, progress, &mut |_, _| {});
+                    let before = out.run.mutations;
+                    let done = out.run.per_chain.clone();
+                    let r = run_chains_from(
+                        scene,
+                        &mut chains,
+                        film,
+                        &budget,
+                        &done,
+                        stop,
+                        progress,
+                        &mut |_, _| {},
+                        &mut after_round,
+                    );
                     add_run(&mut out.run, &r);
-                    if r.interrupted || r.mutations == 0 {
+                    if r.interrupted || r.mutations == before {
                         break;
                     }
                     if chain_start.elapsed().as_secs_f64() < t {
@@ -517,14 +703,23 @@ pub fn run_primary<E: PrimaryEvaluator>(
             }
             _ => {
                 let budget = ChainBudget {
-                    mutations,
+                    mutations: shard_mutations,
                     time: chain_time,
                     preview_every: settings.preview_every,
                     filtered: false,
                 };
-                out.run = run_chains(scene, &mut chains, film, &budget, stop, progress, &mut |f, m| {
-                    preview(&f.image(image_scale(b_boot, f, m)), m)
-                });
+                let r = run_chains_from(
+                    scene,
+                    &mut chains,
+                    film,
+                    &budget,
+                    &done,
+                    stop,
+                    progress,
+                    &mut |f, m| preview(&f.image(image_scale(b_boot, f, m)), m),
+                    &mut after_round,
+                );
+                add_run(&mut out.run, &r);
             }
         }
     }
@@ -532,6 +727,12 @@ pub fn run_primary<E: PrimaryEvaluator>(
         c.flush_rays(&counter);
         out.bad_samples += c.bad_samples();
     }
+    let info = info_of(&chains, &out.run);
+    out.b = info.image_b();
+    if job.keep_state && !bootstrap_interrupted {
+        out.chain_state = Some(encode_state(&chains, &out.run));
+    }
+    out.info = info;
     out.chains = groups.into_iter().zip(chains.iter().map(|c| c.stats)).collect();
     out.bootstrap = bootstrap;
     out.rays = (
@@ -539,39 +740,42 @@ pub fn run_primary<E: PrimaryEvaluator>(
         counter.occluded.load(Ordering::Relaxed),
     );
     out.elapsed_seconds = start.elapsed().as_secs_f64();
-    out
+    Ok(out)
 }
 
 /// Renders with PSSMLT: BDPT of `max_depth` as the meaning of a primary sample, b refined
-/// with the large steps' f* (module docs).
+/// with the large steps' f* (module docs), the chains of `job`'s shard.
+#[allow(clippy::too_many_arguments)]
 pub fn render_pssmlt(
     scene: &Scene,
     bdpt: &BdptIntegrator,
     film: &Film,
     settings: &PrimarySettings,
+    job: &mut ChainJob,
     stop: &AtomicBool,
     progress: &(dyn Fn(u64, u64) + Sync),
     preview: &mut dyn FnMut(&Image, u64),
-) -> PrimaryRun {
-    let mut run = run_primary(
+) -> Result<PrimaryRun, StateError> {
+    // b refined: the bootstrap candidates and the large-step proposals are all independent
+    // uniform vectors, so their pooled mean f* is the better estimate of b
+    // (`ChainsInfo::image_b`).
+    let kind = PrimaryKind {
+        integrator: "pssmlt",
+        b_factor: 1.0,
+        refine_b: true,
+    };
+    run_primary(
         scene,
         film,
         settings,
         settings.bootstrap,
-        1.0,
+        kind,
         |_| (0, bdpt.clone()),
+        job,
         stop,
         progress,
         preview,
-    );
-    // b refined: the bootstrap candidates and the large-step proposals are all independent
-    // uniform vectors, so their pooled mean f* is the better estimate of b.
-    let s = run.stats_where(|_| true);
-    let n = run.bootstrap.weights.len() as f64 + s.large.proposed as f64;
-    if n > 0.0 {
-        run.b = (run.bootstrap.b * run.bootstrap.weights.len() as f64 + s.large_f_sum) / n;
-    }
-    run
+    )
 }
 
 /// The `--stats` JSON of a primary-sample run (shared by PSSMLT and MMLT).

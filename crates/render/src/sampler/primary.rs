@@ -255,6 +255,85 @@ impl PrimarySampleVector {
     }
 }
 
+/// The state of a [`PrimarySampleVector`] between iterations, as plain data (a checkpoint
+/// stores it; the backups of a rejected proposal are not part of it: no coordinate holds one
+/// between iterations).
+#[derive(Clone, Debug, PartialEq)]
+pub struct VectorState {
+    /// The generator ([`Rng::to_raw`]).
+    pub rng: [u64; 2],
+    /// Small-step size σ.
+    pub sigma: f64,
+    /// Number of streams.
+    pub streams: u32,
+    /// The current iteration.
+    pub iteration: u64,
+    /// The iteration of the last accepted large step.
+    pub last_large_step: u64,
+    /// Whether the last iteration was a large step.
+    pub large_step: bool,
+    /// Each coordinate's value and the iteration it was set in (`u64::MAX`: never read).
+    pub values: Vec<(f64, u64)>,
+}
+
+impl PrimarySampleVector {
+    /// The vector's state between iterations (after [`Self::accept`] or [`Self::reject`]).
+    pub fn state(&self) -> VectorState {
+        VectorState {
+            rng: self.rng.to_raw(),
+            sigma: self.sigma,
+            streams: self.streams,
+            iteration: self.iteration,
+            last_large_step: self.last_large_step,
+            large_step: self.large_step,
+            values: self.x.iter().map(|c| (c.value, c.modified)).collect(),
+        }
+    }
+
+    /// The vector of a saved [`VectorState`]: it continues exactly as the saved one would. An
+    /// inconsistent state (values outside [0, 1), iterations in the future, a bad generator) is
+    /// an error.
+    pub fn from_state(s: VectorState) -> Result<PrimarySampleVector, String> {
+        let rng = Rng::from_raw(s.rng).ok_or("invalid generator state")?;
+        if !(s.sigma > 0.0 && s.sigma.is_finite()) || s.streams == 0 || s.last_large_step > s.iteration {
+            return Err(format!(
+                "inconsistent primary-sample vector (σ {}, {} streams, last large step {} of {})",
+                s.sigma, s.streams, s.last_large_step, s.iteration
+            ));
+        }
+        let bad = s
+            .values
+            .iter()
+            .any(|&(v, m)| !(0.0..1.0).contains(&v) || (m != NEVER && m > s.iteration));
+        if bad {
+            return Err("a primary sample out of [0, 1) or set in a future iteration".into());
+        }
+        let x = s
+            .values
+            .iter()
+            .map(|&(value, modified)| PrimarySample {
+                value,
+                modified,
+                backup_value: value,
+                backup_modified: modified,
+            })
+            .collect();
+        Ok(PrimarySampleVector {
+            rng,
+            sigma: s.sigma,
+            streams: s.streams,
+            stream: 0,
+            next: 0,
+            iteration: s.iteration,
+            last_large_step: s.last_large_step,
+            large_step: s.large_step,
+            x,
+            pixel: IVec2::ZERO,
+            sample_index: 0,
+        })
+    }
+}
+
 /// The largest f32 below 1.
 const ONE_MINUS_EPSILON: f32 = 1.0 - f32::EPSILON / 2.0;
 

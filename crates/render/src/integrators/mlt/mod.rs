@@ -16,14 +16,18 @@
 
 pub mod bidirectional;
 pub mod caustic;
+pub mod checkpoint;
 pub mod lens;
 pub mod state;
 
 use self::lens::LensPerturbation;
 use self::state::{MltPath, PathDomain};
-use super::chains::{run_chains, Bootstrap, ChainBudget, MarkovChain, Splats};
+use super::chain_checkpoint::StateReader;
+use super::chain_checkpoint::{decode, encode, shard_chains, ChainJob, ChainSnapshot, StateError, StateHeader};
+use super::chains::{run_chains_from, Bootstrap, ChainBudget, ChainRun, MarkovChain, Splats};
 use super::path::PathIntegrator;
-use super::{render_samples, RenderOptions, RenderStats};
+use super::{render_samples_with, PassPlan, RenderOptions, RenderStats};
+use crate::film::partial::{ChainsInfo, SampleRange};
 use crate::film::Film;
 use crate::geometry::Vec2;
 use crate::path::full::FullPath;
@@ -474,6 +478,9 @@ pub struct MltStats {
     pub interrupted: bool,
     /// A message when no bootstrap path carried light.
     pub message: Option<String>,
+    /// Chains of a resumed checkpoint whose saved path failed its re-evaluation and that
+    /// restarted from their bootstrap seed ([`checkpoint`]; should be 0).
+    pub resume_reseeded: u64,
 }
 
 /// Renders with MLT: the Monte Carlo pass into `direct_film`, the chains into `film`; the
@@ -492,13 +499,83 @@ pub fn render_mlt(
     progress: &(dyn Fn(u64, u64) + Sync),
     preview: &mut dyn FnMut(&Film, f64),
 ) -> (MltStats, f64, u64) {
+    let mut job = ChainJob::whole();
+    let r = render_mlt_job(
+        scene,
+        settings,
+        film,
+        direct_film,
+        time,
+        preview_every,
+        &mut job,
+        stop,
+        progress,
+        preview,
+    );
+    match r {
+        Ok(run) => (run.stats, run.scale, run.samples.done),
+        // Only a resumed chain state can fail to decode, and there is none.
+        Err(e) => (
+            MltStats {
+                message: Some(e.0),
+                ..Default::default()
+            },
+            0.0,
+            0,
+        ),
+    }
+}
+
+/// What [`render_mlt_job`] did, with what a partial film of it needs.
+#[derive(Clone, Debug, Default)]
+pub struct MltRun {
+    /// Statistics (the chains' counts include a resumed checkpoint's).
+    pub stats: MltStats,
+    /// The chains' splat scale b · pixels / mutations.
+    pub scale: f64,
+    /// The Monte Carlo pass's sample indices in `direct_film` (a resumed checkpoint's
+    /// included).
+    pub samples: SampleRange,
+    /// The chains section (`None` if the chains did not start: interrupted before).
+    pub info: Option<ChainsInfo>,
+    /// The chains' final state, when the job asked to keep it.
+    pub chain_state: Option<Vec<u8>>,
+}
+
+/// [`render_mlt`] for a [`ChainJob`]: the shard's share of the Monte Carlo pass's sample
+/// indices and of the chains (every shard runs the whole bootstrap), continuing a checkpoint
+/// whose sums the caller has put in `film` and `direct_film`. `job.on_round` gets the state
+/// after every pass of the Monte Carlo pass and every round of the chains. An error if the
+/// checkpoint's chain state does not belong to this render.
+#[allow(clippy::too_many_arguments)]
+pub fn render_mlt_job(
+    scene: &Scene,
+    settings: &MltSettings,
+    film: &Film,
+    direct_film: &Film,
+    time: Option<f64>,
+    preview_every: Option<f64>,
+    job: &mut ChainJob,
+    stop: &AtomicBool,
+    progress: &(dyn Fn(u64, u64) + Sync),
+    preview: &mut dyn FnMut(&Film, f64),
+) -> Result<MltRun, StateError> {
     let mut stats = MltStats::default();
     let domain = settings.domain(film);
     // The Monte Carlo pass: direct lighting (paths of at most two edges) by a depth-1 path
     // tracer. With a time budget, it gets a quarter of it (whole passes), the chains the rest.
     let start = std::time::Instant::now();
     let direct_spp = settings.direct_spp;
-    let dstats = if direct_spp > 0 {
+    let (begin, end) = job.shard.range(direct_spp as u64);
+    let done0 = job.resume.and_then(|r| r.samples).map_or(0, |s| s.done);
+    let mut samples = SampleRange {
+        begin,
+        end: Some(end),
+        done: done0,
+    };
+    let mut on_round = job.on_round.take();
+    let todo = (end - begin).saturating_sub(done0);
+    let dstats = if todo > 0 && time.is_none_or(|t| t > 0.0) {
         let pt = PathIntegrator::new(1);
         let sampler = Sampler::new(
             &SamplerConfig::random(direct_spp as u64),
@@ -507,18 +584,61 @@ pub fn render_mlt(
             settings.seed,
         );
         let opts = RenderOptions {
-            spp: direct_spp,
+            spp: todo as u32,
             time: time.map(|t| t * MONTE_CARLO_SHARE),
-            first_sample: 0,
+            first_sample: begin + done0,
         };
-        render_samples(scene, &pt, &sampler, direct_film, &opts, stop, &|_, _| {})
+        // With checkpoints, passes of about a second each, so that the film always holds
+        // whole passes (an interrupted one is discarded).
+        let plan = match on_round {
+            Some(_) => PassPlan {
+                spp: None,
+                seconds: Some(1.0),
+            },
+            None => PassPlan::default(),
+        };
+        let mut on_pass = |_: &Film, st: &RenderStats| {
+            if let Some(cb) = on_round.as_mut() {
+                cb(&ChainSnapshot {
+                    film,
+                    samples: Some(SampleRange {
+                        done: done0 + st.spp,
+                        ..samples
+                    }),
+                    sample_stats: Some(st),
+                    info: None,
+                    encode: &|| None,
+                });
+            }
+        };
+        render_samples_with(
+            scene,
+            &pt,
+            &sampler,
+            direct_film,
+            &opts,
+            plan,
+            stop,
+            &|_, _| {},
+            &mut on_pass,
+        )
     } else {
         RenderStats::default()
     };
-    let direct_spp_done = dstats.spp;
+    samples.done = done0 + dstats.spp;
     stats.direct = Some(dstats);
+    let mut run = MltRun {
+        samples,
+        ..Default::default()
+    };
+    if stop.load(std::sync::atomic::Ordering::Relaxed) {
+        // Interrupted in the Monte Carlo pass: the chains have not started.
+        stats.interrupted = true;
+        run.stats = stats;
+        return Ok(run);
+    }
 
-    // Start-up: the bootstrap estimates b and seeds the chains.
+    // Start-up: the bootstrap estimates b and seeds the chains (every shard the same).
     let (boot, states, failures) = start_up(scene, settings, &domain, film);
     stats.b = boot.b;
     stats.b_std_error = boot.b_std_error;
@@ -529,31 +649,89 @@ pub fn render_mlt(
             "no bootstrap path outside the Monte Carlo pass carried light: the chains' part of the image is black"
                 .into(),
         );
-        return (stats, 0.0, direct_spp_done);
+        run.stats = stats;
+        return Ok(run);
     }
-    let mut chains: Vec<MltChain> = states
-        .into_iter()
-        .enumerate()
-        .map(|(c, state)| MltChain::new(settings, domain, state, c as u64))
-        .collect();
     let pixels = film.pixel_bounds().area() as f64;
     let total = (settings.mpp * pixels).round() as u64;
+    let (first, last, shard_total) = shard_chains(job.shard, states.len() as u64, total);
+    let header = StateHeader {
+        integrator: "mlt".into(),
+        chains: states.len() as u64,
+        first,
+        end: last,
+        b: boot.b,
+    };
+    let fresh = |j: usize| MltChain::new(settings, domain, states[j].clone(), j as u64);
+    let mut chains: Vec<MltChain> = Vec::with_capacity((last - first) as usize);
+    let mut done: Vec<u64> = Vec::with_capacity(chains.capacity());
+    match job.resume.and_then(|r| r.state) {
+        Some(bytes) => {
+            for (k, (d, payload)) in decode(bytes, &header)?.into_iter().enumerate() {
+                let j = first as usize + k;
+                let mut r = StateReader::new(payload);
+                let (chain, rebuilt) = checkpoint::read_chain(scene, fresh(j), &states[j], &mut r)
+                    .map_err(|e| StateError(format!("chain {j}: {e}")))?;
+                stats.resume_reseeded += u64::from(!rebuilt);
+                chains.push(chain);
+                done.push(d);
+            }
+        }
+        None => {
+            chains.extend((first as usize..last as usize).map(fresh));
+            done.resize(chains.len(), 0);
+        }
+    }
     let time = time.map(|t| (t - start.elapsed().as_secs_f64()).max(0.0));
     let budget = ChainBudget {
-        mutations: if time.is_some() { u64::MAX / 2 } else { total },
+        mutations: if time.is_some() { u64::MAX / 2 } else { shard_total },
         time,
         preview_every,
         filtered: settings.filtered,
     };
     let b = boot.b;
-    let run = run_chains(scene, &mut chains, film, &budget, stop, progress, &mut |f, done| {
-        preview(f, b * pixels / done.max(1) as f64)
-    });
+    let info_of = |run: &ChainRun| ChainsInfo {
+        chains: header.chains,
+        first,
+        end: last,
+        mutations: run.mutations,
+        mutations_requested: time.is_none().then_some(shard_total),
+        b,
+        b_std_error: boot.b_std_error,
+        bootstrap_samples: settings.bootstrap as u64,
+        large_steps: None,
+    };
+    let encode_state = |chains: &[MltChain], run: &ChainRun| {
+        encode(&header, &run.per_chain, |k, w| checkpoint::write_chain(&chains[k], w))
+    };
+    let direct_stats = stats.direct.clone();
+    let mut after_round = |f: &Film, chains: &[MltChain], r: &ChainRun| {
+        if let Some(cb) = on_round.as_mut() {
+            cb(&ChainSnapshot {
+                film: f,
+                samples: Some(samples),
+                sample_stats: direct_stats.as_ref(),
+                info: Some(info_of(r)),
+                encode: &|| Some(encode_state(chains, r)),
+            });
+        }
+    };
+    let chain_run = run_chains_from(
+        scene,
+        &mut chains,
+        film,
+        &budget,
+        &done,
+        stop,
+        progress,
+        &mut |f, done| preview(f, b * pixels / done.max(1) as f64),
+        &mut after_round,
+    );
     stats.chains = chains.len();
-    stats.mutations = run.mutations;
-    stats.chain_seconds = run.elapsed_seconds;
-    stats.interrupted = run.interrupted;
-    stats.nan_or_inf_samples = run.bad_samples;
+    stats.mutations = chain_run.mutations;
+    stats.chain_seconds = chain_run.elapsed_seconds;
+    stats.interrupted = chain_run.interrupted;
+    stats.nan_or_inf_samples = chain_run.bad_samples;
     let mut counts = [MutationCounts::default(); 5];
     let mut lengths: Vec<u64> = Vec::new();
     for ch in &chains {
@@ -575,10 +753,15 @@ pub fn render_mlt(
         .map(|(k, c)| (k.name().to_string(), c))
         .collect();
     stats.path_lengths = lengths;
-    let scale = if run.mutations > 0 {
-        b * pixels / run.mutations as f64
+    run.scale = if chain_run.mutations > 0 {
+        b * pixels / chain_run.mutations as f64
     } else {
         0.0
     };
-    (stats, scale, direct_spp_done)
+    run.info = Some(info_of(&chain_run));
+    if job.keep_state {
+        run.chain_state = Some(encode_state(&chains, &chain_run));
+    }
+    run.stats = stats;
+    Ok(run)
 }
