@@ -345,6 +345,7 @@ fn chain_partials_merge_by_chain_range() {
                 b,
                 b_std_error: 0.01,
                 bootstrap_samples: 1000,
+                large_steps: None,
             }),
             stats: RenderStats::default(),
         },

@@ -188,16 +188,29 @@ pub struct RenderIdentity {
 }
 
 impl RenderIdentity {
-    /// The first field (by name) in which `self` and `other` differ, with both values, ignoring
-    /// the informative `scene` name; `None` if they agree.
+    /// The first field (by name; the integrator-specific `extra` settings last, by their own
+    /// names) in which `self` and `other` differ, with both values, ignoring the informative
+    /// `scene` name; `None` if they agree.
     pub fn difference(&self, other: &RenderIdentity) -> Option<String> {
         let (a, b) = (serde_json::to_value(self).ok()?, serde_json::to_value(other).ok()?);
         let (a, b) = (a.as_object()?, b.as_object()?);
-        for (k, va) in a {
+        let null = serde_json::Value::Null;
+        let fields = a.iter().filter(|(k, _)| *k != "extra").chain(a.get_key_value("extra"));
+        for (k, va) in fields {
             if k == "scene" {
                 continue;
             }
-            let vb = b.get(k).unwrap_or(&serde_json::Value::Null);
+            let vb = b.get(k).unwrap_or(&null);
+            if let (Some(ea), Some(eb), "extra") = (va.as_object(), vb.as_object(), k.as_str()) {
+                let keys = ea.keys().chain(eb.keys().filter(|k| !ea.contains_key(*k)));
+                for sub in keys {
+                    let (x, y) = (ea.get(sub).unwrap_or(&null), eb.get(sub).unwrap_or(&null));
+                    if x != y {
+                        return Some(format!("{sub}: {x} vs {y}"));
+                    }
+                }
+                continue;
+            }
             if va != vb {
                 let what = if k == "scene_hash" {
                     format!(

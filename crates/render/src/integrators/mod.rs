@@ -1053,6 +1053,12 @@ fn render_chains(
         (None, true) => mlt::MltSettings::new(max_depth, scene.settings.resolution).chains,
         (None, false) => DEFAULT_CHAINS,
     };
+    // MLT's Monte Carlo pass is sharded like a sample integrator: its samples per pixel are
+    // what the shards' sample ranges must cover.
+    if is_mlt {
+        let default = mlt::MltSettings::new(max_depth, scene.settings.resolution).direct_spp;
+        identity.spp = req.direct_spp.unwrap_or(default) as u64;
+    }
     // What must agree between shards and with a checkpoint, beyond the common identity.
     identity.extra = serde_json::json!({
         "mpp": req.mpp,
