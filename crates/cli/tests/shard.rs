@@ -227,3 +227,84 @@ fn checkpoint_and_resume() {
         spp(&st1)
     );
 }
+
+/// The Metropolis integrators end to end: four `mlt` shards as four concurrent processes merge
+/// to the unsharded render (the same chains from the same bootstrap: equal to summation order,
+/// see crates/render/tests/chain_partial.rs), and a pssmlt checkpoint cannot be resumed as
+/// mmlt.
+#[test]
+fn metropolis_shards_as_concurrent_processes_and_checkpoints() {
+    let common = [
+        "render",
+        "--integrator",
+        "mlt",
+        "--resolution",
+        "32x32",
+        "--mpp",
+        "32",
+        "--bootstrap",
+        "4000",
+        "--chains",
+        "16",
+        "--max-depth",
+        "4",
+        "--seed",
+        "6",
+        "-q",
+    ];
+    let full = tmp("mlt-full.pfm");
+    let mut args = common.to_vec();
+    args.extend(["-o", s(&full)]);
+    run_ok(&args);
+    let parts: Vec<PathBuf> = (0..4).map(|i| tmp(&format!("mlt-part{i}.exr"))).collect();
+    let children: Vec<_> = (0..4)
+        .map(|i| {
+            let shard = format!("{i}/4");
+            let mut c = mlt();
+            c.args(common)
+                .args(["--threads", "1", "--shard", &shard, "-o", s(&parts[i])]);
+            c.spawn().unwrap()
+        })
+        .collect();
+    for c in children {
+        let out = c.wait_with_output().unwrap();
+        assert!(
+            out.status.success(),
+            "shard failed: {}",
+            String::from_utf8_lossy(&out.stderr)
+        );
+    }
+    let merged = tmp("mlt-merged.pfm");
+    let p: Vec<&str> = parts.iter().map(|p| s(p)).collect();
+    run_ok(&["merge", p[3], p[1], p[0], p[2], "-o", s(&merged), "-q"]);
+    let d = max_rel_diff(&merged, &full);
+    assert!(d < 1e-4, "mlt merged vs unsharded: max relative difference {d}");
+    run_err(&["merge", p[0], p[1], p[2], "-o", s(&merged)], "missing shard 3/4");
+
+    // A checkpoint of one Metropolis integrator is refused by another, naming the difference.
+    let (cp, out) = (tmp("pssmlt-cp.exr"), tmp("pssmlt.pfm"));
+    let pss = [
+        "render",
+        "--integrator",
+        "pssmlt",
+        "--resolution",
+        "16x16",
+        "--mpp",
+        "4",
+        "--chains",
+        "8",
+        "--bootstrap",
+        "1000",
+        "--max-depth",
+        "3",
+        "-q",
+    ];
+    let mut args = pss.to_vec();
+    args.extend(["--checkpoint", s(&cp), "-o", s(&out)]);
+    run_ok(&args);
+    let mut args = pss.to_vec();
+    args.extend(["--resume", s(&cp), "-o", s(&out)]);
+    run_ok(&args);
+    args[2] = "mmlt";
+    run_err(&args, "integrator");
+}
