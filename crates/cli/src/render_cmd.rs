@@ -63,12 +63,13 @@ pub struct RenderArgs {
     #[arg(long = "bdpt-strategies", value_name = "DIR")]
     pub bdpt_strategies: Option<PathBuf>,
     /// Render shard I of N (0-based; `env/N` takes I from SLURM_ARRAY_TASK_ID or
-    /// JOB_COMPLETION_INDEX): sample indices [I·spp/N, (I+1)·spp/N). Writes a partial film
-    /// (.exr) at -o for `mlt merge`.
+    /// JOB_COMPLETION_INDEX): sample indices [I·spp/N, (I+1)·spp/N); Metropolis integrators:
+    /// chains [I·M/N, (I+1)·M/N) of the M chains after the same bootstrap. Writes a partial
+    /// film (.exr) at -o for `mlt merge`.
     #[arg(long, value_name = "I/N")]
     pub shard: Option<String>,
-    /// Write a checkpoint (a partial film, .exr) here every --checkpoint-every seconds and at
-    /// the end, atomically.
+    /// Write a checkpoint (a partial film, .exr; Metropolis integrators: with every chain's
+    /// state) here every --checkpoint-every seconds and at the end, atomically.
     #[arg(long, value_name = "FILE")]
     pub checkpoint: Option<PathBuf>,
     /// Seconds between checkpoints.
