@@ -1164,7 +1164,6 @@ fn render_chains(
             &mut preview_to_path,
         )
     };
-    drop(job);
     let run = result.map_err(|e| plumbing.resume_error(e))?;
     let integrator_stats = if integrator == "pssmlt" {
         pssmlt::stats_json(&run, &settings, max_depth)
