@@ -277,6 +277,11 @@ fn merge_and_resume_refuse_other_renders() {
         damaged.chain_state = Some(state[..cut].to_vec());
         refuse(base.clone(), &damaged, "cannot resume");
     }
+    // A time-budgeted checkpoint resumes only under a time budget.
+    let mut timed = cq.clone();
+    timed.time = Some(0.5);
+    let tcp = run(&scene, &timed).partial(true).unwrap();
+    refuse(base.clone(), &tcp, "--time");
     // The untouched checkpoint resumes (nothing left to do: same image).
     let mut ok = base.clone();
     ok.resume = Some(Arc::new(cp.clone()));

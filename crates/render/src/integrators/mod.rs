@@ -1090,6 +1090,17 @@ fn render_chains(
                 cp.label()
             )));
         }
+        let timed = cp
+            .header
+            .chains
+            .as_ref()
+            .is_some_and(|c| c.mutations_requested.is_none());
+        if timed && req.time.is_none() {
+            return Err(Error::msg(format!(
+                "{} holds a render with a time budget: resume it with --time",
+                cp.label()
+            )));
+        }
         let splats: Vec<PixelAccumulator> = cp
             .chain_splats
             .iter()
