@@ -15,7 +15,7 @@
 //! # Chain state
 //!
 //! [`encode`] writes a header (format tag, integrator, chain range, the bootstrap's `b` bit for
-//! bit, the image's normalisation), then per chain the mutations it has made and its own
+//! bit), then per chain the mutations it has made and its own
 //! payload (the integrator's encoding: a primary-sample vector, or a path-space MLT path, with
 //! the random stream and statistics). [`decode`] checks all of it against the render resuming:
 //! a checkpoint of another integrator, chain range or bootstrap is refused with a message, and a
