@@ -3,7 +3,7 @@
 //! random rays and shadow rays. Criterion reports rays/s as elements/s.
 //!
 //! Scenes: a procedural one of about 500k triangles (a displaced grid with random triangles
-//! floating above it), and veach-ajar when the shared scenes are there (`MLT_SHARED_DIR`, or
+//! floating above it), and veach-ajar, veach-bidir and cornell-box when the shared scenes are there (`MLT_SHARED_DIR`, or
 //! `../shared` beside the checkout). The Embree back-end is measured too with
 //! `--features embree`:
 //!
@@ -121,8 +121,8 @@ fn procedural() -> Geometry {
     (shapes, Arc::new(vec![grid, soup]), primary)
 }
 
-/// veach-ajar with its camera, if the shared scenes are there.
-fn veach_ajar() -> Option<Geometry> {
+/// A shared scene (`scenes/NAME/scene.pbrt`) with its camera, if the shared scenes are there.
+fn shared_scene(name: &str) -> Option<Geometry> {
     let candidates = [
         std::env::var_os("MLT_SHARED_DIR").map(PathBuf::from),
         Some(Path::new(env!("CARGO_MANIFEST_DIR")).join("../../../shared")),
@@ -130,10 +130,10 @@ fn veach_ajar() -> Option<Geometry> {
     let path = candidates
         .into_iter()
         .flatten()
-        .map(|d| d.join("scenes/veach-ajar/scene.pbrt"))
+        .map(|d| d.join(format!("scenes/{name}/scene.pbrt")))
         .find(|p| p.is_file());
     let Some(path) = path else {
-        eprintln!("accel bench: veach-ajar skipped: shared scenes not found (set MLT_SHARED_DIR)");
+        eprintln!("accel bench: {name} skipped: shared scenes not found (set MLT_SHARED_DIR)");
         return None;
     };
     let opts = LoadOptions {
@@ -143,7 +143,7 @@ fn veach_ajar() -> Option<Geometry> {
     let scene = match load_scene(&path, &opts) {
         Ok(s) => s,
         Err(e) => {
-            eprintln!("accel bench: veach-ajar skipped: {e}");
+            eprintln!("accel bench: {name} skipped: {e}");
             return None;
         }
     };
@@ -278,8 +278,10 @@ fn bench_case(c: &mut Criterion, case: &Case) {
 fn accel(c: &mut Criterion) {
     let (shapes, meshes, primary) = procedural();
     bench_case(c, &case("procedural-500k", shapes, meshes, primary));
-    if let Some((shapes, meshes, primary)) = veach_ajar() {
-        bench_case(c, &case("veach-ajar", shapes, meshes, primary));
+    for name in ["veach-ajar", "veach-bidir", "cornell-box"] {
+        if let Some((shapes, meshes, primary)) = shared_scene(name) {
+            bench_case(c, &case(name, shapes, meshes, primary));
+        }
     }
 }
 

@@ -6,7 +6,7 @@
 use super::{SampleIntegrator, TileContext};
 use crate::film::Film;
 use crate::geometry::{Ray, Vec2};
-use crate::path::{camera_subpath, connect, light_subpath, strategies, MisHeuristic};
+use crate::path::{camera_subpath, connect_value, light_subpath, strategies, MisHeuristic};
 use crate::sampler::primary::{CONNECTION_STREAM, LIGHT_STREAM};
 use crate::sampler::Sampler;
 use crate::scene::Scene;
@@ -112,13 +112,14 @@ impl SampleIntegrator for BdptIntegrator {
         light_subpath(scene, sampler, max_depth + 1, &mut light, &mut ctx.rays);
         sampler.start_stream(CONNECTION_STREAM);
         let mut l = Rgb::BLACK;
+        let mut sampled = None;
         for (s, t) in strategies(light.len(), camera.len(), 0..=max_depth) {
             let depth = s + t - 2;
             let light_tracing = self.strategies == Strategies::LightTracing;
             if light_tracing && !(t == 1 || (s == 0 && t == 2)) {
                 continue;
             }
-            let Some(c) = connect(
+            let Some(c) = connect_value(
                 scene,
                 &mut light,
                 &mut camera,
@@ -127,6 +128,7 @@ impl SampleIntegrator for BdptIntegrator {
                 sampler,
                 self.heuristic,
                 &mut ctx.rays,
+                &mut sampled,
             ) else {
                 continue;
             };

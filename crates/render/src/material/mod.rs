@@ -253,11 +253,18 @@ impl Material {
         matches!(self, Material::None)
     }
 
+    /// True unless this is [`Material::None`]: exactly when [`Self::bsdf`] returns a BSDF.
+    #[inline]
+    pub fn has_surface(&self) -> bool {
+        !matches!(self, Material::None)
+    }
+
     /// The BSDF at the interaction, or `None` for [`Material::None`] (the integrator then
     /// continues the ray through the surface). A material whose lobes are all black gives a
     /// BSDF without lobes. `mode` is accepted for pbrt-v3 parity; the lobes take the mode per
     /// call ([`Bsdf::f`], [`Bsdf::sample_f`]), which is what decides the transmission scaling.
     pub fn bsdf(&self, si: &SurfaceInteraction, mode: TransportMode) -> Option<Bsdf> {
+        // Keep in step with `has_surface`.
         let _ = mode;
         Some(match self {
             Material::None => return None,

@@ -87,12 +87,19 @@ impl Vertex {
     /// A surface vertex.
     pub fn surface(si: SurfaceInteraction, bsdf: Bsdf, beta: Rgb, pdf_fwd: f32) -> Vertex {
         Vertex {
+            bsdf: Some(bsdf),
+            ..Vertex::surface_without_bsdf(si, beta, pdf_fwd)
+        }
+    }
+    /// A surface vertex whose BSDF is still to be set.
+    fn surface_without_bsdf(si: SurfaceInteraction, beta: Rgb, pdf_fwd: f32) -> Vertex {
+        Vertex {
             kind: VertexKind::Surface,
             p: si.p,
             ng: si.n,
             ns: si.shading.n,
             si: Some(si),
-            bsdf: Some(bsdf),
+            bsdf: None,
             beta,
             delta: false,
             pdf_fwd,
@@ -390,11 +397,20 @@ pub fn random_walk(
 ) {
     let mut added = 0usize;
     while added < max_vertices {
-        let Some(v) = trace_vertex(scene, ray, beta, mode, rays) else {
-            break;
+        // The vertex is built in place: a vertex with its BSDF is large to move.
+        let escaped = match trace_surface(scene, ray, mode, rays) {
+            Traced::Surface(si, m) => {
+                path.push(Vertex::surface_without_bsdf(si, beta, 0.0));
+                let v = path.last_mut().expect("pushed");
+                v.bsdf = scene.materials[m as usize].bsdf(&si, mode);
+                false
+            }
+            Traced::Escaped(ray) => {
+                path.push(Vertex::light(None, ray.o + ray.d, -ray.d, beta, 0.0));
+                true
+            }
+            Traced::Lost => break,
         };
-        let escaped = matches!(v.kind, VertexKind::Light { light: None });
-        path.push(v);
         set_last_densities(scene, path);
         added += 1;
         if escaped || added >= max_vertices {
@@ -428,25 +444,44 @@ pub fn random_walk(
 /// is `beta`.
 pub fn trace_vertex(
     scene: &Scene,
-    mut ray: Ray,
+    ray: Ray,
     beta: Rgb,
     mode: TransportMode,
     rays: &mut LocalRayCount,
 ) -> Option<Vertex> {
+    match trace_surface(scene, ray, mode, rays) {
+        Traced::Surface(si, m) => {
+            let bsdf = scene.materials[m as usize].bsdf(&si, mode)?;
+            Some(Vertex::surface(si, bsdf, beta, 0.0))
+        }
+        Traced::Escaped(ray) => Some(Vertex::light(None, ray.o + ray.d, -ray.d, beta, 0.0)),
+        Traced::Lost => None,
+    }
+}
+
+/// What [`trace_surface`] finds.
+enum Traced {
+    /// A surface with a material (its index).
+    Surface(SurfaceInteraction, u32),
+    /// The ray (the last one, after pass-throughs) escaped, in radiance mode.
+    Escaped(Ray),
+    /// The ray escaped in importance mode.
+    Lost,
+}
+
+/// The first surface with a material along `ray` (surfaces without one are passed through),
+/// for [`trace_vertex`].
+#[inline]
+fn trace_surface(scene: &Scene, mut ray: Ray, mode: TransportMode, rays: &mut LocalRayCount) -> Traced {
     loop {
         rays.intersect += 1;
         match scene.intersect(&ray) {
-            None if mode == TransportMode::Radiance => {
-                return Some(Vertex::light(None, ray.o + ray.d, -ray.d, beta, 0.0))
-            }
-            None => return None,
-            Some(si) => {
-                let prim = scene.primitive(&si);
-                match prim.material.and_then(|m| scene.materials[m as usize].bsdf(&si, mode)) {
-                    Some(bsdf) => return Some(Vertex::surface(si, bsdf, beta, 0.0)),
-                    None => ray = Scene::spawn_ray(si.p, si.n, ray.d),
-                }
-            }
+            None if mode == TransportMode::Radiance => return Traced::Escaped(ray),
+            None => return Traced::Lost,
+            Some(si) => match scene.primitive(&si).material {
+                Some(m) if scene.materials[m as usize].has_surface() => return Traced::Surface(si, m),
+                _ => ray = Scene::spawn_ray(si.p, si.n, ray.d),
+            },
         }
     }
 }
@@ -737,10 +772,46 @@ pub fn connect(
     heuristic: MisHeuristic,
     rays: &mut LocalRayCount,
 ) -> Option<Connection> {
+    let mut sampled = None;
+    let c = connect_value(scene, light, camera, s, t, sampler, heuristic, rays, &mut sampled)?;
+    Some(Connection {
+        l: c.l,
+        weight: c.weight,
+        p_raster: c.p_raster,
+        sampled,
+    })
+}
+
+/// A [`Connection`] without its sampled vertex.
+#[derive(Clone, Copy, Debug)]
+pub(crate) struct ConnectionValue {
+    /// Unweighted contribution f(x̄)/p_{s,t}(x̄).
+    pub l: Rgb,
+    /// MIS weight.
+    pub weight: f32,
+    /// For t = 1, the raster position to splat at.
+    pub p_raster: Option<Vec2>,
+}
+
+/// [`connect`], leaving the vertex the connection samples in `sampled` (untouched when
+/// there is none) instead of returning it: BDPT does not need it, and a vertex is large to
+/// move around for every strategy.
+#[allow(clippy::too_many_arguments)]
+pub(crate) fn connect_value(
+    scene: &Scene,
+    light: &mut [Vertex],
+    camera: &mut [Vertex],
+    s: usize,
+    t: usize,
+    sampler: &mut Sampler,
+    heuristic: MisHeuristic,
+    rays: &mut LocalRayCount,
+    sampled: &mut Option<Vertex>,
+) -> Option<ConnectionValue> {
+    *sampled = None;
     if t > 1 && s != 0 && matches!(camera[t - 1].kind, VertexKind::Light { .. }) {
         return None;
     }
-    let mut sampled: Option<Vertex> = None;
     let mut p_raster = None;
     let l = if s == 0 {
         let pt = &camera[t - 1];
@@ -766,7 +837,7 @@ pub fn connect(
             return None;
         }
         p_raster = Some(cs.p_raster);
-        sampled = Some(cam);
+        *sampled = Some(cam);
         l
     } else if s == 1 {
         let pt = &camera[t - 1];
@@ -801,7 +872,7 @@ pub fn connect(
         if !vis {
             return None;
         }
-        sampled = Some(v);
+        *sampled = Some(v);
         l
     } else {
         let (qs, pt) = (&light[s - 1], &camera[t - 1]);
@@ -822,10 +893,5 @@ pub fn connect(
         return None;
     }
     let weight = mis_weight_ref(scene, light, camera, sampled.as_ref(), s, t, heuristic);
-    Some(Connection {
-        l,
-        weight,
-        p_raster,
-        sampled,
-    })
+    Some(ConnectionValue { l, weight, p_raster })
 }
