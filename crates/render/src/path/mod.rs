@@ -793,8 +793,8 @@ pub(crate) struct ConnectionValue {
     pub p_raster: Option<Vec2>,
 }
 
-/// [`connect`], leaving the vertex the connection samples in `sampled` (untouched when
-/// there is none) instead of returning it: BDPT does not need it, and a vertex is large to
+/// [`connect`], leaving the vertex the connection samples in `sampled` (`None` when it
+/// samples none) instead of returning it: BDPT does not need it, and a vertex is large to
 /// move around for every strategy.
 #[allow(clippy::too_many_arguments)]
 pub(crate) fn connect_value(
