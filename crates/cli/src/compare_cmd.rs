@@ -81,6 +81,9 @@ struct RunResult {
     /// Large- and small-step acceptance (Metropolis integrators).
     large_step_acceptance: Option<f64>,
     small_step_acceptance: Option<f64>,
+    /// Acceptance over all proposals (Metropolis integrators; for `mlt` over all its
+    /// mutation types).
+    acceptance: Option<f64>,
     /// (seconds since the run started, relMSE) at each snapshot and at the end.
     convergence: Vec<(f64, f64)>,
     image: String,
@@ -95,10 +98,13 @@ struct Summary {
     relmse_mean: f64,
     relmse_std: f64,
     rmse_mean: f64,
+    /// Mean wall time of a run (the budget is `--time`; this shows how well it was kept).
+    seconds_mean: f64,
     luminance_mean: f64,
     luminance_ratio: f64,
     large_step_acceptance: Option<f64>,
     small_step_acceptance: Option<f64>,
+    acceptance: Option<f64>,
     runs: Vec<RunResult>,
 }
 
@@ -254,6 +260,7 @@ pub fn run(args: &CompareArgs) -> Result<()> {
                 luminance: c.luminance,
                 large_step_acceptance: acc("large_steps"),
                 small_step_acceptance: acc("small_steps"),
+                acceptance: overall_acceptance(&out.integrator_stats),
                 convergence,
                 image: exr.file_name().unwrap().to_string_lossy().into_owned(),
             });
@@ -285,10 +292,12 @@ pub fn run(args: &CompareArgs) -> Result<()> {
             relmse_mean,
             relmse_std,
             rmse_mean: mean_std(&col(|r| r.rmse)).0,
+            seconds_mean: mean_std(&col(|r| r.elapsed_seconds)).0,
             luminance_mean,
             luminance_ratio: luminance_mean / reference.mean_luminance(),
             large_step_acceptance: opt_mean(|r| r.large_step_acceptance),
             small_step_acceptance: opt_mean(|r| r.small_step_acceptance),
+            acceptance: opt_mean(|r| r.acceptance),
             runs,
         });
     }
@@ -297,6 +306,19 @@ pub fn run(args: &CompareArgs) -> Result<()> {
     write_convergence_plot(&args.output.join("convergence.png"), &scene.name, args.time, &summaries)?;
     say(format!("wrote {}", args.output.display()));
     Ok(())
+}
+
+/// Accepted over proposed, over every kind of proposal a Metropolis integrator's `--stats`
+/// counts: PSSMLT's and MMLT's `large_steps` / `small_steps`, Veach MLT's `mutations` (one entry
+/// per mutation type). `None` for the other integrators.
+fn overall_acceptance(stats: &serde_json::Value) -> Option<f64> {
+    let counts: Vec<&serde_json::Value> = match stats.get("mutations").and_then(|m| m.as_object()) {
+        Some(m) => m.values().collect(),
+        None => ["large_steps", "small_steps"].iter().filter_map(|k| stats.get(*k)).collect(),
+    };
+    let sum = |key: &str| counts.iter().filter_map(|c| c[key].as_u64()).sum::<u64>();
+    let (proposed, accepted) = (sum("proposed"), sum("accepted"));
+    (proposed > 0).then(|| accepted as f64 / proposed as f64)
 }
 
 /// Per-pixel relMSE, averaged over channels: `(a − b)² / (b² + ε)` as in `mlt diff`.
@@ -380,8 +402,8 @@ fn write_tables(args: &CompareArgs, scene: &str, s: &[Summary], reference_lumina
     let mut md = format!(
         "Equal-time comparison on {scene}: {} s per run, {} run(s) per integrator (seeds {}..{}), \
          reference mean luminance {reference_luminance:.6}.\n\n\
-         | integrator | samples or mutations | relMSE (mean ± std) | RMSE | mean luminance (ratio to reference) | large-step acceptance | small-step acceptance |\n\
-         |---|---|---|---|---|---|---|\n",
+         | integrator | samples or mutations | seconds | relMSE (mean ± std) | RMSE | mean luminance (ratio to reference) | large-step acceptance | small-step acceptance | acceptance (all proposals) |\n\
+         |---|---|---|---|---|---|---|---|---|\n",
         args.time,
         args.runs,
         args.seed,
@@ -390,22 +412,25 @@ fn write_tables(args: &CompareArgs, scene: &str, s: &[Summary], reference_lumina
     let pct = |v: Option<f64>| v.map_or("–".to_string(), |a| format!("{:.1} %", 100.0 * a));
     for x in s {
         md += &format!(
-            "| {} | {:.3e} {} | {:.5} ± {:.5} | {:.5} | {:.6} ({:.4}) | {} | {} |\n",
+            "| {} | {:.3e} {} | {:.1} | {:.5} ± {:.5} | {:.5} | {:.6} ({:.4}) | {} | {} | {} |\n",
             x.integrator,
             x.work_mean,
             x.work_unit,
+            x.seconds_mean,
             x.relmse_mean,
             x.relmse_std,
             x.rmse_mean,
             x.luminance_mean,
             x.luminance_ratio,
             pct(x.large_step_acceptance),
-            pct(x.small_step_acceptance)
+            pct(x.small_step_acceptance),
+            pct(x.acceptance)
         );
     }
     md += "\nrelMSE = mean over pixels and channels of (a − b)² / (b² + 0.01), as `mlt diff`; \
            the relMSE maps (`*_relmse.png`) show it per pixel, averaged over runs, on a log \
-           scale from 1e-4 (black) to 10 (yellow).\n";
+           scale from 1e-4 (black) to 10 (yellow). seconds: mean wall time of a run, bootstrap \
+           and (mlt) its Monte Carlo pass included.\n";
     std::fs::write(args.output.join("table.md"), md)?;
     let json = serde_json::json!({
         "scene": scene,

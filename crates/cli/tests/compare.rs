@@ -100,11 +100,14 @@ fn compare_writes_every_output_and_matches_mlt_diff() {
         }
         let mean = (relmse[0] + relmse[1]) / 2.0;
         assert!((s["relmse_mean"].as_f64().unwrap() - mean).abs() <= 1e-12 * mean.max(1.0));
+        assert!(s["seconds_mean"].as_f64().unwrap() > 0.0, "{name}: seconds missing");
         if name == "pssmlt" || name == "mmlt" {
-            assert!(
-                s["small_step_acceptance"].as_f64().is_some(),
-                "{name}: acceptance missing"
-            );
+            for key in ["large_step_acceptance", "small_step_acceptance", "acceptance"] {
+                let a = s[key].as_f64().unwrap_or_else(|| panic!("{name}: {key} missing"));
+                assert!((0.0..=1.0).contains(&a), "{name}: {key} = {a}");
+            }
+        } else {
+            assert!(s["acceptance"].is_null(), "{name} has no acceptance rate");
         }
     }
 }
@@ -177,6 +180,11 @@ fn pssmlt_and_mmlt_stats_report_steps_b_and_bootstrap() {
             assert_eq!(depths.len(), 4);
             let chains: u64 = depths.iter().map(|d| d["chains"].as_u64().unwrap()).sum();
             assert_eq!(chains, 8);
+            for d in depths {
+                for key in ["large_steps", "small_steps"] {
+                    assert!(d[key]["acceptance"].as_f64().is_some(), "{integrator} per depth lacks {key}: {d}");
+                }
+            }
         }
     }
     // Bad settings are errors, not panics.
