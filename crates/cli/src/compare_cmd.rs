@@ -314,7 +314,10 @@ pub fn run(args: &CompareArgs) -> Result<()> {
 fn overall_acceptance(stats: &serde_json::Value) -> Option<f64> {
     let counts: Vec<&serde_json::Value> = match stats.get("mutations").and_then(|m| m.as_object()) {
         Some(m) => m.values().collect(),
-        None => ["large_steps", "small_steps"].iter().filter_map(|k| stats.get(*k)).collect(),
+        None => ["large_steps", "small_steps"]
+            .iter()
+            .filter_map(|k| stats.get(*k))
+            .collect(),
     };
     let sum = |key: &str| counts.iter().filter_map(|c| c[key].as_u64()).sum::<u64>();
     let (proposed, accepted) = (sum("proposed"), sum("accepted"));

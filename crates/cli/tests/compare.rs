@@ -182,7 +182,10 @@ fn pssmlt_and_mmlt_stats_report_steps_b_and_bootstrap() {
             assert_eq!(chains, 8);
             for d in depths {
                 for key in ["large_steps", "small_steps"] {
-                    assert!(d[key]["acceptance"].as_f64().is_some(), "{integrator} per depth lacks {key}: {d}");
+                    assert!(
+                        d[key]["acceptance"].as_f64().is_some(),
+                        "{integrator} per depth lacks {key}: {d}"
+                    );
                 }
             }
         }

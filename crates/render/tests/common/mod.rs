@@ -94,11 +94,11 @@ pub fn average(imgs: &[Image]) -> Image {
     out
 }
 
-/// Per-block means and standard errors over independent images.
-pub fn blocks(imgs: &[Image]) -> (Vec<f64>, Vec<f64>) {
+/// Per-block means and standard errors over independent images (`block`×`block`-pixel blocks).
+pub fn blocks_of(imgs: &[Image], block: usize) -> (Vec<f64>, Vec<f64>) {
     let per: Vec<Vec<f64>> = imgs
         .iter()
-        .map(|i| block_means(i, 8).iter().map(|c| c.luminance() as f64).collect())
+        .map(|i| block_means(i, block).iter().map(|c| c.luminance() as f64).collect())
         .collect();
     let n = per[0].len();
     (0..n)
@@ -106,29 +106,47 @@ pub fn blocks(imgs: &[Image]) -> (Vec<f64>, Vec<f64>) {
         .unzip()
 }
 
-/// Asserts that two sets of independent images agree: image means within 4σ and 8×8-pixel
-/// block means within 5σ, σ from the spread over the images of each set.
-pub fn agree(name: &str, a: &[Image], b: &[Image]) {
+/// Per-block means and standard errors over independent images (8×8-pixel blocks).
+pub fn blocks(imgs: &[Image]) -> (Vec<f64>, Vec<f64>) {
+    blocks_of(imgs, 8)
+}
+
+/// Whether two sets of independent images agree: image means within 4σ and
+/// `block`×`block`-pixel block means within 5σ, σ the combined standard error from the spread
+/// over the images of each set. `Ok` holds a one-line account, `Err` the first disagreement.
+pub fn agreement(name: &str, a: &[Image], b: &[Image], block: usize) -> Result<String, String> {
     let (ma, sa) = mean_se(&a.iter().map(mean_lum).collect::<Vec<_>>());
     let (mb, sb) = mean_se(&b.iter().map(mean_lum).collect::<Vec<_>>());
     let s = (sa * sa + sb * sb).sqrt();
-    eprintln!("{name}: image means {ma:.5} ± {sa:.5} vs {mb:.5} ± {sb:.5}");
-    assert!(
-        (ma - mb).abs() < 4.0 * s,
-        "{name}: image means {ma} ± {sa} vs {mb} ± {sb}"
-    );
-    let (ba, bsa) = blocks(a);
-    let (bb, bsb) = blocks(b);
+    if (ma - mb).abs() >= 4.0 * s {
+        return Err(format!("{name}: image means {ma} ± {sa} vs {mb} ± {sb}"));
+    }
+    let (ba, bsa) = blocks_of(a, block);
+    let (bb, bsb) = blocks_of(b, block);
+    let mut worst = 0.0f64;
     for i in 0..ba.len() {
         let s = (bsa[i] * bsa[i] + bsb[i] * bsb[i]).sqrt();
-        assert!(
-            (ba[i] - bb[i]).abs() < 5.0 * s,
-            "{name}: block {i}: {} ± {} vs {} ± {}",
-            ba[i],
-            bsa[i],
-            bb[i],
-            bsb[i]
-        );
+        let z = (ba[i] - bb[i]).abs() / s;
+        if !(z < 5.0) {
+            return Err(format!(
+                "{name}: block {i}: {} ± {} vs {} ± {}",
+                ba[i], bsa[i], bb[i], bsb[i]
+            ));
+        }
+        worst = worst.max(z);
+    }
+    Ok(format!(
+        "{name}: image means {ma:.5} ± {sa:.5} vs {mb:.5} ± {sb:.5} ({:+.2}σ); {} blocks, worst {worst:.2}σ",
+        (ma - mb) / s,
+        ba.len()
+    ))
+}
+
+/// Asserts that two sets of independent images agree ([`agreement`] with 8×8-pixel blocks).
+pub fn agree(name: &str, a: &[Image], b: &[Image]) {
+    match agreement(name, a, b, 8) {
+        Ok(account) => eprintln!("{account}"),
+        Err(e) => panic!("{e}"),
     }
 }
 
