@@ -126,8 +126,9 @@ pub fn agreement(name: &str, a: &[Image], b: &[Image], block: usize) -> Result<S
     let mut worst = 0.0f64;
     for i in 0..ba.len() {
         let s = (bsa[i] * bsa[i] + bsb[i] * bsb[i]).sqrt();
-        let z = (ba[i] - bb[i]).abs() / s;
-        if !(z < 5.0) {
+        let d = (ba[i] - bb[i]).abs();
+        let z = if d == 0.0 { 0.0 } else { d / s };
+        if z.is_nan() || z >= 5.0 {
             return Err(format!(
                 "{name}: block {i}: {} ± {} vs {} ± {}",
                 ba[i], bsa[i], bb[i], bsb[i]
