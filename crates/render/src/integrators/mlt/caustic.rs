@@ -55,6 +55,17 @@ impl CausticPerturbation {
         1.0 / (t * (self.theta2 as f64 / self.theta1 as f64).ln() * 2.0 * std::f64::consts::PI * t.sin())
     }
 
+    /// The direction `old` turned by an angle θ drawn with density ∝ 1/θ on [θ₁, θ₂] (θ =
+    /// θ₂ (θ₁/θ₂)^u) about a uniformly chosen axis, and θ.
+    pub fn turn(&self, old: Vec3, rng: &mut mcmc::Rng) -> (Vec3, f32) {
+        let theta = self.theta2 * (self.theta1 / self.theta2).powf(rng.uniform_f32());
+        let phi = 2.0 * std::f32::consts::PI * rng.uniform_f32();
+        let dir = Frame::from_normal(old)
+            .to_world(Vec3::new(theta.sin() * phi.cos(), theta.sin() * phi.sin(), theta.cos()))
+            .normalize();
+        (dir, theta)
+    }
+
     /// Proposes ȳ by turning the direction x_j → x_{j+1} and retracing the chain.
     pub fn propose(&self, cx: &mut MutationContext, x: &MltPath) -> Option<Proposal> {
         let scene = cx.scene;
@@ -67,12 +78,7 @@ impl CausticPerturbation {
             flags.push(v[i].specular_scatter(&v[i + 1], &v[i - 1])?.flags);
         }
         let old = (v[j + 1].p - v[j].p).normalize_or_zero();
-        let theta = self.theta2 * (self.theta1 / self.theta2).powf(cx.rng.uniform_f32());
-        let phi = 2.0 * std::f32::consts::PI * cx.rng.uniform_f32();
-        let frame = Frame::from_normal(old);
-        let dir = frame
-            .to_world(Vec3::new(theta.sin() * phi.cos(), theta.sin() * phi.sin(), theta.cos()))
-            .normalize();
+        let (dir, theta) = self.turn(old, cx.rng);
         let mut ray = Scene::spawn_ray(v[j].p, v[j].ng, dir);
         let mut vertices: Vec<Vertex> = v[..=j].to_vec();
         for &want in &flags {

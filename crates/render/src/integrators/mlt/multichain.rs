@@ -18,7 +18,7 @@ use super::lens::{lens_subpath_start, LensPerturbation};
 use super::state::MltPath;
 use super::{MutationContext, Proposal};
 use crate::bsdf::{BxdfFlags, TransportMode};
-use crate::geometry::{Frame, Vec2, Vec3};
+use crate::geometry::Vec2;
 use crate::path::full::FullPath;
 use crate::path::{trace_vertex, Vertex};
 use crate::scene::Scene;
@@ -128,11 +128,7 @@ impl MultiChainPerturbation {
             }
             // Turn the old direction towards the next chain and leave the new vertex along it.
             let old = (v[to - 1].p - v[to].p).normalize_or_zero();
-            let theta = self.turn.theta2 * (self.turn.theta1 / self.turn.theta2).powf(cx.rng.uniform_f32());
-            let phi = 2.0 * std::f32::consts::PI * cx.rng.uniform_f32();
-            let dir = Frame::from_normal(old)
-                .to_world(Vec3::new(theta.sin() * phi.cos(), theta.sin() * phi.sin(), theta.cos()))
-                .normalize();
+            let (dir, _) = self.turn.turn(old, cx.rng);
             let si = y[to].si?;
             ray = Scene::spawn_ray(si.p, si.n, dir);
             from = to;
