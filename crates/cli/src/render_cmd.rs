@@ -102,7 +102,7 @@ pub struct ChainArgs {
     /// (MMLT: per depth; default 100000).
     #[arg(long)]
     pub bootstrap: Option<usize>,
-    /// Metropolis integrators: number of chains (default: mlt 128, pssmlt/mmlt 1000).
+    /// Metropolis integrators: number of chains (default: mlt 1024, pssmlt/mmlt 1000).
     #[arg(long)]
     pub chains: Option<usize>,
     /// PSSMLT / MMLT: probability of a large step (a fresh primary sample; default 0.3).

@@ -11,7 +11,7 @@ mod common;
 use common::*;
 use render::film::image::Image;
 use render::film::Film;
-use render::integrators::bdpt::{BdptIntegrator, Strategies};
+use render::integrators::bdpt::{light_tracing_scale, BdptIntegrator, Strategies};
 use render::integrators::{make_sampler, render_samples, RenderOptions};
 use render::scene::Scene;
 use std::sync::atomic::AtomicBool;
@@ -22,6 +22,7 @@ fn light_tracing(scene: &Scene, spp: u32, seed: u64, max_depth: u32) -> Image {
     let sampler = make_sampler(s, Some(spp), seed, &film);
     let mut bd = BdptIntegrator::new(max_depth);
     bd.strategies = Strategies::LightTracing;
+    bd.light_scale = light_tracing_scale(&film);
     let opts = RenderOptions {
         spp,
         time: None,
@@ -45,6 +46,28 @@ fn path_bdpt_and_light_tracing_agree() {
     let lt: Vec<Image> = (0..k).map(|s| light_tracing(&scene, 64, 200 + s, depth)).collect();
     agree("path vs bdpt", &pt, &bd);
     agree("path vs light tracing", &pt, &lt);
+}
+
+/// With a crop window (the lower half of the film) light tracing's splats still estimate the
+/// pixels they land on: camera importance is normalised over the whole image, so they are
+/// scaled by the full pixel count over the cropped one (without it BDPT was 11% dark on
+/// veach-mis's lower half, light tracing alone 50%).
+#[test]
+fn path_bdpt_and_light_tracing_agree_with_a_crop_window() {
+    let mut scene = cornell();
+    scene.settings.crop_window = [0.0, 1.0, 0.5, 1.0];
+    let depth = 5;
+    let k = 8;
+    let pt: Vec<Image> = (0..k)
+        .map(|s| render_image(&scene, "path", 64, s, Some(depth)))
+        .collect();
+    let bd: Vec<Image> = (0..k)
+        .map(|s| render_image(&scene, "bdpt", 16, 100 + s, Some(depth)))
+        .collect();
+    let lt: Vec<Image> = (0..k).map(|s| light_tracing(&scene, 64, 200 + s, depth)).collect();
+    assert_eq!(pt[0].height, 16);
+    agree("path vs bdpt, cropped", &pt, &bd);
+    agree("path vs light tracing, cropped", &pt, &lt);
 }
 
 /// Negative control: the same comparison sees a 3% error in one integrator's estimate (as a

@@ -224,3 +224,19 @@ fn a_wrong_acceptance_ratio_unbalances_the_flows() {
     let (_, chi) = report("bidirectional, longer paths favoured 1.5×", &pairs);
     assert!(chi > 8.0, "the wrong ratio went unnoticed: omnibus {chi:.1}");
 }
+
+#[test]
+fn the_mutations_balance_their_flows_on_the_shared_scenes() {
+    let Some(shared) = shared_dir("mlt flow balance on the shared scenes") else {
+        return;
+    };
+    for name in ["veach-mis"] {
+        let scene = shared_scene(&shared, name, Some((64, 36)));
+        for kind in [MutationKind::Bidirectional, MutationKind::LensPerturbation] {
+            let cell = if kind == MutationKind::Bidirectional { 16.0 } else { 4.0 };
+            let pairs = flows(&scene, kind, (60_000, 2, cell, 4), real);
+            let (worst, chi) = report(&format!("{name}, {}", kind.name()), &pairs);
+            assert!(worst < 5.0 && chi < 4.0, "{name}, {}: unbalanced", kind.name());
+        }
+    }
+}

@@ -71,6 +71,18 @@ pub struct BdptIntegrator {
     pub strategies: Strategies,
     /// Per-strategy debug images, if asked for.
     pub strategy_images: Option<Arc<StrategyImages>>,
+    /// The factor of light-tracing (t = 1) splats: the film's full pixel count over the pixels
+    /// rendered ([`light_tracing_scale`]; 1 without a crop window). Camera importance is
+    /// normalised over the whole image, so a light path's expected splat into a pixel is its
+    /// value over the full pixel count, while the samples taken are spp × the cropped pixels.
+    pub light_scale: f32,
+}
+
+/// [`BdptIntegrator::light_scale`] for `film`: full pixels / cropped pixels.
+pub fn light_tracing_scale(film: &Film) -> f32 {
+    let (w, h) = film.full_resolution();
+    let crop = film.pixel_bounds().area().max(1);
+    (w as f64 * h as f64 / crop as f64) as f32
 }
 
 /// A restriction of the strategies, for debugging and tests.
@@ -92,6 +104,7 @@ impl BdptIntegrator {
             heuristic: MisHeuristic::Power,
             strategies: Strategies::All,
             strategy_images: None,
+            light_scale: 1.0,
         }
     }
 }
@@ -147,7 +160,7 @@ impl SampleIntegrator for BdptIntegrator {
                 images.add(s, t, c.p_raster.unwrap_or(p_film), v, c.l);
             }
             match c.p_raster {
-                Some(p) if t == 1 => ctx.splats.push((p, v)),
+                Some(p) if t == 1 => ctx.splats.push((p, v * self.light_scale)),
                 _ => l += v,
             }
         }

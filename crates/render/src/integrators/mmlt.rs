@@ -81,7 +81,15 @@ impl PrimaryEvaluator for DepthStrategy {
             ) {
                 let v = c.l * (c.weight * n as f32);
                 if v.is_finite() && !v.has_negative() {
-                    out.add(if t == 1 { c.p_raster.unwrap_or(p_film) } else { p_film }, v);
+                    match c.p_raster {
+                        // Light tracing: on the film's pixels only, scaled as BDPT's splats.
+                        Some(p) if t == 1 => {
+                            if film.contains(p) {
+                                out.add(p, v * film.light_scale);
+                            }
+                        }
+                        _ => out.add(p_film, v),
+                    }
                 } else {
                     ctx.bad_samples += 1;
                 }

@@ -486,7 +486,7 @@ pub struct RenderRequest {
     pub mpp: Option<u64>,
     /// Metropolis integrators: bootstrap candidates (per depth for MMLT; default 100 000).
     pub bootstrap: Option<usize>,
-    /// Metropolis integrators: number of chains (default: mlt 128, pssmlt/mmlt 1000).
+    /// Metropolis integrators: number of chains (default: mlt 1024, pssmlt/mmlt 1000).
     pub chains: Option<usize>,
     /// PSSMLT / MMLT: probability of a large step (default 0.3).
     pub large_step: Option<f64>,
@@ -850,6 +850,7 @@ pub fn render_full(
         }
         "bdpt" => {
             let mut bd = bdpt::BdptIntegrator::new(max_depth);
+            bd.light_scale = bdpt::light_tracing_scale(&film);
             if req.bdpt_strategies.is_some() {
                 bd.strategy_images = Some(std::sync::Arc::new(bdpt::StrategyImages::new(
                     &film,
@@ -1154,7 +1155,8 @@ fn render_chains(
         on_round: req.checkpoints.then_some(&mut report as &mut dyn FnMut(&ChainSnapshot)),
         keep_state: req.checkpoints,
     };
-    let bd = bdpt::BdptIntegrator::new(max_depth);
+    let mut bd = bdpt::BdptIntegrator::new(max_depth);
+    bd.light_scale = bdpt::light_tracing_scale(&film);
     let result = if integrator == "pssmlt" {
         pssmlt::render_pssmlt(
             scene,

@@ -167,7 +167,7 @@ impl MltSettings {
                 theta2: 0.1,
             },
             bootstrap: 100_000,
-            chains: 128,
+            chains: 1024,
             mpp: 16.0,
             direct_spp: 16,
             filtered: false,
@@ -435,8 +435,19 @@ fn bootstrap_sample(
             continue;
         };
         let p_raster = c.p_raster.unwrap_or(p_film);
+        // Light tracing (t = 1): only splats on the film's pixels count, scaled as BDPT's.
+        let light_scale = match c.p_raster {
+            Some(p) if t == 1 => {
+                let (lo, hi) = domain.raster;
+                if !(p.x >= lo.x && p.y >= lo.y && p.x < hi.x && p.y < hi.y) {
+                    continue;
+                }
+                super::bdpt::light_tracing_scale(film) as f64
+            }
+            _ => 1.0,
+        };
         let pilot = domain.pilot.as_ref().map_or(1.0, |p| p.weight(p_raster));
-        let w = (c.l * c.weight).luminance() as f64 * pilot;
+        let w = (c.l * c.weight).luminance() as f64 * pilot * light_scale;
         if !(w > 0.0) || !w.is_finite() {
             continue;
         }

@@ -1,17 +1,17 @@
-//! PSSMLT and MMLT agree with BDPT on each of the four shared scenes (issue #6), at a reduced
+//! Veach's MLT, PSSMLT and MMLT agree with BDPT on each of the four shared scenes, at a reduced
 //! film resolution (the same view: pbrt-v3's fov is on the shorter axis and the aspect ratio is
 //! kept) with a box filter of radius ½, so that BDPT's filtered camera samples and the chains'
 //! unfiltered splats estimate the same pixel integrals (as [`common::cornell`] does), and a
 //! capped maximum depth (the same for all three integrators) to keep the test cheap.
 //!
-//! Error bars: K independent runs per integrator (each PSSMLT/MMLT run has its own bootstrap,
+//! Error bars: K independent runs per integrator (each Metropolis run has its own bootstrap,
 //! b and chains, so runs are independent and the spread over runs includes b's error), image
 //! means within 4 and 16×16-pixel block means within 5 combined standard errors
 //! ([`common::agreement`]). The blocks are coarse so that each averages over many chains'
 //! time and is nearly normal with K = 8. BDPT itself is checked against pbrt-v3's references
 //! in `reference_scenes.rs`.
 //!
-//! Negative control, on the same renders (no extra cost): PSSMLT's and MMLT's images with b
+//! Negative control, on the same renders (no extra cost): the Metropolis images with b
 //! mis-scaled by `1 + misscale` (5%; 10% on veach-mis, whose
 //! chains' b is noisier, see there) (a wrong normalisation, or a strategy lost) must fail the same
 //! check, so the check is not vacuous at these budgets.
@@ -42,6 +42,8 @@ struct Setup {
     bdpt_spp: u32,
     pssmlt_mpp: u64,
     mmlt_mpp: u64,
+    /// Veach MLT's mutations per pixel (its direct lighting by its Monte Carlo pass, 16 spp).
+    mlt_mpp: u64,
     /// Bootstrap candidates of PSSMLT and of MMLT (per depth). PSSMLT's image mean is b
     /// exactly (every mutation records luminance weight 1) and MMLT's b comes from its
     /// bootstrap alone, so the bootstrap sets how small a mis-scaling the mean check sees.
@@ -67,7 +69,7 @@ fn chain_render(scene: &Scene, s: &Setup, integrator: &str, mpp: u64, bootstrap:
 }
 
 fn check(s: Setup) {
-    let Some(shared) = shared_dir(&format!("pssmlt/mmlt on {}", s.name)) else {
+    let Some(shared) = shared_dir(&format!("mlt/pssmlt/mmlt on {}", s.name)) else {
         return;
     };
     let mut scene = shared_scene(&shared, s.name, Some(s.resolution));
@@ -84,8 +86,11 @@ fn check(s: Setup) {
     let mm: Vec<Image> = (0..RUNS)
         .map(|k| chain_render(&scene, &s, "mmlt", s.mmlt_mpp, s.bootstrap.1, 500 + k))
         .collect();
+    let ml: Vec<Image> = (0..RUNS)
+        .map(|k| chain_render(&scene, &s, "mlt", s.mlt_mpp, s.bootstrap.0, 700 + k))
+        .collect();
     let mut failures = Vec::new();
-    for (label, imgs) in [("pssmlt", &ps), ("mmlt", &mm)] {
+    for (label, imgs) in [("pssmlt", &ps), ("mmlt", &mm), ("mlt", &ml)] {
         match agreement(&format!("{} {label} vs bdpt", s.name), imgs, &bd, BLOCK) {
             Ok(account) => eprintln!("{account}"),
             Err(e) => failures.push(e),
@@ -110,6 +115,7 @@ fn cornell_box() {
         bdpt_spp: 16,
         pssmlt_mpp: 16,
         mmlt_mpp: 64,
+        mlt_mpp: 64,
         bootstrap: (20000, 20000),
         chains: 1024,
         misscale: 0.05,
@@ -133,6 +139,7 @@ fn veach_mis() {
         bdpt_spp: 16,
         pssmlt_mpp: 16,
         mmlt_mpp: 64,
+        mlt_mpp: 64,
         bootstrap: (60000, 60000),
         chains: 1024,
         misscale: 0.10,
@@ -149,6 +156,7 @@ fn veach_ajar() {
         bdpt_spp: 16,
         pssmlt_mpp: 16,
         mmlt_mpp: 32,
+        mlt_mpp: 64,
         bootstrap: (20000, 80000),
         chains: 1024,
         misscale: 0.05,
@@ -165,6 +173,7 @@ fn veach_bidir() {
         bdpt_spp: 8,
         pssmlt_mpp: 8,
         mmlt_mpp: 32,
+        mlt_mpp: 64,
         bootstrap: (10000, 10000),
         chains: 1024,
         misscale: 0.05,
