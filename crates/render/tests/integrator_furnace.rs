@@ -34,6 +34,12 @@ WorldEnd
 "#;
 
 fn furnace(integrator: &str) {
+    furnace_with(integrator, |scene, seed| {
+        render_image(scene, integrator, 256, seed, None)
+    });
+}
+
+fn furnace_with(integrator: &str, render: impl Fn(&render::scene::Scene, u64) -> render::film::image::Image) {
     let scene = scene_from_str(SCENE);
     let rho: f64 = 0.5;
     let depth = 10;
@@ -42,9 +48,7 @@ fn furnace(integrator: &str) {
     // estimator (skewed by rare long paths) to be close to normal, so that the spread of the
     // runs is a fair standard error.
     let k = 16;
-    let imgs: Vec<_> = (0..k)
-        .map(|seed| render_image(&scene, integrator, 256, seed, None))
-        .collect();
+    let imgs: Vec<_> = (0..k).map(|seed| render(&scene, seed)).collect();
     let means: Vec<f64> = imgs.iter().map(mean_lum).collect();
     let (m, se) = mean_se(&means);
     let systematic = 1e-4 * expected;
@@ -70,4 +74,24 @@ fn white_furnace_path() {
 #[test]
 fn white_furnace_bdpt() {
     furnace("bdpt");
+}
+
+/// Veach MLT: its Monte Carlo pass (direct lighting, 16 spp) and chains over every longer path
+/// (64 chains, 4096 mutations per pixel), each run with its own bootstrap.
+#[test]
+fn white_furnace_mlt() {
+    use render::integrators::{render, RenderRequest};
+    furnace_with("mlt", |scene, seed| {
+        let req = RenderRequest {
+            integrator: Some("mlt".into()),
+            seed,
+            mpp: Some(4096),
+            bootstrap: Some(20_000),
+            chains: Some(64),
+            ..Default::default()
+        };
+        render(scene, &req, &std::sync::atomic::AtomicBool::new(false), &|_, _| {})
+            .expect("render")
+            .image
+    });
 }
