@@ -157,7 +157,8 @@ impl SampleIntegrator for BdptIntegrator {
             }
             ctx.record_depth(depth, v);
             if let Some(images) = &ctx.strategies {
-                images.add(s, t, c.p_raster.unwrap_or(p_film), v, c.l);
+                let k = if t == 1 { self.light_scale } else { 1.0 };
+                images.add(s, t, c.p_raster.unwrap_or(p_film), v * k, c.l * k);
             }
             match c.p_raster {
                 Some(p) if t == 1 => ctx.splats.push((p, v * self.light_scale)),
