@@ -32,20 +32,24 @@ fn light_tracing(scene: &Scene, spp: u32, seed: u64, max_depth: u32) -> Image {
     film.image(1.0 / st.spp as f64)
 }
 
-#[test]
-fn path_bdpt_and_light_tracing_agree() {
-    let scene = cornell();
+/// The path tracer against BDPT and against light tracing alone, 8 seeds each, depth 5.
+fn three_integrators_agree(scene: &Scene, label: &str) {
     let depth = 5;
     let k = 8;
     let pt: Vec<Image> = (0..k)
-        .map(|s| render_image(&scene, "path", 64, s, Some(depth)))
+        .map(|s| render_image(scene, "path", 64, s, Some(depth)))
         .collect();
     let bd: Vec<Image> = (0..k)
-        .map(|s| render_image(&scene, "bdpt", 16, 100 + s, Some(depth)))
+        .map(|s| render_image(scene, "bdpt", 16, 100 + s, Some(depth)))
         .collect();
-    let lt: Vec<Image> = (0..k).map(|s| light_tracing(&scene, 64, 200 + s, depth)).collect();
-    agree("path vs bdpt", &pt, &bd);
-    agree("path vs light tracing", &pt, &lt);
+    let lt: Vec<Image> = (0..k).map(|s| light_tracing(scene, 64, 200 + s, depth)).collect();
+    agree(&format!("path vs bdpt{label}"), &pt, &bd);
+    agree(&format!("path vs light tracing{label}"), &pt, &lt);
+}
+
+#[test]
+fn path_bdpt_and_light_tracing_agree() {
+    three_integrators_agree(&cornell(), "");
 }
 
 /// With a crop window (the lower half of the film) light tracing's splats still estimate the
@@ -56,18 +60,8 @@ fn path_bdpt_and_light_tracing_agree() {
 fn path_bdpt_and_light_tracing_agree_with_a_crop_window() {
     let mut scene = cornell();
     scene.settings.crop_window = [0.0, 1.0, 0.5, 1.0];
-    let depth = 5;
-    let k = 8;
-    let pt: Vec<Image> = (0..k)
-        .map(|s| render_image(&scene, "path", 64, s, Some(depth)))
-        .collect();
-    let bd: Vec<Image> = (0..k)
-        .map(|s| render_image(&scene, "bdpt", 16, 100 + s, Some(depth)))
-        .collect();
-    let lt: Vec<Image> = (0..k).map(|s| light_tracing(&scene, 64, 200 + s, depth)).collect();
-    assert_eq!(pt[0].height, 16);
-    agree("path vs bdpt, cropped", &pt, &bd);
-    agree("path vs light tracing, cropped", &pt, &lt);
+    assert_eq!(render_image(&scene, "path", 1, 0, Some(1)).height, 16);
+    three_integrators_agree(&scene, ", cropped");
 }
 
 /// Negative control: the same comparison sees a 3% error in one integrator's estimate (as a

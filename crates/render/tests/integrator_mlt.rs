@@ -80,6 +80,17 @@ fn mlt_images(scene: &Scene, weights: [f64; 5], acceptance: Acceptance) -> Vec<I
         .collect()
 }
 
+/// K renders with the default mutation mix, seeds from `seed`, settings changed by `change`.
+fn default_mix_images(scene: &Scene, seed: u64, change: impl Fn(&mut MltSettings)) -> Vec<Image> {
+    (0..K)
+        .map(|k| {
+            let mut s = settings(scene, seed + k, MltSettings::new(DEPTH, (32, 32)).weights);
+            change(&mut s);
+            mlt_image(scene, &s)
+        })
+        .collect()
+}
+
 #[test]
 fn mlt_agrees_with_bdpt_with_every_mutation_mix() {
     let scene = cornell();
@@ -95,17 +106,13 @@ fn mlt_agrees_with_bdpt_with_every_mutation_mix() {
         agree(&format!("mlt ({name}) vs bdpt"), &m, &bd);
     }
     // Two-stage MLT: f* divided by a pilot image of 4×4-pixel tiles; the image is the same.
-    let m: Vec<Image> = (0..K)
-        .map(|seed| {
-            let mut s = settings(&scene, 3000 + seed, MltSettings::new(DEPTH, (32, 32)).weights);
-            s.two_stage = Some(TwoStage {
-                samples: 20_000,
-                tile: 4,
-                floor: 0.1,
-            });
-            mlt_image(&scene, &s)
+    let m = default_mix_images(&scene, 3000, |s| {
+        s.two_stage = Some(TwoStage {
+            samples: 20_000,
+            tile: 4,
+            floor: 0.1,
         })
-        .collect();
+    });
     agree("mlt (two-stage) vs bdpt", &m, &bd);
 }
 
@@ -126,13 +133,7 @@ fn mlt_agrees_with_bdpt_through_glass_and_mirrors() {
         agree(&format!("mlt (glass, {name}) vs bdpt"), &m, &bd);
     }
     // With direct lighting by the depth-1 path tracer and the chains covering paths of 3+ edges.
-    let m: Vec<Image> = (0..K)
-        .map(|seed| {
-            let mut s = settings(&scene, 2000 + seed, MltSettings::new(DEPTH, (32, 32)).weights);
-            s.direct_spp = 16;
-            mlt_image(&scene, &s)
-        })
-        .collect();
+    let m = default_mix_images(&scene, 2000, |s| s.direct_spp = 16);
     agree("mlt (glass, direct lighting apart) vs bdpt", &m, &bd);
     // The perturbations did move paths through the delta chains.
     let (_, stats) = mlt_run(&scene, &settings(&scene, 9, [0.2, 0.2, 0.2, 0.2, 0.2]));
