@@ -11,7 +11,7 @@ mod common;
 use common::*;
 use render::film::image::Image;
 use render::film::Film;
-use render::integrators::bdpt::{light_tracing_scale, BdptIntegrator, Strategies};
+use render::integrators::bdpt::{BdptIntegrator, LightSplats, Strategies};
 use render::integrators::{make_sampler, render_samples, RenderOptions};
 use render::scene::Scene;
 use std::sync::atomic::AtomicBool;
@@ -22,7 +22,7 @@ fn light_tracing(scene: &Scene, spp: u32, seed: u64, max_depth: u32) -> Image {
     let sampler = make_sampler(s, Some(spp), seed, &film);
     let mut bd = BdptIntegrator::new(max_depth);
     bd.strategies = Strategies::LightTracing;
-    bd.light_scale = light_tracing_scale(&film);
+    bd.light = LightSplats::of(&film);
     let opts = RenderOptions {
         spp,
         time: None,

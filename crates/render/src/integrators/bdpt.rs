@@ -71,18 +71,51 @@ pub struct BdptIntegrator {
     pub strategies: Strategies,
     /// Per-strategy debug images, if asked for.
     pub strategy_images: Option<Arc<StrategyImages>>,
-    /// The factor of light-tracing (t = 1) splats: the film's full pixel count over the pixels
-    /// rendered ([`light_tracing_scale`]; 1 without a crop window). Camera importance is
-    /// normalised over the whole image, so a light path's expected splat into a pixel is its
-    /// value over the full pixel count, while the samples taken are spp × the cropped pixels.
-    pub light_scale: f32,
+    /// Which light-tracing (t = 1) splats count and their factor ([`LightSplats::of`] the
+    /// film; every splat, unscaled, by default).
+    pub light: LightSplats,
 }
 
-/// [`BdptIntegrator::light_scale`] for `film`: full pixels / cropped pixels.
-pub fn light_tracing_scale(film: &Film) -> f32 {
-    let (w, h) = film.full_resolution();
-    let crop = film.pixel_bounds().area().max(1);
-    (w as f64 * h as f64 / crop as f64) as f32
+/// The rule for light-tracing (t = 1) splats on a film that may be cropped, shared by BDPT,
+/// PSSMLT, MMLT and MLT's bootstrap: only splats on the film's pixels count, times the full
+/// pixel count over the rendered one. Camera importance is normalised over the whole image,
+/// so a light path's expected splat into a pixel is its value over the full pixel count,
+/// while the samples taken are spp × the cropped pixels.
+#[derive(Clone, Copy, Debug)]
+pub struct LightSplats {
+    /// The raster rectangle `[min, max)` that counts.
+    pub min: Vec2,
+    /// Its upper corner.
+    pub max: Vec2,
+    /// Full pixels / rendered pixels (1 without a crop window).
+    pub scale: f32,
+}
+
+impl LightSplats {
+    /// Every splat, unscaled (for a film without a crop window).
+    pub fn whole() -> LightSplats {
+        LightSplats {
+            min: Vec2::splat(f32::NEG_INFINITY),
+            max: Vec2::splat(f32::INFINITY),
+            scale: 1.0,
+        }
+    }
+
+    /// The rule for `film`.
+    pub fn of(film: &Film) -> LightSplats {
+        let (w, h) = film.full_resolution();
+        let b = film.pixel_bounds();
+        LightSplats {
+            min: b.min.as_vec2(),
+            max: b.max.as_vec2(),
+            scale: (w as f64 * h as f64 / b.area().max(1) as f64) as f32,
+        }
+    }
+
+    /// The value a splat of `v` at `p` contributes, or `None` off the film's pixels.
+    pub fn weigh(&self, p: Vec2, v: Rgb) -> Option<Rgb> {
+        (p.x >= self.min.x && p.y >= self.min.y && p.x < self.max.x && p.y < self.max.y).then(|| v * self.scale)
+    }
 }
 
 /// A restriction of the strategies, for debugging and tests.
@@ -104,7 +137,7 @@ impl BdptIntegrator {
             heuristic: MisHeuristic::Power,
             strategies: Strategies::All,
             strategy_images: None,
-            light_scale: 1.0,
+            light: LightSplats::whole(),
         }
     }
 }
@@ -156,13 +189,22 @@ impl SampleIntegrator for BdptIntegrator {
                 continue;
             }
             ctx.record_depth(depth, v);
-            if let Some(images) = &ctx.strategies {
-                let k = if t == 1 { self.light_scale } else { 1.0 };
-                images.add(s, t, c.p_raster.unwrap_or(p_film), v * k, c.l * k);
-            }
             match c.p_raster {
-                Some(p) if t == 1 => ctx.splats.push((p, v * self.light_scale)),
-                _ => l += v,
+                Some(p) if t == 1 => {
+                    let Some(w) = self.light.weigh(p, v) else {
+                        continue;
+                    };
+                    if let Some(images) = &ctx.strategies {
+                        images.add(s, t, p, w, c.l * self.light.scale);
+                    }
+                    ctx.splats.push((p, w));
+                }
+                _ => {
+                    if let Some(images) = &ctx.strategies {
+                        images.add(s, t, c.p_raster.unwrap_or(p_film), v, c.l);
+                    }
+                    l += v;
+                }
             }
         }
         ctx.camera_path = camera;

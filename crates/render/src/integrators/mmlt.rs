@@ -84,8 +84,8 @@ impl PrimaryEvaluator for DepthStrategy {
                     match c.p_raster {
                         // Light tracing: on the film's pixels only, scaled as BDPT's splats.
                         Some(p) if t == 1 => {
-                            if film.contains(p) {
-                                out.add(p, v * film.light_scale);
+                            if let Some(w) = film.light.weigh(p, v) {
+                                out.add(p, w);
                             }
                         }
                         _ => out.add(p_film, v),

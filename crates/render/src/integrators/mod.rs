@@ -850,7 +850,7 @@ pub fn render_full(
         }
         "bdpt" => {
             let mut bd = bdpt::BdptIntegrator::new(max_depth);
-            bd.light_scale = bdpt::light_tracing_scale(&film);
+            bd.light = bdpt::LightSplats::of(&film);
             if req.bdpt_strategies.is_some() {
                 bd.strategy_images = Some(std::sync::Arc::new(bdpt::StrategyImages::new(
                     &film,
@@ -1156,7 +1156,7 @@ fn render_chains(
         keep_state: req.checkpoints,
     };
     let mut bd = bdpt::BdptIntegrator::new(max_depth);
-    bd.light_scale = bdpt::light_tracing_scale(&film);
+    bd.light = bdpt::LightSplats::of(&film);
     let result = if integrator == "pssmlt" {
         pssmlt::render_pssmlt(
             scene,

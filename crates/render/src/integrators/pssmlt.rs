@@ -102,8 +102,8 @@ pub struct FilmArea {
     pub min: Vec2,
     /// Size in pixels.
     pub size: Vec2,
-    /// The factor of light-tracing splats with a crop window (`bdpt::light_tracing_scale`).
-    pub light_scale: f32,
+    /// Which light-tracing splats count, and their factor with a crop window.
+    pub light: super::bdpt::LightSplats,
 }
 
 impl FilmArea {
@@ -113,13 +113,8 @@ impl FilmArea {
         FilmArea {
             min: b.min.as_vec2(),
             size: (b.max - b.min).as_vec2(),
-            light_scale: super::bdpt::light_tracing_scale(film),
+            light: super::bdpt::LightSplats::of(film),
         }
-    }
-    /// True if the raster position `p` is on these pixels.
-    pub fn contains(&self, p: Vec2) -> bool {
-        let q = p - self.min;
-        q.x >= 0.0 && q.y >= 0.0 && q.x < self.size.x && q.y < self.size.y
     }
     /// Number of pixels.
     pub fn pixels(&self) -> f64 {
@@ -151,8 +146,8 @@ impl PrimaryEvaluator for BdptIntegrator {
         ctx.splats.clear();
         let l = self.li(scene, ray, p_film, sampler, ctx);
         out.add(p_film, l);
-        // Light-tracing splats outside the film's pixels (a crop window) are not part of it.
-        for &(p, v) in ctx.splats.iter().filter(|(p, _)| film.contains(*p)) {
+        // (BDPT's light-tracing splats are already weighed by `self.light`.)
+        for &(p, v) in &ctx.splats {
             out.add(p, v);
         }
         ctx.splats.clear();

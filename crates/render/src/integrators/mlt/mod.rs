@@ -419,6 +419,7 @@ fn bootstrap_sample(
     camera_subpath(scene, ray, &mut sampler, max_depth + 2, &mut camera, rays);
     light_subpath(scene, &mut sampler, max_depth + 1, &mut light, rays);
     let mut out = Vec::new();
+    let light_splats = super::bdpt::LightSplats::of(film);
     // Paths of k edges have depth k − 1.
     let depths = domain.min_edges.saturating_sub(1)..=domain.max_edges - 1;
     for (s, t) in strategies(light.len(), camera.len(), depths) {
@@ -435,19 +436,16 @@ fn bootstrap_sample(
             continue;
         };
         let p_raster = c.p_raster.unwrap_or(p_film);
-        // Light tracing (t = 1): only splats on the film's pixels count, scaled as BDPT's.
-        let light_scale = match c.p_raster {
-            Some(p) if t == 1 => {
-                let (lo, hi) = domain.raster;
-                if !(p.x >= lo.x && p.y >= lo.y && p.x < hi.x && p.y < hi.y) {
-                    continue;
-                }
-                super::bdpt::light_tracing_scale(film) as f64
-            }
-            _ => 1.0,
+        // Light tracing (t = 1): weighed as BDPT's splats (on the film's pixels only).
+        let v = match c.p_raster {
+            Some(p) if t == 1 => match light_splats.weigh(p, c.l * c.weight) {
+                Some(v) => v,
+                None => continue,
+            },
+            _ => c.l * c.weight,
         };
         let pilot = domain.pilot.as_ref().map_or(1.0, |p| p.weight(p_raster));
-        let w = (c.l * c.weight).luminance() as f64 * pilot * light_scale;
+        let w = v.luminance() as f64 * pilot;
         if !(w > 0.0) || !w.is_finite() {
             continue;
         }
