@@ -84,7 +84,8 @@ pub struct RenderArgs {
     #[arg(long)]
     pub mpp: Option<u64>,
     /// MLT: samples per pixel of the Monte Carlo pass for direct lighting (default 16; 0 hands
-    /// direct lighting to the chains).
+    /// direct lighting to the chains). With --time the pass gets a quarter of the budget instead
+    /// (as many samples as fit); `--direct-spp 0` still hands it to the chains.
     #[arg(long = "direct-spp")]
     pub direct_spp: Option<u32>,
     /// Metropolis integrators: write the image so far to the output path every SECONDS.
@@ -102,7 +103,7 @@ pub struct ChainArgs {
     /// (MMLT: per depth; default 100000).
     #[arg(long)]
     pub bootstrap: Option<usize>,
-    /// Metropolis integrators: number of chains (default: mlt 1024, pssmlt/mmlt 1000).
+    /// Metropolis integrators: number of chains (default: mlt 4096, pssmlt/mmlt 1000).
     #[arg(long)]
     pub chains: Option<usize>,
     /// PSSMLT / MMLT: probability of a large step (a fresh primary sample; default 0.3).
@@ -117,11 +118,11 @@ pub struct ChainArgs {
     /// multi_chain_perturbation 0.1; unsuitable mutations are skipped for each path).
     #[arg(long)]
     pub mutations: Option<String>,
-    /// MLT: two-stage mode (thesis §11.5): a pilot pass of --bootstrap BDPT samples estimates
-    /// the image's brightness in tiles of 1/32 of the image, and f* is divided by it, so dark
-    /// regions get their share of mutations.
-    #[arg(long = "two-stage")]
-    pub two_stage: bool,
+    /// MLT: two-stage mode (thesis §11.5), on unless `--two-stage false`: a pilot pass of
+    /// --bootstrap BDPT samples estimates the image's brightness in tiles of 1/32 of the image,
+    /// and f* is divided by it, so dark regions get their share of mutations.
+    #[arg(long = "two-stage", value_name = "BOOL", num_args = 0..=1, default_missing_value = "true")]
+    pub two_stage: Option<bool>,
 }
 
 impl ChainArgs {

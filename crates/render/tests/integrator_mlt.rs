@@ -34,6 +34,8 @@ fn settings(scene: &Scene, seed: u64, weights: [f64; 5]) -> MltSettings {
     s.chains = 64;
     // Everything but the paths with delta vertices (none here) goes to the chains.
     s.direct_spp = 0;
+    // Plain f*: the mutations are under test here; two-stage MLT has a test of its own below.
+    s.two_stage = None;
     s
 }
 

@@ -16,6 +16,14 @@
 //! chains' b is noisier, see there) (a wrong normalisation, or a strategy lost) must fail the same
 //! check, so the check is not vacuous at these budgets.
 //!
+//! Each perturbation is also paired with the bidirectional mutation alone (weights 0.3 and 0.7,
+//! the other mutations off), on the scenes whose paths it suits: the pairing's 8 runs must agree
+//! with BDPT in the same way, and the perturbation must have been accepted often enough
+//! ([`Setup::pairings`]) for the check to say something about it.
+//!
+//! Veach's MLT runs in its default two-stage mode here; plain f* is tested on the in-repo
+//! Cornell boxes (`integrator_mlt.rs`).
+//!
 //! Skipped when ../shared is absent.
 
 mod common;
@@ -23,7 +31,7 @@ use common::*;
 use render::film::filter::Filter;
 use render::film::image::Image;
 use render::geometry::Vec2;
-use render::integrators::{render, RenderRequest};
+use render::integrators::{render, RenderOutput, RenderRequest};
 use render::scene::Scene;
 use std::sync::atomic::AtomicBool;
 
@@ -51,9 +59,43 @@ struct Setup {
     chains: usize,
     /// The relative mis-scaling of b the negative control must detect.
     misscale: f32,
+    /// Perturbations tested paired with the bidirectional mutation alone, each with the fewest
+    /// acceptances (summed over the runs) that exercise it: the caustic and multi-chain
+    /// perturbations suit only the rare paths through glass seen via a diffuse vertex. The
+    /// minimums are about a quarter of what 8 runs accepted (veach-ajar: caustic 1 606,
+    /// multi-chain 427; veach-bidir: 15 667 and 2 615), so on veach-ajar those two pairings are
+    /// weak checks: almost all their mutations are bidirectional.
+    pairings: &'static [(&'static str, u64)],
+}
+
+/// The mutation weights of `perturbation` paired with the bidirectional mutation.
+fn paired_with_bidirectional(perturbation: &str) -> String {
+    let mut w: Vec<String> = [
+        "lens_subpath",
+        "lens_perturbation",
+        "caustic_perturbation",
+        "multi_chain_perturbation",
+    ]
+    .iter()
+    .map(|m| format!("{m}={}", if *m == perturbation { 0.7 } else { 0.0 }))
+    .collect();
+    w.insert(0, "bidirectional=0.3".into());
+    w.join(",")
 }
 
 fn chain_render(scene: &Scene, s: &Setup, integrator: &str, mpp: u64, bootstrap: usize, seed: u64) -> Image {
+    chain_output(scene, s, integrator, mpp, bootstrap, seed, None).image
+}
+
+fn chain_output(
+    scene: &Scene,
+    s: &Setup,
+    integrator: &str,
+    mpp: u64,
+    bootstrap: usize,
+    seed: u64,
+    mutations: Option<String>,
+) -> RenderOutput {
     let req = RenderRequest {
         integrator: Some(integrator.into()),
         seed,
@@ -61,11 +103,10 @@ fn chain_render(scene: &Scene, s: &Setup, integrator: &str, mpp: u64, bootstrap:
         mpp: Some(mpp),
         bootstrap: Some(bootstrap),
         chains: Some(s.chains),
+        mutations,
         ..Default::default()
     };
-    render(scene, &req, &AtomicBool::new(false), &|_, _| {})
-        .expect("render")
-        .image
+    render(scene, &req, &AtomicBool::new(false), &|_, _| {}).expect("render")
 }
 
 fn check(s: Setup) {
@@ -102,6 +143,29 @@ fn check(s: Setup) {
             Err(e) => eprintln!("negative control fails as it should: {e}"),
         }
     }
+    for &(perturbation, least) in s.pairings {
+        let mut accepted = 0;
+        let imgs: Vec<Image> = (0..RUNS)
+            .map(|k| {
+                let mutations = Some(paired_with_bidirectional(perturbation));
+                let out = chain_output(&scene, &s, "mlt", s.mlt_mpp, s.bootstrap.0, 900 + k, mutations);
+                accepted += out.integrator_stats["mutations"][perturbation]["accepted"]
+                    .as_u64()
+                    .unwrap_or(0);
+                out.image
+            })
+            .collect();
+        let name = format!("{} mlt (bidirectional + {perturbation}) vs bdpt", s.name);
+        match agreement(&name, &imgs, &bd, BLOCK) {
+            Ok(account) => eprintln!("{account}; {perturbation} accepted {accepted} times"),
+            Err(e) => failures.push(e),
+        }
+        if accepted < least {
+            failures.push(format!(
+                "{name}: {perturbation} accepted only {accepted} times (< {least})"
+            ));
+        }
+    }
     assert!(failures.is_empty(), "{}", failures.join("\n"));
 }
 
@@ -119,6 +183,7 @@ fn cornell_box() {
         bootstrap: (20000, 20000),
         chains: 1024,
         misscale: 0.05,
+        pairings: &[("lens_subpath", 50_000), ("lens_perturbation", 200_000)],
     });
 }
 
@@ -143,6 +208,7 @@ fn veach_mis() {
         bootstrap: (60000, 60000),
         chains: 1024,
         misscale: 0.10,
+        pairings: &[("lens_subpath", 10_000), ("lens_perturbation", 200_000)],
     });
 }
 
@@ -160,6 +226,12 @@ fn veach_ajar() {
         bootstrap: (20000, 80000),
         chains: 1024,
         misscale: 0.05,
+        pairings: &[
+            ("lens_subpath", 100_000),
+            ("lens_perturbation", 300_000),
+            ("caustic_perturbation", 400),
+            ("multi_chain_perturbation", 100),
+        ],
     });
 }
 
@@ -177,5 +249,11 @@ fn veach_bidir() {
         bootstrap: (10000, 10000),
         chains: 1024,
         misscale: 0.05,
+        pairings: &[
+            ("lens_subpath", 100_000),
+            ("lens_perturbation", 250_000),
+            ("caustic_perturbation", 4_000),
+            ("multi_chain_perturbation", 600),
+        ],
     });
 }

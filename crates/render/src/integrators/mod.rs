@@ -486,7 +486,7 @@ pub struct RenderRequest {
     pub mpp: Option<u64>,
     /// Metropolis integrators: bootstrap candidates (per depth for MMLT; default 100 000).
     pub bootstrap: Option<usize>,
-    /// Metropolis integrators: number of chains (default: mlt 1024, pssmlt/mmlt 1000).
+    /// Metropolis integrators: number of chains (default: mlt 4096, pssmlt/mmlt 1000).
     pub chains: Option<usize>,
     /// PSSMLT / MMLT: probability of a large step (default 0.3).
     pub large_step: Option<f64>,
@@ -494,8 +494,8 @@ pub struct RenderRequest {
     pub sigma: Option<f64>,
     /// MLT: samples per pixel of the Monte Carlo pass (direct lighting); 0 hands it to MLT.
     pub direct_spp: Option<u32>,
-    /// MLT: two-stage mode (f* divided by a pilot image; thesis §11.5).
-    pub two_stage: bool,
+    /// MLT: two-stage mode (f* divided by a pilot image; thesis §11.5); default on.
+    pub two_stage: Option<bool>,
     /// Write the image so far about every this many seconds (Metropolis integrators between
     /// rounds; sample integrators with a time budget in time slices) to `preview_path` and to
     /// [`render_with_preview`]'s callback …
@@ -1071,7 +1071,7 @@ fn render_chains(
         "sigma": req.sigma,
         "direct_spp": req.direct_spp,
         "mutations": req.mutations,
-        "two_stage": req.two_stage,
+        "two_stage": is_mlt && req.two_stage.unwrap_or(true),
     });
     if shard.count > 1 && req.time.is_some() {
         return Err(Error::msg(
@@ -1250,12 +1250,14 @@ fn render_mlt_request(
     if let Some(spec) = &req.mutations {
         settings.set_weights(spec).map_err(crate::error::Error::msg)?;
     }
-    if req.two_stage {
-        settings.two_stage = Some(mlt::TwoStage {
+    // Two-stage by default; its pilot pass has as many samples as the bootstrap.
+    settings.two_stage = match req.two_stage.unwrap_or(true) {
+        true => Some(mlt::TwoStage {
             samples: settings.bootstrap,
             ..Default::default()
-        });
-    }
+        }),
+        false => None,
+    };
     if let Some(cp) = plumbing.resume {
         // The Monte Carlo pass's sums; its sample range must be this shard's.
         let (begin, end) = plumbing.shard.range(settings.direct_spp as u64);

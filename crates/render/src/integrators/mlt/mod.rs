@@ -114,7 +114,14 @@ pub struct MltSettings {
     pub caustic: caustic::CausticPerturbation,
     /// Bootstrap candidates (BDPT samples).
     pub bootstrap: usize,
-    /// Number of chains.
+    /// Number of chains (default 4096). A chain seeded on, or caught in, a spike of f* that
+    /// its mutations rarely leave puts its whole share b/M of the image into a few pixels, so
+    /// those fireflies' squared error falls as 1/M (up to M ~ the bootstrap's size). On
+    /// veach-ajar at 60 s (two-stage), 1024 chains gave relMSE 0.04–0.11, the worst run with
+    /// 60% of its error in 0.1% of the pixels (one of them holding a whole chain's share);
+    /// 4096 chains 0.03–0.09 and 16384 chains 0.057–0.058 on a machine whose load varied
+    /// (bench/README.md). Chains have no burn-in to pay for (the start-up is unbiased), so more
+    /// of them cost only their states' memory.
     pub chains: usize,
     /// Mutations per pixel.
     pub mpp: f64,
@@ -126,7 +133,9 @@ pub struct MltSettings {
     pub acceptance: Acceptance,
     /// Seed.
     pub seed: u64,
-    /// Two-stage MLT: divide f* by a pilot image's brightness (None: plain f*).
+    /// Two-stage MLT: divide f* by a pilot image's brightness (None: plain f*). On by default:
+    /// at 60 s it lowered relMSE on veach-ajar, veach-bidir and veach-mis and changed
+    /// cornell-box within noise (bench/README.md).
     pub two_stage: Option<TwoStage>,
 }
 
@@ -167,13 +176,13 @@ impl MltSettings {
                 theta2: 0.1,
             },
             bootstrap: 100_000,
-            chains: 1024,
+            chains: 4096,
             mpp: 16.0,
             direct_spp: 16,
             filtered: false,
             acceptance: Acceptance::MetropolisHastings,
             seed: 0,
-            two_stage: None,
+            two_stage: Some(TwoStage::default()),
         }
     }
 
