@@ -1,7 +1,8 @@
 //! Veach's path-space MLT: its image agrees with BDPT's (with all mutations, and with each
 //! mutation paired with the bidirectional one), a wrong acceptance ratio is caught, the
 //! bidirectional mutation's T matches a brute-force enumeration of every deletion/addition that
-//! maps x̄ to ȳ, the lens perturbation draws its offsets from the density it reports (χ²), and a
+//! maps x̄ to ȳ, the lens perturbation draws its offsets and the caustic/multi-chain
+//! perturbations their direction turns from the densities they report (χ²), and a
 //! scene without light gives a black image and a message.
 //!
 //! Error bars: K independent MLT renders (different seeds: different bootstraps and chains)
@@ -254,6 +255,66 @@ fn lens_perturbation_offsets_follow_the_reported_density() {
     assert!(chi.p_value > 1e-4, "reported density: p = {}", chi.p_value);
     // Negative control: a density ∝ 1/r (instead of 1/r²) in the plane is rejected.
     let wrong_raw = prob(&|r| 1.0 / r);
+    let total: f64 = wrong_raw.iter().sum();
+    let wrong: Vec<f64> = wrong_raw.iter().map(|p| p / total).collect();
+    let chi = mcmc::diagnostics::chi_square_test(&observed, &wrong, 5.0).unwrap();
+    assert!(chi.p_value < 1e-6, "wrong density accepted: p = {}", chi.p_value);
+}
+
+/// The caustic and multi-chain perturbations' direction turn: the angle measured between the
+/// old and the new direction (not the θ the routine returns), binned in log θ × azimuth, follows
+/// the solid-angle density the mutation reports (χ², with the bins' probabilities integrated
+/// from `turn_density`); a density ∝ 1/θ² instead of 1/θ is rejected.
+#[test]
+fn caustic_turns_follow_the_reported_density() {
+    use render::geometry::{Frame, Vec3};
+    use render::integrators::mlt::caustic::CausticPerturbation;
+    let cp = CausticPerturbation {
+        theta1: 1e-4,
+        theta2: 0.1,
+    };
+    let old = Vec3::new(0.3, -0.5, 0.8).normalize();
+    let frame = Frame::from_normal(old);
+    let (nt, nphi) = (12, 6);
+    let span = (cp.theta2 as f64 / cp.theta1 as f64).ln();
+    let edge = |i: usize| cp.theta1 as f64 * (span * i as f64 / nt as f64).exp();
+    // P(bin) = ∫∫ density(θ) sin θ dθ dφ over the bin (midpoint rule, 64 steps in θ).
+    let prob = |density: &dyn Fn(f64) -> f64| -> Vec<f64> {
+        let mut p = Vec::new();
+        for i in 0..nt {
+            let (a, b) = (edge(i), edge(i + 1));
+            let ring: f64 = (0..64)
+                .map(|j| {
+                    let t = a + (b - a) * (j as f64 + 0.5) / 64.0;
+                    density(t) * t.sin() * (b - a) / 64.0
+                })
+                .sum();
+            p.extend(std::iter::repeat_n(
+                ring * 2.0 * std::f64::consts::PI / nphi as f64,
+                nphi,
+            ));
+        }
+        p
+    };
+    let mut rng = Rng::new(3, 4);
+    let mut observed = vec![0.0; nt * nphi];
+    for _ in 0..120_000 {
+        let (dir, _) = cp.turn(old, &mut rng);
+        let local = frame.to_local(dir);
+        let (x, y, z) = (local.x as f64, local.y as f64, local.z as f64);
+        let theta = (x * x + y * y).sqrt().atan2(z);
+        let phi = y.atan2(x).rem_euclid(2.0 * std::f64::consts::PI);
+        let i = (((theta / cp.theta1 as f64).ln() / span * nt as f64).floor().max(0.0) as usize).min(nt - 1);
+        let j = ((phi / (2.0 * std::f64::consts::PI) * nphi as f64) as usize).min(nphi - 1);
+        observed[i * nphi + j] += 1.0;
+    }
+    let right_raw = prob(&|t| cp.turn_density(t as f32));
+    let total: f64 = right_raw.iter().sum();
+    assert!((total - 1.0).abs() < 1e-3, "the density integrates to {total}");
+    let right: Vec<f64> = right_raw.iter().map(|p| p / total).collect();
+    let chi = mcmc::diagnostics::chi_square_test(&observed, &right, 5.0).unwrap();
+    assert!(chi.p_value > 1e-4, "reported density: p = {}", chi.p_value);
+    let wrong_raw = prob(&|t| 1.0 / (t * t * t.sin()));
     let total: f64 = wrong_raw.iter().sum();
     let wrong: Vec<f64> = wrong_raw.iter().map(|p| p / total).collect();
     let chi = mcmc::diagnostics::chi_square_test(&observed, &wrong, 5.0).unwrap();
