@@ -14,3 +14,8 @@ fn bvh_matches_brute_force() {
 fn shared_edges_are_watertight() {
     common::accel::fan_is_watertight("BVH", |s, m| Box::new(Bvh::build(s, m)));
 }
+
+#[test]
+fn hits_near_the_origin_are_found() {
+    common::accel::near_hits_are_found("BVH", |s, m| Box::new(Bvh::build(s, m)));
+}

@@ -109,3 +109,8 @@ fn concurrent_queries_agree() {
 fn shared_edges_are_watertight() {
     common::accel::fan_is_watertight("Embree", |s, m| Box::new(Embree::build(s, m).unwrap()));
 }
+
+#[test]
+fn hits_near_the_origin_are_found() {
+    common::accel::near_hits_are_found("Embree", |s, m| Box::new(Embree::build(s, m).unwrap()));
+}

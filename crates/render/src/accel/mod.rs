@@ -99,8 +99,25 @@ impl Bvh {
     }
 }
 
+/// How far back along the ray the origin handed to `obvhs` is moved. Its node test clamps a
+/// box's entry distance to an absolute 1e-4 (`obvhs::cwbvh::node::EPSILON`) instead of using
+/// the ray's `tmin`, so boxes left before t = 1e-4 were culled: hits closer than that to the
+/// origin, as in a corner where a bounce leaves one wall and meets the next, were lost (2 of
+/// 129 k closest-hit queries of a small BDPT render of the Cornell box). With the origin moved
+/// back by this much, the clamp falls at t = 0 of the actual ray. Distances handed back to
+/// the traversal are in its parametrisation (ours + `TRAVERSAL_SHIFT`).
+const TRAVERSAL_SHIFT: f32 = 1e-4;
+
 fn to_obvhs(ray: &Ray) -> obvhs::ray::Ray {
-    obvhs::ray::Ray::new(ray.o.into(), ray.d.into(), 0.0, ray.t_max)
+    let o = ray.o - ray.d * TRAVERSAL_SHIFT;
+    obvhs::ray::Ray::new(o.into(), ray.d.into(), 0.0, ray.t_max + TRAVERSAL_SHIFT)
+}
+
+/// A hit distance of ours as the traversal's shortened `tmax`, rounded up so that boxes
+/// entered at the hit itself are still visited (ties).
+#[inline]
+fn traversal_t(t: f32) -> f32 {
+    (t + TRAVERSAL_SHIFT) * (1.0 + 4.0 * f32::EPSILON)
 }
 
 impl RayCaster for Bvh {
@@ -122,7 +139,7 @@ impl RayCaster for Bvh {
                         t,
                         uv,
                     });
-                    t
+                    traversal_t(t)
                 }
                 None => f32::INFINITY,
             });
@@ -137,6 +154,7 @@ impl RayCaster for Bvh {
         !self
             .bvh
             .ray_traverse_miss(to_obvhs(ray), |_, slot| match self.test(ray, &tri, slot) {
+                // Any hit in our range ends the traversal (t < t_max ≤ the traversal's tmax).
                 Some((t, _)) => t,
                 None => f32::INFINITY,
             })

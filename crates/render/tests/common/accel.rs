@@ -168,3 +168,46 @@ pub fn fan_is_watertight(name: &str, build: impl Fn(&[Shape], Arc<Vec<TriangleMe
         );
     }
 }
+
+/// Hits very close to the ray origin, as at a corner where a bounce leaves one wall (its
+/// origin offset by a few 1e-6) and meets the adjoining one: a BVH of many small triangles
+/// (so that leaves have small boxes) must find every hit at distances 1e-6 … 1e-3, for closest
+/// hits and occlusion, from origins at several distances from the world origin. The `obvhs`
+/// traversal culled boxes left before t = 1e-4 (see `accel::TRAVERSAL_SHIFT`).
+pub fn near_hits_are_found(name: &str, build: impl Fn(&[Shape], Arc<Vec<TriangleMesh>>) -> Box<dyn RayCaster>) {
+    // A grid of 16 × 16 quads in the plane y = 0, each of size 0.01, around x = z = c.
+    for c in [0.0f32, 1.0, 30.0] {
+        let mut mesh = TriangleMesh::default();
+        let (n, size) = (16u32, 0.01f32);
+        for i in 0..=n {
+            for j in 0..=n {
+                mesh.p.push(Vec3::new(c + (i as f32 - 8.0) * size, 0.0, c + (j as f32 - 8.0) * size));
+            }
+        }
+        for i in 0..n {
+            for j in 0..n {
+                let a = i * (n + 1) + j;
+                let (b, cc, d) = (a + 1, a + n + 1, a + n + 2);
+                mesh.indices.extend_from_slice(&[a, b, d, a, d, cc]);
+            }
+        }
+        let shapes: Vec<Shape> = (0..2 * n * n).map(|t| Shape::Triangle { mesh: 0, tri: t }).collect();
+        let caster = build(&shapes, Arc::new(vec![mesh]));
+        let mut g = Gen(11);
+        for i in 0..400 {
+            // Distance of the hit along the ray, log-uniform in [1e-6, 1e-3]: far enough from
+            // the plane for the triangle test's own conservative t > 0 at these coordinates.
+            let t = 10f32.powf(-6.0 + 3.0 * g.next());
+            let d = Vec3::new(g.next() - 0.5, -1.0, g.next() - 0.5).normalize();
+            let target = Vec3::new(c + (g.next() - 0.5) * 0.1, 0.0, c + (g.next() - 0.5) * 0.1);
+            let o = target - d * t;
+            if o.y < 1e-6 * (1.0 + c) {
+                continue;
+            }
+            let ray = Ray::new(o, d);
+            let hit = caster.intersect(&ray);
+            assert!(hit.is_some(), "{name}: no hit at t = {t:e} for ray {i} ({ray:?}, c = {c})");
+            assert!(caster.occluded(&ray), "{name}: not occluded at t = {t:e} for ray {i}");
+        }
+    }
+}
