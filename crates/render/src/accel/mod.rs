@@ -25,17 +25,18 @@ pub trait RayCaster: Send + Sync {
     fn occluded(&self, ray: &Ray) -> bool;
 }
 
-/// A primitive stored in traversal order: triangles inline for cache locality.
-#[derive(Clone, Debug)]
-enum Packed {
-    Tri([Vec3; 3]),
-    Other,
-}
+/// The vertices of a primitive that is not a triangle, in [`Bvh::tris`]: NaN, so that the
+/// triangle test fails on them without a branch of its own.
+const NOT_A_TRIANGLE: [Vec3; 3] = [Vec3::NAN; 3];
 
 /// The CWBVH back-end.
 pub struct Bvh {
     bvh: CwBvh,
-    packed: Vec<Packed>,
+    /// The triangles' vertices in traversal order, inline for cache locality
+    /// ([`NOT_A_TRIANGLE`] for spheres and disks).
+    tris: Vec<[Vec3; 3]>,
+    /// Some primitive is not a triangle.
+    any_other: bool,
     /// Scene primitive index of each packed primitive.
     ids: Vec<u32>,
     shapes: Vec<Shape>,
@@ -73,16 +74,17 @@ impl Bvh {
             obvhs::cwbvh::bvh2_to_cwbvh::bvh2_to_cwbvh(&bvh2, params.max_prims_per_leaf.clamp(1, 3), true, false)
         };
         let ids: Vec<u32> = bvh.primitive_indices.clone();
-        let packed = ids
+        let tris = ids
             .iter()
             .map(|&i| match &shapes[i as usize] {
-                Shape::Triangle { mesh, tri } => Packed::Tri(meshes[*mesh as usize].vertices(*tri as usize)),
-                _ => Packed::Other,
+                Shape::Triangle { mesh, tri } => meshes[*mesh as usize].vertices(*tri as usize),
+                _ => NOT_A_TRIANGLE,
             })
             .collect();
         Bvh {
             bvh,
-            packed,
+            tris,
+            any_other: shapes.iter().any(|s| !matches!(s, Shape::Triangle { .. })),
             ids,
             shapes: shapes.to_vec(),
             meshes,
@@ -90,12 +92,13 @@ impl Bvh {
     }
 
     /// Tests the primitive in `slot`; `tri` is `ray`'s triangle setup (same `t_max`).
-    #[inline]
+    #[inline(always)]
     fn test(&self, ray: &Ray, tri: &TriangleRay, slot: usize) -> Option<(f32, Vec2)> {
-        match &self.packed[slot] {
-            Packed::Tri([a, b, c]) => tri.intersect(*a, *b, *c).map(|(t, b1, b2)| (t, Vec2::new(b1, b2))),
-            Packed::Other => self.shapes[self.ids[slot] as usize].intersect(&self.meshes, ray),
+        let [a, b, c] = self.tris[slot];
+        if self.any_other && a.x.is_nan() {
+            return self.shapes[self.ids[slot] as usize].intersect(&self.meshes, ray);
         }
+        tri.intersect(a, b, c).map(|(t, b1, b2)| (t, Vec2::new(b1, b2)))
     }
 }
 
@@ -122,7 +125,7 @@ fn traversal_t(t: f32) -> f32 {
 
 impl RayCaster for Bvh {
     fn intersect(&self, ray: &Ray) -> Option<RawHit> {
-        if self.packed.is_empty() {
+        if self.tris.is_empty() {
             return None;
         }
         let mut best: Option<RawHit> = None;
@@ -147,7 +150,7 @@ impl RayCaster for Bvh {
     }
 
     fn occluded(&self, ray: &Ray) -> bool {
-        if self.packed.is_empty() {
+        if self.tris.is_empty() {
             return false;
         }
         let tri = TriangleRay::new(ray);

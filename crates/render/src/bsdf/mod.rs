@@ -143,11 +143,13 @@ pub struct Bsdf {
 impl Bsdf {
     /// An empty BSDF at the interaction: the shading frame is built from the shading normal
     /// and the shading ∂p/∂u (Gram–Schmidt), `ng` is the geometric normal.
+    #[inline]
     pub fn new(si: &SurfaceInteraction, eta: f32) -> Bsdf {
         Bsdf::from_frame(Frame::from_normal_tangent(si.shading.n, si.shading.dpdu), si.n, eta)
     }
 
     /// An empty BSDF with an explicit shading frame and geometric normal.
+    #[inline]
     pub fn from_frame(frame: Frame, ng: Vec3, eta: f32) -> Bsdf {
         Bsdf {
             frame,
@@ -166,6 +168,7 @@ impl Bsdf {
     }
 
     /// Adds a lobe multiplied by `scale` (pbrt-v3's `ScaledBxDF`).
+    #[inline]
     pub fn add_scaled(&mut self, b: Bxdf, scale: Rgb) {
         debug_assert!(self.n < MAX_BXDFS, "too many BxDFs");
         if self.n < MAX_BXDFS {

@@ -264,12 +264,21 @@ impl Material {
     /// BSDF without lobes. `mode` is accepted for pbrt-v3 parity; the lobes take the mode per
     /// call ([`Bsdf::f`], [`Bsdf::sample_f`]), which is what decides the transmission scaling.
     pub fn bsdf(&self, si: &SurfaceInteraction, mode: TransportMode) -> Option<Bsdf> {
+        let mut out = None;
+        self.bsdf_into(si, mode, &mut out);
+        out
+    }
+
+    /// [`Self::bsdf`] written into `out` (which it overwrites), built in place: a BSDF is large
+    /// to move, and path vertices hold one.
+    #[inline]
+    pub fn bsdf_into(&self, si: &SurfaceInteraction, mode: TransportMode, out: &mut Option<Bsdf>) {
         // Keep in step with `has_surface`.
         let _ = mode;
-        Some(match self {
-            Material::None => return None,
+        match self {
+            Material::None => *out = None,
             Material::Matte { kd, sigma } => {
-                let mut b = Bsdf::new(si, 1.0);
+                let b = out.insert(Bsdf::new(si, 1.0));
                 let r = clamp0(kd.evaluate(si));
                 let sig = sigma.evaluate(si).clamp(0.0, 90.0);
                 if !r.is_black() {
@@ -279,7 +288,6 @@ impl Material {
                         b.add(Bxdf::oren_nayar(r, sig));
                     }
                 }
-                b
             }
             Material::Plastic {
                 kd,
@@ -287,7 +295,7 @@ impl Material {
                 roughness,
                 remap,
             } => {
-                let mut b = Bsdf::new(si, 1.0);
+                let b = out.insert(Bsdf::new(si, 1.0));
                 let d = clamp0(kd.evaluate(si));
                 if !d.is_black() {
                     b.add(Bxdf::Lambertian { r: d });
@@ -301,7 +309,6 @@ impl Material {
                         fresnel: Fresnel::Dielectric { eta_i: 1.5, eta_t: 1.0 },
                     });
                 }
-                b
             }
             Material::Metal {
                 eta,
@@ -311,7 +318,7 @@ impl Material {
                 vroughness,
                 remap,
             } => {
-                let mut b = Bsdf::new(si, 1.0);
+                let b = out.insert(Bsdf::new(si, 1.0));
                 let ur = uroughness.as_ref().unwrap_or(roughness).evaluate(si);
                 let vr = vroughness.as_ref().unwrap_or(roughness).evaluate(si);
                 b.add(Bxdf::MicrofacetReflection {
@@ -323,10 +330,9 @@ impl Material {
                         k: k.evaluate(si),
                     },
                 });
-                b
             }
             Material::Mirror { kr } => {
-                let mut b = Bsdf::new(si, 1.0);
+                let b = out.insert(Bsdf::new(si, 1.0));
                 let r = clamp0(kr.evaluate(si));
                 if !r.is_black() {
                     b.add(Bxdf::SpecularReflection {
@@ -334,7 +340,6 @@ impl Material {
                         fresnel: Fresnel::NoOp,
                     });
                 }
-                b
             }
             Material::Glass {
                 kr,
@@ -345,11 +350,11 @@ impl Material {
                 remap,
             } => {
                 let eta = index.evaluate(si);
-                let mut b = Bsdf::new(si, eta);
+                let b = out.insert(Bsdf::new(si, eta));
                 let r = clamp0(kr.evaluate(si));
                 let t = clamp0(kt.evaluate(si));
                 if r.is_black() && t.is_black() {
-                    return Some(b);
+                    return;
                 }
                 let (ur, vr) = (uroughness.evaluate(si), vroughness.evaluate(si));
                 if ur == 0.0 && vr == 0.0 {
@@ -377,7 +382,6 @@ impl Material {
                         });
                     }
                 }
-                b
             }
             Material::Uber {
                 kd,
@@ -394,16 +398,16 @@ impl Material {
                 let e = index.evaluate(si);
                 let op = clamp0(opacity.evaluate(si));
                 let tr = clamp0(Rgb::WHITE - op);
-                let mut b;
+                let b;
                 if !tr.is_black() {
-                    b = Bsdf::new(si, 1.0);
+                    b = out.insert(Bsdf::new(si, 1.0));
                     b.add(Bxdf::SpecularTransmission {
                         t: tr,
                         eta_a: 1.0,
                         eta_b: 1.0,
                     });
                 } else {
-                    b = Bsdf::new(si, e);
+                    b = out.insert(Bsdf::new(si, e));
                 }
                 let d = op * clamp0(kd.evaluate(si));
                 if !d.is_black() {
@@ -437,7 +441,6 @@ impl Material {
                         eta_b: e,
                     });
                 }
-                b
             }
             Material::Substrate {
                 kd,
@@ -446,7 +449,7 @@ impl Material {
                 vroughness,
                 remap,
             } => {
-                let mut b = Bsdf::new(si, 1.0);
+                let b = out.insert(Bsdf::new(si, 1.0));
                 let d = clamp0(kd.evaluate(si));
                 let s = clamp0(ks.evaluate(si));
                 if !d.is_black() || !s.is_black() {
@@ -457,7 +460,6 @@ impl Material {
                         distrib: TrowbridgeReitz::new(alpha(ur, *remap), alpha(vr, *remap)),
                     });
                 }
-                b
             }
             Material::Translucent {
                 kd,
@@ -468,11 +470,11 @@ impl Material {
                 remap,
             } => {
                 let eta = 1.5;
-                let mut b = Bsdf::new(si, eta);
+                let b = out.insert(Bsdf::new(si, eta));
                 let r = clamp0(reflect.evaluate(si));
                 let t = clamp0(transmit.evaluate(si));
                 if r.is_black() && t.is_black() {
-                    return Some(b);
+                    return;
                 }
                 let d = clamp0(kd.evaluate(si));
                 if !d.is_black() {
@@ -503,21 +505,20 @@ impl Material {
                         });
                     }
                 }
-                b
             }
             Material::Mix { m1, m2, amount } => {
                 let s1 = clamp0(amount.evaluate(si));
                 let s2 = clamp0(Rgb::WHITE - s1);
-                let mut b = m1.bsdf(si, mode).unwrap_or_else(|| Bsdf::new(si, 1.0));
+                m1.bsdf_into(si, mode, out);
+                let b = out.get_or_insert_with(|| Bsdf::new(si, 1.0));
                 b.scale_all(s1);
                 if let Some(b2) = m2.bsdf(si, mode) {
                     for (l, s) in b2.lobes() {
                         b.add_scaled(*l, s * s2);
                     }
                 }
-                b
             }
-        })
+        }
     }
 }
 

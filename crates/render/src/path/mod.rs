@@ -75,6 +75,27 @@ impl Vertex {
             pdf_rev: 0.0,
         }
     }
+    /// Writes into `slot` the vertex [`Vertex::new`] makes, field by field when `slot`
+    /// already holds one: moving a whole vertex copies its (absent) BSDF's 648 bytes.
+    #[inline]
+    fn emplace(slot: &mut Option<Vertex>, kind: VertexKind, p: Vec3, ng: Vec3, beta: Rgb, pdf_fwd: f32) -> &mut Vertex {
+        match slot {
+            Some(v) => {
+                v.kind = kind;
+                v.p = p;
+                v.ng = ng;
+                v.ns = ng;
+                v.si = None;
+                v.bsdf = None;
+                v.beta = beta;
+                v.delta = false;
+                v.pdf_fwd = pdf_fwd;
+                v.pdf_rev = 0.0;
+                v
+            }
+            None => slot.insert(Vertex::new(kind, p, ng, beta, pdf_fwd)),
+        }
+    }
     /// The camera vertex at the lens point `p` (normal: the viewing direction for a thin lens,
     /// none for a pinhole, as in pbrt-v3 where the camera is not "on a surface").
     pub fn camera(p: Vec3, beta: Rgb) -> Vertex {
@@ -116,7 +137,7 @@ impl Vertex {
     pub fn light_index(&self, scene: &Scene) -> Option<u32> {
         match self.kind {
             VertexKind::Light { light } => light,
-            VertexKind::Surface => self.si.and_then(|si| scene.area_light(&si)),
+            VertexKind::Surface => self.si.as_ref().and_then(|si| scene.area_light(si)),
             VertexKind::Camera => None,
         }
     }
@@ -124,7 +145,7 @@ impl Vertex {
     pub fn is_light(&self, scene: &Scene) -> bool {
         match self.kind {
             VertexKind::Light { .. } => true,
-            VertexKind::Surface => self.si.map(|si| scene.area_light(&si).is_some()).unwrap_or(false),
+            VertexKind::Surface => self.si.as_ref().is_some_and(|si| scene.area_light(si).is_some()),
             VertexKind::Camera => false,
         }
     }
@@ -153,7 +174,8 @@ impl Vertex {
             VertexKind::Light { light: Some(l) } => !scene.lights[l as usize].is_delta_direction(),
             VertexKind::Light { light: None } => false,
             VertexKind::Camera => true,
-            VertexKind::Surface => self.bsdf.map(|b| b.has_non_specular()).unwrap_or(false),
+            // `as_ref`: a BSDF is large to copy.
+            VertexKind::Surface => self.bsdf.as_ref().is_some_and(|b| b.has_non_specular()),
         }
     }
 
@@ -402,7 +424,7 @@ pub fn random_walk(
             Traced::Surface(si, m) => {
                 path.push(Vertex::surface_without_bsdf(si, beta, 0.0));
                 let v = path.last_mut().expect("pushed");
-                v.bsdf = scene.materials[m as usize].bsdf(&si, mode);
+                scene.materials[m as usize].bsdf_into(&si, mode, &mut v.bsdf);
                 false
             }
             Traced::Escaped(ray) => {
@@ -793,9 +815,12 @@ pub(crate) struct ConnectionValue {
     pub p_raster: Option<Vec2>,
 }
 
-/// [`connect`], leaving the vertex the connection samples in `sampled` (`None` when it
-/// samples none) instead of returning it: BDPT does not need it, and a vertex is large to
-/// move around for every strategy.
+/// [`connect`], leaving the vertex the connection samples (s = 1: the light point, t = 1:
+/// the lens point) in `sampled` instead of returning it: BDPT does not need it, and a vertex
+/// is large to move around for every strategy. The vertex is written into the one `sampled`
+/// holds, if any (BDPT passes the same slot for every strategy). Strategies that sample no
+/// vertex leave `sampled` as it was, and a failed connection may leave its abandoned vertex
+/// there: it means something only for s = 1 or t = 1 when a connection is returned.
 #[allow(clippy::too_many_arguments)]
 pub(crate) fn connect_value(
     scene: &Scene,
@@ -808,7 +833,7 @@ pub(crate) fn connect_value(
     rays: &mut LocalRayCount,
     sampled: &mut Option<Vertex>,
 ) -> Option<ConnectionValue> {
-    *sampled = None;
+    let mut used = false;
     if t > 1 && s != 0 && matches!(camera[t - 1].kind, VertexKind::Light { .. }) {
         return None;
     }
@@ -828,16 +853,18 @@ pub(crate) fn connect_value(
         if !(cs.pdf > 0.0) || cs.we.is_black() {
             return None;
         }
-        let cam = Vertex::camera(cs.p_lens, cs.we / cs.pdf);
-        let mut l = qs.beta * qs.f(&cam, TransportMode::Importance) * cam.beta;
+        // Built in place (a vertex is large to move); `sampled` means something only when a
+        // connection is returned.
+        let cam = Vertex::emplace(sampled, VertexKind::Camera, cs.p_lens, Vec3::ZERO, cs.we / cs.pdf, 0.0);
+        used = true;
+        let mut l = qs.beta * qs.f(cam, TransportMode::Importance) * cam.beta;
         if qs.on_surface() {
             l *= cs.wi.dot(qs.ns).abs();
         }
-        if l.is_black() || !visible(scene, qs, &cam, rays) {
+        if l.is_black() || !visible(scene, qs, cam, rays) {
             return None;
         }
         p_raster = Some(cs.p_raster);
-        *sampled = Some(cam);
         l
     } else if s == 1 {
         let pt = &camera[t - 1];
@@ -849,14 +876,16 @@ pub(crate) fn connect_value(
         if !(ls.pdf > 0.0) || ls.li.is_black() || light_pdf == 0.0 {
             return None;
         }
-        let mut v = Vertex::light(Some(li as u32), ls.p, ls.n, ls.li / (ls.pdf * light_pdf), 0.0);
+        let kind = VertexKind::Light { light: Some(li as u32) };
+        let v = Vertex::emplace(sampled, kind, ls.p, ls.n, ls.li / (ls.pdf * light_pdf), 0.0);
+        used = true;
         if scene.lights[li].is_infinite() || scene.lights[li].is_delta_direction() {
             // Store the direction's far point so that `p − pt.p` points at the light.
             v.p = pt.p + ls.wi;
             v.ng = -ls.wi;
         }
         v.pdf_fwd = v.pdf_light_origin(scene, pt);
-        let mut l = pt.beta * pt.f(&v, TransportMode::Radiance) * v.beta;
+        let mut l = pt.beta * pt.f(v, TransportMode::Radiance) * v.beta;
         if pt.on_surface() {
             l *= ls.wi.dot(pt.ns).abs();
         }
@@ -872,7 +901,6 @@ pub(crate) fn connect_value(
         if !vis {
             return None;
         }
-        *sampled = Some(v);
         l
     } else {
         let (qs, pt) = (&light[s - 1], &camera[t - 1]);
@@ -892,6 +920,6 @@ pub(crate) fn connect_value(
     if l.is_black() || !l.is_finite() {
         return None;
     }
-    let weight = mis_weight_ref(scene, light, camera, sampled.as_ref(), s, t, heuristic);
+    let weight = mis_weight_ref(scene, light, camera, sampled.as_ref().filter(|_| used), s, t, heuristic);
     Some(ConnectionValue { l, weight, p_raster })
 }

@@ -123,12 +123,13 @@ impl ImageCache {
             return Ok(i.clone());
         }
         let raw = self.raw(path)?;
+        let srgb = Srgb8::new();
         let texels = raw
             .texels
             .iter()
             .map(|&c| {
                 let v = T::from_rgb(c);
-                let v = if gamma { v.map(srgb_to_linear) } else { v };
+                let v = if gamma { v.map(|x| srgb.to_linear(x)) } else { v };
                 let v = v * scale;
                 if invert {
                     v.map(|x| (1.0 - x).max(0.0))
@@ -144,6 +145,29 @@ impl ImageCache {
         });
         T::table(self).insert(key, img.clone());
         Ok(img)
+    }
+}
+
+/// [`srgb_to_linear`] with the 256 levels of 8-bit files (which decode to k / 255) looked up:
+/// the same values, without a `powf` per channel of every texel.
+struct Srgb8 {
+    linear: [f32; 256],
+}
+
+impl Srgb8 {
+    fn new() -> Srgb8 {
+        Srgb8 {
+            linear: std::array::from_fn(|k| srgb_to_linear(k as f32 / 255.0)),
+        }
+    }
+    #[inline]
+    fn to_linear(&self, v: f32) -> f32 {
+        let k = (v * 255.0).round();
+        if (0.0..=255.0).contains(&k) && k / 255.0 == v {
+            self.linear[k as usize]
+        } else {
+            srgb_to_linear(v)
+        }
     }
 }
 
