@@ -95,6 +95,11 @@ fn cornell_box_rays_match_brute_force() {
 }
 
 #[test]
+fn veach_ajar_rays_match_brute_force() {
+    check("veach-ajar", (32, 18), 2, 600);
+}
+
+#[test]
 fn veach_bidir_rays_match_brute_force() {
-    check("veach-bidir", (32, 32), 2, 20_000);
+    check("veach-bidir", (32, 32), 2, 6_000);
 }

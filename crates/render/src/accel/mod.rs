@@ -7,9 +7,12 @@
 //! back-end serves as the oracle in tests.
 
 use crate::geometry::{Ray, Vec2, Vec3};
+use glam::Vec3A;
 use crate::shape::{RawHit, Shape, TriangleMesh, TriangleRay};
 use obvhs::aabb::Aabb;
 use obvhs::cwbvh::CwBvh;
+use obvhs::splits::split_aabbs_preset;
+use obvhs::triangle::Triangle;
 use obvhs::BvhBuildParams;
 
 #[cfg(feature = "embree")]
@@ -46,15 +49,43 @@ pub struct Bvh {
 impl Bvh {
     /// Builds the BVH over `shapes` (which index into `meshes`).
     pub fn build(shapes: &[Shape], meshes: std::sync::Arc<Vec<TriangleMesh>>) -> Bvh {
-        let aabbs: Vec<Aabb> = shapes
+        // Pad flat boxes so that axis-aligned triangles are never culled.
+        let pad = |b: Aabb| {
+            let pad = Vec3A::splat(1e-6) * (1.0 + b.max.abs().max(b.min.abs()).max_element());
+            Aabb::new(b.min - pad, b.max + pad)
+        };
+        let mut aabbs: Vec<Aabb> = shapes
             .iter()
             .map(|s| {
                 let b = s.bounds(&meshes);
-                // Pad flat boxes so that axis-aligned triangles are never culled.
-                let pad = Vec3::splat(1e-6) * (1.0 + b.max.abs().max(b.min.abs()).max_element());
-                Aabb::new((b.min - pad).into(), (b.max + pad).into())
+                Aabb::new(b.min.into(), b.max.into())
             })
             .collect();
+        let mut indices: Vec<u32> = (0..aabbs.len() as u32).collect();
+        // Spatial pre-splits (obvhs's preset, as its `pre_split` build option): large triangles
+        // (the walls of a room) get several tighter boxes, so rays test them less often. The
+        // splits clip triangles, so only scenes of triangles alone are split.
+        let all_triangles = !aabbs.is_empty() && shapes.iter().all(|s| matches!(s, Shape::Triangle { .. }));
+        if all_triangles {
+            let triangles: Vec<Triangle> = shapes
+                .iter()
+                .map(|s| match s {
+                    Shape::Triangle { mesh, tri } => {
+                        let [v0, v1, v2] = meshes[*mesh as usize].vertices(*tri as usize);
+                        Triangle {
+                            v0: v0.into(),
+                            v1: v1.into(),
+                            v2: v2.into(),
+                        }
+                    }
+                    _ => unreachable!("only triangles are split"),
+                })
+                .collect();
+            let largest = aabbs.iter().map(|b| b.half_area()).fold(0.0f32, f32::max);
+            let average = aabbs.iter().map(|b| b.half_area()).sum::<f32>() / aabbs.len() as f32;
+            split_aabbs_preset(&mut aabbs, &mut indices, &triangles, average, largest);
+        }
+        let aabbs: Vec<Aabb> = aabbs.into_iter().map(pad).collect();
         let params = BvhBuildParams::medium_build();
         let bvh = if aabbs.is_empty() {
             CwBvh::default()
@@ -62,10 +93,11 @@ impl Bvh {
             let mut bvh2 = obvhs::ploc::PlocBuilder::with_capacity(aabbs.len()).build(
                 params.ploc_search_distance,
                 &aabbs,
-                (0..aabbs.len() as u32).collect(),
+                indices,
                 params.sort_precision,
                 params.search_depth_threshold,
             );
+            bvh2.uses_spatial_splits = all_triangles;
             obvhs::bvh2::reinsertion::ReinsertionOptimizer::default().run(
                 &mut bvh2,
                 params.reinsertion_batch_ratio,

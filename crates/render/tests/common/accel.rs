@@ -73,7 +73,9 @@ pub fn matches_brute_force(
     build: impl Fn(&[Shape], Arc<Vec<TriangleMesh>>) -> Box<dyn RayCaster>,
 ) {
     let mut g = Gen(seed);
-    for &(tris, spheres) in &[(1, 0), (0, 1), (10, 3), (500, 20), (3000, 50)] {
+    // Scenes of triangles alone are built with spatial splits (the BVH's large triangles get
+    // several boxes): (2000, 0) covers them.
+    for &(tris, spheres) in &[(1, 0), (0, 1), (10, 3), (500, 20), (3000, 50), (2000, 0)] {
         let (shapes, meshes) = random_scene(&mut g, tris, spheres);
         let caster = build(&shapes, meshes.clone());
         let brute = BruteForce::new(&shapes, meshes.clone());
