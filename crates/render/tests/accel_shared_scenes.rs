@@ -86,7 +86,10 @@ fn check(scene_name: &str, res: (u32, u32), spp: u32, max_rays: usize) {
     for x in bad_shadow.iter().take(5) {
         eprintln!("  shadow {x:?}");
     }
-    assert!(bad_closest.is_empty() && bad_shadow.is_empty(), "{scene_name}: BVH differs from brute force");
+    assert!(
+        bad_closest.is_empty() && bad_shadow.is_empty(),
+        "{scene_name}: BVH differs from brute force"
+    );
 }
 
 #[test]

@@ -7,8 +7,8 @@
 //! back-end serves as the oracle in tests.
 
 use crate::geometry::{Ray, Vec2, Vec3};
-use glam::Vec3A;
 use crate::shape::{RawHit, Shape, TriangleMesh, TriangleRay};
+use glam::Vec3A;
 use obvhs::aabb::Aabb;
 use obvhs::cwbvh::CwBvh;
 use obvhs::splits::split_aabbs_preset;

@@ -183,7 +183,8 @@ pub fn near_hits_are_found(name: &str, build: impl Fn(&[Shape], Arc<Vec<Triangle
         let (n, size) = (16u32, 0.01f32);
         for i in 0..=n {
             for j in 0..=n {
-                mesh.p.push(Vec3::new(c + (i as f32 - 8.0) * size, 0.0, c + (j as f32 - 8.0) * size));
+                mesh.p
+                    .push(Vec3::new(c + (i as f32 - 8.0) * size, 0.0, c + (j as f32 - 8.0) * size));
             }
         }
         for i in 0..n {
@@ -208,7 +209,10 @@ pub fn near_hits_are_found(name: &str, build: impl Fn(&[Shape], Arc<Vec<Triangle
             }
             let ray = Ray::new(o, d);
             let hit = caster.intersect(&ray);
-            assert!(hit.is_some(), "{name}: no hit at t = {t:e} for ray {i} ({ray:?}, c = {c})");
+            assert!(
+                hit.is_some(),
+                "{name}: no hit at t = {t:e} for ray {i} ({ray:?}, c = {c})"
+            );
             assert!(caster.occluded(&ray), "{name}: not occluded at t = {t:e} for ray {i}");
         }
     }
