@@ -247,17 +247,27 @@ fn lens_perturbation_offsets_follow_the_reported_density() {
         let i = (((d / lp.r1 as f64).ln() / (lp.r2 as f64 / lp.r1 as f64).ln() * bins as f64) as usize).min(bins - 1);
         observed[i] += 1.0;
     }
-    let right_raw = prob(&|r| lp.offset_density(r as f32));
-    let total: f64 = right_raw.iter().sum();
-    assert!((total - 1.0).abs() < 1e-4, "the density integrates to {total}");
-    let right: Vec<f64> = right_raw.iter().map(|p| p / total).collect();
-    let chi = mcmc::diagnostics::chi_square_test(&observed, &right, 5.0).unwrap();
-    assert!(chi.p_value > 1e-4, "reported density: p = {}", chi.p_value);
     // Negative control: a density ∝ 1/r (instead of 1/r²) in the plane is rejected.
-    let wrong_raw = prob(&|r| 1.0 / r);
-    let total: f64 = wrong_raw.iter().sum();
-    let wrong: Vec<f64> = wrong_raw.iter().map(|p| p / total).collect();
-    let chi = mcmc::diagnostics::chi_square_test(&observed, &wrong, 5.0).unwrap();
+    chi_square_right_and_wrong(
+        &observed,
+        &prob(&|r| lp.offset_density(r as f32)),
+        1e-4,
+        &prob(&|r| 1.0 / r),
+    );
+}
+
+/// χ² of `observed` counts: the reported density's bin probabilities (`right`, which must sum to
+/// 1 within `tolerance`: the density is normalised) are accepted (p > 1e-4), and a wrong
+/// density's (`wrong`, normalised here) are rejected (p < 1e-6).
+fn chi_square_right_and_wrong(observed: &[f64], right: &[f64], tolerance: f64, wrong: &[f64]) {
+    let total: f64 = right.iter().sum();
+    assert!((total - 1.0).abs() < tolerance, "the density integrates to {total}");
+    let right: Vec<f64> = right.iter().map(|p| p / total).collect();
+    let chi = mcmc::diagnostics::chi_square_test(observed, &right, 5.0).unwrap();
+    assert!(chi.p_value > 1e-4, "reported density: p = {}", chi.p_value);
+    let total: f64 = wrong.iter().sum();
+    let wrong: Vec<f64> = wrong.iter().map(|p| p / total).collect();
+    let chi = mcmc::diagnostics::chi_square_test(observed, &wrong, 5.0).unwrap();
     assert!(chi.p_value < 1e-6, "wrong density accepted: p = {}", chi.p_value);
 }
 
@@ -308,17 +318,12 @@ fn caustic_turns_follow_the_reported_density() {
         let j = ((phi / (2.0 * std::f64::consts::PI) * nphi as f64) as usize).min(nphi - 1);
         observed[i * nphi + j] += 1.0;
     }
-    let right_raw = prob(&|t| cp.turn_density(t as f32));
-    let total: f64 = right_raw.iter().sum();
-    assert!((total - 1.0).abs() < 1e-3, "the density integrates to {total}");
-    let right: Vec<f64> = right_raw.iter().map(|p| p / total).collect();
-    let chi = mcmc::diagnostics::chi_square_test(&observed, &right, 5.0).unwrap();
-    assert!(chi.p_value > 1e-4, "reported density: p = {}", chi.p_value);
-    let wrong_raw = prob(&|t| 1.0 / (t * t * t.sin()));
-    let total: f64 = wrong_raw.iter().sum();
-    let wrong: Vec<f64> = wrong_raw.iter().map(|p| p / total).collect();
-    let chi = mcmc::diagnostics::chi_square_test(&observed, &wrong, 5.0).unwrap();
-    assert!(chi.p_value < 1e-6, "wrong density accepted: p = {}", chi.p_value);
+    chi_square_right_and_wrong(
+        &observed,
+        &prob(&|t| cp.turn_density(t as f32)),
+        1e-3,
+        &prob(&|t| 1.0 / (t * t * t.sin())),
+    );
 }
 
 #[test]
