@@ -118,10 +118,16 @@ pub struct ChainArgs {
     /// multi_chain_perturbation 0.1; unsuitable mutations are skipped for each path).
     #[arg(long)]
     pub mutations: Option<String>,
-    /// MLT: two-stage mode (thesis §11.5), on unless `--two-stage false`: a pilot pass of
+    /// MLT: two-stage mode (thesis §11.5), on unless `--two-stage=false`: a pilot pass of
     /// --bootstrap BDPT samples estimates the image's brightness in tiles of 1/32 of the image,
     /// and f* is divided by it, so dark regions get their share of mutations.
-    #[arg(long = "two-stage", value_name = "BOOL", num_args = 0..=1, default_missing_value = "true")]
+    #[arg(
+        long = "two-stage",
+        value_name = "BOOL",
+        num_args = 0..=1,
+        require_equals = true,
+        default_missing_value = "true"
+    )]
     pub two_stage: Option<bool>,
 }
 
