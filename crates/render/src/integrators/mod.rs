@@ -1051,16 +1051,16 @@ fn render_chains(
         shard,
     } = r;
     let is_mlt = integrator == "mlt";
+    let mlt_defaults = mlt::MltSettings::new(max_depth, scene.settings.resolution);
     let chains = match (req.chains, is_mlt) {
         (Some(c), _) => c.max(1),
-        (None, true) => mlt::MltSettings::new(max_depth, scene.settings.resolution).chains,
+        (None, true) => mlt_defaults.chains,
         (None, false) => DEFAULT_CHAINS,
     };
     // MLT's Monte Carlo pass is sharded like a sample integrator: its samples per pixel are
     // what the shards' sample ranges must cover.
     if is_mlt {
-        let default = mlt::MltSettings::new(max_depth, scene.settings.resolution).direct_spp;
-        identity.spp = req.direct_spp.unwrap_or(default) as u64;
+        identity.spp = req.direct_spp.unwrap_or(mlt_defaults.direct_spp) as u64;
     }
     // What must agree between shards and with a checkpoint, beyond the common identity.
     identity.extra = serde_json::json!({
@@ -1071,7 +1071,7 @@ fn render_chains(
         "sigma": req.sigma,
         "direct_spp": req.direct_spp,
         "mutations": req.mutations,
-        "two_stage": is_mlt && req.two_stage.unwrap_or(true),
+        "two_stage": is_mlt && req.two_stage.unwrap_or(mlt_defaults.two_stage.is_some()),
     });
     if shard.count > 1 && req.time.is_some() {
         return Err(Error::msg(
@@ -1250,8 +1250,9 @@ fn render_mlt_request(
     if let Some(spec) = &req.mutations {
         settings.set_weights(spec).map_err(crate::error::Error::msg)?;
     }
-    // Two-stage by default; its pilot pass has as many samples as the bootstrap.
-    settings.two_stage = match req.two_stage.unwrap_or(true) {
+    // Two-stage as the request says, else as the defaults do; its pilot pass has as many
+    // samples as the bootstrap.
+    settings.two_stage = match req.two_stage.unwrap_or(settings.two_stage.is_some()) {
         true => Some(mlt::TwoStage {
             samples: settings.bootstrap,
             ..Default::default()
