@@ -191,6 +191,24 @@ fn format_round_trips_the_sums() {
         }
         assert!(rel(a.weight_sum, b.weight_sum));
     }
+    // The header (JSON in the file) gives its floats back bit for bit (serde_json's default
+    // parser can miss by an ulp; this b did, and merged shards then disagreed with the
+    // unsharded render's b).
+    let mut p = p;
+    p.header.chains = Some(ChainsInfo {
+        chains: 16,
+        first: 0,
+        end: 16,
+        mutations: 1,
+        mutations_requested: None,
+        b: f64::from_bits(4606822018506227806),
+        b_std_error: 0.1,
+        bootstrap_samples: 4000,
+        large_steps: None,
+    });
+    let json = serde_json::to_string(&p.header).unwrap();
+    let q: PartialHeader = serde_json::from_str(&json).unwrap();
+    assert_eq!(q.chains.unwrap().b.to_bits(), 4606822018506227806);
     // A plain image is not a partial film.
     let plain = tmp("plain.exr");
     render::film::io::write_image(&plain, &p.image()).unwrap();

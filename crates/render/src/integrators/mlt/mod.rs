@@ -505,25 +505,26 @@ pub fn pilot(scene: &Scene, settings: &MltSettings, two: &TwoStage, domain: &Pat
         origin,
         inverse: vec![1.0; tiles.0 * tiles.1],
     };
-    let sums = (0..two.samples)
+    // Fixed chunks summed in order, so that the sums (and b, which divides by them) do not
+    // depend on how the threads split the work: every shard of a render gets the same pilot.
+    const CHUNK: usize = 1024;
+    let chunks: Vec<Vec<f64>> = (0..two.samples.div_ceil(CHUNK))
         .into_par_iter()
-        .fold(
-            || vec![0.0f64; tiles.0 * tiles.1],
-            |mut acc, i| {
-                let mut rays = LocalRayCount::default();
+        .map(|c| {
+            let mut acc = vec![0.0f64; tiles.0 * tiles.1];
+            let mut rays = LocalRayCount::default();
+            for i in c * CHUNK..((c + 1) * CHUNK).min(two.samples) {
                 for (wt, p, _) in bootstrap_sample(scene, settings, &plain, film, i, false, Pass::Pilot, &mut rays) {
                     acc[grid.tile_of(p)] += wt;
                 }
-                acc
-            },
-        )
-        .reduce(
-            || vec![0.0f64; tiles.0 * tiles.1],
-            |mut a, b| {
-                a.iter_mut().zip(b).for_each(|(x, y)| *x += y);
-                a
-            },
-        );
+            }
+            acc
+        })
+        .collect();
+    let mut sums = vec![0.0f64; tiles.0 * tiles.1];
+    for chunk in &chunks {
+        sums.iter_mut().zip(chunk).for_each(|(x, y)| *x += y);
+    }
     // Σ w / n is the image's mean luminance; a tile's share of it, over its share of the
     // pixels, is the tile's mean.
     let pixels = (w * h) as f64;
