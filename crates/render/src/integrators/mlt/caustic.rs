@@ -10,7 +10,7 @@
 //! eye-direction measure the chains use.
 
 use super::state::MltPath;
-use super::{MutationContext, Proposal};
+use super::{retrace_delta, MutationContext, Proposal};
 use crate::bsdf::{BxdfFlags, TransportMode};
 use crate::geometry::{Frame, Vec3};
 use crate::path::full::FullPath;
@@ -82,16 +82,9 @@ impl CausticPerturbation {
         let mut ray = Scene::spawn_ray(v[j].p, v[j].ng, dir);
         let mut vertices: Vec<Vertex> = v[..=j].to_vec();
         for &want in &flags {
-            let mut w = trace_vertex(scene, ray, Rgb::WHITE, TransportMode::Importance, cx.rays)?;
-            let si = w.si?;
-            let s = w
-                .bsdf
-                .as_ref()?
-                .specular_samples(-ray.d, TransportMode::Importance)
-                .find(|s| s.flags == want)?;
-            w.delta = true;
+            let (w, next) = retrace_delta(cx, ray, want, TransportMode::Importance)?;
             vertices.push(w);
-            ray = Scene::spawn_ray(si.p, si.n, s.wi);
+            ray = next;
         }
         let last = trace_vertex(scene, ray, Rgb::WHITE, TransportMode::Importance, cx.rays)?;
         vertices.push(last);

@@ -11,7 +11,7 @@
 
 use super::bidirectional::rng_2d;
 use super::state::MltPath;
-use super::{MutationContext, Proposal};
+use super::{delta_lobe, MutationContext, Proposal};
 use crate::bsdf::{BxdfFlags, TransportMode};
 use crate::geometry::{Ray, Vec2};
 use crate::path::full::FullPath;
@@ -46,13 +46,7 @@ fn trace_lens_subpath(cx: &mut MutationContext, mut ray: Ray, lobes: Lobes) -> O
         let next = match &lobes {
             Lobes::Same(flags) => match flags.get(out.len()) {
                 None => None,
-                Some(&want) => {
-                    let bsdf = v.bsdf.as_ref()?;
-                    Some(
-                        bsdf.specular_samples(wo, TransportMode::Radiance)
-                            .find(|s| s.flags == want)?,
-                    )
-                }
+                Some(&want) => Some(delta_lobe(&v, wo, want, TransportMode::Radiance)?),
             },
             Lobes::Sampled => {
                 if v.is_connectible(scene) || v.bsdf.is_none() {

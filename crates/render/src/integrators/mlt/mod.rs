@@ -28,13 +28,15 @@ use super::chain_checkpoint::{decode, encode, shard_chains, ChainJob, ChainSnaps
 use super::chains::{run_chains_from, Bootstrap, ChainBudget, ChainRun, MarkovChain, Splats};
 use super::path::PathIntegrator;
 use super::{render_samples_with, PassPlan, RenderOptions, RenderStats};
+use crate::bsdf::{BsdfSample, BxdfFlags, TransportMode};
 use crate::film::partial::{ChainsInfo, SampleRange};
 use crate::film::Film;
-use crate::geometry::Vec2;
+use crate::geometry::{Ray, Vec2, Vec3};
 use crate::path::full::FullPath;
-use crate::path::{camera_subpath, connect, light_subpath, strategies, MisHeuristic};
+use crate::path::{camera_subpath, connect, light_subpath, strategies, trace_vertex, MisHeuristic, Vertex};
 use crate::sampler::{Sampler, SamplerConfig};
 use crate::scene::{LocalRayCount, Scene};
+use crate::spectrum::Rgb;
 use glam::IVec2;
 use mcmc::metropolis::{acceptance_probability, Acceptance, Tentative};
 use mcmc::Rng;
@@ -51,6 +53,23 @@ pub struct MutationContext<'a> {
     pub rng: &'a mut Rng,
     /// Rays traced.
     pub rays: &'a mut LocalRayCount,
+}
+
+/// The delta lobe of kind `want` into which `v`'s BSDF scatters `wo`, if it has one: the
+/// perturbations retrace x̄'s delta chains through the same kinds of lobes.
+fn delta_lobe(v: &Vertex, wo: Vec3, want: BxdfFlags, mode: TransportMode) -> Option<BsdfSample> {
+    v.bsdf.as_ref()?.specular_samples(wo, mode).find(|s| s.flags == want)
+}
+
+/// Traces `ray` to its next vertex and leaves it through its delta lobe of kind `want`: the
+/// vertex, flagged `delta`, and the ray leaving it. `None` if the ray is lost or the surface
+/// has no such lobe.
+fn retrace_delta(cx: &mut MutationContext, ray: Ray, want: BxdfFlags, mode: TransportMode) -> Option<(Vertex, Ray)> {
+    let mut v = trace_vertex(cx.scene, ray, Rgb::WHITE, mode, cx.rays)?;
+    let si = v.si?;
+    let s = delta_lobe(&v, -ray.d, want, mode)?;
+    v.delta = true;
+    Some((v, Scene::spawn_ray(si.p, si.n, s.wi)))
 }
 
 /// A proposal with its tentative densities (mutation choice not included).
@@ -256,17 +275,20 @@ fn suitable(scene: &Scene, kind: MutationKind, x: &MltPath) -> bool {
     }
 }
 
-/// The probability of choosing `kind` at `x`: its weight over the suitable mutations' weights.
-fn choice_probability(scene: &Scene, settings: &MltSettings, kind: MutationKind, x: &MltPath) -> f64 {
-    let total: f64 = MutationKind::ALL
-        .iter()
-        .zip(settings.weights)
-        .filter(|(k, _)| suitable(scene, **k, x))
-        .map(|(_, w)| w)
-        .sum();
-    let w = settings.weights[kind as usize];
-    if total > 0.0 && suitable(scene, kind, x) {
-        w / total
+/// The mutations' selection weights at `x`, in [`MutationKind::ALL`] order: the settings'
+/// weights, zero for the mutations that cannot mutate `x`.
+fn suitable_weights(scene: &Scene, settings: &MltSettings, x: &MltPath) -> [f64; 5] {
+    std::array::from_fn(|i| match suitable(scene, MutationKind::ALL[i], x) {
+        true => settings.weights[i],
+        false => 0.0,
+    })
+}
+
+/// The probability of choosing `kind` from the weights `suitable_weights` gives at a path.
+fn choice_probability(weights: &[f64; 5], kind: MutationKind) -> f64 {
+    let total: f64 = weights.iter().sum();
+    if total > 0.0 {
+        weights[kind as usize] / total
     } else {
         0.0
     }
@@ -324,11 +346,7 @@ impl MarkovChain for MltChain<'_> {
     fn step(&mut self, scene: &Scene, splats: &mut Splats) {
         let s = self.settings;
         let x = &self.state;
-        let weights: Vec<f64> = MutationKind::ALL
-            .iter()
-            .zip(s.weights)
-            .map(|(k, w)| if suitable(scene, *k, x) { w } else { 0.0 })
-            .collect();
+        let weights = suitable_weights(scene, s, x);
         let total: f64 = weights.iter().sum();
         let mut u = self.rng.uniform_f64() * total;
         let mut kind = MutationKind::Bidirectional;
@@ -361,8 +379,8 @@ impl MarkovChain for MltChain<'_> {
         let a = match &proposal {
             None => 0.0,
             Some(p) => {
-                let forward = choice_probability(scene, s, kind, x) * p.forward;
-                let backward = choice_probability(scene, s, kind, &p.y) * p.backward;
+                let forward = choice_probability(&weights, kind) * p.forward;
+                let backward = choice_probability(&suitable_weights(scene, s, &p.y), kind) * p.backward;
                 let t = Tentative::Densities { forward, backward };
                 acceptance_probability(x.fstar, p.y.fstar, t, s.acceptance, kind.name()).unwrap_or(0.0)
             }

@@ -16,7 +16,7 @@
 use super::caustic::CausticPerturbation;
 use super::lens::{lens_subpath_start, LensPerturbation};
 use super::state::MltPath;
-use super::{MutationContext, Proposal};
+use super::{retrace_delta, MutationContext, Proposal};
 use crate::bsdf::{BxdfFlags, TransportMode};
 use crate::geometry::Vec2;
 use crate::path::full::FullPath;
@@ -106,16 +106,9 @@ impl MultiChainPerturbation {
         for &to in &ends {
             for i in (to + 1..from).rev() {
                 let want: BxdfFlags = v[i].specular_scatter(&v[i + 1], &v[i - 1])?.flags;
-                let mut vi = trace_vertex(scene, ray, Rgb::WHITE, TransportMode::Radiance, cx.rays)?;
-                let si = vi.si?;
-                let s = vi
-                    .bsdf
-                    .as_ref()?
-                    .specular_samples(-ray.d, TransportMode::Radiance)
-                    .find(|s| s.flags == want)?;
-                vi.delta = true;
+                let (vi, next) = retrace_delta(cx, ray, want, TransportMode::Radiance)?;
                 y[i] = vi;
-                ray = Scene::spawn_ray(si.p, si.n, s.wi);
+                ray = next;
             }
             let mut end = trace_vertex(scene, ray, Rgb::WHITE, TransportMode::Radiance, cx.rays)?;
             end.delta = false;
