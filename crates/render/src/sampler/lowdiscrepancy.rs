@@ -257,6 +257,10 @@ impl DigitPermutations {
 /// first binary digit).
 pub struct SobolMatrices {
     columns: Vec<[u32; SOBOL_MATRIX_COLUMNS]>,
+    /// For each dimension, the products of the matrix with every value of each 4-bit digit of
+    /// the low 32 index bits: `nibbles[d][k][v]` = columns `4k..4k+4` applied to `v`. A sample
+    /// is then 8 lookups instead of one XOR per set index bit (with an unpredictable loop).
+    nibbles: Vec<[[u32; 16]; 8]>,
 }
 
 const JOE_KUO_TABLE: &str = include_str!("new-joe-kuo-6.21201.first1024.txt");
@@ -305,7 +309,20 @@ impl SobolMatrices {
             columns.push(cols);
         }
         assert_eq!(columns.len(), NUM_SOBOL_DIMENSIONS);
-        SobolMatrices { columns }
+        let nibbles = columns
+            .iter()
+            .map(|cols| {
+                let mut t = [[0u32; 16]; 8];
+                for (k, tk) in t.iter_mut().enumerate() {
+                    for v in 1..16usize {
+                        // v without its lowest set bit, plus that bit's column.
+                        tk[v] = tk[v & (v - 1)] ^ cols[4 * k + v.trailing_zeros() as usize];
+                    }
+                }
+                t
+            })
+            .collect();
+        SobolMatrices { columns, nibbles }
     }
 
     /// The matrices, built on first use from the embedded Joe & Kuo table.
@@ -323,7 +340,18 @@ impl SobolMatrices {
     /// Sample `index` of Sobol' dimension `dim`, as a 32-bit binary fraction (unscrambled).
     #[inline]
     pub fn sample_u32(&self, index: u64, dim: usize) -> u32 {
-        multiply_generator(&self.columns[dim], index)
+        let t = &self.nibbles[dim];
+        let lo = index as u32;
+        let mut v = 0u32;
+        for (k, tk) in t.iter().enumerate() {
+            v ^= tk[((lo >> (4 * k)) & 15) as usize];
+        }
+        let mut hi = index >> 32;
+        while hi != 0 {
+            v ^= self.columns[dim][32 + hi.trailing_zeros() as usize];
+            hi &= hi - 1;
+        }
+        v
     }
 }
 
