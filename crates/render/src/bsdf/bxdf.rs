@@ -304,6 +304,21 @@ impl Bxdf {
         }
     }
 
+    /// `(pdf(a, b), pdf(b, a))`, with one dispatch for the diffuse lobes.
+    #[inline]
+    pub(crate) fn pdf_pair(&self, a: Vec3, b: Vec3) -> (f32, f32) {
+        match *self {
+            Bxdf::Lambertian { .. } | Bxdf::OrenNayar { .. } => {
+                if same_hemisphere(a, b) {
+                    (b.z.abs() * FRAC_1_PI, a.z.abs() * FRAC_1_PI)
+                } else {
+                    (0.0, 0.0)
+                }
+            }
+            _ => (self.pdf(a, b), self.pdf(b, a)),
+        }
+    }
+
     /// Samples an incident direction for `wo` with the 2D sample `u` (pbrt-v3's
     /// `BxDF::Sample_f` of each lobe). `None` when no direction results (below the horizon,
     /// total internal reflection, zero density).

@@ -377,6 +377,32 @@ impl Bsdf {
         self.pdf_unit(wo_w, wi_w)
     }
 
+    /// `(pdf_unit(wa, wb), pdf_unit(wb, wa))`, bit for bit, taking each direction to the
+    /// shading frame once.
+    #[inline]
+    pub(crate) fn pdf_unit_pair(&self, wa_w: Vec3, wb_w: Vec3) -> (f32, f32) {
+        if self.n == 0 {
+            return (0.0, 0.0);
+        }
+        let wa = self.to_local(wa_w);
+        let wb = self.to_local(wb_w);
+        if wa.z == 0.0 || wb.z == 0.0 {
+            return (0.0, 0.0);
+        }
+        let (ab, ba) = if self.n == 1 {
+            self.bxdfs[0].pdf_pair(wa, wb)
+        } else {
+            let (mut ab, mut ba) = (0.0f32, 0.0f32);
+            for b in &self.bxdfs[..self.n] {
+                ab += b.pdf(wa, wb);
+                ba += b.pdf(wb, wa);
+            }
+            (ab / self.n as f32, ba / self.n as f32)
+        };
+        let valid = |p: f32| if p.is_finite() && p > 0.0 { p } else { 0.0 };
+        (valid(ab), valid(ba))
+    }
+
     /// [`pdf`](Self::pdf) for directions known to be finite and non-zero (the path core's,
     /// normalised from vertex positions), without testing them again.
     #[inline]

@@ -242,6 +242,26 @@ impl Vertex {
         self.convert_density(pdf, next, scene)
     }
 
+    /// `(self.pdf(scene, Some(a), b), self.pdf(scene, Some(b), a))`, the densities both ways
+    /// through this vertex between its neighbours `a` and `b`, bit for bit, with the two
+    /// directions normalised and taken to the shading frame once.
+    #[inline]
+    pub fn pdf_pair(&self, scene: &Scene, a: &Vertex, b: &Vertex) -> (f32, f32) {
+        if self.kind != VertexKind::Surface {
+            return (self.pdf(scene, Some(a), b), self.pdf(scene, Some(b), a));
+        }
+        let wb = (b.p - self.p).normalize_or_zero();
+        let wa = (a.p - self.p).normalize_or_zero();
+        if wa == Vec3::ZERO || wb == Vec3::ZERO {
+            return (0.0, 0.0);
+        }
+        let (ab, ba) = match &self.bsdf {
+            Some(bsdf) => bsdf.pdf_unit_pair(wa, wb),
+            None => (0.0, 0.0),
+        };
+        (self.convert_density(ab, b, scene), self.convert_density(ba, a, scene))
+    }
+
     /// The area density at `v` of a direction emitted from this light vertex (pbrt-v3's
     /// `PdfLight`).
     pub fn pdf_light(&self, scene: &Scene, v: &Vertex) -> f32 {
@@ -515,19 +535,17 @@ fn set_last_densities(scene: &Scene, path: &mut [Vertex]) {
     let (head, tail) = path.split_at_mut(n);
     let v = &mut tail[0];
     let prev = &head[n - 1];
-    v.pdf_fwd = if prev.delta {
-        0.0
-    } else {
-        prev.pdf(scene, if n >= 2 { Some(&head[n - 2]) } else { None }, v)
-    };
-    if n >= 2 {
-        let rev = if prev.delta {
-            0.0
-        } else {
-            prev.pdf(scene, Some(v), &head[n - 2])
-        };
-        head[n - 2].pdf_rev = rev;
+    if n < 2 {
+        v.pdf_fwd = if prev.delta { 0.0 } else { prev.pdf(scene, None, v) };
+        return;
     }
+    let (fwd, rev) = if prev.delta {
+        (0.0, 0.0)
+    } else {
+        prev.pdf_pair(scene, &head[n - 2], v)
+    };
+    v.pdf_fwd = fwd;
+    head[n - 2].pdf_rev = rev;
 }
 
 /// Generates a camera subpath of at most `max_vertices` vertices (camera included) for the
@@ -698,34 +716,30 @@ fn mis_weight_ref(
         }
     };
     // pt = camera[t-1], qs = light[s-1]: their reverse densities and those of their
-    // predecessors as this strategy's connection makes them (`None`: not changed).
-    let (mut pt_rev, mut pt_minus_rev, mut qs_rev, mut qs_minus_rev) = (None, None, None, None);
-    if t > 0 {
-        let pt = camera_at(t - 1);
-        pt_rev = Some(if s > 0 {
-            let qs_minus = if s > 1 { Some(light_at(s - 2)) } else { None };
-            light_at(s - 1).pdf(scene, qs_minus, pt)
-        } else {
-            pt.pdf_light_origin(scene, camera_at(t - 2))
-        });
-        if t > 1 {
-            pt_minus_rev = Some(if s > 0 {
-                pt.pdf(scene, Some(light_at(s - 1)), camera_at(t - 2))
-            } else {
-                pt.pdf_light(scene, camera_at(t - 2))
-            });
-        }
-    }
-    if s > 0 {
+    // predecessors as this strategy's connection makes them (`None`: not changed). The
+    // densities both ways through qs and through pt come in pairs sharing their directions.
+    let pt = camera_at(t - 1);
+    let (pt_rev, pt_minus_rev, qs_rev, qs_minus_rev) = if s > 0 {
         let qs = light_at(s - 1);
-        let pt_minus = if t > 1 { Some(camera_at(t - 2)) } else { None };
-        qs_rev = Some(camera_at(t - 1).pdf(scene, pt_minus, qs));
-        if s > 1 {
-            qs_minus_rev = Some(qs.pdf(scene, Some(camera_at(t - 1)), light_at(s - 2)));
-        }
-    }
+        let (pt_rev, qs_minus_rev) = if s > 1 {
+            let (to_pt, to_qs_minus) = qs.pdf_pair(scene, light_at(s - 2), pt);
+            (to_pt, Some(to_qs_minus))
+        } else {
+            (qs.pdf(scene, None, pt), None)
+        };
+        let (pt_minus_rev, qs_rev) = if t > 1 {
+            let (to_pt_minus, to_qs) = pt.pdf_pair(scene, qs, camera_at(t - 2));
+            (Some(to_pt_minus), to_qs)
+        } else {
+            (None, pt.pdf(scene, None, qs))
+        };
+        (pt_rev, pt_minus_rev, Some(qs_rev), qs_minus_rev)
+    } else {
+        let pt_minus_rev = (t > 1).then(|| pt.pdf_light(scene, camera_at(t - 2)));
+        (pt.pdf_light_origin(scene, camera_at(t - 2)), pt_minus_rev, None, None)
+    };
     let cam_rev = |i: usize| match (i + 1 == t, i + 2 == t) {
-        (true, _) => pt_rev.unwrap_or(camera_at(i).pdf_rev),
+        (true, _) => pt_rev,
         (_, true) => pt_minus_rev.unwrap_or(camera_at(i).pdf_rev),
         _ => camera_at(i).pdf_rev,
     };
