@@ -208,6 +208,7 @@ pub fn build(desc: &SceneDesc, opts: &LoadOptions, name: String) -> Result<Scene
                         uv: ply.uvs.map(|uv| uv.iter().map(|uv| Vec2::from(*uv)).collect()),
                         indices: ply.indices,
                         flip_normals: false,
+                        cache: Default::default(),
                     }
                 };
                 for name in ["alpha", "shadowalpha", "discarddegenerateUVs"] {
@@ -719,6 +720,7 @@ fn triangle_mesh_from_params(params: &ParamSet, loc: &Loc) -> Result<TriangleMes
         uv: uv.map(|uv| uv.into_iter().map(|u| Vec2::new(u[0] as f32, u[1] as f32)).collect()),
         indices: indices.into_iter().map(|i| i as u32).collect(),
         flip_normals: false,
+        cache: Default::default(),
     })
 }
 

@@ -5,6 +5,7 @@ use super::ShapeSample;
 use crate::geometry::{Frame, Ray, Vec2, Vec3};
 use crate::interaction::SurfaceInteraction;
 use crate::sampling::uniform_sample_triangle;
+use std::sync::OnceLock;
 
 /// A triangle mesh in world space.
 #[derive(Clone, Debug, Default)]
@@ -20,6 +21,26 @@ pub struct TriangleMesh {
     /// `ReverseOrientation` XOR a handedness-swapping transform: flips the geometric normal of
     /// meshes without shading normals (pbrt-v3; with normals, the geometric normal follows them).
     pub flip_normals: bool,
+    /// Per-triangle quantities that do not depend on the hit point, computed on first use
+    /// (so the positions, indices and uvs must not change after the mesh is first queried).
+    pub cache: TriangleCache,
+}
+
+/// The per-triangle constants of a [`TriangleMesh`] (unit face normal before orientation,
+/// ∂p/∂u and ∂p/∂v, area), computed once on first use: a hit then only interpolates.
+#[derive(Clone, Debug, Default)]
+pub struct TriangleCache(OnceLock<Vec<TriangleConstants>>);
+
+#[derive(Clone, Copy, Debug)]
+struct TriangleConstants {
+    /// `(p0 − p2) × (p1 − p2)`, normalised (zero if degenerate), before any flip.
+    ng: Vec3,
+    /// ∂p/∂u and ∂p/∂v from the uvs, when they are usable (else the hit builds a frame).
+    dpdu: Vec3,
+    dpdv: Vec3,
+    dp_ok: bool,
+    /// `½ |(p1 − p0) × (p2 − p0)|`.
+    area: f32,
 }
 
 impl TriangleMesh {
@@ -44,8 +65,37 @@ impl TriangleMesh {
     }
     /// Area of triangle `tri`.
     pub fn area(&self, tri: usize) -> f32 {
-        let [a, b, c] = self.vertices(tri);
-        0.5 * (b - a).cross(c - a).length()
+        self.constants(tri).area
+    }
+    /// The constants of triangle `tri` (all of them computed on the first call).
+    #[inline]
+    fn constants(&self, tri: usize) -> &TriangleConstants {
+        &self.cache.0.get_or_init(|| (0..self.triangle_count()).map(|t| self.compute_constants(t)).collect())[tri]
+    }
+    fn compute_constants(&self, tri: usize) -> TriangleConstants {
+        let idx = self.idx(tri);
+        let [p0, p1, p2] = [self.p[idx[0]], self.p[idx[1]], self.p[idx[2]]];
+        let [uv0, uv1, uv2] = self.uvs(idx);
+        let duv02 = uv0 - uv2;
+        let duv12 = uv1 - uv2;
+        let dp02 = p0 - p2;
+        let dp12 = p1 - p2;
+        let det = duv02.x * duv12.y - duv02.y * duv12.x;
+        let (mut dpdu, mut dpdv) = (Vec3::ZERO, Vec3::ZERO);
+        let mut dp_ok = det.abs() >= 1e-8;
+        if dp_ok {
+            let inv = 1.0 / det;
+            dpdu = (duv12.y * dp02 - duv02.y * dp12) * inv;
+            dpdv = (-duv12.x * dp02 + duv02.x * dp12) * inv;
+            dp_ok = dpdu.cross(dpdv).length_squared() > 0.0 && dpdu.is_finite() && dpdv.is_finite();
+        }
+        TriangleConstants {
+            ng: (p0 - p2).cross(p1 - p2).normalize_or_zero(),
+            dpdu,
+            dpdv,
+            dp_ok,
+            area: 0.5 * (p1 - p0).cross(p2 - p0).length(),
+        }
     }
     fn uvs(&self, idx: [usize; 3]) -> [Vec2; 3] {
         match &self.uv {
@@ -54,12 +104,11 @@ impl TriangleMesh {
         }
     }
     /// The oriented geometric normal at barycentrics (b0, b1, b2) of the triangle with vertex
-    /// indices `idx` and positions `p`, with its interpolated shading normal: pbrt-v3's rule
+    /// indices `idx` and unit face normal `ng` (before orientation), with its interpolated shading normal: pbrt-v3's rule
     /// (face-forward to the shading normal if the mesh has normals, else flip if
     /// `flip_normals`).
     #[inline(always)]
-    fn normals(&self, idx: [usize; 3], [p0, p1, p2]: [Vec3; 3], b: [f32; 3]) -> (Vec3, Vec3) {
-        let mut ng = (p0 - p2).cross(p1 - p2).normalize_or_zero();
+    fn normals(&self, idx: [usize; 3], mut ng: Vec3, b: [f32; 3]) -> (Vec3, Vec3) {
         match &self.n {
             Some(n) => {
                 let [a, bi, c] = idx;
@@ -81,31 +130,20 @@ impl TriangleMesh {
     /// The local geometry at barycentrics (b1, b2) of triangle `tri`.
     pub fn interaction(&self, tri: usize, b1: f32, b2: f32) -> SurfaceInteraction {
         let b0 = 1.0 - b1 - b2;
+        let c = self.constants(tri);
         let idx = self.idx(tri);
         let [p0, p1, p2] = [self.p[idx[0]], self.p[idx[1]], self.p[idx[2]]];
         let [uv0, uv1, uv2] = self.uvs(idx);
-        let duv02 = uv0 - uv2;
-        let duv12 = uv1 - uv2;
-        let dp02 = p0 - p2;
-        let dp12 = p1 - p2;
-        let det = duv02.x * duv12.y - duv02.y * duv12.x;
-        let (mut ng, ns) = self.normals(idx, [p0, p1, p2], [b0, b1, b2]);
+        let (mut ng, ns) = self.normals(idx, c.ng, [b0, b1, b2]);
         if ng == Vec3::ZERO {
             ng = Vec3::Z;
         }
-        let (mut dpdu, mut dpdv) = (Vec3::ZERO, Vec3::ZERO);
-        let mut ok = det.abs() >= 1e-8;
-        if ok {
-            let inv = 1.0 / det;
-            dpdu = (duv12.y * dp02 - duv02.y * dp12) * inv;
-            dpdv = (-duv12.x * dp02 + duv02.x * dp12) * inv;
-            ok = dpdu.cross(dpdv).length_squared() > 0.0 && dpdu.is_finite() && dpdv.is_finite();
-        }
-        if !ok {
+        let (dpdu, dpdv) = if c.dp_ok {
+            (c.dpdu, c.dpdv)
+        } else {
             let f = Frame::from_normal(ng);
-            dpdu = f.s;
-            dpdv = f.t;
-        }
+            (f.s, f.t)
+        };
         let p = b0 * p0 + b1 * p1 + b2 * p2;
         let uv = b0 * uv0 + b1 * uv1 + b2 * uv2;
         SurfaceInteraction::on_surface(p, ng, ns, uv, dpdu, dpdv)
@@ -113,16 +151,16 @@ impl TriangleMesh {
     /// Samples a point of triangle `tri` uniformly by area.
     pub fn sample(&self, tri: usize, u: Vec2) -> ShapeSample {
         let b = uniform_sample_triangle(u);
+        let c = self.constants(tri);
         let idx = self.idx(tri);
         let [p0, p1, p2] = [self.p[idx[0]], self.p[idx[1]], self.p[idx[2]]];
         let b2 = 1.0 - b.x - b.y;
         let p = b.x * p0 + b.y * p1 + b2 * p2;
-        let (ng, _) = self.normals(idx, [p0, p1, p2], [b.x, b.y, b2]);
-        let area = 0.5 * (p1 - p0).cross(p2 - p0).length();
+        let (ng, _) = self.normals(idx, c.ng, [b.x, b.y, b2]);
         ShapeSample {
             p,
             n: ng,
-            pdf_area: if area > 0.0 { 1.0 / area } else { 0.0 },
+            pdf_area: if c.area > 0.0 { 1.0 / c.area } else { 0.0 },
         }
     }
 }
