@@ -263,6 +263,12 @@ pub struct SobolMatrices {
     nibbles: Vec<[[u32; 16]; 8]>,
 }
 
+impl std::fmt::Debug for SobolMatrices {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        write!(f, "SobolMatrices({} dimensions)", self.columns.len())
+    }
+}
+
 const JOE_KUO_TABLE: &str = include_str!("new-joe-kuo-6.21201.first1024.txt");
 
 impl SobolMatrices {

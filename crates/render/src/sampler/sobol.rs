@@ -29,6 +29,8 @@ pub struct SobolSampler {
     seed: u64,
     log2_res: u32,
     bounds_min: IVec2,
+    /// The generator matrices (held to skip the once-cell check on every dimension).
+    matrices: &'static SobolMatrices,
     tables: Arc<SobolIndexTables>,
     pixel: IVec2,
     sample_index: u64,
@@ -112,6 +114,7 @@ impl SobolSampler {
             seed,
             log2_res: m,
             bounds_min,
+            matrices,
             tables: Arc::new(SobolIndexTables {
                 scramble,
                 c1_top,
@@ -208,7 +211,7 @@ impl SobolSampler {
     pub fn sample_dimension(&self, dim: u32) -> f32 {
         let d = dim as usize;
         if d < NUM_SOBOL_DIMENSIONS {
-            let v = SobolMatrices::get().sample_u32(self.index, d) ^ self.tables.scramble[d];
+            let v = self.matrices.sample_u32(self.index, d) ^ self.tables.scramble[d];
             if d < 2 {
                 // Offset inside the pixel: drop the m bits that select the pixel.
                 unit_f32(((v as u64) << self.log2_res) as u32)
