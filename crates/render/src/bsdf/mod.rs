@@ -127,7 +127,10 @@ pub const MAX_BXDFS: usize = 8;
 
 /// A BSDF at a surface point: up to [`MAX_BXDFS`] lobes, each with a colour scale (the
 /// scale implements pbrt-v3's `ScaledBxDF`, used by `mix`), in the shading frame.
-#[derive(Clone, Copy, Debug)]
+///
+/// Only the first `n` lobes and scales mean anything: [`Bsdf::init_in`] reuses a BSDF's
+/// storage without clearing the rest (nothing reads past `n`; `Debug` shows the live ones).
+#[derive(Clone, Copy)]
 pub struct Bsdf {
     frame: Frame,
     ng: Vec3,
@@ -140,7 +143,39 @@ pub struct Bsdf {
     scales: [Rgb; MAX_BXDFS],
 }
 
+impl std::fmt::Debug for Bsdf {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        f.debug_struct("Bsdf")
+            .field("frame", &self.frame)
+            .field("ng", &self.ng)
+            .field("eta", &self.eta)
+            .field("non_specular", &self.non_specular)
+            .field("bxdfs", &&self.bxdfs[..self.n])
+            .field("scales", &&self.scales[..self.n])
+            .finish()
+    }
+}
+
 impl Bsdf {
+    /// Makes `out` the empty BSDF [`Bsdf::new`] builds and returns it, reusing the storage of
+    /// a BSDF `out` already holds (only its frame, normals and lobe count are rewritten: a BSDF
+    /// is large, and path vertices are rebuilt for every sample).
+    #[inline]
+    pub fn init_in<'a>(out: &'a mut Option<Bsdf>, si: &SurfaceInteraction, eta: f32) -> &'a mut Bsdf {
+        let frame = Frame::from_normal_tangent(si.shading.n, si.shading.dpdu);
+        match out {
+            Some(b) => {
+                b.frame = frame;
+                b.ng = si.n;
+                b.eta = eta;
+                b.n = 0;
+                b.non_specular = false;
+                b
+            }
+            None => out.insert(Bsdf::from_frame(frame, si.n, eta)),
+        }
+    }
+
     /// An empty BSDF at the interaction: the shading frame is built from the shading normal
     /// and the shading ∂p/∂u (Gram–Schmidt), `ng` is the geometric normal.
     #[inline]

@@ -6,7 +6,7 @@
 use super::{SampleIntegrator, TileContext};
 use crate::film::Film;
 use crate::geometry::{Ray, Vec2};
-use crate::path::{camera_subpath, connect_value, light_subpath, strategies, MisHeuristic};
+use crate::path::{camera_subpath_in, connect_value, light_subpath_in, strategies, MisHeuristic};
 use crate::sampler::primary::{CONNECTION_STREAM, LIGHT_STREAM};
 use crate::sampler::Sampler;
 use crate::scene::Scene;
@@ -149,14 +149,17 @@ impl SampleIntegrator for BdptIntegrator {
 
     fn li(&self, scene: &Scene, ray: Ray, p_film: Vec2, sampler: &mut Sampler, ctx: &mut TileContext) -> Rgb {
         let max_depth = self.max_depth as usize;
-        let mut camera = std::mem::take(&mut ctx.camera_path);
-        let mut light = std::mem::take(&mut ctx.light_path);
+        // The buffers keep their vertices from sample to sample (only the first `nc` and `nl`
+        // are this sample's subpaths), so that the vertices' BSDFs are rewritten in place.
+        let mut camera_buf = std::mem::take(&mut ctx.camera_path);
+        let mut light_buf = std::mem::take(&mut ctx.light_path);
         // The streams matter only to a primary-sample vector (PSSMLT, whose chains evaluate
         // their samples through this very function); the pixel samplers ignore them.
-        camera_subpath(scene, ray, sampler, max_depth + 2, &mut camera, &mut ctx.rays);
+        let nc = camera_subpath_in(scene, ray, sampler, max_depth + 2, &mut camera_buf, &mut ctx.rays);
         sampler.start_stream(LIGHT_STREAM);
-        light_subpath(scene, sampler, max_depth + 1, &mut light, &mut ctx.rays);
+        let nl = light_subpath_in(scene, sampler, max_depth + 1, &mut light_buf, &mut ctx.rays);
         sampler.start_stream(CONNECTION_STREAM);
+        let (camera, light) = (&mut camera_buf[..nc], &mut light_buf[..nl]);
         let mut l = Rgb::BLACK;
         let mut sampled = None;
         for (s, t) in strategies(light.len(), camera.len(), 0..=max_depth) {
@@ -167,8 +170,8 @@ impl SampleIntegrator for BdptIntegrator {
             }
             let Some(c) = connect_value(
                 scene,
-                &mut light,
-                &mut camera,
+                light,
+                camera,
                 s,
                 t,
                 sampler,
@@ -207,8 +210,8 @@ impl SampleIntegrator for BdptIntegrator {
                 }
             }
         }
-        ctx.camera_path = camera;
-        ctx.light_path = light;
+        ctx.camera_path = camera_buf;
+        ctx.light_path = light_buf;
         l
     }
 }

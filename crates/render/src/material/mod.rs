@@ -278,7 +278,7 @@ impl Material {
         match self {
             Material::None => *out = None,
             Material::Matte { kd, sigma } => {
-                let b = out.insert(Bsdf::new(si, 1.0));
+                let b = Bsdf::init_in(out, si, 1.0);
                 let r = clamp0(kd.evaluate(si));
                 let sig = sigma.evaluate(si).clamp(0.0, 90.0);
                 if !r.is_black() {
@@ -295,7 +295,7 @@ impl Material {
                 roughness,
                 remap,
             } => {
-                let b = out.insert(Bsdf::new(si, 1.0));
+                let b = Bsdf::init_in(out, si, 1.0);
                 let d = clamp0(kd.evaluate(si));
                 if !d.is_black() {
                     b.add(Bxdf::Lambertian { r: d });
@@ -318,7 +318,7 @@ impl Material {
                 vroughness,
                 remap,
             } => {
-                let b = out.insert(Bsdf::new(si, 1.0));
+                let b = Bsdf::init_in(out, si, 1.0);
                 let ur = uroughness.as_ref().unwrap_or(roughness).evaluate(si);
                 let vr = vroughness.as_ref().unwrap_or(roughness).evaluate(si);
                 b.add(Bxdf::MicrofacetReflection {
@@ -332,7 +332,7 @@ impl Material {
                 });
             }
             Material::Mirror { kr } => {
-                let b = out.insert(Bsdf::new(si, 1.0));
+                let b = Bsdf::init_in(out, si, 1.0);
                 let r = clamp0(kr.evaluate(si));
                 if !r.is_black() {
                     b.add(Bxdf::SpecularReflection {
@@ -350,7 +350,7 @@ impl Material {
                 remap,
             } => {
                 let eta = index.evaluate(si);
-                let b = out.insert(Bsdf::new(si, eta));
+                let b = Bsdf::init_in(out, si, eta);
                 let r = clamp0(kr.evaluate(si));
                 let t = clamp0(kt.evaluate(si));
                 if r.is_black() && t.is_black() {
@@ -400,14 +400,14 @@ impl Material {
                 let tr = clamp0(Rgb::WHITE - op);
                 let b;
                 if !tr.is_black() {
-                    b = out.insert(Bsdf::new(si, 1.0));
+                    b = Bsdf::init_in(out, si, 1.0);
                     b.add(Bxdf::SpecularTransmission {
                         t: tr,
                         eta_a: 1.0,
                         eta_b: 1.0,
                     });
                 } else {
-                    b = out.insert(Bsdf::new(si, e));
+                    b = Bsdf::init_in(out, si, e);
                 }
                 let d = op * clamp0(kd.evaluate(si));
                 if !d.is_black() {
@@ -449,7 +449,7 @@ impl Material {
                 vroughness,
                 remap,
             } => {
-                let b = out.insert(Bsdf::new(si, 1.0));
+                let b = Bsdf::init_in(out, si, 1.0);
                 let d = clamp0(kd.evaluate(si));
                 let s = clamp0(ks.evaluate(si));
                 if !d.is_black() || !s.is_black() {
@@ -470,7 +470,7 @@ impl Material {
                 remap,
             } => {
                 let eta = 1.5;
-                let b = out.insert(Bsdf::new(si, eta));
+                let b = Bsdf::init_in(out, si, eta);
                 let r = clamp0(reflect.evaluate(si));
                 let t = clamp0(transmit.evaluate(si));
                 if r.is_black() && t.is_black() {

@@ -81,20 +81,39 @@ impl Vertex {
     fn emplace(slot: &mut Option<Vertex>, kind: VertexKind, p: Vec3, ng: Vec3, beta: Rgb, pdf_fwd: f32) -> &mut Vertex {
         match slot {
             Some(v) => {
-                v.kind = kind;
-                v.p = p;
-                v.ng = ng;
-                v.ns = ng;
-                v.si = None;
-                v.bsdf = None;
-                v.beta = beta;
-                v.delta = false;
-                v.pdf_fwd = pdf_fwd;
-                v.pdf_rev = 0.0;
+                v.reset(kind, p, ng, beta, pdf_fwd);
                 v
             }
             None => slot.insert(Vertex::new(kind, p, ng, beta, pdf_fwd)),
         }
+    }
+    /// Makes this vertex the one [`Vertex::new`] makes, field by field.
+    #[inline]
+    fn reset(&mut self, kind: VertexKind, p: Vec3, ng: Vec3, beta: Rgb, pdf_fwd: f32) {
+        self.kind = kind;
+        self.p = p;
+        self.ng = ng;
+        self.ns = ng;
+        self.si = None;
+        self.bsdf = None;
+        self.beta = beta;
+        self.delta = false;
+        self.pdf_fwd = pdf_fwd;
+        self.pdf_rev = 0.0;
+    }
+    /// Makes this vertex the one [`Vertex::surface_without_bsdf`] makes, except that its BSDF
+    /// is left as it was, for [`crate::material::Material::bsdf_into`] to rewrite in place.
+    #[inline]
+    fn reset_surface(&mut self, si: SurfaceInteraction, beta: Rgb, pdf_fwd: f32) {
+        self.kind = VertexKind::Surface;
+        self.p = si.p;
+        self.ng = si.n;
+        self.ns = si.shading.n;
+        self.si = Some(si);
+        self.beta = beta;
+        self.delta = false;
+        self.pdf_fwd = pdf_fwd;
+        self.pdf_rev = 0.0;
     }
     /// The camera vertex at the lens point `p` (normal: the viewing direction for a thin lens,
     /// none for a pinhole, as in pbrt-v3 where the camera is not "on a surface").
@@ -429,37 +448,66 @@ pub fn visible(scene: &Scene, a: &Vertex, b: &Vertex, rays: &mut LocalRayCount) 
 #[allow(clippy::too_many_arguments)]
 pub fn random_walk(
     scene: &Scene,
-    mut ray: Ray,
+    ray: Ray,
     sampler: &mut Sampler,
-    mut beta: Rgb,
+    beta: Rgb,
     max_vertices: usize,
     mode: TransportMode,
     path: &mut Vec<Vertex>,
     rays: &mut LocalRayCount,
 ) {
+    let mut len = path.len();
+    random_walk_in(scene, ray, sampler, beta, max_vertices, mode, path, &mut len, rays);
+}
+
+/// [`random_walk`] on the subpath `buf[..*len]`, writing each new vertex into the slot an
+/// earlier subpath left in `buf` when there is one (a vertex with its BSDF is large to build
+/// and move: the BSDF's storage is reused) and pushing it otherwise. `buf[*len..]` is left
+/// over from earlier subpaths.
+#[allow(clippy::too_many_arguments)]
+fn random_walk_in(
+    scene: &Scene,
+    mut ray: Ray,
+    sampler: &mut Sampler,
+    mut beta: Rgb,
+    max_vertices: usize,
+    mode: TransportMode,
+    buf: &mut Vec<Vertex>,
+    len: &mut usize,
+    rays: &mut LocalRayCount,
+) {
     let mut added = 0usize;
     while added < max_vertices {
-        // The vertex is built in place: a vertex with its BSDF is large to move.
+        let i = *len;
         let escaped = match trace_surface(scene, ray, mode, rays) {
             Traced::Surface(si, m) => {
-                path.push(Vertex::surface_without_bsdf(si, beta, 0.0));
-                let v = path.last_mut().expect("pushed");
-                scene.materials[m as usize].bsdf_into(&si, mode, &mut v.bsdf);
+                if i < buf.len() {
+                    buf[i].reset_surface(si, beta, 0.0);
+                } else {
+                    buf.push(Vertex::surface_without_bsdf(si, beta, 0.0));
+                }
+                scene.materials[m as usize].bsdf_into(&si, mode, &mut buf[i].bsdf);
                 false
             }
             Traced::Escaped(ray) => {
-                path.push(Vertex::light(None, ray.o + ray.d, -ray.d, beta, 0.0));
+                let (p, n) = (ray.o + ray.d, -ray.d);
+                if i < buf.len() {
+                    buf[i].reset(VertexKind::Light { light: None }, p, n, beta, 0.0);
+                } else {
+                    buf.push(Vertex::light(None, p, n, beta, 0.0));
+                }
                 true
             }
             Traced::Lost => break,
         };
+        *len = i + 1;
+        let path = &mut buf[..i + 1];
         set_last_densities(scene, path);
         added += 1;
         if escaped || added >= max_vertices {
             break;
         }
-        let cur = path.len() - 1;
-        let (Some(si), Some(bsdf)) = (&path[cur].si, &path[cur].bsdf) else {
+        let (Some(si), Some(bsdf)) = (&path[i].si, &path[i].bsdf) else {
             break;
         };
         let Some(bs) = bsdf.sample_f(si.wo, sampler.get_2d(), mode) else {
@@ -474,7 +522,7 @@ pub fn random_walk(
             break;
         }
         if bs.is_specular() {
-            path[cur].delta = true;
+            path[i].delta = true;
         }
         ray = Scene::spawn_ray(p, n, bs.wi);
     }
@@ -558,21 +606,40 @@ pub fn camera_subpath(
     path: &mut Vec<Vertex>,
     rays: &mut LocalRayCount,
 ) {
-    path.clear();
+    let n = camera_subpath_in(scene, ray, sampler, max_vertices, path, rays);
+    path.truncate(n);
+}
+
+/// [`camera_subpath`] into `buf[..n]`, returning `n`: the vertices past `n` are left over from
+/// earlier subpaths, and their slots are reused (see [`random_walk_in`]).
+pub(crate) fn camera_subpath_in(
+    scene: &Scene,
+    ray: Ray,
+    sampler: &mut Sampler,
+    max_vertices: usize,
+    buf: &mut Vec<Vertex>,
+    rays: &mut LocalRayCount,
+) -> usize {
     if max_vertices == 0 {
-        return;
+        return 0;
     }
-    path.push(Vertex::camera(ray.o, Rgb::WHITE));
-    random_walk(
+    match buf.first_mut() {
+        Some(v) => v.reset(VertexKind::Camera, ray.o, Vec3::ZERO, Rgb::WHITE, 0.0),
+        None => buf.push(Vertex::camera(ray.o, Rgb::WHITE)),
+    }
+    let mut len = 1;
+    random_walk_in(
         scene,
         ray,
         sampler,
         Rgb::WHITE,
         max_vertices - 1,
         TransportMode::Radiance,
-        path,
+        buf,
+        &mut len,
         rays,
     );
+    len
 }
 
 /// Generates a light subpath of at most `max_vertices` vertices (light vertex included): a
@@ -584,33 +651,60 @@ pub fn light_subpath(
     path: &mut Vec<Vertex>,
     rays: &mut LocalRayCount,
 ) {
-    path.clear();
+    let n = light_subpath_in(scene, sampler, max_vertices, path, rays);
+    path.truncate(n);
+}
+
+/// [`light_subpath`] into `buf[..n]`, returning `n`, as [`camera_subpath_in`].
+pub(crate) fn light_subpath_in(
+    scene: &Scene,
+    sampler: &mut Sampler,
+    max_vertices: usize,
+    buf: &mut Vec<Vertex>,
+    rays: &mut LocalRayCount,
+) -> usize {
     if max_vertices == 0 {
-        return;
+        return 0;
     }
     let u = sampler.get_1d();
     let u1 = sampler.get_2d();
     let u2 = sampler.get_2d();
-    let Some((origin, ray, beta)) = sample_light_origin(scene, u, u1, u2) else {
-        return;
+    let Some((o, ray, beta)) = sample_light_emission(scene, u, u1, u2) else {
+        return 0;
     };
+    let kind = VertexKind::Light { light: Some(o.light) };
+    match buf.first_mut() {
+        Some(v) => v.reset(kind, o.p, o.n, o.le, o.pdf),
+        None => buf.push(Vertex::new(kind, o.p, o.n, o.le, o.pdf)),
+    }
     let le_dir = ray.d;
-    path.push(origin);
-    random_walk(
+    let mut len = 1;
+    random_walk_in(
         scene,
         ray,
         sampler,
         beta,
         max_vertices - 1,
         TransportMode::Importance,
-        path,
+        buf,
+        &mut len,
         rays,
     );
     // Lights at infinity: the origin's density is one of directions (pbrt-v3's special case;
     // the first surface's forward density, the positional one, is what `pdf_light` gives).
-    if path[0].is_infinite_light(scene) {
-        path[0].pdf_fwd = infinite_light_density(scene, le_dir);
+    if buf[0].is_infinite_light(scene) {
+        buf[0].pdf_fwd = infinite_light_density(scene, le_dir);
     }
+    len
+}
+
+/// The light vertex [`sample_light_origin`] returns, as its fields.
+struct LightOrigin {
+    light: u32,
+    p: Vec3,
+    n: Vec3,
+    le: Rgb,
+    pdf: f32,
 }
 
 /// The start of a light subpath: a light chosen by power (`u`), a point and direction emitted
@@ -618,6 +712,12 @@ pub fn light_subpath(
 /// density), the emitted ray (origin offset off the surface) and the throughput after the
 /// emission, Le·cos / (p_light · p_pos · p_dir). `None` if the light emits nothing there.
 pub fn sample_light_origin(scene: &Scene, u: f32, u1: Vec2, u2: Vec2) -> Option<(Vertex, Ray, Rgb)> {
+    let (o, ray, beta) = sample_light_emission(scene, u, u1, u2)?;
+    Some((Vertex::light(Some(o.light), o.p, o.n, o.le, o.pdf), ray, beta))
+}
+
+/// [`sample_light_origin`] with the vertex as its fields (a vertex is large to move).
+fn sample_light_emission(scene: &Scene, u: f32, u1: Vec2, u2: Vec2) -> Option<(LightOrigin, Ray, Rgb)> {
     if scene.lights.is_empty() {
         return None;
     }
@@ -626,7 +726,13 @@ pub fn sample_light_origin(scene: &Scene, u: f32, u1: Vec2, u2: Vec2) -> Option<
     if le.pdf_pos == 0.0 || le.pdf_dir == 0.0 || le.le.is_black() || light_pdf == 0.0 {
         return None;
     }
-    let v = Vertex::light(Some(li as u32), le.ray.o, le.n, le.le, le.pdf_pos * light_pdf);
+    let origin = LightOrigin {
+        light: li as u32,
+        p: le.ray.o,
+        n: le.n,
+        le: le.le,
+        pdf: le.pdf_pos * light_pdf,
+    };
     let cos = if le.n == Vec3::ZERO {
         1.0
     } else {
@@ -634,7 +740,7 @@ pub fn sample_light_origin(scene: &Scene, u: f32, u1: Vec2, u2: Vec2) -> Option<
     };
     let beta = le.le * (cos / (light_pdf * le.pdf_pos * le.pdf_dir));
     let ray = Ray::new(crate::geometry::offset_ray_origin(le.ray.o, le.n, le.ray.d), le.ray.d);
-    Some((v, ray, beta))
+    Some((origin, ray, beta))
 }
 
 /// The (s, t) strategies BDPT evaluates for a light subpath of `light` vertices and a camera
