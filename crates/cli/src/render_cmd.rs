@@ -54,8 +54,9 @@ pub struct RenderArgs {
     /// Also describe the first few NaN/Inf/negative samples (pixel, sample, path).
     #[arg(long, short = 'v')]
     pub verbose: bool,
-    /// Ray-casting back-end: bvh (the default CWBVH), embree (with the `embree` feature), brute
-    /// (test every primitive; for debugging tiny scenes).
+    /// Ray-casting back-end: bvh (the default: our 4-wide BVH), cwbvh (obvhs's compressed wide
+    /// BVH, the default before), embree (with the `embree` feature), brute (test every
+    /// primitive; for debugging tiny scenes).
     #[arg(long, default_value = "bvh", value_parser = parse_accel)]
     pub accel: AccelKind,
     /// BDPT: write one image per (s, t) strategy, MIS-weighted and unweighted, into DIR
@@ -149,12 +150,13 @@ impl ChainArgs {
 fn parse_accel(s: &str) -> std::result::Result<AccelKind, String> {
     match s {
         "bvh" => Ok(AccelKind::Bvh),
+        "cwbvh" => Ok(AccelKind::Cwbvh),
         "brute" => Ok(AccelKind::BruteForce),
         #[cfg(feature = "embree")]
         "embree" => Ok(AccelKind::Embree),
         #[cfg(not(feature = "embree"))]
         "embree" => Err("this mlt was built without the `embree` feature (cargo build --features embree)".into()),
-        other => Err(format!("unknown back-end \"{other}\" (bvh, embree, brute)")),
+        other => Err(format!("unknown back-end \"{other}\" (bvh, cwbvh, embree, brute)")),
     }
 }
 

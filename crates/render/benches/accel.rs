@@ -12,7 +12,7 @@
 //! ```
 
 use criterion::{criterion_group, criterion_main, BenchmarkId, Criterion, Throughput};
-use render::accel::{Bvh, RayCaster};
+use render::accel::{Bvh, Cwbvh, RayCaster};
 use render::geometry::{Ray, Vec2, Vec3};
 use render::scene::{load_scene, LoadOptions};
 use render::shape::{Shape, TriangleMesh};
@@ -203,6 +203,7 @@ type Builder = fn(&[Shape], Arc<Vec<TriangleMesh>>) -> Box<dyn RayCaster>;
 
 fn backends() -> Vec<(&'static str, Builder)> {
     vec![
+        ("cwbvh", |s, m| Box::new(Cwbvh::build(s, m)) as Box<dyn RayCaster>),
         ("bvh", |s, m| Box::new(Bvh::build(s, m)) as Box<dyn RayCaster>),
         #[cfg(feature = "embree")]
         ("embree", |s, m| {

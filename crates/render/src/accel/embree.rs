@@ -4,7 +4,7 @@
 //! Every triangle goes into one Embree triangle geometry (the vertices of the meshes it uses,
 //! copied, so shared vertices stay shared and Embree's robust mode keeps shared edges
 //! watertight). Spheres and disks, which Embree has no exact primitive for and which scenes
-//! have few of (mostly area lights), go into a small CWBVH of our own ([`Bvh`]) that is queried
+//! have few of (mostly area lights), go into a small BVH of our own ([`Bvh`]) that is queried
 //! after Embree with the range cut at Embree's hit, so the nearer of the two hits wins.
 //!
 //! Embree's triangle hit coordinates `(u, v)` are the barycentrics of the second and third

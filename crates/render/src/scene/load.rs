@@ -32,13 +32,15 @@ pub const MAX_PIXEL_SAMPLES: u64 = 1 << 24;
 /// Which ray-casting back-end to build.
 #[derive(Clone, Copy, Debug, Default, PartialEq, Eq)]
 pub enum AccelKind {
-    /// The CWBVH (default).
+    /// Our 4-wide BVH ([`crate::accel::Bvh`], default).
     #[default]
     Bvh,
+    /// `obvhs`'s compressed wide BVH ([`crate::accel::Cwbvh`]), for comparisons.
+    Cwbvh,
     /// Test every primitive (for tests).
     BruteForce,
     /// Intel Embree 3 ([`crate::accel::Embree`]; cargo feature `embree`, needs the system's
-    /// libembree3): faster than the CWBVH on every ray type measured.
+    /// libembree3).
     #[cfg(feature = "embree")]
     Embree,
 }
@@ -456,6 +458,10 @@ pub fn build(desc: &SceneDesc, opts: &LoadOptions, name: String) -> Result<Scene
 
     let accel: Box<dyn RayCaster> = match opts.accel {
         AccelKind::Bvh => Box::new(Bvh::build(
+            &prims.iter().map(|p| p.shape.clone()).collect::<Vec<_>>(),
+            meshes.clone(),
+        )),
+        AccelKind::Cwbvh => Box::new(crate::accel::Cwbvh::build(
             &prims.iter().map(|p| p.shape.clone()).collect::<Vec<_>>(),
             meshes.clone(),
         )),

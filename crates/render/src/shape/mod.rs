@@ -6,7 +6,7 @@ mod sphere;
 mod triangle;
 
 pub use sphere::{Disk, Sphere};
-pub use triangle::{intersect_triangle, TriangleMesh, TriangleRay};
+pub use triangle::{intersect_triangle, Triangle4, TriangleMesh, TriangleRay};
 
 use crate::geometry::{Bounds3, Ray, Vec2, Vec3};
 use crate::interaction::SurfaceInteraction;

@@ -242,3 +242,258 @@ impl TriangleRay {
 pub fn intersect_triangle(ray: &Ray, p0: Vec3, p1: Vec3, p2: Vec3) -> Option<(f32, f32, f32)> {
     TriangleRay::new(ray).intersect(p0, p1, p2)
 }
+
+/// Up to four triangles laid out for [`TriangleRay::intersect4`]: row `3 j + axis` holds
+/// coordinate `axis` of vertex `j` of the four triangles (one lane each). Unused lanes hold
+/// NaN and are masked off by the count the caller passes.
+#[derive(Clone, Copy, Debug)]
+#[repr(C, align(16))]
+pub struct Triangle4 {
+    rows: [[f32; 4]; 9],
+}
+
+impl Triangle4 {
+    /// No triangles (every coordinate NaN).
+    pub const EMPTY: Triangle4 = Triangle4 {
+        rows: [[f32::NAN; 4]; 9],
+    };
+
+    /// Puts triangle `[p0, p1, p2]` into lane `lane`.
+    pub fn set(&mut self, lane: usize, tri: [Vec3; 3]) {
+        for (j, p) in tri.iter().enumerate() {
+            for axis in 0..3 {
+                self.rows[3 * j + axis][lane] = p[axis];
+            }
+        }
+    }
+
+    /// The triangle in lane `lane`.
+    #[inline]
+    pub fn get(&self, lane: usize) -> [Vec3; 3] {
+        let v = |j: usize| {
+            Vec3::new(
+                self.rows[3 * j][lane],
+                self.rows[3 * j + 1][lane],
+                self.rows[3 * j + 2][lane],
+            )
+        };
+        [v(0), v(1), v(2)]
+    }
+}
+
+impl TriangleRay {
+    /// [`TriangleRay::intersect`] on the first `count` lanes of `tris` at once (SSE on x86_64):
+    /// the nearest hit `(lane, t, b1, b2)` with `t < t_max`, the lowest lane on a tie. Each
+    /// lane's arithmetic is the scalar test's, operation for operation (no fused multiply-add on
+    /// either side), so the values returned are the same bits; lanes whose edge functions need
+    /// the scalar test's double-precision retry are handed to it.
+    #[inline(always)]
+    pub fn intersect4(&self, tris: &Triangle4, count: usize) -> Option<(usize, f32, f32, f32)> {
+        #[cfg(target_arch = "x86_64")]
+        // SAFETY: SSE2 is part of the x86_64 baseline; the rows are 16-byte aligned.
+        unsafe {
+            use std::arch::x86_64::*;
+            let kz = self.kz as usize;
+            let (kx, ky) = ((kz + 1) % 3, (kz + 2) % 3);
+            let o = self.o.to_array();
+            let (ox, oy, oz) = (_mm_set1_ps(o[kx]), _mm_set1_ps(o[ky]), _mm_set1_ps(o[kz]));
+            let (sx, sy, sz) = (_mm_set1_ps(self.sx), _mm_set1_ps(self.sy), _mm_set1_ps(self.sz));
+            let row = |r: usize| _mm_load_ps(tris.rows[r].as_ptr());
+            // Vertex j translated, permuted and sheared, as `transform`.
+            let vertex = |j: usize| {
+                let px = _mm_sub_ps(row(3 * j + kx), ox);
+                let py = _mm_sub_ps(row(3 * j + ky), oy);
+                let pz = _mm_sub_ps(row(3 * j + kz), oz);
+                (
+                    _mm_add_ps(px, _mm_mul_ps(sx, pz)),
+                    _mm_add_ps(py, _mm_mul_ps(sy, pz)),
+                    pz,
+                )
+            };
+            let (p0x, p0y, p0z) = vertex(0);
+            let (p1x, p1y, p1z) = vertex(1);
+            let (p2x, p2y, p2z) = vertex(2);
+            let e0 = _mm_sub_ps(_mm_mul_ps(p1x, p2y), _mm_mul_ps(p1y, p2x));
+            let e1 = _mm_sub_ps(_mm_mul_ps(p2x, p0y), _mm_mul_ps(p2y, p0x));
+            let e2 = _mm_sub_ps(_mm_mul_ps(p0x, p1y), _mm_mul_ps(p0y, p1x));
+            let zero = _mm_setzero_ps();
+            let lanes = (1u32 << count) - 1;
+            // Lanes with a zero edge function: the scalar test retries them in f64.
+            let any_zero = _mm_or_ps(
+                _mm_or_ps(_mm_cmpeq_ps(e0, zero), _mm_cmpeq_ps(e1, zero)),
+                _mm_cmpeq_ps(e2, zero),
+            );
+            let retry = _mm_movemask_ps(any_zero) as u32 & lanes;
+            let any_neg = _mm_or_ps(
+                _mm_or_ps(_mm_cmplt_ps(e0, zero), _mm_cmplt_ps(e1, zero)),
+                _mm_cmplt_ps(e2, zero),
+            );
+            let any_pos = _mm_or_ps(
+                _mm_or_ps(_mm_cmpgt_ps(e0, zero), _mm_cmpgt_ps(e1, zero)),
+                _mm_cmpgt_ps(e2, zero),
+            );
+            let det = _mm_add_ps(_mm_add_ps(e0, e1), e2);
+            let (p0z, p1z, p2z) = (_mm_mul_ps(p0z, sz), _mm_mul_ps(p1z, sz), _mm_mul_ps(p2z, sz));
+            let t_scaled = _mm_add_ps(
+                _mm_add_ps(_mm_mul_ps(e0, p0z), _mm_mul_ps(e1, p1z)),
+                _mm_mul_ps(e2, p2z),
+            );
+            let t_max = _mm_set1_ps(self.t_max);
+            let t_max_det = _mm_mul_ps(t_max, det);
+            // Rejections, as the scalar test's: mixed edge signs, det = 0, t out of range.
+            let mut reject = _mm_and_ps(any_neg, any_pos);
+            reject = _mm_or_ps(reject, _mm_cmpeq_ps(det, zero));
+            let neg = _mm_and_ps(
+                _mm_cmplt_ps(det, zero),
+                _mm_or_ps(_mm_cmpge_ps(t_scaled, zero), _mm_cmplt_ps(t_scaled, t_max_det)),
+            );
+            let pos = _mm_and_ps(
+                _mm_cmpgt_ps(det, zero),
+                _mm_or_ps(_mm_cmple_ps(t_scaled, zero), _mm_cmpgt_ps(t_scaled, t_max_det)),
+            );
+            reject = _mm_or_ps(reject, _mm_or_ps(neg, pos));
+            let inv_det = _mm_div_ps(_mm_set1_ps(1.0), det);
+            let b1 = _mm_mul_ps(e1, inv_det);
+            let b2 = _mm_mul_ps(e2, inv_det);
+            let t = _mm_mul_ps(t_scaled, inv_det);
+            let abs = |v: __m128| _mm_andnot_ps(_mm_set1_ps(-0.0), v);
+            let max_zt = _mm_max_ps(_mm_max_ps(abs(p0z), abs(p1z)), abs(p2z));
+            reject = _mm_or_ps(
+                reject,
+                _mm_cmple_ps(t, _mm_mul_ps(max_zt, _mm_set1_ps(4.0 * f32::EPSILON))),
+            );
+            // !(t < t_max), NaN included.
+            reject = _mm_or_ps(reject, _mm_cmpnlt_ps(t, t_max));
+            let mut hits = !(_mm_movemask_ps(reject) as u32) & lanes & !retry;
+            if hits == 0 && retry == 0 {
+                return None;
+            }
+            let mut ts = [0f32; 4];
+            let mut b1s = [0f32; 4];
+            let mut b2s = [0f32; 4];
+            _mm_storeu_ps(ts.as_mut_ptr(), t);
+            _mm_storeu_ps(b1s.as_mut_ptr(), b1);
+            _mm_storeu_ps(b2s.as_mut_ptr(), b2);
+            let mut best: Option<(usize, f32, f32, f32)> = None;
+            let mut retry = retry;
+            while hits | retry != 0 {
+                let lane = (hits | retry).trailing_zeros() as usize;
+                let hit = if hits & (1 << lane) != 0 {
+                    Some((ts[lane], b1s[lane], b2s[lane]))
+                } else {
+                    let [a, b, c] = tris.get(lane);
+                    self.intersect(a, b, c)
+                };
+                hits &= !(1 << lane);
+                retry &= !(1 << lane);
+                if let Some((t, b1, b2)) = hit {
+                    if best.is_none_or(|(_, bt, _, _)| t < bt) {
+                        best = Some((lane, t, b1, b2));
+                    }
+                }
+            }
+            best
+        }
+        #[cfg(not(target_arch = "x86_64"))]
+        {
+            let mut best: Option<(usize, f32, f32, f32)> = None;
+            for lane in 0..count {
+                let [a, b, c] = tris.get(lane);
+                if let Some((t, b1, b2)) = self.intersect(a, b, c) {
+                    if best.is_none_or(|(_, bt, _, _)| t < bt) {
+                        best = Some((lane, t, b1, b2));
+                    }
+                }
+            }
+            best
+        }
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// A tiny deterministic generator (splitmix64) of floats in [0, 1).
+    struct Gen(u64);
+    impl Gen {
+        fn next(&mut self) -> f32 {
+            self.0 = self.0.wrapping_add(0x9e3779b97f4a7c15);
+            let mut z = self.0;
+            z = (z ^ (z >> 30)).wrapping_mul(0xbf58476d1ce4e5b9);
+            z = (z ^ (z >> 27)).wrapping_mul(0x94d049bb133111eb);
+            ((z ^ (z >> 31)) >> 40) as f32 / (1u64 << 24) as f32
+        }
+        fn v(&mut self) -> Vec3 {
+            Vec3::new(self.next(), self.next(), self.next()) * 2.0 - Vec3::ONE
+        }
+    }
+
+    /// The packet test returns, bit for bit, what the scalar test gives for its nearest lane
+    /// (the lowest on a tie): on random triangles, on triangles with a vertex or an edge on
+    /// the ray (zero edge functions: the double-precision retry) and on degenerate ones, for
+    /// every lane count and ranges short enough to cut hits off.
+    #[test]
+    fn packets_agree_with_the_scalar_test_bit_for_bit() {
+        let mut g = Gen(3);
+        let (mut hits, mut retried) = (0, 0);
+        for i in 0..20000 {
+            let o = g.v() * 2.0;
+            let d = g.v().normalize_or_zero();
+            if d == Vec3::ZERO {
+                continue;
+            }
+            let mut ray = Ray::new(o, d);
+            if i % 4 == 0 {
+                ray.t_max = 3.0 * g.next();
+            }
+            let target = o + d * (0.5 + 2.0 * g.next());
+            let count = 1 + i % 4;
+            let mut packet = Triangle4::EMPTY;
+            let mut tris = Vec::new();
+            for lane in 0..count {
+                let mut tri = [target + g.v(), target + g.v(), target + g.v()];
+                match (i / 4 + lane) % 5 {
+                    // A vertex on the ray.
+                    0 => tri[0] = o + d * (1.0 + g.next()),
+                    // An edge through the ray's target point.
+                    1 => tri[1] = target * 2.0 - tri[0],
+                    // Degenerate: two equal vertices.
+                    2 => tri[2] = tri[1],
+                    _ => {}
+                }
+                packet.set(lane, tri);
+                tris.push(tri);
+            }
+            let tr = TriangleRay::new(&ray);
+            let mut expected: Option<(usize, f32, f32, f32)> = None;
+            for (lane, [a, b, c]) in tris.iter().enumerate() {
+                let (p0, p1, p2) = (tr.transform(*a), tr.transform(*b), tr.transform(*c));
+                let e = [
+                    p1.0 * p2.1 - p1.1 * p2.0,
+                    p2.0 * p0.1 - p2.1 * p0.0,
+                    p0.0 * p1.1 - p0.1 * p1.0,
+                ];
+                if e.contains(&0.0) {
+                    retried += 1;
+                }
+                if let Some((t, b1, b2)) = tr.intersect(*a, *b, *c) {
+                    if expected.is_none_or(|(_, bt, _, _)| t < bt) {
+                        expected = Some((lane, t, b1, b2));
+                    }
+                }
+            }
+            let got = tr.intersect4(&packet, count);
+            let bits = |h: Option<(usize, f32, f32, f32)>| {
+                h.map(|(l, t, b1, b2)| (l, t.to_bits(), b1.to_bits(), b2.to_bits()))
+            };
+            assert_eq!(bits(got), bits(expected), "ray {i}: {ray:?}, triangles {tris:?}");
+            hits += got.is_some() as u32;
+        }
+        assert!(hits > 2000, "too few hits ({hits}) for a meaningful test");
+        assert!(
+            retried > 500,
+            "too few zero edge functions ({retried}) to test the retry"
+        );
+    }
+}

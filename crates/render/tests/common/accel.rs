@@ -175,7 +175,7 @@ pub fn fan_is_watertight(name: &str, build: impl Fn(&[Shape], Arc<Vec<TriangleMe
 /// origin offset by a few 1e-6) and meets the adjoining one: a BVH of many small triangles
 /// (so that leaves have small boxes) must find every hit at distances 1e-6 … 1e-3, for closest
 /// hits and occlusion, from origins at several distances from the world origin. The `obvhs`
-/// traversal culled boxes left before t = 1e-4 (see `accel::TRAVERSAL_SHIFT`).
+/// traversal culled boxes left before t = 1e-4 (see `TRAVERSAL_SHIFT` in `accel/cwbvh.rs`).
 pub fn near_hits_are_found(name: &str, build: impl Fn(&[Shape], Arc<Vec<TriangleMesh>>) -> Box<dyn RayCaster>) {
     // A grid of 16 × 16 quads in the plane y = 0, each of size 0.01, around x = z = c.
     for c in [0.0f32, 1.0, 30.0] {
