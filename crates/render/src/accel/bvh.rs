@@ -30,10 +30,11 @@ const MAX_LEAF: usize = 4;
 const NODE_COST: f32 = 0.25;
 /// SAH cost of testing a leaf (its up to four triangles are tested at once).
 const LEAF_COST: f32 = 1.0;
-/// A child slot with no child (its box is empty, so it is never hit).
-const EMPTY: u32 = u32::MAX;
 /// Marks a child that is a leaf: `LEAF | packet << 3 | count`.
 const LEAF: u32 = 1 << 31;
+/// A child slot with no child: its box is empty, so it is never hit, and should a ray with NaN
+/// coordinates "hit" it anyway, it is a leaf of no primitives.
+const EMPTY: u32 = LEAF;
 /// The deepest BVH (in levels of inner nodes) the traversal's fixed-size stack serves.
 const MAX_DEPTH: usize = 64;
 /// The fixed-size stack's length: each inner node pushes at most three entries.
@@ -254,7 +255,7 @@ impl Bvh {
             .intersect4(&self.packets[index], count)
             .map(|(lane, t, b1, b2)| (lane, t, Vec2::new(b1, b2)));
         if self.any_other {
-            let mut others = self.others[index] as u32;
+            let mut others = self.others[index] as u32 & ((1 << count) - 1);
             while others != 0 {
                 let lane = others.trailing_zeros() as usize;
                 others &= others - 1;
@@ -582,5 +583,14 @@ mod tests {
             hits += a.is_some() as u32;
         }
         assert!(hits > 500, "too few hits ({hits})");
+        // Rays with NaN coordinates pass every box test (the slab test keeps its running
+        // bounds over NaNs), empty child slots included: they must not index out of bounds.
+        for ray in [
+            Ray::new(Vec3::NAN, Vec3::X),
+            Ray::new(Vec3::ZERO, Vec3::new(f32::NAN, 0.0, 1.0)),
+            Ray::new(Vec3::ZERO, Vec3::ZERO),
+        ] {
+            let _ = (shallow.intersect(&ray), shallow.occluded(&ray));
+        }
     }
 }
