@@ -70,7 +70,10 @@ impl TriangleMesh {
     /// The constants of triangle `tri` (all of them computed on the first call).
     #[inline]
     fn constants(&self, tri: usize) -> &TriangleConstants {
-        &self.cache.0.get_or_init(|| (0..self.triangle_count()).map(|t| self.compute_constants(t)).collect())[tri]
+        &self
+            .cache
+            .0
+            .get_or_init(|| (0..self.triangle_count()).map(|t| self.compute_constants(t)).collect())[tri]
     }
     fn compute_constants(&self, tri: usize) -> TriangleConstants {
         let idx = self.idx(tri);
