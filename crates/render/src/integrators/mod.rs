@@ -211,9 +211,47 @@ pub fn render_samples<I: SampleIntegrator>(
     )
 }
 
+/// One tile's result of a pass: its film tile, its context (splats, counts) and its pixels.
+type TileResult = (crate::film::FilmTile, TileContext, u64);
+
+/// The running totals a merged pass adds to.
+struct PassTotals<'a> {
+    stats: &'a mut RenderStats,
+    depth_total: &'a mut Vec<f64>,
+    samples_kept: &'a mut u64,
+}
+
+impl PassTotals<'_> {
+    /// Merges a pass's tiles (`spp` samples per pixel each) into `film`, in tile order: their
+    /// pixel sums, then their splats, then their counts.
+    fn merge(&mut self, film: &Film, results: Vec<TileResult>, spp: u64) {
+        for (ft, ctx, tile_pixels) in results {
+            *self.samples_kept += tile_pixels * spp;
+            film.merge_tile(ft);
+            for (p, v) in ctx.splats {
+                film.add_splat(p, v);
+            }
+            self.stats.nan_or_inf_samples += ctx.bad_samples;
+            let room = MAX_BAD_SAMPLE_NOTES - self.stats.nan_or_inf_examples.len().min(MAX_BAD_SAMPLE_NOTES);
+            self.stats
+                .nan_or_inf_examples
+                .extend(ctx.bad_sample_notes.into_iter().take(room));
+            if self.depth_total.len() < ctx.depth_luminance.len() {
+                self.depth_total.resize(ctx.depth_luminance.len(), 0.0);
+            }
+            for (t, d) in self.depth_total.iter_mut().zip(&ctx.depth_luminance) {
+                *t += d;
+            }
+        }
+    }
+}
+
 /// [`render_samples`], calling `on_pass(film, stats so far)` after every completed pass (from
-/// the calling thread, between passes: the film then holds exactly `stats.spp` samples per
-/// pixel from `opts.first_sample`, the state a checkpoint stores).
+/// the calling thread, once the pass is merged: the film then holds exactly `stats.spp`
+/// samples per pixel from `opts.first_sample`, the state a checkpoint stores). With the
+/// default [`PassPlan`] a pass is merged while the next one renders, so `on_pass` comes one
+/// pass late and the ray counts it sees may include the pass being rendered; with a plan set
+/// (checkpoints) each pass is merged and reported before the next one starts.
 ///
 /// When the render runs in several passes (a time budget, or a [`PassPlan`] set), a
 /// pass cut short by `stop` is discarded, so that the film always holds whole passes; a
@@ -252,97 +290,142 @@ pub fn render_samples_with<I: SampleIntegrator>(
     if opts.time.is_none() {
         pass_spp = pass_spp.min(total_spp);
     }
+    // A complete pass whose tiles are merged into the film while the next pass renders (the
+    // merge, splats included, is serial: in tile order, so that the film's sums do not depend
+    // on the threads), with its samples per pixel. Only without a pass plan: `on_pass` then
+    // comes a pass late, and a checkpoint writer (which sets a plan) wants it on time, and a
+    // stop it sets to interrupt the next pass.
+    let pipelined = passes == PassPlan::default();
+    let mut pending: Option<(Vec<TileResult>, u64)> = None;
     loop {
         let pass_start = Instant::now();
-        let s0 = opts.first_sample + spp_done;
+        let pending_spp = pending.as_ref().map_or(0, |p| p.1);
+        let s0 = opts.first_sample + spp_done + pending_spp;
         let s1 = s0 + pass_spp;
-        let results: Vec<(crate::film::FilmTile, TileContext, u64)> = tile_list
-            .par_iter()
-            .filter_map(|tb| {
-                if stop.load(Ordering::Relaxed) {
-                    return None;
-                }
-                let mut ctx = TileContext {
-                    strategies: integrator.strategy_images(),
-                    ..Default::default()
-                };
-                let mut ft = film.tile(*tb);
-                let mut s = sampler.clone();
-                for y in tb.min.y..tb.max.y {
-                    for x in tb.min.x..tb.max.x {
-                        for i in s0..s1 {
-                            if stop.load(Ordering::Relaxed) {
-                                ctx.rays.flush(&counter);
-                                return None;
+        let merging = pending.take();
+        let mut acc = PassTotals {
+            stats: &mut stats,
+            depth_total: &mut depth_total,
+            samples_kept: &mut samples_kept,
+        };
+        let render_pass = || -> Vec<TileResult> {
+            tile_list
+                .par_iter()
+                .filter_map(|tb| {
+                    if stop.load(Ordering::Relaxed) {
+                        return None;
+                    }
+                    let mut ctx = TileContext {
+                        strategies: integrator.strategy_images(),
+                        ..Default::default()
+                    };
+                    let mut ft = film.tile(*tb);
+                    let mut s = sampler.clone();
+                    for y in tb.min.y..tb.max.y {
+                        for x in tb.min.x..tb.max.x {
+                            for i in s0..s1 {
+                                if stop.load(Ordering::Relaxed) {
+                                    ctx.rays.flush(&counter);
+                                    return None;
+                                }
+                                s.start_pixel_sample((x, y), i);
+                                let p_film = Vec2::new(x as f32, y as f32) + s.get_pixel_2d();
+                                let _time = s.get_1d();
+                                let u_lens = s.get_2d();
+                                let ray = scene.camera.generate_ray(p_film, u_lens);
+                                let noted = ctx.bad_sample_notes.len();
+                                let l = integrator.li(scene, ray, p_film, &mut s, &mut ctx);
+                                for n in &mut ctx.bad_sample_notes[noted..] {
+                                    *n = format!("pixel ({x}, {y}) sample {i}: {n}");
+                                }
+                                ft.add_sample(p_film, l, 1.0);
                             }
-                            s.start_pixel_sample((x, y), i);
-                            let p_film = Vec2::new(x as f32, y as f32) + s.get_pixel_2d();
-                            let _time = s.get_1d();
-                            let u_lens = s.get_2d();
-                            let ray = scene.camera.generate_ray(p_film, u_lens);
-                            let noted = ctx.bad_sample_notes.len();
-                            let l = integrator.li(scene, ray, p_film, &mut s, &mut ctx);
-                            for n in &mut ctx.bad_sample_notes[noted..] {
-                                *n = format!("pixel ({x}, {y}) sample {i}: {n}");
-                            }
-                            ft.add_sample(p_film, l, 1.0);
                         }
                     }
-                }
-                ctx.rays.flush(&counter);
-                let n = done.fetch_add(tb.area() as u64 * pass_spp, Ordering::Relaxed) + tb.area() as u64 * pass_spp;
-                progress(n, total);
-                Some((ft, ctx, tb.area() as u64))
+                    ctx.rays.flush(&counter);
+                    // The scratch subpaths are not needed until the merge.
+                    ctx.camera_path = Vec::new();
+                    ctx.light_path = Vec::new();
+                    let n =
+                        done.fetch_add(tb.area() as u64 * pass_spp, Ordering::Relaxed) + tb.area() as u64 * pass_spp;
+                    progress(n, total);
+                    Some((ft, ctx, tb.area() as u64))
+                })
+                .collect()
+        };
+        let (results, merged) = rayon::join(render_pass, || {
+            merging.map(|(results, spp)| {
+                acc.merge(film, results, spp);
+                spp
             })
-            .collect();
+        });
+        if let Some(spp) = merged {
+            spp_done += spp;
+            on_pass(
+                film,
+                &finish_stats(&stats, &depth_total, spp_done, samples_kept, &counter, film, start),
+            );
+        }
         let pass_complete = results.len() == tile_list.len();
-        if !pass_complete && multi_pass {
-            // Several passes (a time budget, a pass plan for checkpoints): the film keeps
-            // whole passes only, so that it holds exactly `spp_done` samples per pixel.
-            stats.interrupted = true;
-            break;
-        }
-        for (ft, ctx, tile_pixels) in results {
-            samples_kept += tile_pixels * pass_spp;
-            film.merge_tile(ft);
-            for (p, v) in ctx.splats {
-                film.add_splat(p, v);
-            }
-            stats.nan_or_inf_samples += ctx.bad_samples;
-            let room = MAX_BAD_SAMPLE_NOTES - stats.nan_or_inf_examples.len().min(MAX_BAD_SAMPLE_NOTES);
-            stats
-                .nan_or_inf_examples
-                .extend(ctx.bad_sample_notes.into_iter().take(room));
-            if depth_total.len() < ctx.depth_luminance.len() {
-                depth_total.resize(ctx.depth_luminance.len(), 0.0);
-            }
-            for (t, d) in depth_total.iter_mut().zip(&ctx.depth_luminance) {
-                *t += d;
-            }
-        }
         if !pass_complete {
-            // One pass of a fixed sample count: the finished tiles are kept, and the samples
-            // they hold normalise the splats (`RenderStats::splat_scale`).
+            // Several passes (a time budget, a pass plan for checkpoints): the film keeps
+            // whole passes only, so that it holds exactly `spp_done` samples per pixel. One
+            // pass of a fixed sample count: the finished tiles are kept, and the samples they
+            // hold normalise the splats (`RenderStats::splat_scale`).
+            if !multi_pass {
+                PassTotals {
+                    stats: &mut stats,
+                    depth_total: &mut depth_total,
+                    samples_kept: &mut samples_kept,
+                }
+                .merge(film, results, pass_spp);
+            }
             stats.interrupted = true;
             break;
         }
-        spp_done += pass_spp;
-        on_pass(
-            film,
-            &finish_stats(&stats, &depth_total, spp_done, samples_kept, &counter, film, start),
-        );
-        if stop.load(Ordering::Relaxed) {
-            stats.interrupted = true;
-            break;
-        }
+        let rendered = spp_done + pass_spp;
         let elapsed = start.elapsed().as_secs_f64();
         let pass_time = pass_start.elapsed().as_secs_f64() / pass_spp as f64;
         let remaining = match opts.time {
-            None if spp_done >= total_spp => break,
-            None => f64::INFINITY,
-            Some(budget) if budget - elapsed < pass_time => break,
-            Some(budget) => budget - elapsed,
+            _ if stop.load(Ordering::Relaxed) => {
+                stats.interrupted = true;
+                None
+            }
+            None if rendered >= total_spp => None,
+            None => Some(f64::INFINITY),
+            Some(budget) if budget - elapsed < pass_time => None,
+            Some(budget) => Some(budget - elapsed),
         };
+        let Some(remaining) = remaining else {
+            // The last pass: merged now.
+            PassTotals {
+                stats: &mut stats,
+                depth_total: &mut depth_total,
+                samples_kept: &mut samples_kept,
+            }
+            .merge(film, results, pass_spp);
+            spp_done += pass_spp;
+            on_pass(
+                film,
+                &finish_stats(&stats, &depth_total, spp_done, samples_kept, &counter, film, start),
+            );
+            break;
+        };
+        if pipelined {
+            pending = Some((results, pass_spp));
+        } else {
+            PassTotals {
+                stats: &mut stats,
+                depth_total: &mut depth_total,
+                samples_kept: &mut samples_kept,
+            }
+            .merge(film, results, pass_spp);
+            spp_done += pass_spp;
+            on_pass(
+                film,
+                &finish_stats(&stats, &depth_total, spp_done, samples_kept, &counter, film, start),
+            );
+        }
         pass_spp = match (passes.spp, timed_passes) {
             (Some(n), _) => n.max(1) as u64,
             // Grow passes to about `target_pass_seconds` each (whole samples per pixel) while
@@ -350,10 +433,10 @@ pub fn render_samples_with<I: SampleIntegrator>(
             (None, true) => {
                 ((target_pass_seconds.min(remaining) / pass_time.max(1e-9)).floor() as u64).clamp(1, 1 << 20)
             }
-            (None, false) => next_pass_spp(spp_done, total_spp),
+            (None, false) => next_pass_spp(rendered, total_spp),
         };
         if opts.time.is_none() {
-            pass_spp = pass_spp.min(total_spp - spp_done);
+            pass_spp = pass_spp.min(total_spp - rendered);
         }
     }
     finish_stats(&stats, &depth_total, spp_done, samples_kept, &counter, film, start)
