@@ -543,11 +543,8 @@ mod tests {
     /// marking its BVH deep (real scenes' BVHs are far shallower: this one's depth is checked).
     #[test]
     fn the_vector_stack_gives_the_same_answers() {
-        let mut s = 7u64;
-        let mut next = || {
-            s = s.wrapping_mul(6364136223846793005).wrapping_add(1442695040888963407);
-            ((s >> 40) as f32) / (1u64 << 24) as f32 * 2.0 - 1.0
-        };
+        let mut rng = crate::sampler::rng::Pcg32::new(7, 0);
+        let mut next = || rng.next_f32() * 2.0 - 1.0;
         let mut mesh = TriangleMesh::default();
         for k in 0..3000u32 {
             let c = Vec3::new(next(), next(), next()) * 5.0;

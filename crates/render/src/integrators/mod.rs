@@ -214,19 +214,24 @@ pub fn render_samples<I: SampleIntegrator>(
 /// One tile's result of a pass: its film tile, its context (splats, counts) and its pixels.
 type TileResult = (crate::film::FilmTile, TileContext, u64);
 
-/// The running totals a merged pass adds to.
-struct PassTotals<'a> {
-    stats: &'a mut RenderStats,
-    depth_total: &'a mut Vec<f64>,
-    samples_kept: &'a mut u64,
+/// What the merged passes add up to.
+#[derive(Default)]
+struct PassTotals {
+    stats: RenderStats,
+    depth_total: Vec<f64>,
+    /// Samples per pixel merged.
+    spp_done: u64,
+    /// Pixel samples merged.
+    samples_kept: u64,
 }
 
-impl PassTotals<'_> {
+impl PassTotals {
     /// Merges a pass's tiles (`spp` samples per pixel each) into `film`, in tile order: their
-    /// pixel sums, then their splats, then their counts.
-    fn merge(&mut self, film: &Film, results: Vec<TileResult>, spp: u64) {
+    /// pixel sums, then their splats, then their counts. A complete pass counts towards
+    /// `spp_done`.
+    fn merge(&mut self, film: &Film, results: Vec<TileResult>, spp: u64, complete: bool) {
         for (ft, ctx, tile_pixels) in results {
-            *self.samples_kept += tile_pixels * spp;
+            self.samples_kept += tile_pixels * spp;
             film.merge_tile(ft);
             for (p, v) in ctx.splats {
                 film.add_splat(p, v);
@@ -243,6 +248,28 @@ impl PassTotals<'_> {
                 *t += d;
             }
         }
+        if complete {
+            self.spp_done += spp;
+        }
+    }
+
+    /// The statistics of the render so far.
+    fn report(&self, counter: &RayCounter, film: &Film, start: Instant) -> RenderStats {
+        let mut stats = self.stats.clone();
+        let sum: f64 = self.depth_total.iter().sum();
+        stats.depth_share = self
+            .depth_total
+            .iter()
+            .map(|d| if sum > 0.0 { d / sum } else { 0.0 })
+            .collect();
+        stats.spp = self.spp_done;
+        stats.samples = self.samples_kept;
+        stats.intersect_rays = counter.intersect.load(Ordering::Relaxed);
+        stats.shadow_rays = counter.occluded.load(Ordering::Relaxed);
+        stats.rays = stats.intersect_rays + stats.shadow_rays;
+        stats.nan_or_inf_samples += film.nan_or_inf_samples();
+        stats.elapsed_seconds = start.elapsed().as_secs_f64();
+        stats
     }
 }
 
@@ -275,10 +302,7 @@ pub fn render_samples_with<I: SampleIntegrator>(
     let total_spp = opts.spp.max(1) as u64;
     let total = if opts.time.is_some() { 0 } else { pixels * total_spp };
     let done = std::sync::atomic::AtomicU64::new(0);
-    let mut stats = RenderStats::default();
-    let mut depth_total: Vec<f64> = Vec::new();
-    let mut spp_done: u64 = 0;
-    let mut samples_kept: u64 = 0;
+    let mut totals = PassTotals::default();
     let multi_pass = opts.time.is_some() || passes != PassPlan::default();
     let timed_passes = opts.time.is_some() || passes.seconds.is_some();
     let target_pass_seconds = passes.seconds.unwrap_or(1.0);
@@ -300,14 +324,9 @@ pub fn render_samples_with<I: SampleIntegrator>(
     loop {
         let pass_start = Instant::now();
         let pending_spp = pending.as_ref().map_or(0, |p| p.1);
-        let s0 = opts.first_sample + spp_done + pending_spp;
+        let s0 = opts.first_sample + totals.spp_done + pending_spp;
         let s1 = s0 + pass_spp;
         let merging = pending.take();
-        let mut acc = PassTotals {
-            stats: &mut stats,
-            depth_total: &mut depth_total,
-            samples_kept: &mut samples_kept,
-        };
         let render_pass = || -> Vec<TileResult> {
             tile_list
                 .par_iter()
@@ -354,17 +373,10 @@ pub fn render_samples_with<I: SampleIntegrator>(
                 .collect()
         };
         let (results, merged) = rayon::join(render_pass, || {
-            merging.map(|(results, spp)| {
-                acc.merge(film, results, spp);
-                spp
-            })
+            merging.map(|(results, spp)| totals.merge(film, results, spp, true))
         });
-        if let Some(spp) = merged {
-            spp_done += spp;
-            on_pass(
-                film,
-                &finish_stats(&stats, &depth_total, spp_done, samples_kept, &counter, film, start),
-            );
+        if merged.is_some() {
+            on_pass(film, &totals.report(&counter, film, start));
         }
         let pass_complete = results.len() == tile_list.len();
         if !pass_complete {
@@ -373,22 +385,17 @@ pub fn render_samples_with<I: SampleIntegrator>(
             // pass of a fixed sample count: the finished tiles are kept, and the samples they
             // hold normalise the splats (`RenderStats::splat_scale`).
             if !multi_pass {
-                PassTotals {
-                    stats: &mut stats,
-                    depth_total: &mut depth_total,
-                    samples_kept: &mut samples_kept,
-                }
-                .merge(film, results, pass_spp);
+                totals.merge(film, results, pass_spp, false);
             }
-            stats.interrupted = true;
+            totals.stats.interrupted = true;
             break;
         }
-        let rendered = spp_done + pass_spp;
+        let rendered = totals.spp_done + pass_spp;
         let elapsed = start.elapsed().as_secs_f64();
         let pass_time = pass_start.elapsed().as_secs_f64() / pass_spp as f64;
         let remaining = match opts.time {
             _ if stop.load(Ordering::Relaxed) => {
-                stats.interrupted = true;
+                totals.stats.interrupted = true;
                 None
             }
             None if rendered >= total_spp => None,
@@ -396,36 +403,14 @@ pub fn render_samples_with<I: SampleIntegrator>(
             Some(budget) if budget - elapsed < pass_time => None,
             Some(budget) => Some(budget - elapsed),
         };
-        let Some(remaining) = remaining else {
-            // The last pass: merged now.
-            PassTotals {
-                stats: &mut stats,
-                depth_total: &mut depth_total,
-                samples_kept: &mut samples_kept,
-            }
-            .merge(film, results, pass_spp);
-            spp_done += pass_spp;
-            on_pass(
-                film,
-                &finish_stats(&stats, &depth_total, spp_done, samples_kept, &counter, film, start),
-            );
-            break;
-        };
-        if pipelined {
+        let last = remaining.is_none();
+        if pipelined && !last {
             pending = Some((results, pass_spp));
         } else {
-            PassTotals {
-                stats: &mut stats,
-                depth_total: &mut depth_total,
-                samples_kept: &mut samples_kept,
-            }
-            .merge(film, results, pass_spp);
-            spp_done += pass_spp;
-            on_pass(
-                film,
-                &finish_stats(&stats, &depth_total, spp_done, samples_kept, &counter, film, start),
-            );
+            totals.merge(film, results, pass_spp, true);
+            on_pass(film, &totals.report(&counter, film, start));
         }
+        let Some(remaining) = remaining else { break };
         pass_spp = match (passes.spp, timed_passes) {
             (Some(n), _) => n.max(1) as u64,
             // Grow passes to about `target_pass_seconds` each (whole samples per pixel) while
@@ -439,33 +424,7 @@ pub fn render_samples_with<I: SampleIntegrator>(
             pass_spp = pass_spp.min(total_spp - rendered);
         }
     }
-    finish_stats(&stats, &depth_total, spp_done, samples_kept, &counter, film, start)
-}
-
-/// The statistics of a sample render so far.
-fn finish_stats(
-    stats: &RenderStats,
-    depth_total: &[f64],
-    spp_done: u64,
-    samples: u64,
-    counter: &RayCounter,
-    film: &Film,
-    start: Instant,
-) -> RenderStats {
-    let mut stats = stats.clone();
-    let sum: f64 = depth_total.iter().sum();
-    stats.depth_share = depth_total
-        .iter()
-        .map(|d| if sum > 0.0 { d / sum } else { 0.0 })
-        .collect();
-    stats.spp = spp_done;
-    stats.samples = samples;
-    stats.intersect_rays = counter.intersect.load(Ordering::Relaxed);
-    stats.shadow_rays = counter.occluded.load(Ordering::Relaxed);
-    stats.rays = stats.intersect_rays + stats.shadow_rays;
-    stats.nan_or_inf_samples += film.nan_or_inf_samples();
-    stats.elapsed_seconds = start.elapsed().as_secs_f64();
-    stats
+    totals.report(&counter, film, start)
 }
 
 /// [`render_samples`] in time slices of `every` seconds when both a time budget and `every` are

@@ -455,15 +455,11 @@ impl TriangleRay {
 mod tests {
     use super::*;
 
-    /// A tiny deterministic generator (splitmix64) of floats in [0, 1).
-    struct Gen(u64);
+    /// Points in [−1, 1)³ from the renderer's PCG32.
+    struct Gen(crate::sampler::rng::Pcg32);
     impl Gen {
         fn next(&mut self) -> f32 {
-            self.0 = self.0.wrapping_add(0x9e3779b97f4a7c15);
-            let mut z = self.0;
-            z = (z ^ (z >> 30)).wrapping_mul(0xbf58476d1ce4e5b9);
-            z = (z ^ (z >> 27)).wrapping_mul(0x94d049bb133111eb);
-            ((z ^ (z >> 31)) >> 40) as f32 / (1u64 << 24) as f32
+            self.0.next_f32()
         }
         fn v(&mut self) -> Vec3 {
             Vec3::new(self.next(), self.next(), self.next()) * 2.0 - Vec3::ONE
@@ -476,7 +472,7 @@ mod tests {
     /// every lane count and ranges short enough to cut hits off.
     #[test]
     fn packets_agree_with_the_scalar_test_bit_for_bit() {
-        let mut g = Gen(3);
+        let mut g = Gen(crate::sampler::rng::Pcg32::new(3, 0));
         let (mut hits, mut retried) = (0, 0);
         for i in 0..20000 {
             let o = g.v() * 2.0;
