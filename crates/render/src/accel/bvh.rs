@@ -268,11 +268,6 @@ impl Bvh {
         }
         best
     }
-
-    /// The number of nodes (for statistics).
-    pub fn node_count(&self) -> usize {
-        self.nodes.len()
-    }
 }
 
 /// Per-ray constants of the slab test.
