@@ -352,12 +352,8 @@ impl SobolMatrices {
         for (k, tk) in t.iter().enumerate() {
             v ^= tk[((lo >> (4 * k)) & 15) as usize];
         }
-        let mut hi = index >> 32;
-        while hi != 0 {
-            v ^= self.columns[dim][32 + hi.trailing_zeros() as usize];
-            hi &= hi - 1;
-        }
-        v
+        // Index bits above 32, one column each.
+        v ^ multiply_generator(&self.columns[dim], index & !u64::from(u32::MAX))
     }
 }
 
