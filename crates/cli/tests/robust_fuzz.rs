@@ -11,7 +11,7 @@
 //! - `fuzz_smoke` (CI): a fixed number of executions with a fixed seed.
 //! - `corpus_replays` (CI): every input in `crates/pbrt/tests/corpus/` (the regression corpus of
 //!   findings, all fixed) loads or fails with an error, never a finding.
-//! - `fuzz_long` (ignored): `MLT_FUZZ_SECONDS=600 cargo test --release -p mlt-cli --test
+//! - `fuzz_long` (ignored): `MLT_FUZZ_SECONDS=600 cargo test --release -p mlt-cli --test main
 //!   robust_fuzz -- --ignored --nocapture` fuzzes for that long and writes every new finding
 //!   to the corpus directory (`MLT_FUZZ_OUT` overrides it).
 
@@ -651,6 +651,15 @@ fn install_hook() {
                 .map(|s| s.to_string())
                 .or_else(|| info.payload().downcast_ref::<String>().cloned())
                 .unwrap_or_default();
+            // The other tests of this binary share the hook: their panics (failed asserts on
+            // their own test threads) are shown as usual and not taken for the fuzzer's.
+            let other_test = std::thread::current()
+                .name()
+                .is_some_and(|n| n != "main" && !n.contains("robust_fuzz::"));
+            if other_test {
+                default(info);
+                return;
+            }
             if let Ok(mut g) = LAST_PANIC.lock() {
                 *g = Some(format!("panic at {loc}: {msg}"));
             }
@@ -934,7 +943,7 @@ fn corpus_replays() {
 }
 
 #[test]
-#[ignore = "long-running: MLT_FUZZ_SECONDS=600 cargo test --release -p mlt-cli --test robust_fuzz -- --ignored"]
+#[ignore = "long-running: MLT_FUZZ_SECONDS=600 cargo test --release -p mlt-cli --test main robust_fuzz:: -- --ignored"]
 fn fuzz_long() {
     let secs: u64 = std::env::var("MLT_FUZZ_SECONDS")
         .ok()

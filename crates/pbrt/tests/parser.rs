@@ -1,7 +1,7 @@
 //! Parser and loader semantics: tokens, parameters, transforms, attributes, includes,
 //! instancing, and a catalogue of malformed inputs with their expected locations.
 
-mod common;
+use crate::common;
 
 use std::path::Path;
 

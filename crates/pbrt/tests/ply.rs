@@ -1,6 +1,6 @@
 //! PLY reader: ASCII and binary of both endiannesses, property types, polygons, errors.
 
-mod common;
+use crate::common;
 
 use pbrt::ply::{read_ply, read_ply_bytes};
 

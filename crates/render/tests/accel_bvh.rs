@@ -3,7 +3,7 @@
 //! distance, barycentrics and occlusion answer, for rays from random origins in random
 //! directions; and watertightness at a shared vertex.
 
-mod common;
+use crate::common;
 use render::accel::{Bvh, Cwbvh};
 
 #[test]

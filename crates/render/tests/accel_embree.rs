@@ -3,7 +3,7 @@
 //! watertightness at shared edges and vertices. Needs `--features embree`.
 #![cfg(feature = "embree")]
 
-mod common;
+use crate::common;
 use common::Gen;
 use render::accel::{Embree, RayCaster};
 use render::geometry::{Ray, Transform, Vec3};

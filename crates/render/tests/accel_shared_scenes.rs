@@ -3,7 +3,7 @@
 //! render records every query, then each is answered again by brute force. Every closest hit
 //! must be the same (or a tie at the same distance) and every occlusion answer identical.
 
-mod common;
+use crate::common;
 use render::accel::{BruteForce, Bvh, RayCaster};
 use render::geometry::Ray;
 use render::shape::RawHit;

@@ -4,7 +4,7 @@
 //! chosen from the estimators' variances so that a correct implementation passes for (almost)
 //! any seed, and each test's comment says how.
 
-mod bsdf_common;
+use crate::bsdf_common;
 
 use bsdf_common::{chi2_test, sidak, Grid, Pcg32};
 use glam::{Vec2, Vec3};

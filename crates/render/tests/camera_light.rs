@@ -5,7 +5,7 @@
 //! density p have standard error ≤ sqrt(E[(4π p)²]/N); we allow 4 standard errors, computed
 //! from the samples themselves.
 
-mod common;
+use crate::common;
 use common::Gen;
 use render::camera::Camera;
 use render::geometry::{Ray, Transform, Vec2, Vec3};

@@ -14,7 +14,7 @@
 //! of the same settings) differs by more than 1e-2, so a statistically equal but different
 //! render would fail here — the test is stronger than "relMSE at the noise level".
 
-mod common;
+use crate::common;
 use common::{cornell, cornell_glass};
 use render::film::image::Image;
 use render::film::partial::{merge, read_partial, scene_hash, write_partial, PartialFilm, SceneId};

@@ -7,7 +7,7 @@
 //! errors (5σ since 16 blocks × 2 comparisons are tested: a false alarm rate below 1e-4 for
 //! the whole test), and on the image mean within 4.
 
-mod common;
+use crate::common;
 use common::*;
 use render::film::image::Image;
 use render::film::Film;

@@ -14,7 +14,7 @@
 //! with a noise of 3e-6). A real error in an estimator (a wrong density, a lost strategy) is
 //! orders of magnitude larger than this allowance.
 
-mod common;
+use crate::common;
 use common::*;
 
 const SCENE: &str = r#"

@@ -10,7 +10,7 @@
 //! 4σ, 8×8 block means within 5σ, σ from the spread over the runs). The image mean of an MLT
 //! render is b (plus the Monte Carlo pass), so it is the block means that see a wrong mutation.
 
-mod common;
+use crate::common;
 use common::*;
 use mcmc::metropolis::Acceptance;
 use mcmc::Rng;

@@ -5,7 +5,7 @@
 //! against `pdf_we`. Each test: 2·10⁵ samples, 16×32 bins in (cos θ, φ), Šidák-corrected level
 //! 0.01 over the tests of the file; a negative control (a cone density off by 10%) must fail.
 
-mod bsdf_common;
+use crate::bsdf_common;
 use bsdf_common::{chi2_test, sidak, Grid};
 use render::camera::Camera;
 use render::geometry::{Frame, Ray, Transform, Vec2, Vec3};

@@ -26,7 +26,7 @@
 //!
 //! Skipped when ../shared is absent.
 
-mod common;
+use crate::common;
 use common::*;
 use render::film::filter::Filter;
 use render::film::image::Image;

@@ -20,7 +20,7 @@
 //! acceptance that favours longer paths by a factor 1.5 (a wrong T ratio for length-changing
 //! moves) must push the omnibus statistic above 8.
 
-mod common;
+use crate::common;
 use common::*;
 use mcmc::Rng;
 use rayon::prelude::*;

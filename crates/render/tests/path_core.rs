@@ -11,7 +11,7 @@
 //! diffuse scenes the two agree to round-off, but a metal of roughness 0.01 (veach-mis) turns
 //! a 1e-6 change of direction into a ~1e-3 change of f/pdf, so the shared scenes allow 1e-2.
 
-mod common;
+use crate::common;
 use common::*;
 use render::geometry::Vec2;
 use render::integrators::make_sampler;

@@ -2,7 +2,7 @@
 //! bit (the vector alone, and a whole chain on a scene), an accepted one does not (negative
 //! control), and coordinates skipped for several iterations receive their pending mutations.
 
-mod common;
+use crate::common;
 use mcmc::Rng;
 use render::film::Film;
 use render::integrators::bdpt::BdptIntegrator;

@@ -9,7 +9,7 @@
 //! (the shared [`common::agree`]; its negative control is in `integrator_agreement.rs`). The
 //! 8×8-pixel blocks average over many chains' time, so their means are nearly normal.
 
-mod common;
+use crate::common;
 use common::*;
 use render::film::image::Image;
 use render::integrators::{render, RenderRequest};

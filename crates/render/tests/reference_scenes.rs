@@ -12,7 +12,7 @@
 //! converged scene (cornell-box) leaves only the 1%.
 //! Skipped when ../shared is absent.
 
-mod common;
+use crate::common;
 use common::*;
 use render::film::compare::block_means;
 use render::film::io::read_image;

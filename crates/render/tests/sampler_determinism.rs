@@ -470,7 +470,7 @@ fn pcg_and_permutation_basics() {
     assert_ne!(p1, p2);
 }
 
-/// `cargo test --release -p render --test sampler_determinism -- --ignored --nocapture`
+/// `cargo test --release -p render --test main sampler_determinism:: -- --ignored --nocapture`
 #[test]
 #[ignore]
 fn bench_ns_per_sample() {

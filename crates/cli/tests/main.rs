@@ -1,0 +1,10 @@
+//! The integration tests of `mlt-cli`, as one test binary: each file of this folder is a module
+//! of it, so the crate and its dependencies are linked once, not once per file. Run one file's
+//! tests with `cargo test --release -p mlt-cli --test main MODULE::` (a name filter).
+
+mod cli;
+mod compare;
+mod robust_fuzz;
+mod robust_malformed;
+mod robust_signals;
+mod shard;
