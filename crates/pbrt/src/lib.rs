@@ -23,6 +23,52 @@ pub mod spectrum;
 
 use std::path::Path;
 
+/// The directives the parser knows: pbrt-v3's, then `Import`, `ColorSpace` and `Option` (pbrt-v4
+/// directives it reads and skips with a warning, or, for `Import`, reads as `Include`). Any
+/// other word where a directive is expected is skipped with its arguments, with a warning.
+pub const DIRECTIVES: &[&str] = &[
+    "Accelerator",
+    "ActiveTransform",
+    "AreaLightSource",
+    "AttributeBegin",
+    "AttributeEnd",
+    "Camera",
+    "ConcatTransform",
+    "CoordinateSystem",
+    "CoordSysTransform",
+    "Film",
+    "Identity",
+    "Include",
+    "Integrator",
+    "LightSource",
+    "LookAt",
+    "MakeNamedMaterial",
+    "MakeNamedMedium",
+    "Material",
+    "MediumInterface",
+    "NamedMaterial",
+    "ObjectBegin",
+    "ObjectEnd",
+    "ObjectInstance",
+    "PixelFilter",
+    "ReverseOrientation",
+    "Rotate",
+    "Sampler",
+    "Scale",
+    "Shape",
+    "Texture",
+    "Transform",
+    "TransformBegin",
+    "TransformEnd",
+    "TransformTimes",
+    "Translate",
+    "WorldBegin",
+    "WorldEnd",
+    "Import",
+    "ColorSpace",
+    "Option",
+];
+
 pub use error::{Error, Loc, Warning};
 pub use math::Matrix4;
 pub use params::{FloatParam, Param, ParamSet, ParamType, ParamValue, SpectrumParam};

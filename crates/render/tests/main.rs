@@ -27,6 +27,7 @@ mod material_desc;
 mod metropolis_shared_scenes;
 mod mlt_balance;
 mod path_core;
+mod pbrt_support;
 mod primary_sample;
 mod pssmlt_agreement;
 mod reference_scenes;

@@ -560,7 +560,9 @@ pub fn from_desc(d: &MaterialDesc, materials: &[Material], ctx: &mut BuildContex
         warn(ctx.warnings, &loc, "bump mapping is not supported; 'bumpmap' ignored");
     }
     let m = match d.ty.as_str() {
-        "" | "none" => Material::None,
+        // `interface` only delimits participating media in pbrt-v3 (not supported here): no
+        // surface either.
+        "" | "none" | "interface" => Material::None,
         "matte" => Material::Matte {
             kd: st!("Kd", Rgb::splat(0.5)),
             sigma: ft!("sigma", 0.0),

@@ -1,6 +1,7 @@
 //! From a parsed pbrt-v3 description to a [`Scene`]: shapes into world space, materials,
 //! lights, camera, film and integrator settings, with pbrt-v3's defaults and conventions.
 
+use super::names::{PBRT_ACCELERATORS, PBRT_AREA_LIGHTS, PBRT_LIGHTS, PBRT_MATERIALS, PBRT_SHAPES, PBRT_TEXTURES};
 use super::{Primitive, Scene, SceneSettings};
 use crate::accel::{BruteForce, Bvh, RayCaster};
 use crate::camera::Camera;
@@ -157,6 +158,36 @@ pub fn build(desc: &SceneDesc, opts: &LoadOptions, name: String) -> Result<Scene
         )));
     }
     let pixel_samples = pixel_samples as u32;
+    if let Some(f) = &desc.film {
+        if f.params.find_float("maxsampleluminance")?.is_some() {
+            warnings.push(format!(
+                "{}: Film: \"maxsampleluminance\" is not applied (samples are not clamped)",
+                f.loc
+            ));
+        }
+    }
+    for (d, what) in [
+        (&desc.film, "Film"),
+        (&desc.filter, "PixelFilter"),
+        (&desc.sampler, "Sampler"),
+        (&desc.integrator, "Integrator"),
+    ] {
+        if let Some(d) = d {
+            warn_unused(&d.params, what, &d.loc, &mut warnings);
+        }
+    }
+    if let Some(d) = &desc.accelerator {
+        // The ray-casting back-end is ours (`LoadOptions::accel`); pbrt-v3's BVH is the closest.
+        if d.name != "bvh" {
+            let what = if PBRT_ACCELERATORS.contains(&d.name.as_str()) {
+                "not supported"
+            } else {
+                "unknown"
+            };
+            warnings.push(format!("{}: Accelerator \"{}\" {what}: using the BVH", d.loc, d.name));
+        }
+        warn_unused(&d.params, "Accelerator", &d.loc, &mut warnings);
+    }
 
     // --- Materials.
     check_names_and_references(desc)?;
@@ -213,10 +244,16 @@ pub fn build(desc: &SceneDesc, opts: &LoadOptions, name: String) -> Result<Scene
                         cache: Default::default(),
                     }
                 };
-                for name in ["alpha", "shadowalpha", "discarddegenerateUVs"] {
+                for name in ["alpha", "shadowalpha"] {
                     if let Some(p) = shape.params.get(name) {
                         p.mark_used();
+                        warnings.push(format!(
+                            "{loc}: \"{name}\" masks are not supported: the shape is opaque"
+                        ));
                     }
+                }
+                if let Some(p) = shape.params.get("discarddegenerateUVs") {
+                    p.mark_used();
                 }
                 warn_unused(&shape.params, "Shape", loc, &mut warnings);
                 let mut mesh = mesh;
@@ -278,7 +315,11 @@ pub fn build(desc: &SceneDesc, opts: &LoadOptions, name: String) -> Result<Scene
                 let height = shape.params.float("height", 0.0)? as f32;
                 let radius = shape.params.float("radius", 1.0)? as f32;
                 let inner_radius = shape.params.float("innerradius", 0.0)? as f32;
-                shape.params.find_float("phimax")?;
+                if shape.params.float("phimax", 360.0)? < 360.0 {
+                    warnings.push(format!(
+                        "{loc}: partial disks are not supported: rendering the full disk"
+                    ));
+                }
                 if radius < 0.0 || inner_radius < 0.0 || inner_radius > radius {
                     return Err(Error::at(
                         loc,
@@ -375,9 +416,10 @@ pub fn build(desc: &SceneDesc, opts: &LoadOptions, name: String) -> Result<Scene
                     world: (Vec3::ZERO, 1.0),
                 })
             }
-            "infinite" => {
+            "infinite" | "exinfinite" => {
                 let l = emission(&d.params, "L", &d.loc)?;
                 d.params.find_int("samples")?;
+                d.params.find_int("nsamples")?;
                 let map = match d.params.find_string("mapname")? {
                     Some(file) => {
                         let path = desc.resolve_at(file, &d.loc);
@@ -536,69 +578,6 @@ fn emission(params: &ParamSet, name: &str, loc: &Loc) -> Result<Rgb> {
     Ok(v)
 }
 
-/// pbrt-v3's shape names (those this renderer does not implement are skipped with a warning;
-/// any other name is an error).
-const PBRT_SHAPES: &[&str] = &[
-    "sphere",
-    "cylinder",
-    "disk",
-    "cone",
-    "paraboloid",
-    "hyperboloid",
-    "curve",
-    "trianglemesh",
-    "plymesh",
-    "heightfield",
-    "loopsubdiv",
-    "nurbs",
-];
-/// pbrt-v3's light names.
-const PBRT_LIGHTS: &[&str] = &[
-    "point",
-    "spot",
-    "goniometric",
-    "projection",
-    "distant",
-    "infinite",
-    "exinfinite",
-];
-/// pbrt-v3's material names (`""`, `none` and `interface` mean no material).
-const PBRT_MATERIALS: &[&str] = &[
-    "",
-    "none",
-    "interface",
-    "matte",
-    "plastic",
-    "translucent",
-    "glass",
-    "mirror",
-    "hair",
-    "disney",
-    "mix",
-    "metal",
-    "substrate",
-    "uber",
-    "subsurface",
-    "kdsubsurface",
-    "fourier",
-];
-/// pbrt-v3's texture classes.
-const PBRT_TEXTURES: &[&str] = &[
-    "constant",
-    "scale",
-    "mix",
-    "bilerp",
-    "imagemap",
-    "uv",
-    "checkerboard",
-    "dots",
-    "fbm",
-    "wrinkled",
-    "windy",
-    "marble",
-    "ptex",
-];
-
 fn check_name(kind: &str, name: &str, known: &[&str], loc: &Loc) -> Result<()> {
     if known.contains(&name) {
         return Ok(());
@@ -657,7 +636,7 @@ fn check_names_and_references(desc: &SceneDesc) -> Result<()> {
         check_name("shape", &s.name, PBRT_SHAPES, &s.loc)?;
         check_texture_refs(&s.params, &s.texture_scope)?;
         if let Some(al) = &s.area_light {
-            check_name("area light", &al.name, &["diffuse"], &al.loc)?;
+            check_name("area light", &al.name, PBRT_AREA_LIGHTS, &al.loc)?;
         }
     }
     for l in &desc.lights {

@@ -3,6 +3,7 @@
 //! back-end, and the render settings the scene file asked for.
 
 mod load;
+pub mod names;
 
 pub use load::{
     load_scene, load_scene_str, AccelKind, LoadOptions, MAX_FILM_PIXELS, MAX_PIXEL_SAMPLES, MAX_RESOLUTION,
