@@ -6,7 +6,8 @@
 //! a log scale from 1e-4 to 10), and for all of them `convergence.png` (relMSE against time,
 //! log-log, mean over runs of the snapshots taken every S / `--snapshots` seconds) and
 //! `table.md` / `table.json` (work done, relMSE mean ± std over runs, RMSE, mean luminance
-//! against the reference's, acceptance rates). The relMSE and RMSE figures are those of
+//! against the reference's, acceptance rates), `reference.png`, and `report.html`, one page
+//! with all of it that opens from the folder (relative links, no scripts or outside files). The relMSE and RMSE figures are those of
 //! `mlt diff` (the same [`render::film::compare::compare`], on the images as written).
 
 use crate::render_cmd::load;
@@ -304,6 +305,8 @@ pub fn run(args: &CompareArgs) -> Result<()> {
     let reference_luminance = reference.mean_luminance();
     write_tables(args, &scene.name, &summaries, reference_luminance)?;
     write_convergence_plot(&args.output.join("convergence.png"), &scene.name, args.time, &summaries)?;
+    render::film::io::write_image(args.output.join("reference.png"), &reference)?;
+    write_report(args, &scene.name, &summaries, (reference.width, reference.height))?;
     say(format!("wrote {}", args.output.display()));
     Ok(())
 }
@@ -520,5 +523,115 @@ fn write_convergence_plot(path: &Path, scene: &str, time: f64, s: &[Summary]) ->
         .draw()
         .map_err(de)?;
     root.present().map_err(de)?;
+    Ok(())
+}
+
+/// Text for HTML: `&`, `<`, `>` and `"` escaped.
+fn html(t: &str) -> String {
+    t.replace('&', "&amp;")
+        .replace('<', "&lt;")
+        .replace('>', "&gt;")
+        .replace('"', "&quot;")
+}
+
+/// `report.html`: the table, the convergence plot, the reference and, per integrator, the first
+/// run's image and the relMSE map, with links to every run's files. Every file it names is in
+/// the output folder, by a relative link, so the page opens from the folder without a server.
+fn write_report(args: &CompareArgs, scene: &str, s: &[Summary], (w, h): (usize, usize)) -> Result<()> {
+    // Small renders are shown enlarged, pixels as squares.
+    let shown_width = (w * (320 / w.max(1)).clamp(1, 16)).max(w);
+    let img = |file: &str, alt: &str| {
+        format!(
+            "<img src=\"{}\" alt=\"{}\" width=\"{shown_width}\" class=\"render\">",
+            html(file),
+            html(alt)
+        )
+    };
+    let pct = |v: Option<f64>| v.map_or("–".to_string(), |a| format!("{:.1} %", 100.0 * a));
+    let mut page = format!(
+        "<!DOCTYPE html>\n<html lang=\"en\">\n<head>\n<meta charset=\"utf-8\">\n\
+         <title>mlt compare: {title}</title>\n<style>\n\
+         body {{ font-family: sans-serif; margin: 2em; color: #222; }}\n\
+         table {{ border-collapse: collapse; }}\n\
+         th, td {{ border: 1px solid #bbb; padding: 0.3em 0.6em; text-align: right; }}\n\
+         th:first-child, td:first-child {{ text-align: left; }}\n\
+         figure {{ display: inline-block; margin: 0 1em 1em 0; vertical-align: top; }}\n\
+         img.render {{ image-rendering: pixelated; }}\n\
+         </style>\n</head>\n<body>\n\
+         <h1>Equal-time comparison: {title}</h1>\n\
+         <p>{time} s per run, {runs} run(s) per integrator (seeds {s0}..{s1}), {w}×{h} pixels. \
+         relMSE is the mean over pixels and channels of (a − b)² / (b² + 0.01) against the \
+         reference, as <code>mlt diff</code>; the maps show it per pixel, averaged over the runs, \
+         on a log scale from 1e-4 (black) to 10 (yellow).</p>\n",
+        title = html(scene),
+        time = args.time,
+        runs = args.runs,
+        s0 = args.seed,
+        s1 = args.seed + args.runs as u64 - 1,
+    );
+    page += "<h2>Results</h2>\n<table>\n<tr><th>integrator</th><th>samples or mutations</th>\
+             <th>seconds</th><th>relMSE (mean ± std)</th><th>RMSE</th>\
+             <th>mean luminance (ratio to reference)</th><th>large-step acceptance</th>\
+             <th>small-step acceptance</th><th>acceptance (all proposals)</th></tr>\n";
+    for x in s {
+        page += &format!(
+            "<tr><td>{}</td><td>{:.3e} {}</td><td>{:.1}</td><td>{:.5} ± {:.5}</td><td>{:.5}</td>\
+             <td>{:.6} ({:.4})</td><td>{}</td><td>{}</td><td>{}</td></tr>\n",
+            html(&x.integrator),
+            x.work_mean,
+            x.work_unit,
+            x.seconds_mean,
+            x.relmse_mean,
+            x.relmse_std,
+            x.rmse_mean,
+            x.luminance_mean,
+            x.luminance_ratio,
+            pct(x.large_step_acceptance),
+            pct(x.small_step_acceptance),
+            pct(x.acceptance)
+        );
+    }
+    page += "</table>\n<p>The same as <a href=\"table.md\">table.md</a> and \
+             <a href=\"table.json\">table.json</a> (with every run's figures).</p>\n\
+             <h2>Convergence</h2>\n\
+             <p><img src=\"convergence.png\" alt=\"relMSE against time, log-log\"></p>\n\
+             <h2>Images</h2>\n";
+    let reference_file = match &args.reference {
+        Some(p) => format!("reference: {}", html(&p.display().to_string())),
+        None => "reference (BDPT): <a href=\"reference.exr\">reference.exr</a>".to_string(),
+    };
+    page += &format!(
+        "<figure>{}<figcaption>{reference_file}</figcaption></figure>\n",
+        img("reference.png", "reference")
+    );
+    for x in s {
+        let name = &x.integrator;
+        let runs: Vec<String> = x
+            .runs
+            .iter()
+            .enumerate()
+            .map(|(k, r)| {
+                let stem = format!("{name}_run{k}");
+                format!(
+                    "run {k} (seed {}): <a href=\"{}\">PNG</a>, <a href=\"{}\">EXR</a>",
+                    r.seed,
+                    html(&format!("{stem}.png")),
+                    html(&r.image)
+                )
+            })
+            .collect();
+        page += &format!(
+            "<h3>{n}</h3>\n<figure>{}<figcaption>{n}, run 0</figcaption></figure>\n\
+             <figure><img src=\"{}\" alt=\"{n} relMSE map\"><figcaption>{n}: relMSE per pixel \
+             (mean over runs)</figcaption></figure>\n<p>{}</p>\n",
+            img(&format!("{name}_run0.png"), &format!("{name}, run 0")),
+            html(&format!("{name}_relmse.png")),
+            runs.join("; "),
+            n = html(name),
+        );
+    }
+    page += "</body>\n</html>\n";
+    let path = args.output.join("report.html");
+    std::fs::write(&path, page).with_context(|| format!("writing {}", path.display()))?;
     Ok(())
 }

@@ -1,6 +1,7 @@
 //! `mlt compare` end to end on the built-in Cornell box at 24×24 with a tiny budget: every
 //! output file is written, its relMSE/RMSE figures are exactly those `mlt diff --json` reports
-//! for the same images, and an unknown integrator is a clear error (status 1, not a panic).
+//! for the same images, `report.html` names only files that exist, and an unknown integrator is
+//! a clear error (status 1, not a panic).
 
 use std::path::PathBuf;
 use std::process::Command;
@@ -55,6 +56,8 @@ fn compare_writes_every_output_and_matches_mlt_diff() {
         "convergence.png".into(),
         "table.md".into(),
         "table.json".into(),
+        "reference.png".into(),
+        "report.html".into(),
     ];
     for name in ["path", "bdpt", "pssmlt", "mmlt"] {
         expected.push(format!("{name}_relmse.png"));
@@ -67,6 +70,7 @@ fn compare_writes_every_output_and_matches_mlt_diff() {
         let m = std::fs::metadata(dir.join(f)).unwrap_or_else(|_| panic!("{f} missing"));
         assert!(m.len() > 50, "{f} is empty");
     }
+    check_report(&dir, &["path", "bdpt", "pssmlt", "mmlt"]);
     let table: serde_json::Value =
         serde_json::from_str(&std::fs::read_to_string(dir.join("table.json")).unwrap()).unwrap();
     let md = std::fs::read_to_string(dir.join("table.md")).unwrap();
@@ -110,6 +114,48 @@ fn compare_writes_every_output_and_matches_mlt_diff() {
             assert!(s["acceptance"].is_null(), "{name} has no acceptance rate");
         }
     }
+}
+
+/// `report.html` names only files of its folder, by relative links, and each of them exists;
+/// it shows the reference, the convergence plot, and each integrator's image and relMSE map.
+fn check_report(dir: &std::path::Path, integrators: &[&str]) {
+    let page = std::fs::read_to_string(dir.join("report.html")).unwrap();
+    let mut named = Vec::new();
+    for attr in ["src=\"", "href=\""] {
+        for (i, _) in page.match_indices(attr) {
+            let rest = &page[i + attr.len()..];
+            named.push(rest[..rest.find('"').expect("an unterminated attribute")].to_string());
+        }
+    }
+    assert!(!named.is_empty(), "report.html names no files");
+    for f in &named {
+        assert!(
+            !f.contains(':') && !f.starts_with('/') && !f.contains(".."),
+            "report.html names {f}, which is not a file of its folder"
+        );
+        let m = std::fs::metadata(dir.join(f)).unwrap_or_else(|_| panic!("report.html names {f}, which is missing"));
+        assert!(m.len() > 0, "report.html names {f}, which is empty");
+    }
+    let mut shown = vec!["reference.png".to_string(), "convergence.png".to_string()];
+    for name in integrators {
+        shown.push(format!("{name}_run0.png"));
+        shown.push(format!("{name}_relmse.png"));
+        assert!(
+            page.contains(&format!("<td>{name}</td>")),
+            "report.html has no table row for {name}"
+        );
+    }
+    for f in &shown {
+        assert!(
+            page.contains(&format!("<img src=\"{f}\"")),
+            "report.html does not show {f}"
+        );
+    }
+    // Self-contained: no scripts, no outside style sheets or images.
+    assert!(
+        !page.contains("<script") && !page.contains("<link"),
+        "report.html loads outside files"
+    );
 }
 
 #[test]
