@@ -6,6 +6,7 @@ mod diff_cmd;
 mod merge_cmd;
 mod render_cmd;
 mod signals;
+mod tev;
 mod tutorial;
 
 use clap::{Parser, Subcommand};

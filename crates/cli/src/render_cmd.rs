@@ -92,6 +92,11 @@ pub struct RenderArgs {
     /// Metropolis integrators: write the image so far to the output path every SECONDS.
     #[arg(long = "preview-every", value_name = "SECONDS")]
     pub preview_every: Option<f64>,
+    /// Show the image in the tev viewer at HOST:PORT while it renders (tev's TCP protocol, as
+    /// pbrt-v4's --display-server; tev listens on 127.0.0.1:14158): after every pass, and for
+    /// the Metropolis integrators every --preview-every seconds (default 1).
+    #[arg(long = "display-server", value_name = "HOST:PORT")]
+    pub display_server: Option<String>,
     /// Metropolis chain settings.
     #[command(flatten)]
     pub chain: ChainArgs,
@@ -238,6 +243,13 @@ pub fn run(args: &RenderArgs) -> Result<()> {
         preview_path: args.preview_every.map(|_| output.clone()),
         ..Default::default()
     });
+    let display = args.display_server.as_deref().map(|address| {
+        let integrator = req.integrator.as_ref().unwrap_or(&scene.settings.integrator);
+        if integrators::CHAIN_INTEGRATORS.contains(&integrator.as_str()) {
+            req.preview_every = req.preview_every.or(Some(crate::tev::CHAIN_PREVIEW_SECONDS));
+        }
+        crate::tev::Display::connect(address, format!("{} ({})", output.display(), std::process::id()))
+    });
     let mut partial = crate::merge_cmd::PartialSetup::new(args, &scene, &mut req, &output)?;
     if let Some(n) = args.spp {
         if n == 0 || n as u64 > render::scene::MAX_PIXEL_SAMPLES {
@@ -279,8 +291,21 @@ pub fn run(args: &RenderArgs) -> Result<()> {
         }
         bar.set_position(done);
     };
-    let mut on_pass = |pass: &integrators::PassReport| partial.on_pass(pass);
-    let out = pool.install(|| integrators::render_with(&scene, &req, stop, &progress, &mut on_pass))?;
+    let mut on_pass = |pass: &integrators::PassReport| {
+        partial.on_pass(pass);
+        if let Some(d) = &display {
+            d.show(
+                &pass
+                    .film
+                    .image(pass.stats.splat_scale(pass.film.pixel_bounds().area() as u64)),
+            );
+        }
+    };
+    let mut preview = |img: &render::film::image::Image, _: u64| display.iter().for_each(|d| d.show(img));
+    let out = pool.install(|| integrators::render_full(&scene, &req, stop, &progress, &mut on_pass, &mut preview))?;
+    if let Some(d) = display {
+        d.finish(&out.image);
+    }
     bar.finish_and_clear();
     partial.finish(&out, &output)?;
     let st = &out.stats;

@@ -8,3 +8,4 @@ mod robust_fuzz;
 mod robust_malformed;
 mod robust_signals;
 mod shard;
+mod tev;
