@@ -101,6 +101,8 @@ pub struct PartialSetup {
     every: f64,
     last_write: Instant,
     error: Option<String>,
+    /// What the resumed checkpoint had done (for the stats' `resumed`).
+    resumed: Option<serde_json::Value>,
 }
 
 impl PartialSetup {
@@ -122,10 +124,35 @@ impl PartialSetup {
             hash: scene_hash(&source, scene),
             label,
         };
+        let mut resumed = None;
         if let Some(path) = &args.resume {
             // The render checks that the checkpoint is of the same render and shard.
             let cp = read_partial(path)?;
             shard.get_or_insert(cp.header.shard);
+            let h = &cp.header;
+            resumed = Some(serde_json::json!({
+                "checkpoint": path.display().to_string(),
+                "spp": h.samples.as_ref().map(|r| r.done),
+                "samples": h.stats.samples,
+                "mutations": h.chains.as_ref().map(|c| c.mutations),
+                "elapsed_seconds": h.stats.elapsed_seconds,
+            }));
+            if !args.quiet {
+                let spp = h
+                    .samples
+                    .as_ref()
+                    .map_or(String::new(), |r| format!("{} spp, ", r.done));
+                let mutations = h
+                    .chains
+                    .as_ref()
+                    .map_or(String::new(), |c| format!("{} mutations, ", c.mutations));
+                eprintln!(
+                    "resuming {}: {spp}{mutations}{} samples, {:.2} s done",
+                    path.display(),
+                    h.stats.samples,
+                    h.stats.elapsed_seconds
+                );
+            }
             req.resume = Some(std::sync::Arc::new(cp));
         }
         req.shard = shard.map(|s| (s.index, s.count));
@@ -155,7 +182,14 @@ impl PartialSetup {
             every: args.checkpoint_every,
             last_write: Instant::now(),
             error: None,
+            resumed,
         })
+    }
+
+    /// What the resumed checkpoint had done (`--resume`): its spp (sample integrators and
+    /// MLT's Monte Carlo pass), samples, mutations (Metropolis) and seconds; `null` otherwise.
+    pub fn resumed(&self) -> serde_json::Value {
+        self.resumed.clone().unwrap_or(serde_json::Value::Null)
     }
 
     /// After each pass: writes the checkpoint when one is due.

@@ -350,6 +350,7 @@ pub fn run(args: &RenderArgs) -> Result<()> {
             "output": output.display().to_string(),
             "shard": out.shard.to_string(),
             "sample_range": out.samples,
+            "resumed": partial.resumed(),
             out.integrator.clone(): out.integrator_stats,
         });
         std::fs::write(path, serde_json::to_string_pretty(&json)? + "\n")
