@@ -68,8 +68,7 @@ start() {
   chmod 400 "$D/munge/munge.key"
   munged --force --socket="$D/munge/munge.socket" --key-file="$D/munge/munge.key" \
     --pid-file="$D/munged.pid" --log-file="$D/log/munged.log" --seed-file="$D/munge/munge.seed"
-  local i
-  for i in $(seq 50); do [ -S "$D/munge/munge.socket" ] && break; sleep 0.1; done
+  for _ in $(seq 50); do [ -S "$D/munge/munge.socket" ] && break; sleep 0.1; done
   munge --socket="$D/munge/munge.socket" -n | unmunge --socket="$D/munge/munge.socket" >/dev/null \
     || { echo "cluster.sh: munged does not answer (see $D/log/munged.log)" >&2; exit 1; }
 
@@ -139,7 +138,7 @@ ENV
   setsid slurmd -D >"$D/log/slurmd.out" 2>&1 </dev/null &
   # Ready when the node is idle.
   local state=""
-  for i in $(seq 150); do
+  for _ in $(seq 150); do
     state=$(sinfo -h -n "$host" -o %T 2>/dev/null || true)
     [ "$state" = idle ] && break
     sleep 0.2
@@ -154,7 +153,7 @@ ENV
 
 case $cmd in
   start) start ;;
-  stop) [ -d "$D" ] && stop ;;
-  status) . "$D/env"; sinfo; squeue ;;
+  stop) [ ! -d "$D" ] || stop ;;
+  status) SLURM_CONF=$D/slurm.conf sinfo; SLURM_CONF=$D/slurm.conf squeue ;;
   *) usage ;;
 esac

@@ -126,7 +126,7 @@ export SCENE CHECKPOINT_EVERY=0.5
 # ---------------------------------------------------------------- BDPT, pre-emption and a kill
 echo "== BDPT in 4 shards: shard 1 pre-empted, shard 2 killed"
 workdir "$D/bdpt"
-export MLT_ARGS="--integrator bdpt --spp 256 --resolution 32x32 --seed 7"
+export MLT_ARGS="--integrator bdpt --spp 512 --resolution 32x32 --seed 7"
 export OUT=render.pfm
 # shellcheck disable=SC2086
 ./mlt render "$SCENE" $MLT_ARGS --threads 2 -o full.pfm -q &
@@ -162,16 +162,16 @@ else
 fi
 echo "-- shard 1 (pre-empted):"; cat mlt-shard-1.log
 resumed_spp=$(json parts/shard-1.json "(s.get('resumed') or {}).get('spp') or 0" 2>/dev/null || echo 0)
-check "BDPT: pre-empted shard 1 wrote its checkpoint, was requeued by Slurm and resumed from it ($resumed_spp of 64 spp resumed)" \
-    test "$(starts 1)" -ge 2 -a "$resumed_spp" -gt 0 -a "$resumed_spp" -lt 64
+check "BDPT: pre-empted shard 1 wrote its checkpoint, was requeued by Slurm and resumed from it ($resumed_spp of 128 spp resumed)" \
+    test "$(starts 1)" -ge 2 -a "$resumed_spp" -gt 0 -a "$resumed_spp" -lt 128
 echo "-- shard 2 (killed):"; cat mlt-shard-2.log
 resumed2=$(json parts/shard-2.json "(s.get('resumed') or {}).get('spp') or 0" 2>/dev/null || echo 0)
 echo "(shard 2's second start resumed $resumed2 spp: scancel sends SIGTERM, and SIGKILL KillWait seconds later)"
 echo "-- merge:"; cat mlt-merge.log
 check "BDPT: killed shard 2 was submitted again by the merge job and finished" \
     grep -q "shard(s) 2 of 4 did not finish" mlt-merge.log
-check "BDPT: the merge's stats count 4 shards and 256 spp" \
-    test "$(json render.json "s['shards'], s['spp']")" = "4 256"
+check "BDPT: the merge's stats count 4 shards and 512 spp" \
+    test "$(json render.json "s['shards'], s['spp']")" = "4 512"
 
 # ---------------------------------------------------------------- the merge refuses bad sets
 echo "== merge.sbatch with a missing shard, then with a duplicated one"
