@@ -20,11 +20,11 @@ D=$2
 # Cancels the cluster's jobs and waits for their processes (slurmstepd and the job's own) to
 # end, then stops the daemons whose pid files are in DIR, newest first.
 stop() {
-  local name pid i
+  local name pid
   if [ -f "$D/slurm.conf" ] && [ -f "$D/slurmctld.pid" ] && kill -0 "$(cat "$D/slurmctld.pid")" 2>/dev/null; then
     SLURM_CONF=$D/slurm.conf scancel --user="$(id -un)" 2>/dev/null || true
     # Each running step has a socket in the spool folder until its slurmstepd exits.
-    for i in $(seq 100); do
+    for _ in $(seq 100); do
       [ -n "$(find "$D/spool" -maxdepth 1 -type s 2>/dev/null)" ] || break
       sleep 0.2
     done
@@ -34,7 +34,7 @@ stop() {
     pid=$(cat "$D/$name.pid")
     if [ -n "$pid" ] && kill -0 "$pid" 2>/dev/null; then
       kill -TERM "$pid" 2>/dev/null || true
-      for i in $(seq 50); do kill -0 "$pid" 2>/dev/null || break; sleep 0.2; done
+      for _ in $(seq 50); do kill -0 "$pid" 2>/dev/null || break; sleep 0.2; done
       if kill -0 "$pid" 2>/dev/null; then
         echo "cluster.sh: $name ($pid) did not stop on SIGTERM; killing it" >&2
         kill -KILL "$pid" 2>/dev/null || true
