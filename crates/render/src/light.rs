@@ -240,6 +240,24 @@ impl Light {
         }
     }
 
+    /// Radiant intensity of a point or spot light in direction `w` (unit, away from the
+    /// light); black for the other lights. It is the emission of a path from the light in the
+    /// path measure where the light's position is fixed (its Dirac distribution taken out), as
+    /// light subpaths sample it (thesis §8.3.2's "reduced" f for delta lights).
+    pub fn intensity(&self, w: Vec3) -> Rgb {
+        match self {
+            Light::Point { intensity, .. } => *intensity,
+            Light::Spot {
+                frame,
+                intensity,
+                cos_total_width,
+                cos_falloff_start,
+                ..
+            } => *intensity * Self::spot_falloff(frame, *cos_total_width, *cos_falloff_start, w),
+            _ => Rgb::BLACK,
+        }
+    }
+
     fn spot_falloff(frame: &Frame, cos_total: f32, cos_start: f32, w: Vec3) -> f32 {
         let cos_theta = frame.n.dot(w);
         if cos_theta < cos_total {

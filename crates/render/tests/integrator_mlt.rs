@@ -32,7 +32,10 @@ fn settings(scene: &Scene, seed: u64, weights: [f64; 5]) -> MltSettings {
     s.weights = weights;
     s.mpp = 256.0;
     s.bootstrap = 20_000;
-    s.chains = 64;
+    // 256 chains of 1024 steps: with 64 chains of 4096, a block of the glass Cornell box's
+    // darkest corner came out 5σ low for one set of seeds and 1.4σ high over 32 others (a chain
+    // that lingers in a dim block is a heavy tail that 8 runs estimate badly).
+    s.chains = 256;
     // Everything but the paths with delta vertices (none here) goes to the chains.
     s.direct_spp = 0;
     // Plain f*: the mutations are under test here; two-stage MLT has a test of its own below.

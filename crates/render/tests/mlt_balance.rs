@@ -240,3 +240,51 @@ fn the_mutations_balance_their_flows_on_the_shared_scenes() {
         }
     }
 }
+
+#[test]
+fn the_mutations_balance_their_flows_on_caustics_from_point_and_spot_lights() {
+    // Paths from a delta light are chain states since issue 15: their x₀ is never kept alone
+    // by the bidirectional mutation (a fresh point on the light is x₀ again), and the
+    // multi-chain perturbation is not made where its last chain would have to reach the light.
+    for name in ["point", "spot"] {
+        let path = std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join(format!("../../scenes/caustics/{name}.pbrt"));
+        let mut scene = render::scene::load_scene(
+            &path,
+            &render::scene::LoadOptions {
+                resolution: Some((32, 24)),
+                ..Default::default()
+            },
+        )
+        .expect("scene loads");
+        scene.settings.filter = render::film::filter::Filter::box_filter(render::geometry::Vec2::splat(0.5));
+        for (kind, sizes, min_pairs) in [
+            (MutationKind::Bidirectional, (40_000, 2, 16.0, 7), 6),
+            (MutationKind::CausticPerturbation, (40_000, 8, 4.0, 7), 1),
+            (MutationKind::MultiChainPerturbation, (40_000, 8, 4.0, 7), 8),
+        ] {
+            let pairs = flows(&scene, kind, sizes, real);
+            let (worst, chi) = report(&format!("{name}, {}", kind.name()), &pairs);
+            assert!(
+                pairs.len() >= min_pairs,
+                "{name}, {}: only {} pairs",
+                kind.name(),
+                pairs.len()
+            );
+            assert!(worst < 5.0 && chi < 4.0, "{name}, {}: unbalanced", kind.name());
+        }
+    }
+}
+
+#[test]
+#[ignore]
+fn experiment_mirrored() {
+    let name = std::env::var("SCENE").unwrap_or("mirrored".into());
+    let path = std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join(format!("../../scenes/caustics/{name}.pbrt"));
+    let mut scene = render::scene::load_scene(&path, &render::scene::LoadOptions { resolution: Some((32, 24)), ..Default::default() }).unwrap();
+    scene.settings.filter = render::film::filter::Filter::box_filter(render::geometry::Vec2::splat(0.5));
+    for kind in MutationKind::ALL {
+        let cell = if kind == MutationKind::Bidirectional || kind == MutationKind::LensSubpath { 8.0 } else { 4.0 };
+        let pairs = flows(&scene, kind, (60_000, 4, cell, 9), real);
+        report(&format!("{name}, {}", kind.name()), &pairs);
+    }
+}

@@ -1292,6 +1292,14 @@ fn render_mlt_request(
     if let Some(spec) = &req.mutations {
         settings.set_weights(spec).map_err(crate::error::Error::msg)?;
     }
+    if let Some(l) = scene.lights.iter().position(|l| l.is_delta_direction()) {
+        // Paths from a distant light are not chain states yet (their x₀ is a direction that a
+        // mutation would have to re-derive from x₁): the bootstrap's b would count them and
+        // the chains could not hold them, so their share of the image would go elsewhere.
+        return Err(crate::error::Error::msg(format!(
+            "--integrator mlt does not support distant lights yet (light {l} of the scene is one): use bdpt, pssmlt or mmlt"
+        )));
+    }
     // Two-stage as the request says, else as the defaults do; its pilot pass has as many
     // samples as the bootstrap.
     settings.two_stage = match req.two_stage.unwrap_or(settings.two_stage.is_some()) {
@@ -1398,6 +1406,8 @@ fn render_mlt_request(
         "direct_spp": direct_spp,
         "two_stage_pilot_tiles": stats.pilot_tiles,
         "message": stats.message,
+        "path_classes": stats.path_classes,
+        "stuck": stats.stuck,
     });
     let chains = run.info.clone().map(|info| ChainOutput {
         splats: chain_splats(&film),

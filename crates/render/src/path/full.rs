@@ -22,7 +22,8 @@ pub struct FullPath {
 #[derive(Clone, Debug, Default)]
 pub struct PathDensities {
     /// `fwd[i]`: density of x_i when sampled from x_{i−1} (light direction); `fwd[0]` is the
-    /// density of choosing x₀ as a light subpath origin.
+    /// density of choosing x₀ as a light subpath origin (for a point or spot light, the
+    /// probability of choosing the light: its position is fixed).
     pub fwd: Vec<f32>,
     /// `rev[i]`: density of x_i when sampled from x_{i+1} (eye direction); `rev[k]` is unused.
     pub rev: Vec<f32>,
@@ -79,8 +80,13 @@ impl FullPath {
             return PathDensities { fwd, rev };
         }
         // Light direction: x₀ is chosen as an origin, x₁ by the emission distribution, the
-        // rest by BSDF sampling.
-        fwd[0] = x[0].pdf_light_origin(scene, &x[1]);
+        // rest by BSDF sampling. A point or spot light's position is a Dirac distribution that
+        // the path measure leaves out (its f has the light's intensity, `Vertex::le`), so its
+        // x₀ has the density of choosing the light alone, as BDPT's light subpaths give it.
+        fwd[0] = match x[0].light_index(scene) {
+            Some(l) if x[0].is_delta_light(scene) => scene.light_pdf(l),
+            _ => x[0].pdf_light_origin(scene, &x[1]),
+        };
         fwd[1] = x[0].pdf_light(scene, &x[1]);
         for i in 2..n {
             fwd[i] = if x[i - 1].delta {
@@ -312,7 +318,9 @@ impl FullPath {
             }
             let w = d / d2.sqrt();
             let mut g = if a.is_infinite_light(scene) { 1.0 } else { 1.0 / d2 };
-            if a.on_surface() && !a.is_infinite_light(scene) {
+            // (A point light's vertex carries the direction it was sampled in as its normal:
+            // it is no surface, and its intensity already says how it emits.)
+            if a.on_surface() && !a.is_infinite_light(scene) && !a.is_delta_light(scene) {
                 g *= a.ng.dot(w).abs();
             }
             if b.kind == VertexKind::Camera {

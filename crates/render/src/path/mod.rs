@@ -187,6 +187,16 @@ impl Vertex {
             _ => false,
         }
     }
+    /// True if a ray can reach this light vertex: area lights and the sky, not point, spot or
+    /// distant lights (whose position or direction is a delta distribution).
+    pub fn can_be_hit(&self, scene: &Scene) -> bool {
+        match self.kind {
+            VertexKind::Light { light: Some(l) } => !scene.lights[l as usize].is_delta(),
+            VertexKind::Light { light: None } => true,
+            VertexKind::Surface => self.is_light(scene),
+            VertexKind::Camera => false,
+        }
+    }
     /// True if a connection can be made through this vertex (its scattering is not a delta).
     pub fn is_connectible(&self, scene: &Scene) -> bool {
         match self.kind {
@@ -321,7 +331,9 @@ impl Vertex {
         pdf_pos * scene.light_pdf(l)
     }
 
-    /// Radiance emitted from this vertex towards `v` (area lights and escaped rays).
+    /// Radiance emitted from this vertex towards `v` (area lights and escaped rays); for a
+    /// point or spot light, its intensity towards `v` (the emission of the path measure in
+    /// which the light's position is fixed: see [`crate::light::Light::intensity`]).
     pub fn le(&self, scene: &Scene, v: &Vertex) -> Rgb {
         if !self.is_light(scene) {
             return Rgb::BLACK;
@@ -339,6 +351,7 @@ impl Vertex {
             return l;
         }
         match self.light_index(scene) {
+            Some(i) if self.is_delta_light(scene) => scene.lights[i as usize].intensity(w),
             Some(i) => scene.lights[i as usize].l(self.ng, w),
             None => Rgb::BLACK,
         }

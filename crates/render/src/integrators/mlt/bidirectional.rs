@@ -73,6 +73,14 @@ pub fn addition_probability(ka: usize, kd: usize, kept: isize, domain: &PathDoma
     addition_weight(ka, kd) / (lo..=hi).map(|j| addition_weight(j, kd)).sum::<f64>()
 }
 
+/// True if the deletion may start at `l` in a path whose first vertex is `x0`. A point or spot
+/// light's position is fixed, so a fresh light point on it (l = −1) lands on x₀ again whenever
+/// the same light is chosen: keeping x₀ (l = 0) would be a second way of making the same move,
+/// which T would have to add up. Deleting from l = −1 instead is the one way.
+fn deletion_allowed(scene: &Scene, x0: &Vertex, l: isize) -> bool {
+    !(l == 0 && x0.is_delta_light(scene))
+}
+
 /// True if the split with `la` new vertices from the light end and `ma` from the eye end may be
 /// chosen: a kept light vertex x₀ cannot emit a new direction by itself (no light-side
 /// extension from l = 0), and a thin-lens camera cannot be re-aimed from its kept lens point.
@@ -80,16 +88,67 @@ fn split_allowed(l: isize, m: usize, k: usize, la: usize, ma: usize, pinhole: bo
     !((l == 0 && la > 0) || (m == k && ma > 0 && !pinhole))
 }
 
-/// T restricted to one deletion: P_d · P(l) · P_a · Σ_splits P(split) · p_split(ȳ), for the
-/// path `y` whose new vertices are y[l+1 .. l+ka] (indices in ȳ), given that `x` had k edges.
-#[allow(clippy::too_many_arguments)]
-fn density_of(scene: &Scene, k: usize, l: isize, kd: usize, ka: usize, y: &MltPath, domain: &PathDomain) -> f64 {
+/// True if the mutation may delete the kd edges after x_l (l = −1: the light end too) from `x`:
+/// a rule on x̄ alone. The deletion must start where the kept light end keeps its measure
+/// (`keeps_measure`, `deletion_allowed`) and end at the camera or at a kept x_m that can be
+/// scattered from and joined (not a delta vertex, and a surface: its BSDF is sampled or
+/// evaluated), and some added length must fit the domain.
+fn deletion_valid(scene: &Scene, x: &FullPath, l: isize, kd: usize, domain: &PathDomain) -> bool {
+    let k = x.edges();
+    let m = l + kd as isize;
+    if l < -1 || m > k as isize || kd == 0 {
+        return false;
+    }
+    let m = m as usize;
+    let xv = &x.vertices;
+    deletion_allowed(scene, &xv[0], l)
+        && (l < 0 || keeps_measure(x, l as usize))
+        && (m == k || (!xv[m].delta && xv[m].bsdf.is_some()))
+        && addition_range(kept_edges(k, kd), domain).is_some()
+}
+
+/// The unnormalised probability of the deletion (kd, l) before the rules: Veach's P_d(kd),
+/// then a uniform position l ∈ [−1, k − kd].
+fn deletion_weight_at(k: usize, kd: usize) -> f64 {
+    deletion_probability(kd, k) / (k + 2 - kd) as f64
+}
+
+/// The deletions the mutation may make from `x`, with their unnormalised probabilities.
+fn deletions<'a>(
+    scene: &'a Scene,
+    x: &'a FullPath,
+    domain: &'a PathDomain,
+) -> impl Iterator<Item = ((usize, isize), f64)> + Clone + 'a {
+    let k = x.edges();
+    (1..=k + 1).flat_map(move |kd| {
+        (-1..=k as isize - kd as isize)
+            .filter(move |&l| deletion_valid(scene, x, l, kd, domain))
+            .map(move |l| ((kd, l), deletion_weight_at(k, kd)))
+    })
+}
+
+/// P(kd, l | x̄): Veach's deletion distribution (P_d(kd) · a uniform position) conditioned on
+/// the deletions `deletion_valid` allows from x̄. Without the conditioning, most proposals from
+/// a path with delta vertices would delete a subpath the rules then refuse: a caustic from a
+/// point light, L S S D E, can only be regenerated whole (kd = k + 1), which P_d alone chooses
+/// for 3% of its proposals.
+pub fn deletion_choice_probability(scene: &Scene, x: &FullPath, l: isize, kd: usize, domain: &PathDomain) -> f64 {
+    if !deletion_valid(scene, x, l, kd, domain) {
+        return 0.0;
+    }
+    let total: f64 = deletions(scene, x, domain).map(|(_, w)| w).sum();
+    deletion_weight_at(x.edges(), kd) / total
+}
+
+/// T restricted to one deletion: P(kd, l | x̄) · P_a · Σ_splits P(split) · p_split(ȳ), for the
+/// path `y` whose new vertices are y[l+1 .. l+ka] (indices in ȳ), made from `x`.
+fn density_of(scene: &Scene, x: &FullPath, l: isize, kd: usize, ka: usize, y: &MltPath, domain: &PathDomain) -> f64 {
     let dy = y.densities();
     let pinhole = scene.camera.lens_radius == 0.0;
+    let k = x.edges();
     let m = (l + kd as isize) as usize;
-    let p = deletion_probability(kd, k)
-        * (1.0 / (k + 2 - kd) as f64)
-        * addition_probability(ka, kd, kept_edges(k, kd), domain);
+    let p =
+        deletion_choice_probability(scene, x, l, kd, domain) * addition_probability(ka, kd, kept_edges(k, kd), domain);
     if p == 0.0 {
         return 0.0;
     }
@@ -224,9 +283,10 @@ pub fn propose(cx: &mut MutationContext, x: &MltPath) -> Option<Proposal> {
     let xv = x.vertices();
     let k = x.edges();
     let pinhole = scene.camera.lens_radius == 0.0;
-    // Deletion: kd edges, then its position l ∈ [−1, k − kd].
-    let kd = draw((1..=k + 1).map(|j| (j, deletion_weight(j))), rng.uniform_f64())?;
-    let l = rng.below((k + 2 - kd) as u32) as isize - 1;
+    // Deletion: kd edges after x_l, among those the rules allow from x̄.
+    let choices: Vec<((usize, isize), f64)> = deletions(scene, &x.path, domain).collect();
+    let c = draw(choices.iter().enumerate().map(|(i, (_, w))| (i, *w)), rng.uniform_f64())?;
+    let (kd, l) = choices[c].0;
     let m = (l + kd as isize) as usize;
     // Addition: ka edges (ka − 1 new vertices), split la from the light end, ma from the eye.
     let (lo, hi) = addition_range(kept_edges(k, kd), domain)?;
@@ -246,17 +306,11 @@ pub fn propose(cx: &mut MutationContext, x: &MltPath) -> Option<Proposal> {
 
     // The light end: kept x₀ … x_l, then la new vertices. A kept end vertex that is joined
     // by the connection scatters through its BSDF's non-delta part.
+    // (`deletion_valid`: a kept x_m is not a delta vertex. A delta x_m with its kept neighbour
+    // x_{m+1} fixes the direction to x_{m−1}: the "new" x_{m−1} would be the old one again as
+    // often as the same lobe is chosen, a second decomposition of the move that T does not
+    // count.)
     let mut light: Vec<Vertex> = if l >= 0 { xv[..=l as usize].to_vec() } else { Vec::new() };
-    if l >= 0 && !keeps_measure(&x.path, l as usize) {
-        return None;
-    }
-    if m < k && xv[m].delta {
-        // A delta x_m with its kept neighbour x_{m+1} fixes the direction to x_{m−1}: the
-        // "new" x_{m−1} would be the old one again as often as the same lobe is chosen (a
-        // second decomposition of the move, which T does not count). The rule depends on
-        // x̄ and ȳ only, not on the split, so T's sum over splits stays exact.
-        return None;
-    }
     if let Some(end) = light.last_mut() {
         end.delta = false;
     }
@@ -318,16 +372,17 @@ pub fn propose(cx: &mut MutationContext, x: &MltPath) -> Option<Proposal> {
         return None;
     }
     let y = MltPath::evaluate(scene, y, domain, &test, rays)?;
-    let forward = density_of(scene, k, l, kd, ka, &y, domain);
-    let backward = density_of(scene, y.edges(), l, ka, kd, x, domain);
+    let forward = density_of(scene, &x.path, l, kd, ka, &y, domain);
+    let backward = density_of(scene, &y.path, l, ka, kd, x, domain);
     Some(Proposal { y, forward, backward })
 }
 
 /// T(x̄→ȳ) for any two paths, with the deletion recovered from the paths themselves: the kept
 /// vertices are the longest common prefix and suffix of x̄ and ȳ (a proposal keeps vertices
 /// exactly and its new ones differ from the deleted ones almost surely, so a deletion that keeps
-/// fewer — x₀ resampled onto itself, say — is a different, singular component of the kernel and
-/// contributes nothing to the density). Used by the tests to check the proposal's bookkeeping.
+/// fewer — x₀ resampled onto an area light's same point, say — is a different, singular
+/// component of the kernel and contributes nothing to the density). The exception is a point or
+/// spot light's x₀, which every fresh light point on that light equals: it is never kept alone. Used by the tests to check the proposal's bookkeeping.
 pub fn density(scene: &Scene, x: &MltPath, y: &MltPath, domain: &PathDomain) -> f64 {
     let (xv, yv) = (x.vertices(), y.vertices());
     let (k, ky) = (x.edges(), y.edges());
@@ -340,6 +395,12 @@ pub fn density(scene: &Scene, x: &MltPath, y: &MltPath, domain: &PathDomain) -> 
     if suffix == 0 || prefix + suffix > n {
         return 0.0;
     }
+    // A fresh light point on a point or spot light is x₀ again (see `deletion_allowed`).
+    let prefix = if prefix == 1 && !deletion_allowed(scene, &xv[0], 0) {
+        0
+    } else {
+        prefix
+    };
     let l = prefix as isize - 1;
     let m = k + 1 - suffix;
     let kd = (m as isize - l) as usize;
@@ -347,5 +408,5 @@ pub fn density(scene: &Scene, x: &MltPath, y: &MltPath, domain: &PathDomain) -> 
     if kd == 1 && ka == 1 {
         return 0.0;
     }
-    density_of(scene, k, l, kd, ka, y, domain)
+    density_of(scene, &x.path, l, kd, ka, y, domain)
 }

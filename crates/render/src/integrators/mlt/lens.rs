@@ -95,6 +95,13 @@ fn retrace(cx: &mut MutationContext, x: &MltPath, p_raster: Vec2, u_lens: Vec2, 
     MltPath::evaluate(scene, y, cx.domain, &test, cx.rays)
 }
 
+/// True if the lens subpath mutation applies to `x`: its new lens subpath is joined to
+/// x_{j−1}, which must not be a delta vertex (or, for j = 0, the new one must emit).
+pub fn lens_subpath_suitable(x: &MltPath) -> bool {
+    let j = lens_subpath_start(x);
+    j == 0 || !x.vertices()[j - 1].delta
+}
+
 /// The density of generating the lens subpath of `x` by the lens subpath mutation: the vertex
 /// the camera sees, then every delta vertex's lobe choice (its reduced density). 0 if the lens
 /// subpath is not one the mutation makes (a delta vertex on a surface with non-delta lobes).

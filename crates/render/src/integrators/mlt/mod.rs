@@ -17,6 +17,7 @@
 pub mod bidirectional;
 pub mod caustic;
 pub mod checkpoint;
+pub mod diagnostics;
 pub mod lens;
 pub mod multichain;
 pub mod state;
@@ -268,7 +269,8 @@ pub struct MutationCounts {
 /// True if `kind` can mutate `x` (its suitability, which enters T).
 fn suitable(scene: &Scene, kind: MutationKind, x: &MltPath) -> bool {
     match kind {
-        MutationKind::Bidirectional | MutationKind::LensSubpath => true,
+        MutationKind::Bidirectional => true,
+        MutationKind::LensSubpath => lens::lens_subpath_suitable(x),
         MutationKind::LensPerturbation => LensPerturbation::suitable(scene, x),
         MutationKind::CausticPerturbation => caustic::CausticPerturbation::suitable(scene, x),
         MutationKind::MultiChainPerturbation => multichain::MultiChainPerturbation::suitable(scene, x),
@@ -322,6 +324,8 @@ pub struct MltChain<'a> {
     pub counts: [MutationCounts; 5],
     /// Mutations spent at each path length (edges).
     pub lengths: Vec<u64>,
+    /// Per class of paths and stuck-run figures (since the chain started or was resumed).
+    pub diagnostics: diagnostics::ChainDiagnostics,
     /// Rays traced.
     pub rays: LocalRayCount,
 }
@@ -337,6 +341,7 @@ impl<'a> MltChain<'a> {
             rng,
             counts: Default::default(),
             lengths: Vec::new(),
+            diagnostics: Default::default(),
             rays: LocalRayCount::default(),
         }
     }
@@ -394,11 +399,11 @@ impl MarkovChain for MltChain<'_> {
         if a < 1.0 {
             splats.add(x.p_raster, x.splat_value(1.0 - a));
         }
-        if let Some(p) = proposal {
-            if self.rng.uniform_f64() < a {
-                self.state = p.y;
-                counts.accepted += 1;
-            }
+        let moved = proposal.is_some() && self.rng.uniform_f64() < a;
+        self.diagnostics.record(x, kind, a, moved);
+        if let (true, Some(p)) = (moved, proposal) {
+            self.state = p.y;
+            counts.accepted += 1;
         }
         let k = self.state.edges();
         if self.lengths.len() <= k {
@@ -659,6 +664,12 @@ pub struct MltStats {
     /// Chains of a resumed checkpoint whose saved path failed its re-evaluation and that
     /// restarted from their bootstrap seed ([`checkpoint`]; should be 0).
     pub resume_reseeded: u64,
+    /// Per class of paths (signature): the share of the chains' steps and each mutation's
+    /// proposals and acceptances from there, largest share first (a resumed render counts
+    /// from its resumption).
+    pub path_classes: Vec<diagnostics::PathClassStats>,
+    /// How long the chains stood still (a resumed render counts from its resumption).
+    pub stuck: diagnostics::StuckStats,
 }
 
 /// Renders with MLT: the Monte Carlo pass into `direct_film`, the chains into `film`; the
@@ -834,6 +845,13 @@ pub fn render_mlt_job(
     stats.b_std_error = boot.b_std_error;
     stats.bootstrap_samples = settings.bootstrap;
     stats.seed_failures = failures;
+    if failures > 0 {
+        // A bootstrap path the chains cannot hold: b counts it, no chain can stand on it.
+        stats.message = Some(format!(
+            "{failures} of {} chain seeds could not be rebuilt as chain states: the chains miss paths that b counts",
+            settings.chains
+        ));
+    }
     if states.is_empty() {
         stats.message = Some(
             "no bootstrap path outside the Monte Carlo pass carried light: the chains' part of the image is black"
@@ -943,6 +961,7 @@ pub fn render_mlt_job(
         .map(|(k, c)| (k.name().to_string(), c))
         .collect();
     stats.path_lengths = lengths;
+    (stats.path_classes, stats.stuck) = diagnostics::summarise(chains.iter().map(|c| &c.diagnostics));
     run.scale = if chain_run.mutations > 0 {
         b * pixels / chain_run.mutations as f64
     } else {

@@ -53,7 +53,11 @@ fn chain_ends(scene: &Scene, x: &MltPath) -> Option<Vec<usize>> {
     let mut i = j;
     while i > 0 && v[i - 1].delta {
         let h = (0..i - 1).rev().find(|&h| !v[h].delta).unwrap_or(0);
-        if v[h].is_infinite_light(scene) {
+        // A retraced chain that must end on the light (h = 0) can hit an area light or escape
+        // to the sky, but never reach a point, spot or distant light: from such a path the move
+        // could never come back, so it is not made at all (proposing it would count a T(ȳ→x̄)
+        // that no move realises).
+        if h == 0 && !v[0].can_be_hit(scene) {
             return None;
         }
         ends.push(h);

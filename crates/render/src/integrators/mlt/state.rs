@@ -79,6 +79,51 @@ impl PathDomain {
     }
 }
 
+/// A path's signature, the class of paths it belongs to in Heckbert's notation (thesis §8.3):
+/// `L`, then `S` for each vertex that scatters by a delta lobe and `D` for any other, then `E`
+/// (e.g. `LSSDE` for a caustic seen directly). The first 128 scattering vertices are recorded.
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq, Hash, PartialOrd, Ord)]
+pub struct Signature {
+    /// Number of edges k.
+    pub edges: u16,
+    /// Bit i − 1 set if x_i is a delta vertex (1 ≤ i < k, i ≤ 128).
+    pub delta: u128,
+}
+
+impl Signature {
+    /// The signature of the vertices x₀ … x_k.
+    pub fn of(vertices: &[Vertex]) -> Signature {
+        let k = vertices.len().saturating_sub(1);
+        let mut delta = 0u128;
+        for (i, v) in vertices.iter().enumerate().take(k).skip(1).take(128) {
+            if v.delta {
+                delta |= 1 << (i - 1);
+            }
+        }
+        Signature {
+            edges: k.min(u16::MAX as usize) as u16,
+            delta,
+        }
+    }
+}
+
+impl std::fmt::Display for Signature {
+    fn fmt(&self, f: &mut std::fmt::Formatter) -> std::fmt::Result {
+        let k = self.edges as usize;
+        let mut s = String::with_capacity(k + 2);
+        s.push('L');
+        for i in 1..k {
+            s.push(match i {
+                129.. => '?',
+                _ if self.delta >> (i - 1) & 1 == 1 => 'S',
+                _ => 'D',
+            });
+        }
+        s.push('E');
+        f.write_str(&s)
+    }
+}
+
 /// A chain state: the path, f(x̄), its raster position and f*(x̄) > 0.
 #[derive(Clone, Debug)]
 pub struct MltPath {
@@ -91,6 +136,8 @@ pub struct MltPath {
     /// f*(x̄) = luminance of f(x̄) (over the pilot's I in two-stage MLT), the chain's target
     /// density (unnormalised).
     pub fstar: f64,
+    /// Its class of paths.
+    pub signature: Signature,
     /// The per-vertex densities in the reduced measure of [`FullPath::reduced_densities`],
     /// computed once with f: every mutation's T(x̄→ȳ) and T(ȳ→x̄) reads them.
     densities: PathDensities,
@@ -139,6 +186,7 @@ impl MltPath {
         }
         let densities = path.reduced_densities(scene);
         Some(MltPath {
+            signature: Signature::of(&path.vertices),
             densities,
             path,
             f,

@@ -1,0 +1,166 @@
+//! Veach's MLT on the classes of light transport it exists for (issue 15), on the in-repo
+//! scenes of `scenes/caustics/`: caustics from a spot light (a), a point light (b) and a tiny
+//! area light (c) through closed glass solids, and a caustic seen in a mirror (d, paths
+//! L S⁺ D S⁺ E). Each is rendered at 32×24 with the scenes' box filter of radius ½ (so that
+//! BDPT's filtered camera samples and the chains' unfiltered splats estimate the same pixel
+//! integrals) and maxdepth 8 by MLT, in two-stage mode and with plain f*, and compared with
+//! BDPT references at the same settings: 4 independent runs of 8192 spp each, stored in
+//! `scenes/caustics/reference/` (`make.sh` there renders them). BDPT at a test's budget is too
+//! noisy for a 1% check on scenes c and d: their brightest paths (a 4 mm light seen through
+//! glass) are found by its s = 0 strategy alone, and 8 runs of 256 spp differed by 5–7%.
+//!
+//! Error bars: 8 independent MLT runs (each with its own bootstrap, b and chains) against the 4
+//! reference runs: image means within 4 and 8×8-pixel block means within 5 combined standard
+//! errors ([`common::agreement`]), and the image means within 1% (or 4 combined standard
+//! errors where those are larger). Negative control on the same renders: the MLT images with b
+//! × 1.05 (or 1 + 8 standard errors) must fail.
+//!
+//! On the main of 2026-12-21 (before paths from point and spot lights could be chain states,
+//! their share of b went to other paths) the spot and point scenes' MLT image means were 0.78
+//! and 0.86 of BDPT's, with caustic blocks at 0.2.
+//!
+//! Stuck chains: one long-chain run per scene (64 chains of 12 000 steps each) must spend
+//! less than 2% of its steps in runs of 1000 or more rejections.
+
+mod common;
+use common::*;
+use render::film::filter::Filter;
+use render::film::image::Image;
+use render::geometry::Vec2;
+use render::integrators::{render, RenderOutput, RenderRequest};
+use render::scene::{load_scene, LoadOptions, Scene};
+
+use std::sync::atomic::AtomicBool;
+
+const RUNS: u64 = 8;
+const MAX_DEPTH: u32 = 8;
+
+fn class_scene(name: &str) -> Scene {
+    let path = std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join(format!("../../scenes/caustics/{name}.pbrt"));
+    let mut scene = load_scene(
+        &path,
+        &LoadOptions {
+            resolution: Some((32, 24)),
+            ..Default::default()
+        },
+    )
+    .expect("class scene loads");
+    scene.settings.filter = Filter::box_filter(Vec2::splat(0.5));
+    scene
+}
+
+fn mlt(scene: &Scene, seed: u64, two_stage: bool, mpp: u64, chains: usize) -> RenderOutput {
+    let req = RenderRequest {
+        integrator: Some("mlt".into()),
+        seed,
+        max_depth: Some(MAX_DEPTH),
+        mpp: Some(mpp),
+        bootstrap: Some(20_000),
+        chains: Some(chains),
+        two_stage: Some(two_stage),
+        ..Default::default()
+    };
+    render(scene, &req, &AtomicBool::new(false), &|_, _| {}).expect("render")
+}
+
+/// The 4 BDPT reference runs of a class scene.
+fn references(name: &str) -> Vec<Image> {
+    (1..=4)
+        .map(|k| {
+            let path = std::path::Path::new(env!("CARGO_MANIFEST_DIR"))
+                .join(format!("../../scenes/caustics/reference/{name}-32x24-d8-{k}.pfm"));
+            render::film::io::read_image(&path).expect("reference image")
+        })
+        .collect()
+}
+
+fn check(name: &str, mpp: u64) {
+    let scene = class_scene(name);
+    let bd = references(name);
+    let mut failures = Vec::new();
+    for two_stage in [true, false] {
+        let label = format!(
+            "{name} mlt ({}) vs bdpt",
+            if two_stage { "two-stage" } else { "plain f*" }
+        );
+        let ml: Vec<Image> = (0..RUNS)
+            .map(|k| mlt(&scene, 700 + k, two_stage, mpp, 1024).image)
+            .collect();
+        let (mb, mbs) = blocks_of(&ml, 8);
+        let (rb, rbs) = blocks_of(&bd, 8);
+        let z: Vec<String> = (0..mb.len())
+            .map(|i| {
+                format!(
+                    "{:+.1}",
+                    (mb[i] - rb[i]) / (mbs[i].powi(2) + rbs[i].powi(2)).sqrt().max(1e-12)
+                )
+            })
+            .collect();
+        eprintln!("{label}: block z-scores {}", z.join(" "));
+        match agreement(&label, &ml, &bd, 8) {
+            Ok(account) => eprintln!("{account}"),
+            Err(e) => failures.push(e),
+        }
+        let (m, sm) = mean_se(&ml.iter().map(mean_lum).collect::<Vec<_>>());
+        let (b, sb) = mean_se(&bd.iter().map(mean_lum).collect::<Vec<_>>());
+        // Within 1%, unless the runs' own noise is larger (scene d: its L S⁺ D S⁺ E paths are
+        // made by BDPT's s = 0 strategy alone, and MLT's b comes from BDPT samples too).
+        let tolerance = 0.01f64.max(4.0 * (sm * sm + sb * sb).sqrt() / b);
+        if (m / b - 1.0).abs() > tolerance {
+            failures.push(format!(
+                "{label}: image means {m:.5} vs {b:.5}, ratio {:.4} (tolerance {tolerance:.4})",
+                m / b
+            ));
+        }
+        // (5%, or 8 standard errors where the runs are noisier.)
+        let misscale = 0.05f64.max(8.0 * (sm * sm + sb * sb).sqrt() / b);
+        let wrong: Vec<Image> = ml.iter().map(|i| i.scaled(1.0 + misscale as f32)).collect();
+        assert!(
+            agreement(&format!("{label}, b × {}", 1.0 + misscale), &wrong, &bd, 8).is_err(),
+            "{label}: an error of {misscale:.3} in b went unnoticed"
+        );
+    }
+    assert!(failures.is_empty(), "{}", failures.join("\n"));
+}
+
+#[test]
+fn mlt_agrees_with_bdpt_on_caustics_from_a_spot_light() {
+    check("spot", 1500);
+}
+
+#[test]
+fn mlt_agrees_with_bdpt_on_caustics_from_a_point_light() {
+    check("point", 1500);
+}
+
+#[test]
+fn mlt_agrees_with_bdpt_on_caustics_from_a_tiny_area_light() {
+    check("tiny-area", 1500);
+}
+
+#[test]
+fn mlt_agrees_with_bdpt_on_a_caustic_seen_in_a_mirror() {
+    check("mirrored", 1500);
+}
+
+#[test]
+fn chains_do_not_stand_still_on_the_class_scenes() {
+    for name in ["spot", "point", "tiny-area", "mirrored"] {
+        let scene = class_scene(name);
+        // 64 chains × 12 000 steps: 768 pixels × 1000 mutations per pixel.
+        let out = mlt(&scene, 11, true, 1000, 64);
+        let stuck = &out.integrator_stats["stuck"];
+        let share = stuck["share_in_long_runs"].as_f64().expect("stuck share in the stats");
+        eprintln!(
+            "{name}: longest run {} steps, {:.3}% of the steps in runs ≥ 1000; worst chains {}",
+            stuck["longest_run"],
+            100.0 * share,
+            stuck["worst_chains"]
+        );
+        assert!(
+            share < 0.02,
+            "{name}: {:.1}% of the chains' steps in runs of ≥ 1000 rejections",
+            100.0 * share
+        );
+    }
+}
