@@ -51,10 +51,26 @@ pub fn run(args: &DiffArgs) -> Result<()> {
         println!("non-finite:      {} in A, {} in B", c.nonfinite, c.reference_nonfinite);
     }
     if let Some(b) = &c.blocks {
-        println!(
-            "{}x{} blocks:    {} compared, mean rel. diff {:.4}, max {:.4} at {:?}",
-            b.block, b.block, b.compared, b.mean_rel_diff, b.max_rel_diff, b.worst_block
-        );
+        let head = format!("{}x{} blocks:", b.block, b.block);
+        match b.worst_block {
+            Some((bx, by)) => println!(
+                "{head:<17}{} of {} compared, mean rel. diff {:.4}, max {:.4} at block ({bx}, {by}) \
+                 (pixels x {}..{}, y {}..{})",
+                b.compared,
+                b.blocks_x * b.blocks_y,
+                b.mean_rel_diff,
+                b.max_rel_diff,
+                bx * b.block,
+                ((bx + 1) * b.block).min(c.width),
+                by * b.block,
+                ((by + 1) * b.block).min(c.height),
+            ),
+            None => println!(
+                "{head:<17}none of {} compared: no reference block has luminance ≥ {:.3e}",
+                b.blocks_x * b.blocks_y,
+                b.threshold
+            ),
+        }
     }
     Ok(())
 }

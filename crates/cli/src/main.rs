@@ -4,15 +4,18 @@
 mod compare_cmd;
 mod diff_cmd;
 mod merge_cmd;
+mod outputs;
 mod render_cmd;
 mod signals;
 mod tutorial;
 
 use clap::{Parser, Subcommand};
 
-/// Metropolis light transport and the Markov chain Monte Carlo machinery under it.
+/// Metropolis light transport: render pbrt-v3 scenes (path, bdpt, mlt, pssmlt, mmlt), diff
+/// images, compare integrators at equal time, merge sharded renders, inspect scenes, and run
+/// the sampling tutorial (Markov chains, rejection sampling, Metropolis).
 #[derive(Parser)]
-#[command(name = "mlt", version, about)]
+#[command(name = "mlt", version)]
 struct Cli {
     #[command(subcommand)]
     command: Command,

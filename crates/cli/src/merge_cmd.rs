@@ -2,15 +2,16 @@
 //! `--checkpoint` and `--resume` side of `mlt render` ([`PartialSetup`]). The format, the
 //! checks and the sums live in `render::film::partial`.
 
-use anyhow::{bail, Context, Result};
+use anyhow::{anyhow, bail, Context, Result};
 use clap::Args;
 use render::film::partial::{read_partial, scene_hash, write_partial, PartialFilm, SceneId, Shard};
-use render::integrators::{PassReport, RenderOutput, RenderRequest};
+use render::integrators::{PassReport, RenderRequest};
 use render::scene::Scene;
-use std::path::{Path, PathBuf};
+use std::path::PathBuf;
 use std::time::Instant;
 
-use crate::render_cmd::RenderArgs;
+use crate::outputs::{self, Kind, Target};
+use crate::render_cmd::{RenderArgs, Warnings};
 
 /// Arguments of `mlt merge`.
 #[derive(Args, Debug)]
@@ -33,11 +34,15 @@ pub struct MergeArgs {
 /// normalises, and writes the image (and statistics).
 pub fn run(args: &MergeArgs) -> Result<()> {
     let t = Instant::now();
-    render::film::io::ImageFormat::from_path(&args.output)?;
+    let mut targets = vec![Target::new("-o", &args.output, Kind::Image)];
+    if let Some(p) = &args.stats {
+        targets.push(Target::new("--stats", p, Kind::Json));
+    }
+    outputs::check(&targets)?;
     let parts = args.partials.iter().map(read_partial).collect::<Result<Vec<_>, _>>()?;
     let merged = render::film::partial::merge(&parts)?;
-    render::film::io::write_image(&args.output, &merged.image())
-        .with_context(|| format!("writing {}", args.output.display()))?;
+    let bytes = render::film::io::encode_image(&args.output, &merged.image())?;
+    outputs::write_or_rescue(&args.output, &bytes).map_err(|f| anyhow!(f.message("the image", &args.output)))?;
     let h = &merged.header;
     let st = &h.stats;
     let elapsed: Vec<f64> = parts.iter().map(|p| p.header.stats.elapsed_seconds).collect();
@@ -87,26 +92,26 @@ pub fn run(args: &MergeArgs) -> Result<()> {
                 "spp": p.header.stats.spp,
             })).collect::<Vec<_>>(),
         });
-        std::fs::write(path, serde_json::to_string_pretty(&json)? + "\n")
-            .with_context(|| format!("writing {}", path.display()))?;
+        let bytes = (serde_json::to_string_pretty(&json)? + "\n").into_bytes();
+        outputs::write_or_rescue(path, &bytes).map_err(|f| anyhow!(f.message("the statistics", path)))?;
     }
     Ok(())
 }
 
 /// What `mlt render` does about shards, checkpoints and resuming.
 pub struct PartialSetup {
-    /// Write the output as a partial film (`--shard`).
-    partial_output: bool,
     checkpoint: Option<PathBuf>,
     every: f64,
     last_write: Instant,
-    error: Option<String>,
+    /// The last checkpoint write failed (warned about once until one succeeds).
+    failing: bool,
+    warnings: Warnings,
 }
 
 impl PartialSetup {
     /// Checks the flags, reads and checks the checkpoint to resume, and sets `req`'s shard,
-    /// resume and pass fields.
-    pub fn new(args: &RenderArgs, scene: &Scene, req: &mut RenderRequest, output: &Path) -> Result<PartialSetup> {
+    /// resume and pass fields. (The outputs' paths are checked by `mlt render` before.)
+    pub fn new(args: &RenderArgs, scene: &Scene, req: &mut RenderRequest, warnings: Warnings) -> Result<PartialSetup> {
         let (label, source) = match &args.scene {
             Some(p) => (
                 p.display().to_string(),
@@ -123,24 +128,24 @@ impl PartialSetup {
             label,
         };
         if let Some(path) = &args.resume {
-            // The render checks that the checkpoint is of the same render and shard.
+            // The render checks that the checkpoint is of the same render and shard; the scene
+            // first, since every other difference follows from another scene.
             let cp = read_partial(path)?;
+            let id = &cp.header.identity;
+            if id.scene_hash != req.scene_id.hash {
+                bail!(
+                    "cannot resume from {}: it is a checkpoint of the scene {}, and this render is of {} \
+                     (another scene, or its file changed since the checkpoint)",
+                    path.display(),
+                    id.scene,
+                    req.scene_id.label
+                );
+            }
             shard.get_or_insert(cp.header.shard);
             req.resume = Some(std::sync::Arc::new(cp));
         }
         req.shard = shard.map(|s| (s.index, s.count));
-        let partial_output = args.shard.is_some();
-        let is_exr = |p: &Path| p.extension().is_some_and(|e| e.eq_ignore_ascii_case("exr"));
-        if partial_output && !is_exr(output) {
-            bail!(
-                "--shard writes a partial film: the output must be an .exr file, not {}",
-                output.display()
-            );
-        }
-        if let Some(cp) = &args.checkpoint {
-            if !is_exr(cp) {
-                bail!("--checkpoint must name an .exr file, not {}", cp.display());
-            }
+        if args.checkpoint.is_some() {
             if !(args.checkpoint_every > 0.0 && args.checkpoint_every.is_finite()) {
                 bail!("--checkpoint-every must be a positive number of seconds");
             }
@@ -150,42 +155,33 @@ impl PartialSetup {
             req.checkpoints = true;
         }
         Ok(PartialSetup {
-            partial_output,
             checkpoint: args.checkpoint.clone(),
             every: args.checkpoint_every,
             last_write: Instant::now(),
-            error: None,
+            failing: false,
+            warnings,
         })
     }
 
-    /// After each pass: writes the checkpoint when one is due.
+    /// After each pass: writes the checkpoint when one is due. A failed write is a warning (the
+    /// render goes on, and the next checkpoint tries again); the final one is written with a
+    /// fallback by `mlt render`.
     pub fn on_pass(&mut self, pass: &PassReport) {
         let Some(path) = &self.checkpoint else { return };
-        if self.last_write.elapsed().as_secs_f64() < self.every || self.error.is_some() {
+        if self.last_write.elapsed().as_secs_f64() < self.every {
             return;
         }
-        if let Err(e) = write_partial(path, &pass.partial()) {
-            self.error = Some(e.to_string());
+        match write_partial(path, &pass.partial()) {
+            Ok(()) => self.failing = false,
+            Err(e) => {
+                if !std::mem::replace(&mut self.failing, true) {
+                    self.warnings.warn(format!(
+                        "writing the checkpoint failed ({e}); the render goes on, and the next \
+                         checkpoint tries again"
+                    ));
+                }
+            }
         }
         self.last_write = Instant::now();
-    }
-
-    /// After the render: the final checkpoint, then the output (a partial film for `--shard`,
-    /// else the image).
-    pub fn finish(&self, out: &RenderOutput, output: &Path) -> Result<()> {
-        if let Some(e) = &self.error {
-            bail!("writing the checkpoint: {e}");
-        }
-        if let Some(path) = &self.checkpoint {
-            // With the chains' state: an interrupted Metropolis render continues from it.
-            write_partial(path, &out.partial(true)?).context("writing the checkpoint")?;
-        }
-        if self.partial_output {
-            write_partial(output, &out.partial(false)?)?;
-        } else {
-            render::film::io::write_image(output, &out.image)
-                .with_context(|| format!("writing {}", output.display()))?;
-        }
-        Ok(())
     }
 }

@@ -1,6 +1,7 @@
 //! `mlt render`, `mlt info`: argument parsing, progress and output around the `render` library.
 
-use anyhow::{bail, Context, Result};
+use crate::outputs;
+use anyhow::{anyhow, bail, Result};
 use clap::Args;
 use indicatif::{ProgressBar, ProgressDrawTarget, ProgressStyle};
 use render::integrators::{self, RenderRequest};
@@ -22,18 +23,24 @@ pub struct RenderArgs {
     /// A pbrt-v3 scene file; without it, the built-in Cornell box.
     pub scene: Option<PathBuf>,
     /// Output image (.exr, .pfm or .png); default: the scene's Film filename, or mlt.png.
+    /// Every output (-o, --stats, --checkpoint) is checked before the render starts; if a
+    /// write still fails at the end, the file goes to mlt-rescued-NAME in the working
+    /// directory (or the temporary folder) and the error names it.
     #[arg(short = 'o', long = "output")]
     pub output: Option<PathBuf>,
-    /// Integrator: path (default: the scene's).
-    #[arg(long)]
+    /// Integrator: path (path tracing), bdpt (bidirectional path tracing), mlt (Veach's
+    /// Metropolis light transport), pssmlt (Kelemen's primary-sample-space MLT) or mmlt
+    /// (Hachisuka's multiplexed MLT). Default: the scene's Integrator, else path.
+    #[arg(long, value_name = "path|bdpt|mlt|pssmlt|mmlt")]
     pub integrator: Option<String>,
     /// Samples per pixel (default: the scene's pixelsamples).
     #[arg(long)]
     pub spp: Option<u32>,
-    /// Render for this many seconds of wall-clock time (whole passes).
+    /// Render for this many seconds of wall-clock time (whole passes). The time budget then
+    /// decides how much is rendered: --spp and --mpp are ignored, with a warning.
     #[arg(long)]
     pub time: Option<f64>,
-    /// Worker threads (default: all cores).
+    /// Worker threads (default: one per core; at most 4 per core).
     #[arg(long)]
     pub threads: Option<usize>,
     /// Seed of every random stream.
@@ -48,9 +55,12 @@ pub struct RenderArgs {
     /// Write statistics as JSON here.
     #[arg(long)]
     pub stats: Option<PathBuf>,
-    /// No progress bar or summary.
+    /// No progress bar or summary (warnings are still printed: see --no-warnings).
     #[arg(long, short = 'q')]
     pub quiet: bool,
+    /// Do not print warnings (about the scene, dropped samples, ignored flags).
+    #[arg(long = "no-warnings")]
+    pub no_warnings: bool,
     /// Also describe the first few NaN/Inf/negative samples (pixel, sample, path).
     #[arg(long, short = 'v')]
     pub verbose: bool,
@@ -114,9 +124,12 @@ pub struct ChainArgs {
     /// sample space (default 0.01).
     #[arg(long)]
     pub sigma: Option<f64>,
-    /// MLT: mutation selection weights, e.g. `bidirectional=1,lens_perturbation=0` (defaults:
-    /// bidirectional 0.4, lens_subpath 0.1, lens_perturbation 0.3, caustic_perturbation 0.1,
-    /// multi_chain_perturbation 0.1; unsuitable mutations are skipped for each path).
+    /// MLT: mutation selection weights, e.g. `bidirectional=1,lens_perturbation=0.5`. Only the
+    /// mutations named run: the others get weight 0, and bidirectional must be named with a
+    /// positive weight. Without the flag: bidirectional 0.4, lens_subpath 0.1,
+    /// lens_perturbation 0.3, caustic_perturbation 0.1, multi_chain_perturbation 0.1.
+    /// Unsuitable mutations are skipped for each path; the summary prints the weights in
+    /// effect.
     #[arg(long)]
     pub mutations: Option<String>,
     /// MLT: two-stage mode (thesis §11.5), on unless `--two-stage=false`: a pilot pass of
@@ -166,8 +179,16 @@ pub(crate) fn parse_resolution(s: &str) -> std::result::Result<(u32, u32), Strin
         .ok_or_else(|| format!("expected WxH, got \"{s}\""))?;
     let w: u32 = w.trim().parse().map_err(|_| format!("bad width in \"{s}\""))?;
     let h: u32 = h.trim().parse().map_err(|_| format!("bad height in \"{s}\""))?;
-    if w == 0 || h == 0 || w > 65536 || h > 65536 {
-        return Err(format!("resolution {w}x{h} out of range (1..65536)"));
+    let max = render::scene::MAX_RESOLUTION;
+    if w == 0 || h == 0 || w > max || h > max {
+        return Err(format!("resolution {w}x{h} out of range (each side 1..{max})"));
+    }
+    let (pixels, limit) = (w as u64 * h as u64, render::scene::MAX_FILM_PIXELS);
+    if pixels > limit {
+        let side = (limit as f64).sqrt() as u64;
+        return Err(format!(
+            "resolution {w}x{h} is {pixels} pixels, more than the limit of {limit} ({side}x{side})"
+        ));
     }
     Ok((w, h))
 }
@@ -191,39 +212,169 @@ pub fn load(scene: Option<&Path>, opts: &LoadOptions) -> Result<Scene> {
     })
 }
 
+/// The pool of `--threads` workers (at most [`render::threads::max_threads`]).
 pub(crate) fn thread_pool(threads: Option<usize>) -> Result<rayon::ThreadPool> {
-    let mut b = rayon::ThreadPoolBuilder::new();
-    if let Some(n) = threads {
-        if n == 0 {
-            bail!("--threads must be at least 1");
+    render::threads::thread_pool(threads).map_err(|e| match threads {
+        Some(n) => anyhow!("--threads {n}: {e}"),
+        None => anyhow!(e),
+    })
+}
+
+/// Prints warnings to stderr (whatever `--quiet` says) unless `--no-warnings`.
+#[derive(Clone, Copy)]
+pub(crate) struct Warnings {
+    pub(crate) enabled: bool,
+}
+
+impl Warnings {
+    pub(crate) fn warn(&self, message: impl std::fmt::Display) {
+        if self.enabled {
+            eprintln!("warning: {message}");
         }
-        b = b.num_threads(n);
     }
-    b.build().context("creating the thread pool")
+}
+
+/// The mutation weights an MLT render of `scene` with `--mutations spec` uses, in
+/// `MutationKind::ALL` order (as the render sets them: the defaults, or the named ones).
+pub(crate) fn mlt_weights(scene: &Scene, max_depth: u32, spec: Option<&str>) -> Result<[f64; 5]> {
+    let mut s = render::integrators::mlt::MltSettings::new(max_depth, scene.settings.resolution);
+    if let Some(spec) = spec {
+        s.set_weights(spec).map_err(|e| anyhow!(e))?;
+    }
+    Ok(s.weights)
+}
+
+fn describe_weights(w: &[f64; 5]) -> String {
+    render::integrators::mlt::MutationKind::ALL
+        .iter()
+        .zip(w)
+        .map(|(k, w)| format!("{} {w}", k.name()))
+        .collect::<Vec<_>>()
+        .join(", ")
 }
 
 /// `mlt render`.
 pub fn run(args: &RenderArgs) -> Result<()> {
+    let warnings = Warnings {
+        enabled: !args.no_warnings,
+    };
+    // The flags first, then every output named on the command line: a mistake is reported
+    // before the scene is loaded, not after hours of rendering.
+    if let Some(n) = args.spp {
+        if n == 0 || n as u64 > render::scene::MAX_PIXEL_SAMPLES {
+            bail!("--spp must be between 1 and {}", render::scene::MAX_PIXEL_SAMPLES);
+        }
+    }
+    if let Some(t) = args.time {
+        if !(t > 0.0 && t.is_finite()) {
+            bail!("--time must be a positive number of seconds");
+        }
+    }
+    if let Some(name) = &args.integrator {
+        if !integrators::INTEGRATORS.contains(&name.as_str()) {
+            bail!(
+                "--integrator {name}: unknown integrator (known: {})",
+                integrators::INTEGRATORS.join(", ")
+            );
+        }
+    }
+    let pool = thread_pool(args.threads)?;
+    let output_kind = if args.shard.is_some() {
+        outputs::Kind::Partial
+    } else {
+        outputs::Kind::Image
+    };
+    let explicit_output = args.output.as_deref().or(if args.scene.is_none() {
+        Some(Path::new(BUILTIN_OUTPUT))
+    } else {
+        None
+    });
+    let mut targets = Vec::new();
+    if let Some(o) = explicit_output {
+        targets.push(outputs::Target::new("-o", o, output_kind));
+    }
+    if let Some(p) = &args.stats {
+        targets.push(outputs::Target::new("--stats", p, outputs::Kind::Json));
+    }
+    if let Some(p) = &args.checkpoint {
+        targets.push(outputs::Target::new("--checkpoint", p, outputs::Kind::Partial));
+    }
+    outputs::check(&targets)?;
+    if let Some(dir) = &args.bdpt_strategies {
+        outputs::check_output_folder("--bdpt-strategies", dir)?;
+    }
+
     let t_load = Instant::now();
     let scene = load(
         args.scene.as_deref(),
         &LoadOptions {
             resolution: args.resolution,
-            ..Default::default()
+            accel: args.accel,
         },
     )?;
     let load_seconds = t_load.elapsed().as_secs_f64();
-    if !args.quiet {
-        for w in &scene.warnings {
-            eprintln!("warning: {w}");
+    for w in &scene.warnings {
+        warnings.warn(w);
+    }
+    let output = match explicit_output {
+        Some(o) => o.to_path_buf(),
+        None => {
+            // The scene's Film filename, relative to the working directory as in pbrt-v3.
+            let o = PathBuf::from(scene.settings.filename.as_deref().unwrap_or(BUILTIN_OUTPUT));
+            targets.insert(
+                0,
+                outputs::Target::new("the scene's Film \"filename\"", &o, output_kind),
+            );
+            outputs::check(&targets)?;
+            targets.clear();
+            o
+        }
+    };
+    let chain_integrator = |name: &str| matches!(name, "mlt" | "pssmlt" | "mmlt");
+    let integrator = args
+        .integrator
+        .clone()
+        .unwrap_or_else(|| scene.settings.integrator.clone());
+    if args.time.is_some() {
+        let ignored: Vec<&str> = [("--spp", args.spp.is_some()), ("--mpp", args.mpp.is_some())]
+            .iter()
+            .filter(|(_, given)| *given)
+            .map(|(f, _)| *f)
+            .collect();
+        if !ignored.is_empty() {
+            warnings.warn(format!(
+                "--time decides how much is rendered: {} ignored",
+                ignored.join(" and ")
+            ));
         }
     }
-    let output = match (&args.output, &scene.settings.filename, &args.scene) {
-        (Some(o), _, _) => o.clone(),
-        (None, Some(f), Some(_)) => PathBuf::from(f),
-        _ => PathBuf::from(BUILTIN_OUTPUT),
+    // The mutation weights in effect, for the summary (and a bad --mutations before the render).
+    let weights = match integrator.as_str() {
+        "mlt" => Some(mlt_weights(
+            &scene,
+            args.max_depth.unwrap_or(scene.settings.max_depth),
+            args.chain.mutations.as_deref(),
+        )?),
+        _ => None,
     };
-    render::film::io::ImageFormat::from_path(&output)?;
+    if args.chain.mutations.is_some() && weights.is_none() {
+        warnings.warn(format!(
+            "--mutations is for --integrator mlt; the {integrator} integrator ignores it"
+        ));
+    }
+    if !chain_integrator(&integrator) && (args.mpp.is_some() || args.preview_every.is_some()) {
+        let flag = if args.mpp.is_some() { "--mpp" } else { "--preview-every" };
+        if flag == "--mpp" || args.time.is_none() {
+            warnings.warn(format!(
+                "{flag} is for the Metropolis integrators{}; the {integrator} integrator ignores it",
+                if flag == "--preview-every" {
+                    " (and timed renders)"
+                } else {
+                    ""
+                }
+            ));
+        }
+    }
     let spp = args.spp.or(if args.scene.is_none() { Some(BUILTIN_SPP) } else { None });
     let mut req = args.chain.apply(RenderRequest {
         integrator: args.integrator.clone(),
@@ -238,18 +389,7 @@ pub fn run(args: &RenderArgs) -> Result<()> {
         preview_path: args.preview_every.map(|_| output.clone()),
         ..Default::default()
     });
-    let mut partial = crate::merge_cmd::PartialSetup::new(args, &scene, &mut req, &output)?;
-    if let Some(n) = args.spp {
-        if n == 0 || n as u64 > render::scene::MAX_PIXEL_SAMPLES {
-            bail!("--spp must be between 1 and {}", render::scene::MAX_PIXEL_SAMPLES);
-        }
-    }
-    if let Some(t) = args.time {
-        if !(t > 0.0 && t.is_finite()) {
-            bail!("--time must be a positive number of seconds");
-        }
-    }
-    let pool = thread_pool(args.threads)?;
+    let mut partial = crate::merge_cmd::PartialSetup::new(args, &scene, &mut req, warnings)?;
     let threads = pool.current_num_threads();
     let show = !args.quiet && std::io::stderr().is_terminal();
     let bar = if show {
@@ -282,7 +422,50 @@ pub fn run(args: &RenderArgs) -> Result<()> {
     let mut on_pass = |pass: &integrators::PassReport| partial.on_pass(pass);
     let out = pool.install(|| integrators::render_with(&scene, &req, stop, &progress, &mut on_pass))?;
     bar.finish_and_clear();
-    partial.finish(&out, &output)?;
+
+    // The outputs, each on its own: a failed one does not keep the others from being written,
+    // and its bytes go to a fallback file.
+    let mut failures: Vec<String> = Vec::new();
+    let mut write = |what: &str, path: &Path, bytes: Result<Vec<u8>, String>| -> PathBuf {
+        let bytes = match bytes {
+            Ok(b) => b,
+            Err(e) => {
+                failures.push(format!("{what} {}: {e}", path.display()));
+                return path.to_path_buf();
+            }
+        };
+        match outputs::write_or_rescue(path, &bytes) {
+            Ok(()) => path.to_path_buf(),
+            Err(f) => {
+                failures.push(f.message(what, path));
+                f.rescued.unwrap_or_else(|| path.to_path_buf())
+            }
+        }
+    };
+    if let Some(path) = &args.checkpoint {
+        // With the chains' state: an interrupted Metropolis render continues from it.
+        let bytes = out
+            .partial(true)
+            .map_err(|e| e.to_string())
+            .and_then(|p| render::film::partial::encode_partial(&p).map_err(|e| e.to_string()));
+        write("the checkpoint", path, bytes);
+    }
+    let bytes = if args.shard.is_some() {
+        out.partial(false)
+            .map_err(|e| e.to_string())
+            .and_then(|p| render::film::partial::encode_partial(&p).map_err(|e| e.to_string()))
+    } else {
+        render::film::io::encode_image(&output, &out.image).map_err(|e| e.to_string())
+    };
+    let written = write(
+        if args.shard.is_some() {
+            "the partial film"
+        } else {
+            "the image"
+        },
+        &output,
+        bytes,
+    );
     let st = &out.stats;
     if !args.quiet {
         eprintln!(
@@ -295,8 +478,11 @@ pub fn run(args: &RenderArgs) -> Result<()> {
             st.elapsed_seconds,
             st.samples as f64 / st.elapsed_seconds.max(1e-9),
             st.rays as f64 / st.elapsed_seconds.max(1e-9) / 1e6,
-            output.display()
+            written.display()
         );
+        if let Some(w) = &weights {
+            eprintln!("mutation weights: {}", describe_weights(w));
+        }
         if st.interrupted {
             let pixels = (scene.settings.resolution.0 as u64 * scene.settings.resolution.1 as u64).max(1);
             eprintln!(
@@ -308,17 +494,17 @@ pub fn run(args: &RenderArgs) -> Result<()> {
         if let Some(rss) = peak_rss_bytes() {
             eprintln!("peak memory (RSS): {:.1} MB", rss as f64 / 1e6);
         }
-        if st.nan_or_inf_samples > 0 {
-            eprintln!(
-                "warning: {} NaN/Inf/negative samples were dropped{}",
-                st.nan_or_inf_samples,
-                if args.verbose {
-                    ":"
-                } else {
-                    " (-v describes the first few)"
-                }
-            );
-        }
+    }
+    if st.nan_or_inf_samples > 0 {
+        warnings.warn(format!(
+            "{} NaN/Inf/negative samples were dropped{}",
+            st.nan_or_inf_samples,
+            if args.verbose {
+                ":"
+            } else {
+                " (-v describes the first few)"
+            }
+        ));
     }
     if args.verbose {
         for e in &st.nan_or_inf_examples {
@@ -326,7 +512,7 @@ pub fn run(args: &RenderArgs) -> Result<()> {
         }
     }
     if let Some(path) = &args.stats {
-        let json = serde_json::json!({
+        let mut json = serde_json::json!({
             "integrator": out.integrator,
             "scene": scene.name,
             "resolution": [scene.settings.resolution.0, scene.settings.resolution.1],
@@ -347,13 +533,27 @@ pub fn run(args: &RenderArgs) -> Result<()> {
             "nan_or_inf_examples": st.nan_or_inf_examples,
             "peak_rss_bytes": peak_rss_bytes(),
             "path_depth_share": st.depth_share,
-            "output": output.display().to_string(),
+            "output": written.display().to_string(),
             "shard": out.shard.to_string(),
             "sample_range": out.samples,
             out.integrator.clone(): out.integrator_stats,
         });
-        std::fs::write(path, serde_json::to_string_pretty(&json)? + "\n")
-            .with_context(|| format!("writing {}", path.display()))?;
+        if let (Some(w), Some(m)) = (&weights, json.get_mut("mlt").and_then(|m| m.as_object_mut())) {
+            let names = render::integrators::mlt::MutationKind::ALL
+                .iter()
+                .map(|k| k.name().to_string());
+            m.insert(
+                "mutation_weights".into(),
+                names.zip(w.iter().map(|&w| serde_json::json!(w))).collect(),
+            );
+        }
+        let bytes = serde_json::to_string_pretty(&json)
+            .map(|s| (s + "\n").into_bytes())
+            .map_err(|e| e.to_string());
+        write("the statistics", path, bytes);
+    }
+    if !failures.is_empty() {
+        bail!("{}", failures.join("\nerror: "));
     }
     Ok(())
 }

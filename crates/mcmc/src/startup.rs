@@ -100,8 +100,17 @@ where
     results.into_iter().collect()
 }
 
-/// Runs `work` on a fresh rayon pool of `threads` threads (0 = rayon's default).
+/// Runs `work` on a fresh rayon pool of `threads` threads (0 = rayon's default). More than 4
+/// threads per core is refused: they only share the cores, and thousands of them take longer
+/// to start than the work.
 pub fn with_threads<T: Send>(threads: usize, work: impl FnOnce() -> T + Send) -> Result<T> {
+    let cores = std::thread::available_parallelism().map_or(1, |n| n.get());
+    if threads > 4 * cores {
+        return Err(McmcError::ThreadPool(format!(
+            "{threads} threads is more than 4 per core ({cores} cores: at most {})",
+            4 * cores
+        )));
+    }
     let pool = rayon::ThreadPoolBuilder::new()
         .num_threads(threads)
         .build()

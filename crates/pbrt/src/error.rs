@@ -80,6 +80,9 @@ impl Error {
 }
 
 /// A non-fatal remark about the scene (something ignored or approximated).
+///
+/// Displayed as `file:line:col: message`; a program printing it says that it is a warning
+/// (`warning: file:line:col: message`).
 #[derive(Debug, Clone, PartialEq)]
 pub struct Warning {
     /// Where the remark applies.
@@ -90,7 +93,7 @@ pub struct Warning {
 
 impl fmt::Display for Warning {
     fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
-        write!(f, "{}: warning: {}", self.loc, self.message)
+        write!(f, "{}: {}", self.loc, self.message)
     }
 }
 

@@ -47,9 +47,89 @@ pub(crate) fn parse_bytes(bytes: &[u8], path: &Path) -> Result<SceneDesc, Error>
         ended: false,
         current_object: None,
         warned_once: HashSet::new(),
+        seen_directive: false,
     };
     p.run()?;
     Ok(p.scene)
+}
+
+/// Every directive the parser knows (pbrt-v3's, and the pbrt-v4 ones it accepts and ignores).
+pub(crate) const DIRECTIVES: &[&str] = &[
+    "AttributeBegin",
+    "AttributeEnd",
+    "ActiveTransform",
+    "AreaLightSource",
+    "Accelerator",
+    "Camera",
+    "ColorSpace",
+    "ConcatTransform",
+    "CoordinateSystem",
+    "CoordSysTransform",
+    "Film",
+    "Identity",
+    "Import",
+    "Include",
+    "Integrator",
+    "LightSource",
+    "LookAt",
+    "MakeNamedMaterial",
+    "MakeNamedMedium",
+    "Material",
+    "MediumInterface",
+    "NamedMaterial",
+    "ObjectBegin",
+    "ObjectEnd",
+    "ObjectInstance",
+    "Option",
+    "PixelFilter",
+    "ReverseOrientation",
+    "Rotate",
+    "Sampler",
+    "Scale",
+    "Shape",
+    "Texture",
+    "Transform",
+    "TransformBegin",
+    "TransformEnd",
+    "TransformTimes",
+    "Translate",
+    "WorldBegin",
+    "WorldEnd",
+];
+
+/// The message for an unknown directive `word`: it names the nearest known directive (by edit
+/// distance, ignoring case).
+fn unknown_directive(word: &str) -> String {
+    let lower = word.to_ascii_lowercase();
+    let (nearest, d) = DIRECTIVES
+        .iter()
+        .map(|k| (*k, edit_distance(&lower, &k.to_ascii_lowercase())))
+        .min_by_key(|&(_, d)| d)
+        .expect("DIRECTIVES is not empty");
+    let close = d <= 2.max(nearest.chars().count() / 3);
+    if close {
+        format!("unknown directive '{word}': did you mean '{nearest}'?")
+    } else {
+        format!(
+            "unknown directive '{word}' (the nearest known directive is '{nearest}'; the scene format is pbrt-v3's)"
+        )
+    }
+}
+
+/// Levenshtein distance between `a` and `b`, in characters.
+fn edit_distance(a: &str, b: &str) -> usize {
+    let b: Vec<char> = b.chars().collect();
+    let mut row: Vec<usize> = (0..=b.len()).collect();
+    for (i, ca) in a.chars().enumerate() {
+        let mut prev = row[0];
+        row[0] = i + 1;
+        for (j, cb) in b.iter().enumerate() {
+            let cur = row[j + 1];
+            row[j + 1] = if ca == *cb { prev } else { 1 + prev.min(cur).min(row[j]) };
+            prev = cur;
+        }
+    }
+    row[b.len()]
 }
 
 fn canonical(p: &Path) -> PathBuf {
@@ -157,6 +237,8 @@ struct Parser<'a> {
     ended: bool,
     current_object: Option<(String, Loc)>,
     warned_once: HashSet<&'static str>,
+    /// Some directive was read (an empty file is an error).
+    seen_directive: bool,
 }
 
 /// Values collected for one parameter before type conversion.
@@ -568,6 +650,7 @@ impl<'a> Parser<'a> {
                 );
                 return Ok(());
             }
+            self.seen_directive = true;
             self.directive(&word, loc)?;
         }
         let end = self.toks.eof_loc.clone();
@@ -577,11 +660,21 @@ impl<'a> Parser<'a> {
                 format!("{} is never closed by {}", f.kind.begin(), f.kind.end()),
             );
         }
+        if !self.seen_directive {
+            return Err(Error::at(
+                &end,
+                "the scene is empty: no directives (a pbrt-v3 scene has at least WorldBegin)",
+            ));
+        }
         if !self.ended {
             if self.in_world {
                 self.warn(&end, "missing WorldEnd at the end of the input");
             } else {
-                self.warn(&end, "no WorldBegin: the scene has no world block");
+                return Err(Error::at(
+                    &end,
+                    "no WorldBegin: the scene has no world block (no shapes or lights can follow), \
+                     so nothing would be rendered",
+                ));
             }
         }
         Ok(())
@@ -953,26 +1046,9 @@ impl<'a> Parser<'a> {
                 );
             }
             other => {
-                // pbrt-v3 stops here; we skip the directive and its arguments (strings, numbers,
-                // brackets, bare booleans) up to the next directive, so that a scene written
-                // for a newer pbrt still renders, and say so.
-                let other = other.to_string();
-                let mut skipped = 0usize;
-                while let Some(t) = self.toks.peek()? {
-                    let is_arg = match &t.kind {
-                        TokenKind::Str(_) | TokenKind::Num(_) | TokenKind::LBracket | TokenKind::RBracket => true,
-                        TokenKind::Word(w) => w == "true" || w == "false",
-                    };
-                    if !is_arg {
-                        break;
-                    }
-                    self.toks.next()?;
-                    skipped += 1;
-                }
-                self.warn(
-                    &loc,
-                    format!("unknown directive '{other}' ignored (with its {skipped} argument tokens)"),
-                );
+                // pbrt-v3 stops at an unknown directive too: a typo (`AreaLightSourc`) would
+                // otherwise leave out what it meant and render a wrong image without a word.
+                return Err(Error::at(&loc, unknown_directive(other)));
             }
         }
         Ok(())

@@ -687,14 +687,64 @@ fn invalid_utf8_is_an_error_with_location() {
 }
 
 #[test]
-fn unknown_directive_is_a_located_warning_and_skipped() {
-    let text = "WorldBegin\n  Foo \"bar\" \"float x\" [ 1 2 ] true\n  Shape \"sphere\"\nWorldEnd\n";
-    let d = pbrt::parse_str(text, std::path::Path::new("w.pbrt")).expect("parses");
-    assert_eq!(d.shapes.len(), 1, "the directive after the unknown one is read");
-    let w = d
-        .warnings
-        .iter()
-        .find(|w| w.message.contains("unknown directive 'Foo'"))
-        .expect("a warning");
-    assert_eq!((w.loc.line, w.loc.col), (2, 3));
+fn unknown_directive_is_a_located_error_naming_the_nearest_known_one() {
+    // A typo: the error is at the directive and suggests what was meant.
+    let text = "WorldBegin\n  AreaLightSourc \"diffuse\" \"rgb L\" [ 1 1 1 ]\n  Shape \"sphere\"\nWorldEnd\n";
+    let e = parse_str(text, Path::new("/virtual/w.pbrt")).unwrap_err();
+    assert!(
+        e.to_string()
+            .starts_with("/virtual/w.pbrt:2:3: unknown directive 'AreaLightSourc'"),
+        "{e}"
+    );
+    assert!(e.message.contains("did you mean 'AreaLightSource'?"), "{e}");
+    // Case is ignored when looking for the nearest one.
+    let e = err("worldbegin\nWorldEnd");
+    assert_eq!(e.loc.as_ref().map(|l| (l.line, l.col)), Some((1, 1)));
+    assert!(e.message.contains("did you mean 'WorldBegin'?"), "{e}");
+    // Something far from every directive still names the nearest one, without "did you mean".
+    let e = err("WorldBegin\n  Foo \"bar\" \"float x\" [ 1 2 ] true\n  Shape \"sphere\"\nWorldEnd\n");
+    assert_eq!(e.loc.as_ref().map(|l| (l.line, l.col)), Some((2, 3)));
+    assert!(
+        e.message.contains("unknown directive 'Foo'") && e.message.contains("nearest known directive is '"),
+        "{e}"
+    );
+    // In an included file, the error names that file.
+    let dir = common::temp_dir("unknown-directive");
+    common::write(&dir, "inc.pbrt", b"\n  Shpe \"sphere\"\n");
+    let main = common::write(&dir, "main.pbrt", b"WorldBegin\nInclude \"inc.pbrt\"\nWorldEnd\n");
+    let e = parse_file(&main).unwrap_err();
+    let l = e.loc.as_ref().unwrap();
+    assert_eq!(
+        (l.file.file_name().unwrap().to_str().unwrap(), l.line, l.col),
+        ("inc.pbrt", 2, 3),
+        "{e}"
+    );
+    assert!(e.message.contains("did you mean 'Shape'?"), "{e}");
+}
+
+#[test]
+fn empty_scene_and_scene_without_world_block_are_errors() {
+    for text in ["", "   \n\n", "# only a comment\n"] {
+        let e = err(text);
+        assert!(e.message.contains("the scene is empty"), "{text:?}: {e}");
+        assert!(e.to_string().starts_with("/virtual/test.pbrt:"), "{e}");
+    }
+    let e = err("LookAt 0 0 -5 0 0 0 0 1 0\nCamera \"perspective\"\nFilm \"image\"\n");
+    assert!(e.message.contains("no WorldBegin"), "{e}");
+    assert_eq!(e.loc.as_ref().map(|l| l.line), Some(4), "{e}");
+    // A world block without WorldEnd is still read, with a warning.
+    let s = parse("WorldBegin\nShape \"sphere\"\n");
+    assert_eq!(s.shapes.len(), 1);
+    assert!(s.warnings.iter().any(|w| w.message.contains("missing WorldEnd")));
+}
+
+#[test]
+fn warnings_display_their_location_and_message_once() {
+    let s = parse("WorldBegin\nAttributeBegin\n");
+    let w = s.warnings[0].to_string();
+    assert_eq!(
+        w,
+        "/virtual/test.pbrt:2:1: AttributeBegin is never closed by AttributeEnd"
+    );
+    assert!(!w.contains("warning"), "the caller says it is a warning: {w}");
 }

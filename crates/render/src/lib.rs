@@ -25,5 +25,6 @@ pub mod scene;
 pub mod shape;
 pub mod spectrum;
 pub mod texture;
+pub mod threads;
 
 pub use spectrum::{Rgb, Spectrum};

@@ -545,7 +545,7 @@ pub struct RenderRequest {
     /// … to this path.
     pub preview_path: Option<std::path::PathBuf>,
     /// MLT: mutation selection weights, `name=weight,…` (names as in `--stats`; unnamed
-    /// mutations keep their defaults).
+    /// mutations get weight 0: [`mlt::MltSettings::set_weights`]).
     pub mutations: Option<String>,
     /// The caller writes checkpoints from `on_pass` ([`render_with`]): the Metropolis
     /// integrators then report their chains' state between rounds and keep it at the end.
@@ -763,6 +763,8 @@ pub fn render_full(
     preview: &mut dyn FnMut(&crate::film::image::Image, u64),
 ) -> crate::error::Result<RenderOutput> {
     use crate::error::Error;
+    // On a pool of thousands of threads a render looks like a hang (`crate::threads`).
+    crate::threads::check_threads(rayon::current_num_threads())?;
     let resolved = resolve(scene, req);
     let identity = render_identity(&resolved, req);
     let Resolved {

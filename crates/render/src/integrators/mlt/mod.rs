@@ -214,32 +214,47 @@ impl MltSettings {
         }
     }
 
-    /// Sets mutation weights from `name=weight,…` (e.g. `bidirectional=1,lens_perturbation=0`).
+    /// Sets the mutation weights from `name=weight,…` (e.g. `bidirectional=1,lens_perturbation=0.5`):
+    /// the named mutations get their weights and the unnamed ones 0, so that naming some
+    /// mutations runs only those. The bidirectional mutation must have a positive weight (it
+    /// makes the chains ergodic); a name given twice is an error.
     pub fn set_weights(&mut self, spec: &str) -> Result<(), String> {
+        let mut weights = [0.0; 5];
+        let mut named = [false; 5];
         for item in spec.split(',').map(str::trim).filter(|s| !s.is_empty()) {
             let (name, w) = item
                 .split_once('=')
                 .ok_or_else(|| format!("--mutations: expected name=weight, got \"{item}\""))?;
-            let kind = MutationKind::ALL
-                .iter()
-                .find(|k| k.name() == name.trim())
-                .ok_or_else(|| {
-                    let names: Vec<&str> = MutationKind::ALL.iter().map(|k| k.name()).collect();
-                    format!("--mutations: unknown mutation \"{name}\" (known: {})", names.join(", "))
-                })?;
+            let name = name.trim();
+            let kind = MutationKind::ALL.iter().find(|k| k.name() == name).ok_or_else(|| {
+                let names: Vec<&str> = MutationKind::ALL.iter().map(|k| k.name()).collect();
+                format!("--mutations: unknown mutation \"{name}\" (known: {})", names.join(", "))
+            })?;
             let w: f64 = w
                 .trim()
                 .parse()
                 .ok()
                 .filter(|w: &f64| w.is_finite() && *w >= 0.0)
                 .ok_or_else(|| format!("--mutations: weight of {name} must be a number ≥ 0, got \"{w}\""))?;
-            self.weights[*kind as usize] = w;
+            if std::mem::replace(&mut named[*kind as usize], true) {
+                return Err(format!("--mutations: {name} is named twice"));
+            }
+            weights[*kind as usize] = w;
         }
-        if self.weights[MutationKind::Bidirectional as usize] <= 0.0 {
-            return Err(
-                "--mutations: the bidirectional mutation needs a positive weight (it makes the chain ergodic)".into(),
-            );
+        if !named.contains(&true) {
+            return Err("--mutations: no mutation named (expected name=weight,…)".into());
         }
+        let bidirectional = MutationKind::Bidirectional as usize;
+        if weights[bidirectional] <= 0.0 {
+            return Err(if named[bidirectional] {
+                "--mutations: the bidirectional mutation needs a positive weight (it makes the chain ergodic)".into()
+            } else {
+                "--mutations: the mutations not named get weight 0, and the bidirectional mutation needs a \
+                 positive weight (it makes the chain ergodic): add bidirectional=W"
+                    .into()
+            });
+        }
+        self.weights = weights;
         Ok(())
     }
 
