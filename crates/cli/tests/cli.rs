@@ -197,6 +197,15 @@ fn every_output_format_and_diff() {
     let out = run_ok(&["diff", paths[0].to_str().unwrap(), paths[1].to_str().unwrap(), "--json"]);
     let json: serde_json::Value = serde_json::from_str(&out).unwrap();
     assert_eq!(json["rmse"].as_f64().unwrap(), 0.0, "{json}");
+    // The text report has no Rust debug text (`Some((3, 0))`, `None`).
+    let text = run_ok(&["diff", paths[0].to_str().unwrap(), paths[1].to_str().unwrap()]);
+    assert!(text.contains("at block ("), "{text}");
+    assert!(!text.contains("Some(") && !text.contains("None"), "{text}");
+    let dark = tmp("dark.pfm");
+    render::film::io::write_image(&dark, &render::film::image::Image::new(16, 16)).unwrap();
+    let text = run_ok(&["diff", paths[0].to_str().unwrap(), dark.to_str().unwrap()]);
+    assert!(text.contains("none of 4 compared"), "{text}");
+    assert!(!text.contains("Some(") && !text.contains("None"), "{text}");
 }
 
 fn expect_error(args: &[&str], must_contain: &[&str]) {
@@ -248,4 +257,310 @@ fn bad_input_is_a_located_error_with_status_1() {
     );
     expect_error(&["diff", "no-a.pfm", "no-b.pfm"], &["no-a.pfm"]);
     expect_error(&["tutorial", "nonsense"], &["sleep"]);
+}
+
+/// A folder of its own for one test (removed first).
+fn fresh_dir(name: &str) -> PathBuf {
+    let d = tmp(name);
+    let _ = std::fs::remove_dir_all(&d);
+    std::fs::create_dir_all(&d).unwrap();
+    d
+}
+
+/// A render that would take many minutes: an output error must come before it starts.
+const LONG: [&str; 5] = ["render", "--spp", "100000", "--resolution", "256x256"];
+
+#[test]
+fn outputs_are_checked_before_the_render_starts() {
+    let dir = fresh_dir("outputs-checked");
+    let p = |n: &str| dir.join(n).to_str().unwrap().to_string();
+    let ok_png = p("ok.png");
+    let missing = p("no-such-folder/out.png");
+    let not_a_folder = p("ok.png/out.png");
+    let (sub, bmp, txt, pfm, same) = (p("sub.png"), p("x.bmp"), p("s.txt"), p("cp.pfm"), p("same.exr"));
+    std::fs::write(&ok_png, b"").unwrap();
+    let cases: Vec<(Vec<&str>, Vec<&str>)> = vec![
+        // A missing folder, for each kind of output.
+        (vec!["-o", &missing], vec!["-o ", "no-such-folder", "does not exist"]),
+        (
+            vec!["--stats", "/no/such/folder/s.json"],
+            vec!["--stats", "/no/such/folder", "does not exist"],
+        ),
+        (
+            vec!["--checkpoint", "/no/such/folder/cp.exr"],
+            vec!["--checkpoint", "does not exist"],
+        ),
+        // An unwritable folder, a file used as a folder, a directory as the output.
+        (vec!["-o", "/proc/x.png"], vec!["/proc", "cannot write into the folder"]),
+        (vec!["-o", &not_a_folder], vec!["ok.png", "not a folder"]),
+        (
+            vec!["-o", dir.to_str().unwrap()],
+            vec!["-o", "expected .exr, .pfm or .png"],
+        ),
+        (vec!["-o", &sub], vec!["sub.png", "is a directory"]),
+        // Unknown extensions, and two flags naming one file.
+        (vec!["-o", &bmp], vec!["x.bmp", "\".bmp\""]),
+        (vec!["--stats", &txt], vec!["--stats", ".json"]),
+        (vec!["--checkpoint", &pfm], vec!["--checkpoint", ".exr"]),
+        (
+            vec!["-o", &same, "--checkpoint", &same],
+            vec!["-o and --checkpoint name the same file"],
+        ),
+    ];
+    std::fs::create_dir_all(dir.join("sub.png")).unwrap();
+    for (extra, want) in cases {
+        let mut args: Vec<&str> = LONG.to_vec();
+        args.extend(&extra);
+        if !extra.contains(&"-o") {
+            args.extend(["-o", &ok_png]);
+        }
+        expect_error(&args, &want);
+    }
+    // A scene whose Film filename cannot be written: refused before the render too.
+    let scene = dir.join("film-name.pbrt");
+    std::fs::write(
+        &scene,
+        "Film \"image\" \"string filename\" \"/no/such/folder/film.exr\"\nSampler \"random\" \"integer pixelsamples\" 100000\nCamera \"perspective\"\nWorldBegin\nShape \"sphere\"\nWorldEnd\n",
+    )
+    .unwrap();
+    expect_error(
+        &["render", scene.to_str().unwrap(), "-q"],
+        &["Film \"filename\"", "/no/such/folder", "does not exist"],
+    );
+}
+
+/// Waits (at most a minute) until `path` exists.
+fn wait_for_file(path: &Path, child: &mut std::process::Child) {
+    let t = std::time::Instant::now();
+    while !path.exists() {
+        if let Some(st) = child.try_wait().unwrap() {
+            panic!("mlt exited ({st}) before writing {}", path.display());
+        }
+        assert!(t.elapsed().as_secs() < 60, "no {} after a minute", path.display());
+        std::thread::sleep(std::time::Duration::from_millis(10));
+    }
+}
+
+/// Removes a folder that a render may be writing a preview into (retrying while a temporary
+/// file appears in it).
+fn remove_folder(dir: &Path) {
+    for _ in 0..100 {
+        if std::fs::remove_dir_all(dir).is_ok() || !dir.exists() {
+            return;
+        }
+        std::thread::sleep(std::time::Duration::from_millis(5));
+    }
+    panic!("cannot remove {}", dir.display());
+}
+
+#[test]
+fn an_output_folder_removed_during_the_render_is_rescued() {
+    let work = fresh_dir("rescue");
+    let (gone, kept) = (work.join("gone"), work.join("kept"));
+    // The image and the statistics lose their folder; the checkpoint is written all the same.
+    std::fs::create_dir_all(&gone).unwrap();
+    std::fs::create_dir_all(&kept).unwrap();
+    let mut child = mlt()
+        .current_dir(&work)
+        .args([
+            "render",
+            "--resolution",
+            "24x24",
+            "--time",
+            "1.5",
+            "--preview-every",
+            "0.1",
+            "-q",
+        ])
+        .args([
+            "-o",
+            "gone/out.pfm",
+            "--stats",
+            "gone/s.json",
+            "--checkpoint",
+            "kept/cp.exr",
+        ])
+        .stderr(std::process::Stdio::piped())
+        .spawn()
+        .unwrap();
+    // The first preview is written to the output: the render has started.
+    wait_for_file(&gone.join("out.pfm"), &mut child);
+    remove_folder(&gone);
+    let out = child.wait_with_output().unwrap();
+    let err = String::from_utf8_lossy(&out.stderr);
+    assert_eq!(out.status.code(), Some(1), "{err}");
+    let rescued = work.join("mlt-rescued-out.pfm");
+    assert!(
+        err.contains("writing the image to gone/out.pfm failed") && err.contains("/mlt-rescued-out.pfm instead"),
+        "{err}"
+    );
+    let img = render::film::io::read_image(&rescued).unwrap();
+    assert_eq!((img.width, img.height), (24, 24));
+    assert!(img.mean_luminance() > 0.0);
+    let stats: serde_json::Value =
+        serde_json::from_str(&std::fs::read_to_string(work.join("mlt-rescued-s.json")).unwrap()).unwrap();
+    assert!(
+        stats["output"].as_str().unwrap().ends_with("/mlt-rescued-out.pfm"),
+        "the statistics name the file written: {stats}"
+    );
+    assert!(err.contains("mlt-rescued-s.json"), "{err}");
+    let cp = render::film::partial::read_partial(kept.join("cp.exr")).unwrap();
+    assert_eq!(cp.header.stats.spp, stats["spp"].as_u64().unwrap());
+
+    // The other way round: the checkpoint loses its folder, the image is written.
+    std::fs::create_dir_all(&gone).unwrap();
+    let mut child = mlt()
+        .current_dir(&work)
+        .args([
+            "render",
+            "--resolution",
+            "24x24",
+            "--time",
+            "1.5",
+            "--preview-every",
+            "0.1",
+            "-q",
+        ])
+        .args(["-o", "kept/out.pfm", "--checkpoint", "gone/cp.exr"])
+        .stderr(std::process::Stdio::piped())
+        .spawn()
+        .unwrap();
+    wait_for_file(&kept.join("out.pfm"), &mut child);
+    remove_folder(&gone);
+    let out = child.wait_with_output().unwrap();
+    let err = String::from_utf8_lossy(&out.stderr);
+    assert_eq!(out.status.code(), Some(1), "{err}");
+    assert!(
+        err.contains("writing the checkpoint to gone/cp.exr failed") && err.contains("mlt-rescued-cp.exr"),
+        "{err}"
+    );
+    let cp = render::film::partial::read_partial(work.join("mlt-rescued-cp.exr")).unwrap();
+    assert!(cp.header.stats.spp > 0);
+    let img = render::film::io::read_image(kept.join("out.pfm")).unwrap();
+    assert_eq!((img.width, img.height), (24, 24));
+    let _ = std::fs::remove_dir_all(&work);
+}
+
+#[test]
+fn threads_are_bounded_and_flags_are_blamed_for_their_own_mistakes() {
+    expect_error(
+        &["render", "--threads", "100000", "--resolution", "8x8", "-q"],
+        &["--threads 100000", "per core", "at most"],
+    );
+    expect_error(&["render", "--threads", "0", "-q"], &["--threads 0", "at least 1"]);
+    // A too-large --resolution is the flag's fault, not the scene's Film line's.
+    let scene = tmp("film-line.pbrt");
+    std::fs::write(
+        &scene,
+        "Film \"image\" \"integer xresolution\" 8 \"integer yresolution\" 8\nCamera \"perspective\"\nWorldBegin\nWorldEnd\n",
+    )
+    .unwrap();
+    let out = mlt()
+        .args(["render", scene.to_str().unwrap(), "--resolution", "60000x60000", "-q"])
+        .output()
+        .unwrap();
+    let err = String::from_utf8_lossy(&out.stderr);
+    assert!(!out.status.success(), "{err}");
+    assert!(
+        err.contains("--resolution") && err.contains("more than the limit") && !err.contains("film-line.pbrt"),
+        "{err}"
+    );
+    expect_error(
+        &["render", "--integrator", "pathh", "-q"],
+        &["pathh", "path, bdpt, mlt, pssmlt, mmlt"],
+    );
+}
+
+#[test]
+fn help_describes_every_command_and_lists_the_integrators() {
+    let top = run_ok(&["--help"]);
+    for word in ["render", "diff", "compare", "merge", "info", "tutorial"] {
+        assert!(top.contains(word), "mlt --help lacks {word}: {top}");
+    }
+    let about = top.lines().next().unwrap();
+    assert!(about.contains("compare") && about.contains("merge"), "{about}");
+    let render = run_ok(&["render", "-h"]);
+    for name in ["path", "bdpt", "mlt", "pssmlt", "mmlt", "--no-warnings"] {
+        assert!(render.contains(name), "mlt render -h lacks {name}: {render}");
+    }
+}
+
+#[test]
+fn time_with_spp_warns_and_mutations_name_the_only_ones_that_run() {
+    let out = mlt()
+        .args([
+            "render",
+            "--resolution",
+            "8x8",
+            "--time",
+            "0.05",
+            "--spp",
+            "4",
+            "-q",
+            "-o",
+        ])
+        .arg(tmp("time-spp.pfm"))
+        .output()
+        .unwrap();
+    let err = String::from_utf8_lossy(&out.stderr);
+    assert!(out.status.success(), "{err}");
+    assert!(
+        err.contains("warning: --time decides") && err.contains("--spp ignored"),
+        "{err}"
+    );
+    // Naming one mutation runs only that one, and the summary says so.
+    let stats = tmp("only-bidir.json");
+    let out = mlt()
+        .args(["render", "--integrator", "mlt", "--resolution", "16x16", "--mpp", "4"])
+        .args([
+            "--bootstrap",
+            "1000",
+            "--chains",
+            "4",
+            "--mutations",
+            "bidirectional=1",
+            "-o",
+        ])
+        .arg(tmp("only-bidir.pfm"))
+        .arg("--stats")
+        .arg(&stats)
+        .output()
+        .unwrap();
+    let err = String::from_utf8_lossy(&out.stderr);
+    assert!(out.status.success(), "{err}");
+    assert!(
+        err.contains("mutation weights: bidirectional 1, lens_subpath 0, lens_perturbation 0"),
+        "{err}"
+    );
+    let json: serde_json::Value = serde_json::from_str(&std::fs::read_to_string(&stats).unwrap()).unwrap();
+    let m = &json["mlt"];
+    assert_eq!(m["mutation_weights"]["bidirectional"], serde_json::json!(1.0), "{m}");
+    assert_eq!(
+        m["mutation_weights"]["lens_perturbation"],
+        serde_json::json!(0.0),
+        "{m}"
+    );
+    for name in [
+        "lens_subpath",
+        "lens_perturbation",
+        "caustic_perturbation",
+        "multi_chain_perturbation",
+    ] {
+        assert_eq!(m["mutations"][name]["proposed"], serde_json::json!(0), "{name}: {m}");
+    }
+    assert!(m["mutations"]["bidirectional"]["proposed"].as_u64().unwrap() > 0, "{m}");
+    // Naming only perturbations leaves the bidirectional mutation at 0: an error that says so.
+    expect_error(
+        &[
+            "render",
+            "--integrator",
+            "mlt",
+            "--resolution",
+            "8x8",
+            "--mutations",
+            "lens_perturbation=1",
+            "-q",
+        ],
+        &["bidirectional", "weight 0", "add bidirectional="],
+    );
 }

@@ -89,6 +89,11 @@ fn catalogue() -> Vec<Case> {
         case("lone closing bracket", scene("] Shape \"sphere\""), &[&at(W, 1)]),
         // --- Directives and blocks.
         case("Shape before WorldBegin", format!("{sphere}\nWorldBegin\n"), &["scene.pbrt:1:1: ", "WorldBegin"]),
+        case("typo'd directive", scene("AreaLightSourc \"diffuse\" \"rgb L\" [ 1 1 1 ]\nShape \"sphere\""), &[&at(W, 1), "unknown directive 'AreaLightSourc'", "did you mean 'AreaLightSource'?"]),
+        case("unknown directive far from any known one", scene("Frobnicate 1 2 3"), &[&at(W, 1), "unknown directive 'Frobnicate'", "nearest known directive"]),
+        case("empty file", "", &["scene.pbrt:1:1: ", "the scene is empty"]),
+        case("only comments", "# nothing here\n\n", &["scene.pbrt:", "the scene is empty"]),
+        case("no WorldBegin", "LookAt 0 0 -5 0 0 0 0 1 0\nCamera \"perspective\"\n", &["scene.pbrt:3:1: ", "no WorldBegin"]),
         case("AttributeEnd without AttributeBegin", scene("AttributeEnd"), &[&at(W, 1), "AttributeEnd"]),
         case("mismatched block end", scene("AttributeBegin\nTransformEnd"), &[&at(W + 1, 1)]),
         case("second WorldBegin", scene("WorldBegin"), &[&at(W, 1), "WorldBegin"]),
@@ -394,5 +399,42 @@ fn overflowing_samples_are_counted_described_and_dropped() {
     );
     let img = render::film::io::read_image(dir.join("out.pfm")).unwrap();
     assert_eq!(img.count_nonfinite(), 0);
+    let _ = std::fs::remove_dir_all(&dir);
+}
+
+#[test]
+fn warnings_survive_quiet_once_each_and_no_warnings_silences_them() {
+    let dir = dir_for("quiet lightless scene");
+    let quad = "Shape \"trianglemesh\" \"integer indices\" [ 0 1 2 0 2 3 ] \"point P\" [ -1 -1 0 1 -1 0 1 1 0 -1 1 0 ]";
+    std::fs::write(
+        dir.join("scene.pbrt"),
+        format!(
+            "LookAt 0 0 -5 0 0 0 0 1 0\nCamera \"perspective\"\nFilm \"image\" \"integer xresolution\" 8 \
+             \"integer yresolution\" 8\nColorSpace \"srgb\"\nWorldBegin\n{quad}\nWorldEnd\n"
+        ),
+    )
+    .unwrap();
+    // -q: no summary, but the warnings, each said to be one once.
+    let out = run(&dir, &["-q"]);
+    let err = String::from_utf8_lossy(&out.stderr);
+    assert!(out.status.success(), "{err}");
+    assert!(
+        err.contains("warning: the scene has no lights: the image will be black"),
+        "-q hid the warning: {err}"
+    );
+    assert!(
+        err.contains("warning: ") && err.contains("scene.pbrt:4:1: ColorSpace"),
+        "{err}"
+    );
+    for line in err.lines() {
+        assert!(line.starts_with("warning: "), "only warnings with -q: {err}");
+        assert_eq!(line.matches("warning").count(), 1, "doubled: {line}");
+    }
+    assert!(!err.contains(" spp, "), "-q printed the summary: {err}");
+    assert!(dir.join("out.pfm").exists());
+    // --no-warnings: nothing at all.
+    let out = run(&dir, &["-q", "--no-warnings"]);
+    assert!(out.status.success());
+    assert_eq!(String::from_utf8_lossy(&out.stderr), "", "--no-warnings printed");
     let _ = std::fs::remove_dir_all(&dir);
 }

@@ -179,6 +179,20 @@ fn checkpoint_and_resume() {
     let mut args: Vec<&str> = COMMON.to_vec();
     args.extend(["--seed", "3", "-q", "--resume", s(&cp), "-o", s(&b)]);
     run_err(&args, "seed");
+    // Another scene is refused as another scene, naming both.
+    let other_scene = tmp("resume-other-scene.pbrt");
+    std::fs::write(&other_scene, format!("{CORNELL}\n# another scene\n")).unwrap();
+    let mut args: Vec<&str> = COMMON.to_vec();
+    args.extend(["--seed", "2", "-q", "--resume", s(&cp), "-o", s(&b), s(&other_scene)]);
+    let out = mlt().args(&args).output().unwrap();
+    let err = String::from_utf8_lossy(&out.stderr);
+    assert_eq!(out.status.code(), Some(1), "{err}");
+    assert!(
+        err.contains("checkpoint of the scene built-in cornell-box")
+            && err.contains("resume-other-scene.pbrt")
+            && !err.contains("max_depth"),
+        "{err}"
+    );
     run_err(
         &[
             "render",
