@@ -3,8 +3,9 @@
 //!
 //! [`check`] refuses, before a render, an output whose extension is not known for its kind,
 //! whose folder is missing, not a folder or not writable (a file is created in it and removed
-//! again), that is a directory or another non-regular file, or that two flags share.
-//! [`write_or_rescue`] writes atomically; if that fails (the disk filled, the folder was removed
+//! again), that is a directory or a block device, or that two flags share.
+//! [`write_or_rescue`] writes atomically (into it, for a named pipe or a character device);
+//! if that fails (the disk filled, the folder was removed
 //! during the render), the bytes go to `mlt-rescued-NAME` in the working directory or, failing
 //! that, in the temporary folder, and the error names that file.
 
@@ -104,14 +105,49 @@ fn check_one(t: &Target) -> Result<()> {
         if meta.is_dir() {
             bail!("{} {shown}: is a directory, not a file", t.flag);
         }
+        if is_stream(&meta) {
+            // Written into, not replaced: nothing is created in its folder.
+            return Ok(());
+        }
         if !meta.is_file() {
             bail!(
-                "{} {shown}: exists and is not a regular file (a device or a pipe); it is not overwritten",
+                "{} {shown}: exists and is neither a regular file nor a pipe or character device; \
+                 it is not overwritten",
                 t.flag
             );
         }
     }
     check_folder(t.flag, t.path, folder_of(t.path))
+}
+
+/// A named pipe or a character device (`/dev/null`, a terminal): an output that is written
+/// into as it is, rather than replaced by a new file.
+fn is_stream(meta: &std::fs::Metadata) -> bool {
+    #[cfg(unix)]
+    {
+        use std::os::unix::fs::FileTypeExt;
+        let t = meta.file_type();
+        t.is_fifo() || t.is_char_device()
+    }
+    #[cfg(not(unix))]
+    {
+        let _ = meta;
+        false
+    }
+}
+
+/// Writes `bytes` to `path`: into it if it is a pipe or character device, else atomically (a
+/// temporary file renamed over it).
+fn write(path: &Path, bytes: &[u8]) -> std::result::Result<(), String> {
+    if std::fs::metadata(path).is_ok_and(|m| is_stream(&m)) {
+        use std::io::Write;
+        return std::fs::OpenOptions::new()
+            .write(true)
+            .open(path)
+            .and_then(|mut f| f.write_all(bytes))
+            .map_err(|e| e.to_string());
+    }
+    render::film::io::write_atomic(path, bytes).map_err(|e| e.message)
 }
 
 /// Checks that `folder` (the folder of `path`, named by `flag`) exists and that a file can be
@@ -178,9 +214,9 @@ impl WriteFailure {
 /// Writes `bytes` to `path` atomically; if that fails, to a fallback file (see the module
 /// documentation). `Ok` is the requested path written.
 pub fn write_or_rescue(path: &Path, bytes: &[u8]) -> std::result::Result<(), WriteFailure> {
-    let error = match render::film::io::write_atomic(path, bytes) {
+    let error = match write(path, bytes) {
         Ok(()) => return Ok(()),
-        Err(e) => e.message,
+        Err(e) => e,
     };
     let name = path
         .file_name()

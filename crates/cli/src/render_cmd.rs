@@ -335,18 +335,33 @@ pub fn run(args: &RenderArgs) -> Result<()> {
         .integrator
         .clone()
         .unwrap_or_else(|| scene.settings.integrator.clone());
+    let metropolis = chain_integrator(&integrator);
     if args.time.is_some() {
-        let ignored: Vec<&str> = [("--spp", args.spp.is_some()), ("--mpp", args.mpp.is_some())]
-            .iter()
-            .filter(|(_, given)| *given)
-            .map(|(f, _)| *f)
-            .collect();
+        // The time budget decides; what a sample or mutation count asked for is not done.
+        let ignored: Vec<&str> = [
+            ("--spp", args.spp.is_some()),
+            ("--mpp", args.mpp.is_some() && metropolis),
+        ]
+        .iter()
+        .filter(|(_, given)| *given)
+        .map(|(f, _)| *f)
+        .collect();
         if !ignored.is_empty() {
             warnings.warn(format!(
                 "--time decides how much is rendered: {} ignored",
                 ignored.join(" and ")
             ));
         }
+    }
+    if args.mpp.is_some() && !metropolis {
+        warnings.warn(format!(
+            "--mpp is for the Metropolis integrators (mlt, pssmlt, mmlt); the {integrator} integrator ignores it"
+        ));
+    }
+    if args.preview_every.is_some() && !metropolis && args.time.is_none() {
+        warnings.warn(format!(
+            "--preview-every needs --time with the {integrator} integrator (or a Metropolis integrator); ignored"
+        ));
     }
     // The mutation weights in effect, for the summary (and a bad --mutations before the render).
     let weights = match integrator.as_str() {
@@ -361,19 +376,6 @@ pub fn run(args: &RenderArgs) -> Result<()> {
         warnings.warn(format!(
             "--mutations is for --integrator mlt; the {integrator} integrator ignores it"
         ));
-    }
-    if !chain_integrator(&integrator) && (args.mpp.is_some() || args.preview_every.is_some()) {
-        let flag = if args.mpp.is_some() { "--mpp" } else { "--preview-every" };
-        if flag == "--mpp" || args.time.is_none() {
-            warnings.warn(format!(
-                "{flag} is for the Metropolis integrators{}; the {integrator} integrator ignores it",
-                if flag == "--preview-every" {
-                    " (and timed renders)"
-                } else {
-                    ""
-                }
-            ));
-        }
     }
     let spp = args.spp.or(if args.scene.is_none() { Some(BUILTIN_SPP) } else { None });
     let mut req = args.chain.apply(RenderRequest {
