@@ -63,9 +63,12 @@ pub struct CompareArgs {
     /// Metropolis chain settings (as `mlt render`'s).
     #[command(flatten)]
     pub chain: crate::render_cmd::ChainArgs,
-    /// No progress messages.
+    /// No progress messages (warnings are still printed: see --no-warnings).
     #[arg(long, short = 'q')]
     pub quiet: bool,
+    /// Do not print warnings (about the scene).
+    #[arg(long = "no-warnings")]
+    pub no_warnings: bool,
 }
 
 /// One run's figures.
@@ -136,6 +139,8 @@ pub fn run(args: &CompareArgs) -> Result<()> {
     if args.runs == 0 {
         bail!("--runs must be at least 1");
     }
+    // The output folder before anything is rendered (created if needed, and writable).
+    crate::outputs::check_output_folder("-o", &args.output)?;
     let reference = match &args.reference {
         Some(p) => Some(render::film::io::read_image(p).with_context(|| format!("reading {}", p.display()))?),
         None => None,
@@ -150,7 +155,12 @@ pub fn run(args: &CompareArgs) -> Result<()> {
             ..Default::default()
         },
     )?;
-    std::fs::create_dir_all(&args.output).with_context(|| format!("creating {}", args.output.display()))?;
+    let warnings = crate::render_cmd::Warnings {
+        enabled: !args.no_warnings,
+    };
+    for w in &scene.warnings {
+        warnings.warn(w);
+    }
     let pool = crate::render_cmd::thread_pool(args.threads)?;
     let say = |m: String| {
         if !args.quiet {

@@ -326,7 +326,6 @@ pub fn run(args: &RenderArgs) -> Result<()> {
                 outputs::Target::new("the scene's Film \"filename\"", &o, output_kind),
             );
             outputs::check(&targets)?;
-            targets.clear();
             o
         }
     };

@@ -270,6 +270,35 @@ fn fresh_dir(name: &str) -> PathBuf {
 /// A render that would take many minutes: an output error must come before it starts.
 const LONG: [&str; 5] = ["render", "--spp", "100000", "--resolution", "256x256"];
 
+/// [`expect_error`] for a [`LONG`] render: the error must come within a minute (the render
+/// would take far longer), or the render has started and the check came too late.
+fn expect_error_before_rendering(args: &[&str], must_contain: &[&str]) {
+    use std::io::Read;
+    let mut child = mlt()
+        .args(args)
+        .stdout(std::process::Stdio::null())
+        .stderr(std::process::Stdio::piped())
+        .spawn()
+        .unwrap();
+    let t = std::time::Instant::now();
+    let status = loop {
+        if let Some(st) = child.try_wait().unwrap() {
+            break st;
+        }
+        if t.elapsed().as_secs() > 60 {
+            let _ = child.kill();
+            panic!("mlt {args:?} started rendering instead of refusing its outputs");
+        }
+        std::thread::sleep(std::time::Duration::from_millis(10));
+    };
+    let mut stderr = String::new();
+    child.stderr.take().unwrap().read_to_string(&mut stderr).unwrap();
+    assert_eq!(status.code(), Some(1), "mlt {args:?}: {status}, stderr {stderr}");
+    for s in must_contain {
+        assert!(stderr.contains(s), "mlt {args:?}: stderr lacks \"{s}\": {stderr}");
+    }
+}
+
 #[test]
 fn outputs_are_checked_before_the_render_starts() {
     let dir = fresh_dir("outputs-checked");
@@ -314,7 +343,7 @@ fn outputs_are_checked_before_the_render_starts() {
         if !extra.contains(&"-o") {
             args.extend(["-o", &ok_png]);
         }
-        expect_error(&args, &want);
+        expect_error_before_rendering(&args, &want);
     }
     // A scene whose Film filename cannot be written: refused before the render too.
     let scene = dir.join("film-name.pbrt");
@@ -323,8 +352,8 @@ fn outputs_are_checked_before_the_render_starts() {
         "Film \"image\" \"string filename\" \"/no/such/folder/film.exr\"\nSampler \"random\" \"integer pixelsamples\" 100000\nCamera \"perspective\"\nWorldBegin\nShape \"sphere\"\nWorldEnd\n",
     )
     .unwrap();
-    expect_error(
-        &["render", scene.to_str().unwrap(), "-q"],
+    expect_error_before_rendering(
+        &["render", scene.to_str().unwrap(), "--resolution", "256x256", "-q"],
         &["Film \"filename\"", "/no/such/folder", "does not exist"],
     );
 }
