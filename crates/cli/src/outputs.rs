@@ -4,10 +4,10 @@
 //! [`check`] refuses, before a render, an output whose extension is not known for its kind,
 //! whose folder is missing, not a folder or not writable (a file is created in it and removed
 //! again), that is a directory or a block device, or that two flags share.
-//! [`write_or_rescue`] writes atomically (into it, for a named pipe or a character device);
-//! if that fails (the disk filled, the folder was removed
-//! during the render), the bytes go to `mlt-rescued-NAME` in the working directory or, failing
-//! that, in the temporary folder, and the error names that file.
+//! [`write_or_rescue`] writes atomically (into it, for a named pipe or a character device); if
+//! that fails (the disk filled, the folder was removed during the render), the bytes go to
+//! `mlt-rescued-NAME` in the working directory or, failing that, in the temporary folder, and
+//! the error names that file.
 
 use anyhow::{bail, Result};
 use std::path::{Path, PathBuf};
@@ -49,8 +49,9 @@ pub fn folder_of(path: &Path) -> &Path {
     }
 }
 
-/// Checks that each target can be written: a known extension, an existing writable folder, not
-/// a directory or device, and no two targets the same file.
+/// Checks that each target can be written: a known extension, an existing writable folder (or
+/// an existing pipe or character device), not a directory or block device, and no two targets
+/// the same file.
 pub fn check(targets: &[Target]) -> Result<()> {
     for t in targets {
         check_one(t)?;
