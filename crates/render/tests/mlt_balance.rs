@@ -274,28 +274,3 @@ fn the_mutations_balance_their_flows_on_caustics_from_point_and_spot_lights() {
         }
     }
 }
-
-#[test]
-#[ignore]
-fn experiment_mirrored() {
-    let name = std::env::var("SCENE").unwrap_or("mirrored".into());
-    let path = std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join(format!("../../scenes/caustics/{name}.pbrt"));
-    let mut scene = render::scene::load_scene(
-        &path,
-        &render::scene::LoadOptions {
-            resolution: Some((32, 24)),
-            ..Default::default()
-        },
-    )
-    .unwrap();
-    scene.settings.filter = render::film::filter::Filter::box_filter(render::geometry::Vec2::splat(0.5));
-    for kind in MutationKind::ALL {
-        let cell = if kind == MutationKind::Bidirectional || kind == MutationKind::LensSubpath {
-            8.0
-        } else {
-            4.0
-        };
-        let pairs = flows(&scene, kind, (60_000, 4, cell, 9), real);
-        report(&format!("{name}, {}", kind.name()), &pairs);
-    }
-}
