@@ -22,7 +22,7 @@
 //! Stuck chains: one long-chain run per scene (64 chains of 12 000 steps each) must spend
 //! less than 2% of its steps in runs of 1000 or more rejections.
 
-mod common;
+use crate::common;
 use common::*;
 use render::film::filter::Filter;
 use render::film::image::Image;
