@@ -136,7 +136,7 @@ pub struct StuckStats {
 const CLASSES_LISTED: usize = 40;
 
 /// Sums the chains' diagnostics: the classes by share of steps (the largest
-/// [`CLASSES_LISTED`], then `other`), and the stuck-chain figures.
+/// 40, then `other`), and the stuck-chain figures.
 pub fn summarise<'a>(chains: impl Iterator<Item = &'a ChainDiagnostics>) -> (Vec<PathClassStats>, StuckStats) {
     let mut classes: HashMap<Signature, ClassCounts> = HashMap::new();
     let mut stuck = StuckStats {
