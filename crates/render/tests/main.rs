@@ -26,6 +26,7 @@ mod light_camera_chi2;
 mod material_desc;
 mod metropolis_shared_scenes;
 mod mlt_balance;
+mod mlt_classes;
 mod path_core;
 mod pbrt_support;
 mod primary_sample;

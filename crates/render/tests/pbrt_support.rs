@@ -309,20 +309,18 @@ fn each_names_status_is_what_the_loader_does() {
     assert!(wrong.is_empty(), "{}", wrong.join("\n"));
 }
 
-/// Every name of `pbrt::DIRECTIVES` is one the parser knows (an unknown word is skipped with an
-/// "unknown directive" warning; a known one parses, or fails on its missing arguments), and a
-/// name outside it is not.
+/// Every name of `pbrt::DIRECTIVES` is one the parser knows (an unknown word is an "unknown
+/// directive" error; a known one parses, or fails on its missing arguments), and a name outside
+/// it is not.
 #[test]
 fn the_parser_knows_every_directive_of_the_list() {
     let unknown = |d: &str| -> bool {
-        for text in [format!("{d}\n"), format!("WorldBegin\n{d}\nWorldEnd\n")] {
-            if let Ok(s) = pbrt::parse_str(&text, Path::new("d.pbrt")) {
-                if s.warnings.iter().any(|w| w.message.contains("unknown directive")) {
-                    return true;
-                }
-            }
-        }
-        false
+        [format!("{d}\n"), format!("WorldBegin\n{d}\nWorldEnd\n")]
+            .iter()
+            .any(|text| match pbrt::parse_str(text, Path::new("d.pbrt")) {
+                Err(e) => e.to_string().contains("unknown directive"),
+                Ok(_) => false,
+            })
     };
     for d in pbrt::DIRECTIVES {
         assert!(

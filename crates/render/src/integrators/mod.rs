@@ -545,7 +545,7 @@ pub struct RenderRequest {
     /// … to this path.
     pub preview_path: Option<std::path::PathBuf>,
     /// MLT: mutation selection weights, `name=weight,…` (names as in `--stats`; unnamed
-    /// mutations keep their defaults).
+    /// mutations get weight 0: [`mlt::MltSettings::set_weights`]).
     pub mutations: Option<String>,
     /// The caller writes checkpoints from `on_pass` ([`render_with`]): the Metropolis
     /// integrators then report their chains' state between rounds and keep it at the end.
@@ -763,6 +763,8 @@ pub fn render_full(
     preview: &mut dyn FnMut(&crate::film::image::Image, u64),
 ) -> crate::error::Result<RenderOutput> {
     use crate::error::Error;
+    // On a pool of thousands of threads a render looks like a hang (`crate::threads`).
+    crate::threads::check_threads(rayon::current_num_threads())?;
     let resolved = resolve(scene, req);
     let identity = render_identity(&resolved, req);
     let Resolved {
@@ -1292,6 +1294,14 @@ fn render_mlt_request(
     if let Some(spec) = &req.mutations {
         settings.set_weights(spec).map_err(crate::error::Error::msg)?;
     }
+    if let Some(l) = scene.lights.iter().position(|l| l.is_delta_direction()) {
+        // Paths from a distant light are not chain states yet (their x₀ is a direction that a
+        // mutation would have to re-derive from x₁): the bootstrap's b would count them and
+        // the chains could not hold them, so their share of the image would go elsewhere.
+        return Err(crate::error::Error::msg(format!(
+            "--integrator mlt does not support distant lights yet (light {l} of the scene is one): use bdpt, pssmlt or mmlt"
+        )));
+    }
     // Two-stage as the request says, else as the defaults do; its pilot pass has as many
     // samples as the bootstrap.
     settings.two_stage = match req.two_stage.unwrap_or(settings.two_stage.is_some()) {
@@ -1398,6 +1408,8 @@ fn render_mlt_request(
         "direct_spp": direct_spp,
         "two_stage_pilot_tiles": stats.pilot_tiles,
         "message": stats.message,
+        "path_classes": stats.path_classes,
+        "stuck": stats.stuck,
     });
     let chains = run.info.clone().map(|info| ChainOutput {
         splats: chain_splats(&film),
