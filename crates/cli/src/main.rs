@@ -36,7 +36,7 @@ enum Command {
     /// Compare two float images: RMSE, relMSE, means.
     Diff(diff_cmd::DiffArgs),
     /// Equal-time comparison of integrators against a reference (images, relMSE maps,
-    /// convergence plot, table).
+    /// convergence plot, table, and all of it on one page, report.html).
     Compare(compare_cmd::CompareArgs),
     /// Combine the partial films of `mlt render --shard` into one image.
     Merge(merge_cmd::MergeArgs),
