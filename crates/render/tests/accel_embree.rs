@@ -65,7 +65,9 @@ fn ray_range_is_open() {
         + Vec3::new(1.0, -1.0, 0.0) * hit.uv.x
         + Vec3::new(0.0, 1.0, 0.0) * hit.uv.y;
     assert!(p.length() < 1e-6, "{p}");
-    ray.t_max = 1.0;
+    // Just short of the hit: none. (Not t_max = 1 exactly: on some CPUs Embree's kernels give
+    // this hit's t as 1 − 1 ULP, so a range open at 1 still contains it.)
+    ray.t_max = 1.0 - 1e-5;
     assert!(embree.intersect(&ray).is_none() && !embree.occluded(&ray));
     ray.t_max = 1.0 + 1e-5;
     assert!(embree.intersect(&ray).is_some() && embree.occluded(&ray));
