@@ -166,9 +166,7 @@ impl RayCaster for Embree {
             let mut rh = RayHit::from_ray(to_embree(ray));
             let mut ctx = IntersectContext::incoherent();
             self.scene.intersect(&mut ctx, &mut rh);
-            // (Embree's kernels may accept a hit a few ULPs past tfar, by how they round t × the
-            // determinant, which differs between CPUs: the range is checked again.)
-            if rh.hit.geomID != INVALID_ID && rh.ray.tfar < ray.t_max {
+            if rh.hit.geomID != INVALID_ID {
                 r.t_max = rh.ray.tfar;
                 best = Some(RawHit {
                     prim: self.tri_prims[rh.hit.primID as usize],
@@ -190,12 +188,9 @@ impl RayCaster for Embree {
 
     fn occluded(&self, ray: &Ray) -> bool {
         if !self.tri_prims.is_empty() {
-            // The closest hit, checked against the open range: Embree's own occlusion query can
-            // accept a hit just past tfar (see `intersect`), and there is no hit to check then.
-            let mut rh = RayHit::from_ray(to_embree(ray));
+            let mut er = to_embree(ray);
             let mut ctx = IntersectContext::incoherent();
-            self.scene.intersect(&mut ctx, &mut rh);
-            if rh.hit.geomID != INVALID_ID && rh.ray.tfar < ray.t_max {
+            if self.scene.occluded(&mut ctx, &mut er) {
                 return true;
             }
         }
