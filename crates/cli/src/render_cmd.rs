@@ -234,6 +234,45 @@ impl Warnings {
     }
 }
 
+/// `-v` for Veach MLT: the classes of paths the chains spent most steps on, and the chains that
+/// stood still longest (pixel and signature), from the stats' `path_classes` and `stuck`.
+fn describe_chains(stats: &serde_json::Value) {
+    if let Some(classes) = stats["path_classes"].as_array() {
+        let top: Vec<String> = classes
+            .iter()
+            .take(6)
+            .map(|c| {
+                format!(
+                    "{} {:.1}%",
+                    c["signature"].as_str().unwrap_or("?"),
+                    100.0 * c["share"].as_f64().unwrap_or(0.0)
+                )
+            })
+            .collect();
+        if !top.is_empty() {
+            eprintln!("chains' steps by path class: {}", top.join(", "));
+        }
+    }
+    let stuck = &stats["stuck"];
+    if let Some(worst) = stuck["worst_chains"].as_array() {
+        eprintln!(
+            "stuck chains: {:.2}% of the steps in runs of {} or more without a move; the longest runs:",
+            100.0 * stuck["share_in_long_runs"].as_f64().unwrap_or(0.0),
+            stuck["long_run"]
+        );
+        for w in worst {
+            eprintln!(
+                "  chain {}: {} steps at pixel ({:.1}, {:.1}) on {}",
+                w["chain"],
+                w["longest_run"],
+                w["pixel"][0].as_f64().unwrap_or(f64::NAN),
+                w["pixel"][1].as_f64().unwrap_or(f64::NAN),
+                w["signature"].as_str().unwrap_or("?")
+            );
+        }
+    }
+}
+
 /// The mutation weights an MLT render of `scene` with `--mutations spec` uses, in
 /// `MutationKind::ALL` order (as the render sets them: the defaults, or the named ones).
 pub(crate) fn mlt_weights(scene: &Scene, max_depth: u32, spec: Option<&str>) -> Result<[f64; 5]> {
@@ -511,6 +550,7 @@ pub fn run(args: &RenderArgs) -> Result<()> {
         for e in &st.nan_or_inf_examples {
             eprintln!("  {e}");
         }
+        describe_chains(&out.integrator_stats);
     }
     if let Some(path) = &args.stats {
         let mut json = serde_json::json!({
