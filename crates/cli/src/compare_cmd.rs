@@ -425,23 +425,8 @@ fn write_tables(args: &CompareArgs, scene: &str, s: &[Summary], reference_lumina
         args.seed,
         args.seed + args.runs as u64 - 1
     );
-    let pct = |v: Option<f64>| v.map_or("–".to_string(), |a| format!("{:.1} %", 100.0 * a));
     for x in s {
-        md += &format!(
-            "| {} | {:.3e} {} | {:.1} | {:.5} ± {:.5} | {:.5} | {:.6} ({:.4}) | {} | {} | {} |\n",
-            x.integrator,
-            x.work_mean,
-            x.work_unit,
-            x.seconds_mean,
-            x.relmse_mean,
-            x.relmse_std,
-            x.rmse_mean,
-            x.luminance_mean,
-            x.luminance_ratio,
-            pct(x.large_step_acceptance),
-            pct(x.small_step_acceptance),
-            pct(x.acceptance)
-        );
+        md += &format!("| {} |\n", row_cells(x).join(" | "));
     }
     md += "\nrelMSE = mean over pixels and channels of (a − b)² / (b² + 0.01), as `mlt diff`; \
            the relMSE maps (`*_relmse.png`) show it per pixel, averaged over runs, on a log \
@@ -536,6 +521,22 @@ fn write_convergence_plot(path: &Path, scene: &str, time: f64, s: &[Summary]) ->
     Ok(())
 }
 
+/// The cells of one integrator's row of the results table (markdown and report.html alike).
+fn row_cells(x: &Summary) -> Vec<String> {
+    let pct = |v: Option<f64>| v.map_or("–".to_string(), |a| format!("{:.1} %", 100.0 * a));
+    vec![
+        x.integrator.clone(),
+        format!("{:.3e} {}", x.work_mean, x.work_unit),
+        format!("{:.1}", x.seconds_mean),
+        format!("{:.5} ± {:.5}", x.relmse_mean, x.relmse_std),
+        format!("{:.5}", x.rmse_mean),
+        format!("{:.6} ({:.4})", x.luminance_mean, x.luminance_ratio),
+        pct(x.large_step_acceptance),
+        pct(x.small_step_acceptance),
+        pct(x.acceptance),
+    ]
+}
+
 /// Text for HTML: `&`, `<`, `>` and `"` escaped.
 fn html(t: &str) -> String {
     t.replace('&', "&amp;")
@@ -557,7 +558,6 @@ fn write_report(args: &CompareArgs, scene: &str, s: &[Summary], (w, h): (usize, 
             html(alt)
         )
     };
-    let pct = |v: Option<f64>| v.map_or("–".to_string(), |a| format!("{:.1} %", 100.0 * a));
     let mut page = format!(
         "<!DOCTYPE html>\n<html lang=\"en\">\n<head>\n<meta charset=\"utf-8\">\n\
          <title>mlt compare: {title}</title>\n<style>\n\
@@ -584,22 +584,9 @@ fn write_report(args: &CompareArgs, scene: &str, s: &[Summary], (w, h): (usize, 
              <th>mean luminance (ratio to reference)</th><th>large-step acceptance</th>\
              <th>small-step acceptance</th><th>acceptance (all proposals)</th></tr>\n";
     for x in s {
-        page += &format!(
-            "<tr><td>{}</td><td>{:.3e} {}</td><td>{:.1}</td><td>{:.5} ± {:.5}</td><td>{:.5}</td>\
-             <td>{:.6} ({:.4})</td><td>{}</td><td>{}</td><td>{}</td></tr>\n",
-            html(&x.integrator),
-            x.work_mean,
-            x.work_unit,
-            x.seconds_mean,
-            x.relmse_mean,
-            x.relmse_std,
-            x.rmse_mean,
-            x.luminance_mean,
-            x.luminance_ratio,
-            pct(x.large_step_acceptance),
-            pct(x.small_step_acceptance),
-            pct(x.acceptance)
-        );
+        let mut cells = row_cells(x);
+        cells[0] = html(&cells[0]);
+        page += &format!("<tr><td>{}</td></tr>\n", cells.join("</td><td>"));
     }
     page += "</table>\n<p>The same as <a href=\"table.md\">table.md</a> and \
              <a href=\"table.json\">table.json</a> (with every run's figures).</p>\n\
