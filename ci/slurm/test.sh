@@ -10,7 +10,8 @@
 # shared scenes are absent. Ends with a line "N passed, M failed".
 #
 # What is checked:
-#  - BDPT in 4 shards, while shard 1 is pre-empted (a job of the higher-priority partition
+#  - BDPT in 4 shards (1024 spp each, so that a fast machine does not finish a shard before the
+#    faults land), while shard 1 is pre-empted (a job of the higher-priority partition
 #    needs the node: Slurm sends SIGTERM and requeues it) after its first checkpoint, and
 #    shard 2 is killed with `scancel --signal=KILL`: the merged image equals the unsharded
 #    render to 1e-4 per pixel (relative); the pre-empted shard wrote its checkpoint and its
@@ -126,7 +127,10 @@ export SCENE CHECKPOINT_EVERY=0.5
 # ---------------------------------------------------------------- BDPT, pre-emption and a kill
 echo "== BDPT in 4 shards: shard 1 pre-empted, shard 2 killed"
 workdir "$D/bdpt"
-export MLT_ARGS="--integrator bdpt --spp 512 --resolution 32x32 --seed 7"
+# 1024 spp a shard: long enough (seconds, also on a fast idle machine) for the pre-emption and
+# the kill to land while the shards run. At 128 spp a shard finished in 1.6 s on CI, before
+# Slurm acted on the urgent job.
+export MLT_ARGS="--integrator bdpt --spp 4096 --resolution 32x32 --seed 7"
 export OUT=render.pfm
 # shellcheck disable=SC2086
 ./mlt render "$SCENE" $MLT_ARGS --threads 2 -o full.pfm -q &
@@ -162,16 +166,16 @@ else
 fi
 echo "-- shard 1 (pre-empted):"; cat mlt-shard-1.log
 resumed_spp=$(json parts/shard-1.json "(s.get('resumed') or {}).get('spp') or 0" 2>/dev/null || echo 0)
-check "BDPT: pre-empted shard 1 wrote its checkpoint, was requeued by Slurm and resumed from it ($resumed_spp of 128 spp resumed)" \
-    test "$(starts 1)" -ge 2 -a "$resumed_spp" -gt 0 -a "$resumed_spp" -lt 128
+check "BDPT: pre-empted shard 1 wrote its checkpoint, was requeued by Slurm and resumed from it ($resumed_spp of 1024 spp resumed)" \
+    test "$(starts 1)" -ge 2 -a "$resumed_spp" -gt 0 -a "$resumed_spp" -lt 1024
 echo "-- shard 2 (killed):"; cat mlt-shard-2.log
 resumed2=$(json parts/shard-2.json "(s.get('resumed') or {}).get('spp') or 0" 2>/dev/null || echo 0)
 echo "(shard 2's second start resumed $resumed2 spp: scancel sends SIGTERM, and SIGKILL KillWait seconds later)"
 echo "-- merge:"; cat mlt-merge.log
 check "BDPT: killed shard 2 was submitted again by the merge job and finished" \
     grep -q "shard(s) 2 of 4 did not finish" mlt-merge.log
-check "BDPT: the merge's stats count 4 shards and 512 spp" \
-    test "$(json render.json "s['shards'], s['spp']")" = "4 512"
+check "BDPT: the merge's stats count 4 shards and 4096 spp" \
+    test "$(json render.json "s['shards'], s['spp']")" = "4 4096"
 
 # ---------------------------------------------------------------- the merge refuses bad sets
 echo "== merge.sbatch with a missing shard, then with a duplicated one"
@@ -193,7 +197,7 @@ rm parts/shard-1-copy.exr
 # ---------------------------------------------------------------- MLT, SIGTERM alone
 echo "== MLT in 4 shards: shard 3 gets SIGTERM alone (not requeued: the merge job submits it again)"
 workdir "$D/mlt"
-export MLT_ARGS="--integrator mlt --mpp 8192 --resolution 32x32 --bootstrap 20000 --chains 64 --seed 7"
+export MLT_ARGS="--integrator mlt --mpp 16384 --resolution 32x32 --bootstrap 20000 --chains 64 --seed 7"
 # shellcheck disable=SC2086
 ./mlt render "$SCENE" $MLT_ARGS --threads 2 -o full.pfm -q &
 ref=$!
@@ -203,7 +207,7 @@ wait_for 30 "the array job" submitted || true
 jid=$(array_job)
 echo "array job $jid"
 # A Metropolis checkpoint is written between the chains' rounds of 2^20 mutations: this shard
-# (2.1 M mutations) writes its first one in the middle of its chains.
+# (4.2 M mutations) writes its first one after a quarter of its chains' work.
 if wait_for 120 "shard 3's first checkpoint" test -f parts/checkpoint-3.exr; then
     scancel --full --signal=TERM "${jid}_3"
     echo "scancel --full --signal=TERM ${jid}_3"
