@@ -172,3 +172,66 @@ fn chains_do_not_stand_still_on_the_class_scenes() {
         );
     }
 }
+
+/// A glass pane 1e-4 thick between a sphere light and a matte floor, seen obliquely through the
+/// pane: its paths L S S D S S E cross the pane's two faces on edges as short as 1e-4, where a
+/// direction taken from the vertices' positions differs from the traced one by up to the ray
+/// offset (8e-6 here) over the edge's length, 0.03 rad and more at these angles. A tolerance of
+/// a fixed cosine (0.9999, 0.014 rad) made such traced paths fail their own evaluation: on the
+/// main of 2026-12-22 this scene's start-up lost 510 of its 512 chain seeds (coffee's glass pot,
+/// whose walls are 2–3e-5 apart, 57 of 4096).
+const THIN_PANE: &str = r#"
+LookAt 0 -3 1.2  0 0 0  0 0 1
+Camera "perspective" "float fov" [ 40 ]
+Film "image" "integer xresolution" [ 32 ] "integer yresolution" [ 24 ]
+Sampler "random" "integer pixelsamples" [ 4 ]
+WorldBegin
+AttributeBegin
+  AreaLightSource "diffuse" "rgb L" [ 30 30 30 ]
+  Translate 0.3 0.2 2
+  Shape "sphere" "float radius" [ 0.15 ]
+AttributeEnd
+Material "matte" "rgb Kd" [ 0.5 0.5 0.5 ]
+Shape "trianglemesh" "integer indices" [ 0 1 2 0 2 3 ] "point P" [ -4 -4 0 4 -4 0 4 4 0 -4 4 0 ]
+Material "glass" "float index" [ 1.5 ]
+# A closed box 3 × 3 × 1e-4 at z = 0.5.
+Shape "trianglemesh" "integer indices" [ 0 2 1 0 3 2  4 5 6 4 6 7  0 1 5 0 5 4  1 2 6 1 6 5  2 3 7 2 7 6  3 0 4 3 4 7 ]
+  "point P" [ -1.5 -1.5 0.5  1.5 -1.5 0.5  1.5 1.5 0.5  -1.5 1.5 0.5
+              -1.5 -1.5 0.5001  1.5 -1.5 0.5001  1.5 1.5 0.5001  -1.5 1.5 0.5001 ]
+"#;
+
+#[test]
+fn paths_through_thin_glass_are_chain_states() {
+    let scene = scene_from_str(THIN_PANE);
+    let req = RenderRequest {
+        integrator: Some("mlt".into()),
+        seed: 3,
+        max_depth: Some(MAX_DEPTH),
+        mpp: Some(1),
+        bootstrap: Some(20_000),
+        chains: Some(512),
+        two_stage: Some(false),
+        ..Default::default()
+    };
+    let out = render(&scene, &req, &AtomicBool::new(false), &|_, _| {}).expect("render");
+    let failures = out.integrator_stats["seed_failures"]
+        .as_u64()
+        .expect("seed_failures in the stats");
+    let classes: Vec<String> = out.integrator_stats["path_classes"]
+        .as_array()
+        .expect("path_classes")
+        .iter()
+        .take(4)
+        .map(|c| c["signature"].as_str().unwrap_or("?").to_string())
+        .collect();
+    println!("thin pane: {failures} of 512 seeds failed; classes {classes:?}");
+    assert_eq!(
+        failures, 0,
+        "traced paths through the thin pane failed their own evaluation"
+    );
+    // The scene is what it claims: the chains stand on paths through the pane.
+    assert!(
+        classes.iter().any(|c| c.contains("SS")),
+        "no paths through the pane: {classes:?}"
+    );
+}

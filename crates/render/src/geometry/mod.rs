@@ -144,12 +144,18 @@ pub fn spherical_phi(v: Vec3) -> f32 {
     }
 }
 
+/// How far [`offset_ray_origin`] moves a ray's origin off a surface point `p` (along its unit
+/// normal): scaled by the magnitude of `p`.
+#[inline]
+pub fn ray_offset(p: Vec3) -> f32 {
+    4e-6 * (1.0 + p.abs().max_element())
+}
+
 /// An offset origin for rays leaving a surface at `p` with geometric normal `n`, on the side of
-/// `w`, far enough to avoid self-intersection (scaled by the magnitude of `p`).
+/// `w`, far enough to avoid self-intersection ([`ray_offset`]).
 #[inline]
 pub fn offset_ray_origin(p: Vec3, n: Vec3, w: Vec3) -> Vec3 {
-    let scale = 4e-6 * (1.0 + p.abs().max_element());
-    let off = n * scale;
+    let off = n * ray_offset(p);
     if w.dot(n) < 0.0 {
         p - off
     } else {

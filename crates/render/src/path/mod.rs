@@ -358,8 +358,25 @@ impl Vertex {
     }
 }
 
-/// How close (cosine) a path direction must be to a delta lobe's direction to be scattered by it.
+/// How close (cosine) a path direction must be to a delta lobe's direction to be scattered by it,
+/// when the vertices are far apart next to their ray offsets (see [`specular_tolerance`]).
 const SPECULAR_MATCH: f32 = 0.9999;
+
+/// The angle (radians) by which a direction between path vertices, taken from their positions,
+/// may differ from the direction the ray that found them was traced along. Rays leave a surface
+/// from an origin moved [`ray_offset`](crate::geometry::ray_offset) along its normal, so a
+/// direction to a neighbour at distance d is off by up to (offset at this end + offset at that
+/// end) / d; the eye-side error carries through the lobe's map (up to about twice for
+/// refraction), hence the factor 2. Without it, the two walls of thin glass (coffee's pot: 2–3e-5
+/// apart where the offsets are ~4e-5) made traced paths fail their own evaluation.
+fn specular_tolerance(v: &Vertex, eye_side: &Vertex, light_side: &Vertex) -> f32 {
+    use crate::geometry::ray_offset;
+    let off = |a: &Vertex| if a.ng == Vec3::ZERO { 0.0 } else { ray_offset(a.p) };
+    let (o, oe, ol) = (off(v), off(eye_side), off(light_side));
+    let de = (eye_side.p - v.p).length();
+    let dl = (light_side.p - v.p).length();
+    SPECULAR_MATCH.acos() + 2.0 * (o + oe) / de + (o + ol) / dl
+}
 
 /// A delta scattering at a path vertex: the lobe whose direction joins its two neighbours, seen
 /// from the eye side (radiance mode).
@@ -386,9 +403,15 @@ impl Vertex {
         if w_e == Vec3::ZERO || w_l == Vec3::ZERO {
             return None;
         }
+        // The best-aligned delta lobe within the tolerance (a reflection and a refraction can
+        // both be within it where the tolerance is wide).
+        let min_cos = specular_tolerance(self, eye_side, light_side)
+            .min(std::f32::consts::FRAC_PI_2)
+            .cos();
         let s = bsdf
             .specular_samples(w_e, TransportMode::Radiance)
-            .find(|s| s.wi.dot(w_l) > SPECULAR_MATCH)?;
+            .filter(|s| s.wi.dot(w_l) > min_cos)
+            .max_by(|a, b| a.wi.dot(w_l).total_cmp(&b.wi.dot(w_l)))?;
         let (cl, ce) = (self.ns.dot(w_l).abs(), self.ns.dot(w_e).abs());
         if ce == 0.0 {
             return None;
