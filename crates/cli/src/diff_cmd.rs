@@ -2,6 +2,7 @@
 
 use anyhow::{Context, Result};
 use clap::Args;
+use std::fmt::Write as _;
 use std::path::PathBuf;
 
 /// Arguments of `mlt diff`.
@@ -32,28 +33,35 @@ pub fn run(args: &DiffArgs) -> Result<()> {
         ..Default::default()
     };
     let c = render::film::compare::compare(&a, &b, &opts)?;
+    let mut out = String::new();
     if args.json {
-        println!("{}", serde_json::to_string_pretty(&c)?);
-        return Ok(());
+        writeln!(out, "{}", serde_json::to_string_pretty(&c)?)?;
+        return print_stdout(&out);
     }
     let m = |v: [f64; 3]| format!("{:.6} {:.6} {:.6}", v[0], v[1], v[2]);
-    println!("size:            {}x{}", c.width, c.height);
-    println!("RMSE:            {:.6}", c.rmse);
-    println!("relMSE:          {:.6}", c.relmse);
-    println!("mean A:          {}  (luminance {:.6})", m(c.mean), c.luminance);
-    println!(
+    writeln!(out, "size:            {}x{}", c.width, c.height)?;
+    writeln!(out, "RMSE:            {:.6}", c.rmse)?;
+    writeln!(out, "relMSE:          {:.6}", c.relmse)?;
+    writeln!(out, "mean A:          {}  (luminance {:.6})", m(c.mean), c.luminance)?;
+    writeln!(
+        out,
         "mean B:          {}  (luminance {:.6})",
         m(c.reference_mean),
         c.reference_luminance
-    );
-    println!("mean ratio A/B:  {:.4}", c.luminance / c.reference_luminance);
+    )?;
+    writeln!(out, "mean ratio A/B:  {:.4}", c.luminance / c.reference_luminance)?;
     if c.nonfinite + c.reference_nonfinite > 0 {
-        println!("non-finite:      {} in A, {} in B", c.nonfinite, c.reference_nonfinite);
+        writeln!(
+            out,
+            "non-finite:      {} in A, {} in B",
+            c.nonfinite, c.reference_nonfinite
+        )?;
     }
     if let Some(b) = &c.blocks {
         let head = format!("{}x{} blocks:", b.block, b.block);
         match b.worst_block {
-            Some((bx, by)) => println!(
+            Some((bx, by)) => writeln!(
+                out,
                 "{head:<17}{} of {} compared, mean rel. diff {:.4}, max {:.4} at block ({bx}, {by}) \
                  (pixels x {}..{}, y {}..{})",
                 b.compared,
@@ -65,12 +73,22 @@ pub fn run(args: &DiffArgs) -> Result<()> {
                 by * b.block,
                 ((by + 1) * b.block).min(c.height),
             ),
-            None => println!(
+            None => writeln!(
+                out,
                 "{head:<17}none of {} compared: no reference block has luminance ≥ {:.3e}",
                 b.blocks_x * b.blocks_y,
                 b.threshold
             ),
-        }
+        }?;
     }
-    Ok(())
+    print_stdout(&out)
+}
+
+/// Writes `text` to stdout; a closed pipe (`mlt diff A B | head`) is not an error.
+fn print_stdout(text: &str) -> Result<()> {
+    use std::io::Write;
+    match std::io::stdout().lock().write_all(text.as_bytes()) {
+        Err(e) if e.kind() == std::io::ErrorKind::BrokenPipe => Ok(()),
+        r => Ok(r?),
+    }
 }

@@ -208,6 +208,41 @@ fn every_output_format_and_diff() {
     assert!(!text.contains("Some(") && !text.contains("None"), "{text}");
 }
 
+/// `mlt diff A B | head -0`: stdout closed before the report is written is not a panic (status
+/// 101 with "failed printing to stdout: Broken pipe", as `println!` gave).
+#[test]
+fn diff_into_a_closed_pipe_is_not_a_panic() {
+    let f = tmp("pipe.pfm");
+    run_ok(&[
+        "render",
+        "--spp",
+        "1",
+        "--resolution",
+        "16x16",
+        "-o",
+        f.to_str().unwrap(),
+        "-q",
+    ]);
+    for json in [false, true] {
+        let mut cmd = mlt();
+        cmd.args(["diff", f.to_str().unwrap(), f.to_str().unwrap()]);
+        if json {
+            cmd.arg("--json");
+        }
+        let mut child = cmd
+            .stdout(std::process::Stdio::piped())
+            .stderr(std::process::Stdio::piped())
+            .spawn()
+            .unwrap();
+        // Close the read end at once: the child is still reading its images.
+        drop(child.stdout.take());
+        let out = child.wait_with_output().unwrap();
+        let stderr = String::from_utf8_lossy(&out.stderr);
+        assert!(out.status.success(), "status {:?}: {stderr}", out.status);
+        assert!(!stderr.contains("panicked"), "{stderr}");
+    }
+}
+
 fn expect_error(args: &[&str], must_contain: &[&str]) {
     let out = mlt().args(args).output().unwrap();
     let stderr = String::from_utf8_lossy(&out.stderr);
