@@ -176,21 +176,26 @@ fn same_seed_same_image_bit_for_bit() {
     }
 }
 
+/// The built-in scene at 16×16, 1 spp, into `f`.
+fn render_16x16(f: &Path) {
+    run_ok(&[
+        "render",
+        "--spp",
+        "1",
+        "--resolution",
+        "16x16",
+        "-o",
+        f.to_str().unwrap(),
+        "-q",
+    ]);
+}
+
 #[test]
 fn every_output_format_and_diff() {
     let mut paths = Vec::new();
     for ext in ["exr", "pfm", "png"] {
         let f = tmp(&format!("fmt.{ext}"));
-        run_ok(&[
-            "render",
-            "--spp",
-            "1",
-            "--resolution",
-            "16x16",
-            "-o",
-            f.to_str().unwrap(),
-            "-q",
-        ]);
+        render_16x16(&f);
         paths.push(f);
     }
     // The float formats hold the same image: diff reports zero error.
@@ -213,16 +218,7 @@ fn every_output_format_and_diff() {
 #[test]
 fn diff_into_a_closed_pipe_is_not_a_panic() {
     let f = tmp("pipe.pfm");
-    run_ok(&[
-        "render",
-        "--spp",
-        "1",
-        "--resolution",
-        "16x16",
-        "-o",
-        f.to_str().unwrap(),
-        "-q",
-    ]);
+    render_16x16(&f);
     for json in [false, true] {
         let mut cmd = mlt();
         cmd.args(["diff", f.to_str().unwrap(), f.to_str().unwrap()]);
