@@ -247,16 +247,7 @@ fn the_mutations_balance_their_flows_on_caustics_from_point_and_spot_lights() {
     // by the bidirectional mutation (a fresh point on the light is x₀ again), and the
     // multi-chain perturbation is not made where its last chain would have to reach the light.
     for name in ["point", "spot"] {
-        let path = std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join(format!("../../scenes/caustics/{name}.pbrt"));
-        let mut scene = render::scene::load_scene(
-            &path,
-            &render::scene::LoadOptions {
-                resolution: Some((32, 24)),
-                ..Default::default()
-            },
-        )
-        .expect("scene loads");
-        scene.settings.filter = render::film::filter::Filter::box_filter(render::geometry::Vec2::splat(0.5));
+        let scene = common::class_scene(name);
         for (kind, sizes, min_pairs) in [
             (MutationKind::Bidirectional, (40_000, 2, 16.0, 7), 6),
             (MutationKind::CausticPerturbation, (40_000, 8, 4.0, 7), 1),

@@ -24,30 +24,14 @@
 
 use crate::common;
 use common::*;
-use render::film::filter::Filter;
 use render::film::image::Image;
-use render::geometry::Vec2;
 use render::integrators::{render, RenderOutput, RenderRequest};
-use render::scene::{load_scene, LoadOptions, Scene};
+use render::scene::Scene;
 
 use std::sync::atomic::AtomicBool;
 
 const RUNS: u64 = 8;
 const MAX_DEPTH: u32 = 8;
-
-fn class_scene(name: &str) -> Scene {
-    let path = std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join(format!("../../scenes/caustics/{name}.pbrt"));
-    let mut scene = load_scene(
-        &path,
-        &LoadOptions {
-            resolution: Some((32, 24)),
-            ..Default::default()
-        },
-    )
-    .expect("class scene loads");
-    scene.settings.filter = Filter::box_filter(Vec2::splat(0.5));
-    scene
-}
 
 fn mlt(scene: &Scene, seed: u64, two_stage: bool, mpp: u64, chains: usize) -> RenderOutput {
     let req = RenderRequest {

@@ -43,6 +43,23 @@ pub fn shared_scene(shared: &Path, name: &str, res: Option<(u32, u32)>) -> Scene
     .expect("scene loads")
 }
 
+/// A class scene of `scenes/caustics/` (issue 15) at 32×24, with a box filter of radius ½ (so
+/// that BDPT's filtered camera samples and the chains' unfiltered splats estimate the same
+/// pixel integrals).
+pub fn class_scene(name: &str) -> Scene {
+    let path = Path::new(env!("CARGO_MANIFEST_DIR")).join(format!("../../scenes/caustics/{name}.pbrt"));
+    let mut scene = load_scene(
+        &path,
+        &LoadOptions {
+            resolution: Some((32, 24)),
+            ..Default::default()
+        },
+    )
+    .expect("class scene loads");
+    scene.settings.filter = render::film::filter::Filter::box_filter(render::geometry::Vec2::splat(0.5));
+    scene
+}
+
 /// Loads a scene from text.
 pub fn scene_from_str(text: &str) -> Scene {
     load_scene_str(text, Path::new("test.pbrt"), &LoadOptions::default()).expect("scene loads")
