@@ -25,7 +25,8 @@ fn deletion_weight(kd: usize) -> f64 {
     match kd {
         1 => 0.25,
         2 => 0.5,
-        j => 0.5f64.powi(j as i32),
+        // 2^−j by its exponent bits (exact; `powi` was a tenth of the chains' time).
+        j => f64::from_bits((1023 - j.min(1022) as u64) << 52),
     }
 }
 
@@ -107,24 +108,39 @@ fn deletion_valid(scene: &Scene, x: &FullPath, l: isize, kd: usize, domain: &Pat
         && addition_range(kept_edges(k, kd), domain).is_some()
 }
 
-/// The unnormalised probability of the deletion (kd, l) before the rules: Veach's P_d(kd),
-/// then a uniform position l ∈ [−1, k − kd].
+/// The unnormalised probability of the deletion (kd, l) before the rules: Veach's P_d(kd) (up
+/// to its normalisation over kd, a factor common to every deletion from a path of k edges,
+/// which the conditioning on the valid deletions divides out), then a uniform position
+/// l ∈ [−1, k − kd].
 fn deletion_weight_at(k: usize, kd: usize) -> f64 {
-    deletion_probability(kd, k) / (k + 2 - kd) as f64
+    deletion_weight(kd) / (k + 2 - kd) as f64
 }
 
-/// The deletions the mutation may make from `x`, with their unnormalised probabilities.
-fn deletions<'a>(
-    scene: &'a Scene,
-    x: &'a FullPath,
-    domain: &'a PathDomain,
-) -> impl Iterator<Item = ((usize, isize), f64)> + Clone + 'a {
+/// The deletions the mutation may make from `x`, with their unnormalised probabilities: the
+/// (kd, l) that `deletion_valid` allows, its rules on the kept light end x_l and on the kept
+/// x_m evaluated once per vertex rather than once per deletion (a fifth of the chains' time
+/// went into this enumeration when every deletion re-evaluated them).
+fn deletions(scene: &Scene, x: &FullPath, domain: &PathDomain) -> Vec<((usize, isize), f64)> {
     let k = x.edges();
-    (1..=k + 1).flat_map(move |kd| {
-        (-1..=k as isize - kd as isize)
-            .filter(move |&l| deletion_valid(scene, x, l, kd, domain))
-            .map(move |l| ((kd, l), deletion_weight_at(k, kd)))
-    })
+    let xv = &x.vertices;
+    // start_ok[l + 1]: the deletion may start after x_l (l = −1: the light end too).
+    let start_ok: Vec<bool> = (-1..k as isize)
+        .map(|l| deletion_allowed(scene, &xv[0], l) && (l < 0 || keeps_measure(x, l as usize)))
+        .collect();
+    // end_ok[m]: the deletion may end at x_m.
+    let end_ok: Vec<bool> = (0..=k)
+        .map(|m| m == k || (!xv[m].delta && xv[m].bsdf.is_some()))
+        .collect();
+    let mut out = Vec::new();
+    for kd in (1..=k + 1).filter(|&kd| addition_range(kept_edges(k, kd), domain).is_some()) {
+        let w = deletion_weight_at(k, kd);
+        for l in -1..=k as isize - kd as isize {
+            if start_ok[(l + 1) as usize] && end_ok[(l + kd as isize) as usize] {
+                out.push(((kd, l), w));
+            }
+        }
+    }
+    out
 }
 
 /// P(kd, l | x̄): Veach's deletion distribution (P_d(kd) · a uniform position) conditioned on
@@ -133,22 +149,43 @@ fn deletions<'a>(
 /// point light, L S S D E, can only be regenerated whole (kd = k + 1), which P_d alone chooses
 /// for 3% of its proposals.
 pub fn deletion_choice_probability(scene: &Scene, x: &FullPath, l: isize, kd: usize, domain: &PathDomain) -> f64 {
-    if !deletion_valid(scene, x, l, kd, domain) {
+    choice_probability_given(scene, x, l, kd, domain, deletions_total(scene, x, domain))
+}
+
+/// The sum of the unnormalised probabilities of the valid deletions from `x` (the
+/// conditioning's normaliser).
+fn deletions_total(scene: &Scene, x: &FullPath, domain: &PathDomain) -> f64 {
+    deletions(scene, x, domain).iter().map(|(_, w)| w).sum()
+}
+
+/// [`deletion_choice_probability`] with the normaliser `total` of `x`'s deletions given.
+fn choice_probability_given(scene: &Scene, x: &FullPath, l: isize, kd: usize, domain: &PathDomain, total: f64) -> f64 {
+    if !deletion_valid(scene, x, l, kd, domain) || !(total > 0.0) {
         return 0.0;
     }
-    let total: f64 = deletions(scene, x, domain).map(|(_, w)| w).sum();
     deletion_weight_at(x.edges(), kd) / total
 }
 
 /// T restricted to one deletion: P(kd, l | x̄) · P_a · Σ_splits P(split) · p_split(ȳ), for the
 /// path `y` whose new vertices are y[l+1 .. l+ka] (indices in ȳ), made from `x`.
-fn density_of(scene: &Scene, x: &FullPath, l: isize, kd: usize, ka: usize, y: &MltPath, domain: &PathDomain) -> f64 {
+/// `total` is the normaliser of `x`'s deletions ([`deletions_total`]).
+#[allow(clippy::too_many_arguments)]
+fn density_of(
+    scene: &Scene,
+    x: &FullPath,
+    l: isize,
+    kd: usize,
+    ka: usize,
+    y: &MltPath,
+    domain: &PathDomain,
+    total: f64,
+) -> f64 {
     let dy = y.densities();
     let pinhole = scene.camera.lens_radius == 0.0;
     let k = x.edges();
     let m = (l + kd as isize) as usize;
-    let p =
-        deletion_choice_probability(scene, x, l, kd, domain) * addition_probability(ka, kd, kept_edges(k, kd), domain);
+    let p = choice_probability_given(scene, x, l, kd, domain, total)
+        * addition_probability(ka, kd, kept_edges(k, kd), domain);
     if p == 0.0 {
         return 0.0;
     }
@@ -284,7 +321,8 @@ pub fn propose(cx: &mut MutationContext, x: &MltPath) -> Option<Proposal> {
     let k = x.edges();
     let pinhole = scene.camera.lens_radius == 0.0;
     // Deletion: kd edges after x_l, among those the rules allow from x̄.
-    let choices: Vec<((usize, isize), f64)> = deletions(scene, &x.path, domain).collect();
+    let choices = deletions(scene, &x.path, domain);
+    let total_x: f64 = choices.iter().map(|(_, w)| w).sum();
     let c = draw(choices.iter().enumerate().map(|(i, (_, w))| (i, *w)), rng.uniform_f64())?;
     let (kd, l) = choices[c].0;
     let m = (l + kd as isize) as usize;
@@ -372,8 +410,9 @@ pub fn propose(cx: &mut MutationContext, x: &MltPath) -> Option<Proposal> {
         return None;
     }
     let y = MltPath::evaluate(scene, y, domain, &test, rays)?;
-    let forward = density_of(scene, &x.path, l, kd, ka, &y, domain);
-    let backward = density_of(scene, &y.path, l, ka, kd, x, domain);
+    let forward = density_of(scene, &x.path, l, kd, ka, &y, domain, total_x);
+    let total_y = deletions_total(scene, &y.path, domain);
+    let backward = density_of(scene, &y.path, l, ka, kd, x, domain, total_y);
     Some(Proposal { y, forward, backward })
 }
 
@@ -408,5 +447,14 @@ pub fn density(scene: &Scene, x: &MltPath, y: &MltPath, domain: &PathDomain) -> 
     if kd == 1 && ka == 1 {
         return 0.0;
     }
-    density_of(scene, &x.path, l, kd, ka, y, domain)
+    density_of(
+        scene,
+        &x.path,
+        l,
+        kd,
+        ka,
+        y,
+        domain,
+        deletions_total(scene, &x.path, domain),
+    )
 }
