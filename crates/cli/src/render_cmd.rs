@@ -36,8 +36,10 @@ pub struct RenderArgs {
     /// Samples per pixel (default: the scene's pixelsamples).
     #[arg(long)]
     pub spp: Option<u32>,
-    /// Render for this many seconds of wall-clock time (whole passes). The time budget then
-    /// decides how much is rendered: --spp and --mpp are ignored, with a warning.
+    /// Render for this many seconds of wall-clock time: the whole render (loading the scene,
+    /// a Metropolis integrator's bootstrap and pilot, which use fewer candidates when they
+    /// must, and whole passes or rounds until the budget is spent). It overrides the scene's
+    /// pixelsamples; with --spp or --mpp, whichever comes first ends the render.
     #[arg(long)]
     pub time: Option<f64>,
     /// Worker threads (default: one per core; at most 4 per core).
@@ -379,23 +381,6 @@ pub fn run(args: &RenderArgs) -> Result<()> {
         .clone()
         .unwrap_or_else(|| scene.settings.integrator.clone());
     let metropolis = chain_integrator(&integrator);
-    if args.time.is_some() {
-        // The time budget decides; what a sample or mutation count asked for is not done.
-        let ignored: Vec<&str> = [
-            ("--spp", args.spp.is_some()),
-            ("--mpp", args.mpp.is_some() && metropolis),
-        ]
-        .iter()
-        .filter(|(_, given)| *given)
-        .map(|(f, _)| *f)
-        .collect();
-        if !ignored.is_empty() {
-            warnings.warn(format!(
-                "--time decides how much is rendered: {} ignored",
-                ignored.join(" and ")
-            ));
-        }
-    }
     if args.mpp.is_some() && !metropolis {
         warnings.warn(format!(
             "--mpp is for the Metropolis integrators (mlt, pssmlt, mmlt); the {integrator} integrator ignores it"
@@ -420,11 +405,15 @@ pub fn run(args: &RenderArgs) -> Result<()> {
             "--mutations is for --integrator mlt; the {integrator} integrator ignores it"
         ));
     }
-    let spp = args.spp.or(if args.scene.is_none() { Some(BUILTIN_SPP) } else { None });
+    // The built-in scene's samples per pixel, unless a time budget decides.
+    let builtin = args.scene.is_none() && args.time.is_none();
+    let spp = args.spp.or(if builtin { Some(BUILTIN_SPP) } else { None });
+    // The budget is the whole render's: what loading took is spent.
+    let time = args.time.map(|t| (t - load_seconds).max(1e-3));
     let mut req = args.chain.apply(RenderRequest {
         integrator: args.integrator.clone(),
         spp,
-        time: args.time,
+        time,
         seed: args.seed,
         max_depth: args.max_depth,
         bdpt_strategies: args.bdpt_strategies.clone(),
@@ -559,6 +548,9 @@ pub fn run(args: &RenderArgs) -> Result<()> {
             eprintln!("peak memory (RSS): {:.1} MB", rss as f64 / 1e6);
         }
     }
+    if let Some(why) = &st.chains_not_started {
+        warnings.warn(format!("the Markov chains made no mutation: {why}"));
+    }
     if st.nan_or_inf_samples > 0 {
         warnings.warn(format!(
             "{} NaN/Inf/negative samples were dropped{}",
@@ -595,6 +587,7 @@ pub fn run(args: &RenderArgs) -> Result<()> {
             "shadow_rays": st.shadow_rays,
             "nan_or_inf_samples": st.nan_or_inf_samples,
             "interrupted": st.interrupted,
+            "chains_not_started": st.chains_not_started,
             "nan_or_inf_examples": st.nan_or_inf_examples,
             "peak_rss_bytes": peak_rss_bytes(),
             "path_depth_share": st.depth_share,

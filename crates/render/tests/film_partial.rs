@@ -205,6 +205,7 @@ fn format_round_trips_the_sums() {
         b_std_error: 0.1,
         bootstrap_samples: 4000,
         large_steps: None,
+        pilot_samples: None,
     });
     let json = serde_json::to_string(&p.header).unwrap();
     let q: PartialHeader = serde_json::from_str(&json).unwrap();
@@ -364,6 +365,7 @@ fn chain_partials_merge_by_chain_range() {
                 b_std_error: 0.01,
                 bootstrap_samples: 1000,
                 large_steps: None,
+                pilot_samples: None,
             }),
             stats: RenderStats::default(),
         },

@@ -27,6 +27,7 @@ fn light_tracing(scene: &Scene, spp: u32, seed: u64, max_depth: u32) -> Image {
         spp,
         time: None,
         first_sample: 0,
+        max_spp: None,
     };
     let st = render_samples(scene, &bd, &sampler, &film, &opts, &AtomicBool::new(false), &|_, _| {});
     film.image(1.0 / st.spp as f64)

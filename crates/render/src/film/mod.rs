@@ -237,6 +237,13 @@ impl Film {
         }
     }
 
+    /// A film of the same pixels, filter, scale and luminance clamp, holding nothing (for a
+    /// second estimate of the same image, e.g. a Metropolis bootstrap's).
+    pub fn blank(&self) -> Film {
+        Film::new(self.full_resolution, self.crop_window, self.filter, self.scale)
+            .with_max_sample_luminance(self.max_sample_luminance)
+    }
+
     /// Sets pbrt-v3's `"maxsampleluminance"`: samples and splats brighter than this (in
     /// luminance) are scaled down to it. Default: infinity (no clamping).
     pub fn with_max_sample_luminance(mut self, max_luminance: f32) -> Film {

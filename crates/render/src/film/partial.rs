@@ -266,6 +266,10 @@ pub struct ChainsInfo {
     pub b_std_error: f64,
     /// Bootstrap candidates used to estimate `b`.
     pub bootstrap_samples: u64,
+    /// Two-stage MLT: the pilot's samples (fewer than asked when a time budget cut the pilot
+    /// short; a resumed render repeats exactly this pilot).
+    #[serde(default)]
+    pub pilot_samples: Option<u64>,
     /// PSSMLT: the large steps' f* sums of this partial's chains, which refine `b` (they are
     /// independent uniform samples like the bootstrap's: [`ChainsInfo::image_b`]); summed by
     /// [`merge`].
@@ -980,6 +984,9 @@ pub fn merge_stats(all: &[RenderStats]) -> RenderStats {
         out.nan_or_inf_examples
             .extend(s.nan_or_inf_examples.iter().take(room).cloned());
         out.interrupted |= s.interrupted;
+        if out.chains_not_started.is_none() {
+            out.chains_not_started.clone_from(&s.chains_not_started);
+        }
         if out.depth_share.len() < s.depth_share.len() {
             out.depth_share.resize(s.depth_share.len(), 0.0);
         }

@@ -255,6 +255,54 @@ impl Bootstrap {
         Bootstrap::from_weights(weights, bad.into_inner())
     }
 
+    /// [`Bootstrap::run`] as a fixed phase of a render ([`super::budget::run_chunks`]): the
+    /// candidates in chunks of `chunk`, ending early when `limit`'s deadline passes or its stop
+    /// flag is set, so that the bootstrap holds a prefix of the `n` candidates (the same
+    /// weights, bit for bit, as [`Bootstrap::run`] of that many). `weight_of(i, splats)` also
+    /// pushes candidate i's image contribution (raster position, value); `on_splats` gets each
+    /// kept chunk's, in chunk order (deterministic), for the bootstrap's own estimate of the
+    /// image.
+    pub fn run_limited(
+        n: usize,
+        chunk: usize,
+        limit: &super::budget::PhaseLimit,
+        weight_of: impl Fn(usize, &mut Vec<(Vec2, Rgb)>) -> f64 + Sync,
+        mut on_splats: impl FnMut(&[(Vec2, Rgb)]),
+    ) -> (Bootstrap, super::budget::PhaseEnd) {
+        let mut weights = Vec::with_capacity(n);
+        let mut bad = 0;
+        let end = super::budget::run_chunks(
+            n,
+            chunk,
+            limit,
+            |range| {
+                let mut splats = Vec::new();
+                let mut w = Vec::with_capacity(range.len());
+                for i in range {
+                    if limit.stopped() {
+                        return None;
+                    }
+                    w.push(weight_of(i, &mut splats));
+                }
+                Some((w, splats))
+            },
+            |batch| {
+                for (w, splats) in batch {
+                    for x in w {
+                        if x.is_finite() && x >= 0.0 {
+                            weights.push(x);
+                        } else {
+                            bad += 1;
+                            weights.push(0.0);
+                        }
+                    }
+                    on_splats(&splats);
+                }
+            },
+        );
+        (Bootstrap::from_weights(weights, bad), end)
+    }
+
     /// The bootstrap of already computed weights (which must be finite and non-negative).
     pub fn from_weights(weights: Vec<f64>, bad: u64) -> Bootstrap {
         let n = weights.len();

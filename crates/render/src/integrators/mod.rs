@@ -8,6 +8,7 @@
 //! gives the same image bit for bit whatever the thread count.
 
 pub mod bdpt;
+pub mod budget;
 pub mod chain_checkpoint;
 pub mod chains;
 pub mod mlt;
@@ -76,6 +77,9 @@ pub struct RenderOptions {
     pub time: Option<f64>,
     /// First sample index (shards render disjoint ranges). The seed lives in the sampler.
     pub first_sample: u64,
+    /// With a time budget: also stop after this many samples per pixel (whichever comes
+    /// first); `None`: the time alone decides.
+    pub max_spp: Option<u64>,
 }
 
 /// How [`render_samples_with`] splits a render into passes. By default a sample budget runs in
@@ -112,6 +116,29 @@ pub struct RenderStats {
     /// Share of the image's luminance carried by paths of each depth (index = number of
     /// scattering vertices, pbrt-v3's depth).
     pub depth_share: Vec<f64>,
+    /// Metropolis integrators: why the chains made no mutation (too short a budget, an
+    /// interrupt), and what the image holds instead (the bootstrap's estimate); `None` when
+    /// they ran, or when nothing carried light (a black image for a real reason).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub chains_not_started: Option<String>,
+}
+
+/// [`RenderStats::chains_not_started`] of a chain render that made `mutations` mutations
+/// (resumed ones included) with normalisation `b`.
+fn chains_not_started(mutations: u64, from_bootstrap: bool, b: f64, interrupted: bool) -> Option<String> {
+    if mutations > 0 || !(b > 0.0) && !interrupted {
+        return None;
+    }
+    let why = if interrupted {
+        "the render was interrupted before the chains started"
+    } else {
+        "the time budget ended before the chains could run"
+    };
+    Some(if from_bootstrap {
+        format!("{why}: the image is the bootstrap's unbiased estimate (noisy)")
+    } else {
+        format!("{why}: the image holds what was rendered before them")
+    })
 }
 
 impl RenderStats {
@@ -314,6 +341,11 @@ pub fn render_samples_with<I: SampleIntegrator>(
     if opts.time.is_none() {
         pass_spp = pass_spp.min(total_spp);
     }
+    // With a time budget, a sample cap as well: whichever comes first.
+    let cap = opts.time.and(opts.max_spp).map(|m| m.max(1));
+    if let Some(m) = cap {
+        pass_spp = pass_spp.min(m);
+    }
     // A complete pass whose tiles are merged into the film while the next pass renders (the
     // merge, splats included, is serial: in tile order, so that the film's sums do not depend
     // on the threads), with its samples per pixel. Only without a pass plan: `on_pass` then
@@ -384,7 +416,10 @@ pub fn render_samples_with<I: SampleIntegrator>(
             // whole passes only, so that it holds exactly `spp_done` samples per pixel. One
             // pass of a fixed sample count: the finished tiles are kept, and the samples they
             // hold normalise the splats (`RenderStats::splat_scale`).
-            if !multi_pass {
+            // The first pass of a time budget, cut short before any pass was kept, keeps its
+            // tiles too (without a checkpoint plan): an image is never empty.
+            let nothing_kept = totals.spp_done == 0 && passes == PassPlan::default();
+            if !multi_pass || nothing_kept {
                 totals.merge(film, results, pass_spp, false);
             }
             totals.stats.interrupted = true;
@@ -400,6 +435,7 @@ pub fn render_samples_with<I: SampleIntegrator>(
             }
             None if rendered >= total_spp => None,
             None => Some(f64::INFINITY),
+            Some(_) if cap.is_some_and(|m| rendered >= m) => None,
             Some(budget) if budget - elapsed < pass_time => None,
             Some(budget) => Some(budget - elapsed),
         };
@@ -422,6 +458,9 @@ pub fn render_samples_with<I: SampleIntegrator>(
         };
         if opts.time.is_none() {
             pass_spp = pass_spp.min(total_spp - rendered);
+        }
+        if let Some(m) = cap {
+            pass_spp = pass_spp.min(m - rendered);
         }
     }
     totals.report(&counter, film, start)
@@ -457,9 +496,13 @@ fn render_sliced<I: SampleIntegrator>(
         if remaining <= 0.5 * pass_time || remaining <= 0.0 {
             break;
         }
+        if opts.max_spp.is_some_and(|m| total.spp >= m) {
+            break;
+        }
         let slice = RenderOptions {
             time: Some(every.min(remaining)),
             first_sample: opts.first_sample + total.spp,
+            max_spp: opts.max_spp.map(|m| m - total.spp),
             ..opts.clone()
         };
         let st = render_samples(scene, integrator, sampler, film, &slice, stop, progress);
@@ -840,6 +883,9 @@ pub fn render_full(
         spp: todo.min(u32::MAX as u64) as u32,
         time,
         first_sample: begin + done0,
+        // `--spp` with `--time`: whichever comes first (the scene's pixelsamples do not bound
+        // a timed render).
+        max_spp: req.spp.map(|n| (n as u64).saturating_sub(done0)),
     };
     let samples_end = if req.time.is_some() { None } else { Some(end) };
     let combine = |st: &RenderStats| {
@@ -1038,6 +1084,7 @@ impl ChainPlumbing<'_> {
     fn total_stats(&self, new: &RenderStats) -> RenderStats {
         let mut total = crate::film::partial::merge_stats(&[self.prior.clone(), new.clone()]);
         total.interrupted = new.interrupted;
+        total.chains_not_started.clone_from(&new.chains_not_started);
         total
     }
 
@@ -1175,7 +1222,14 @@ fn render_chains(
         return render_mlt_request(scene, req, max_depth, film, &mut plumbing, stop, progress, preview);
     }
     let settings = pssmlt::PrimarySettings {
-        mpp: req.mpp.unwrap_or(spp as u64),
+        // `--mpp`, else `--spp`; with `--time`, whichever ends first (the time alone when
+        // neither is given: the scene's pixelsamples do not bound a timed render).
+        mpp: match (req.mpp, req.spp, req.time) {
+            (Some(m), _, _) => m,
+            (None, Some(s), _) => s as u64,
+            (None, None, Some(_)) => u64::MAX,
+            (None, None, None) => spp as u64,
+        },
         time: req.time.map(|t| t - plumbing.prior.elapsed_seconds),
         bootstrap: req.bootstrap.unwrap_or(DEFAULT_BOOTSTRAP),
         chains,
@@ -1239,6 +1293,12 @@ fn render_chains(
         elapsed_seconds: run.elapsed_seconds,
         nan_or_inf_samples: run.run.bad_samples + run.bad_samples + film.nan_or_inf_samples(),
         interrupted: run.run.interrupted,
+        chains_not_started: chains_not_started(
+            run.run.mutations,
+            run.bootstrap_image.is_some(),
+            run.b,
+            run.run.interrupted,
+        ),
         ..Default::default()
     };
     let mut stats = plumbing.total_stats(&new);
@@ -1279,8 +1339,11 @@ fn render_mlt_request(
     let direct_film = Film::new(s.resolution, s.crop_window, s.filter, s.film_scale);
     let mut settings = mlt::MltSettings::new(max_depth, s.resolution);
     settings.seed = req.seed;
-    if let Some(m) = req.mpp {
-        settings.mpp = m as f64;
+    match (req.mpp, req.time) {
+        (Some(m), _) => settings.mpp = m as f64,
+        // A time budget alone: the time decides (no mutation count bounds the chains).
+        (None, Some(_)) => settings.mpp = f64::INFINITY,
+        (None, None) => {}
     }
     if let Some(b) = req.bootstrap {
         settings.bootstrap = b.max(1);
@@ -1372,7 +1435,8 @@ fn render_mlt_request(
     // The Monte Carlo pass's splats over the samples it took (none: a path tracer).
     let direct_scale = if direct_spp > 0 { 1.0 / direct_spp as f64 } else { 0.0 };
     let direct = direct_film.image(direct_scale);
-    let image = add_images(&direct, &film.image(run.scale));
+    // Chains that could not start leave their part to the bootstrap's estimate of it.
+    let image = add_images(&direct, run.bootstrap_image.as_ref().unwrap_or(&film.image(run.scale)));
     let d = stats.direct.clone().unwrap_or_default();
     let new = RenderStats {
         samples: d.samples + stats.mutations.saturating_sub(prior_mutations),
@@ -1385,6 +1449,7 @@ fn render_mlt_request(
         interrupted: stats.interrupted || d.interrupted,
         nan_or_inf_examples: d.nan_or_inf_examples.clone(),
         depth_share: Vec::new(),
+        chains_not_started: chains_not_started(stats.mutations, stats.image_from_bootstrap, stats.b, stats.interrupted),
     };
     let render_stats = plumbing.total_stats(&new);
     let integrator_stats = serde_json::json!({
@@ -1392,6 +1457,11 @@ fn render_mlt_request(
         "b": stats.b,
         "b_std_error": stats.b_std_error,
         "bootstrap_samples": stats.bootstrap_samples,
+        "bootstrap_requested": stats.bootstrap_requested,
+        "bootstrap_truncated": stats.bootstrap_truncated,
+        "pilot_samples": stats.pilot_samples,
+        "chains_started": stats.mutations > 0,
+        "image_from_bootstrap": stats.image_from_bootstrap,
         "chains": stats.chains,
         "chain_range": run.info.as_ref().map(|c| [c.first, c.end]),
         "mutations": stats.mutation_counts.iter().map(|(n, c)| (n.clone(), serde_json::json!({

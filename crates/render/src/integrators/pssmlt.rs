@@ -23,6 +23,7 @@
 use super::bdpt::BdptIntegrator;
 use super::chain_checkpoint::{decode, encode, shard_chains, ChainJob, ChainSnapshot, StateError, StateHeader};
 use super::chain_checkpoint::{StateReader, StateWriter};
+use super::budget::{PhaseEnd, PhaseLimit, CHUNK, START_UP_SHARE};
 use super::chains::{run_chains_from, Bootstrap, ChainBudget, ChainRun, MarkovChain, Splats};
 use super::{SampleIntegrator, TileContext};
 use crate::film::image::Image;
@@ -392,12 +393,22 @@ pub struct PrimaryRun {
     pub info: ChainsInfo,
     /// The chains' final state, when the job asked to keep it (for a checkpoint).
     pub chain_state: Option<Vec<u8>>,
+    /// How the bootstrap ended: candidates used of those asked, cut by the budget or an
+    /// interrupt.
+    pub bootstrap_end: PhaseEnd,
+    /// The bootstrap's own estimate of the image, when the chains made no mutation (they
+    /// could not start: too short a budget, or an interrupt) but the bootstrap found light.
+    pub bootstrap_image: Option<Image>,
 }
 
 impl PrimaryRun {
-    /// The image of `film` after this run: splats × b · pixels / mutations.
+    /// The image of `film` after this run: splats × b · pixels / mutations, or the bootstrap's
+    /// estimate when the chains made no mutation ([`PrimaryRun::bootstrap_image`]).
     pub fn image(&self, film: &Film) -> Image {
-        film.image(image_scale(self.b, film, self.run.mutations))
+        match &self.bootstrap_image {
+            Some(img) => img.clone(),
+            None => film.image(image_scale(self.b, film, self.run.mutations)),
+        }
     }
     /// Statistics summed over the chains whose group satisfies `keep`.
     pub fn stats_where(&self, keep: impl Fn(usize) -> bool) -> ChainStats {
@@ -560,26 +571,48 @@ pub fn run_primary<E: PrimaryEvaluator>(
     let area = FilmArea::of(film);
     let counter = RayCounter::default();
     let vector = |i: usize| PrimarySampleVector::new(Rng::new(settings.seed, i as u64), settings.sigma, STREAMS);
-    let bootstrap = Bootstrap::run(candidates, |i| {
-        if stop.load(Ordering::Relaxed) {
-            return 0.0;
-        }
-        let (_, e) = evaluator_of(i);
-        let mut sampler = Sampler::Primary(vector(i));
-        let mut ctx = TileContext::default();
-        let mut c = Contribution::default();
-        e.evaluate(scene, &area, &mut sampler, &mut ctx, &mut c);
-        ctx.rays.flush(&counter);
-        c.f
-    });
+    // The bootstrap is a fixed phase: at most `START_UP_SHARE` of a time budget, in chunks
+    // (of whole groups: MMLT's candidates cycle through the depths), fewer candidates when the
+    // budget is short. A resumed render repeats its checkpoint's bootstrap exactly (its b and
+    // seeds must be the same).
+    let resumed_candidates = job.resume.and_then(|r| r.info).map(|c| c.bootstrap_samples as usize);
+    let (candidates, limit) = match resumed_candidates {
+        Some(n) => (n.min(candidates), PhaseLimit::unlimited(stop)),
+        None => (candidates, PhaseLimit::within(settings.time.map(|t| t * START_UP_SHARE), stop)),
+    };
+    let group = kind.b_factor.max(1.0) as usize;
+    let chunk = CHUNK.div_ceil(group) * group;
+    // The bootstrap's own estimate of the image (its candidates are independent samples of
+    // it): the image when the chains cannot start.
+    let boot_film = film.blank();
+    let (bootstrap, bootstrap_end) = Bootstrap::run_limited(
+        candidates,
+        chunk,
+        &limit,
+        |i, splats| {
+            let (_, e) = evaluator_of(i);
+            let mut sampler = Sampler::Primary(vector(i));
+            let mut ctx = TileContext::default();
+            let mut c = Contribution::default();
+            e.evaluate(scene, &area, &mut sampler, &mut ctx, &mut c);
+            ctx.rays.flush(&counter);
+            if c.f > 0.0 {
+                splats.extend_from_slice(&c.splats);
+            }
+            c.f
+        },
+        |splats| splats.iter().for_each(|&(p, v)| boot_film.add_splat(p, v)),
+    );
+    let candidates = bootstrap.weights.len();
     // An interrupted bootstrap has no b to continue from: its run keeps no chain state.
-    let bootstrap_interrupted = stop.load(Ordering::Relaxed);
+    let bootstrap_interrupted = bootstrap_end.interrupted;
     let bootstrap_seconds = start.elapsed().as_secs_f64();
     let b_boot = bootstrap.b * kind.b_factor;
     let mut out = PrimaryRun {
         bootstrap_seconds,
         b: b_boot,
         b_bootstrap: b_boot,
+        bootstrap_end,
         ..Default::default()
     };
     // Every shard draws the same seeds; this one runs chains [first, end) of them.
@@ -642,6 +675,7 @@ pub fn run_primary<E: PrimaryEvaluator>(
             b_std_error: bootstrap.b_std_error * kind.b_factor,
             bootstrap_samples: candidates as u64,
             large_steps: kind.refine_b.then_some(large),
+            pilot_samples: None,
         }
     };
     let encode_state = |chains: &[PrimarySampleChain<E>], run: &ChainRun| {
@@ -662,7 +696,7 @@ pub fn run_primary<E: PrimaryEvaluator>(
     out.run.per_chain.clone_from(&done);
     out.run.mutations = done.iter().sum();
     let chain_time = settings.time.map(|t| (t - bootstrap_seconds).max(0.0));
-    if !chains.is_empty() && !stop.load(Ordering::Relaxed) {
+    if !chains.is_empty() && !bootstrap_interrupted && !stop.load(Ordering::Relaxed) {
         match (chain_time, settings.preview_every) {
             // A time budget with previews: the driver runs in time slices of the preview
             // interval (its rounds are sized in mutations, which for slow chains can be longer
@@ -726,6 +760,13 @@ pub fn run_primary<E: PrimaryEvaluator>(
                 add_run(&mut out.run, &r);
             }
         }
+    }
+    out.run.interrupted |= bootstrap_interrupted || stop.load(Ordering::Relaxed);
+    // No mutation made (the budget ended, or an interrupt came, before the chains could run):
+    // the image is the bootstrap's estimate, b_factor · pixels / candidates × its splats.
+    if out.run.mutations == 0 && bootstrap.b > 0.0 {
+        let scale = kind.b_factor * area.pixels() / candidates.max(1) as f64;
+        out.bootstrap_image = Some(boot_film.image(scale));
     }
     for c in chains.iter_mut() {
         c.flush_rays(&counter);
@@ -791,6 +832,10 @@ pub fn stats_json(run: &PrimaryRun, settings: &PrimarySettings, max_depth: u32) 
         "b_bootstrap": run.b_bootstrap,
         "b_bootstrap_relative_std_error": run.bootstrap.b_std_error / run.bootstrap.b.max(f64::MIN_POSITIVE),
         "bootstrap": run.bootstrap.weights.len(),
+        "bootstrap_requested": run.bootstrap_end.requested,
+        "bootstrap_truncated": run.bootstrap_end.truncated,
+        "chains_started": run.run.mutations > 0,
+        "image_from_bootstrap": run.bootstrap_image.is_some(),
         "bootstrap_seconds": run.bootstrap_seconds,
         "bootstrap_bad": run.bootstrap.bad,
         "chains": run.chains.len(),

@@ -26,6 +26,7 @@ use self::lens::LensPerturbation;
 use self::state::{MltPath, PathDomain, Pilot};
 use super::chain_checkpoint::StateReader;
 use super::chain_checkpoint::{decode, encode, shard_chains, ChainJob, ChainSnapshot, StateError, StateHeader};
+use super::budget::{run_chunks, PhaseEnd, PhaseLimit, CHUNK, START_UP_SHARE};
 use super::chains::{run_chains_from, Bootstrap, ChainBudget, ChainRun, MarkovChain, Splats};
 use super::path::PathIntegrator;
 use super::{render_samples_with, PassPlan, RenderOptions, RenderStats};
@@ -439,7 +440,8 @@ enum Pass {
 
 /// One bootstrap candidate: the BDPT sample with index `i` through a uniformly chosen point of
 /// the film, and for each of its (s, t) paths inside the chains' domain the MIS-weighted
-/// f*/p, the raster position and (with `keep_paths`) the path itself.
+/// f*/p, the raster position, the MIS-weighted value (its contribution to the image estimate
+/// of the BDPT sample) and (with `keep_paths`) the path itself.
 #[allow(clippy::too_many_arguments)]
 fn bootstrap_sample(
     scene: &Scene,
@@ -450,7 +452,7 @@ fn bootstrap_sample(
     keep_paths: bool,
     pass: Pass,
     rays: &mut LocalRayCount,
-) -> Vec<(f64, Vec2, Option<FullPath>)> {
+) -> Vec<(f64, Vec2, Rgb, Option<FullPath>)> {
     let max_depth = settings.max_depth as usize;
     let stream = match pass {
         Pass::Bootstrap => settings.seed ^ 0xB0075,
@@ -497,7 +499,7 @@ fn bootstrap_sample(
             continue;
         }
         let path = keep_paths.then(|| FullPath::from_connection(&light, &camera, s, t, c.sampled));
-        out.push((w, p_raster, path));
+        out.push((w, p_raster, v, path));
     }
     out
 }
@@ -515,7 +517,7 @@ pub fn bootstrap_candidates(
     let mut rays = LocalRayCount::default();
     bootstrap_sample(scene, settings, domain, film, i, true, Pass::Bootstrap, &mut rays)
         .into_iter()
-        .filter_map(|(w, _, p)| Some((w, MltPath::evaluate(scene, p?, domain, &[], &mut rays)?)))
+        .filter_map(|(w, _, _, p)| Some((w, MltPath::evaluate(scene, p?, domain, &[], &mut rays)?)))
         .collect()
 }
 
@@ -523,7 +525,21 @@ pub fn bootstrap_candidates(
 /// start-up's, summed tile by tile into the mean luminance of the chains' part of the image.
 /// `None` if they found no light.
 pub fn pilot(scene: &Scene, settings: &MltSettings, two: &TwoStage, domain: &PathDomain, film: &Film) -> Option<Pilot> {
-    use rayon::prelude::*;
+    let never = AtomicBool::new(false);
+    pilot_limited(scene, settings, two, domain, film, &PhaseLimit::unlimited(&never)).0
+}
+
+/// [`pilot`] as a fixed phase of a render: its samples in chunks, ending early (with the
+/// samples done, a prefix of the pilot's) when `limit`'s deadline passes or its stop flag is
+/// set (an interrupted pilot gives `None`).
+pub fn pilot_limited(
+    scene: &Scene,
+    settings: &MltSettings,
+    two: &TwoStage,
+    domain: &PathDomain,
+    film: &Film,
+    limit: &PhaseLimit,
+) -> (Option<Pilot>, PhaseEnd) {
     let b = film.pixel_bounds();
     let (w, h) = (b.width(), b.height());
     let tile = if two.tile > 0 {
@@ -545,23 +561,32 @@ pub fn pilot(scene: &Scene, settings: &MltSettings, two: &TwoStage, domain: &Pat
     };
     // Fixed chunks summed in order, so that the sums (and b, which divides by them) do not
     // depend on how the threads split the work: every shard of a render gets the same pilot.
-    const CHUNK: usize = 1024;
-    let chunks: Vec<Vec<f64>> = (0..two.samples.div_ceil(CHUNK))
-        .into_par_iter()
-        .map(|c| {
+    let mut sums = vec![0.0f64; tiles.0 * tiles.1];
+    let end = run_chunks(
+        two.samples,
+        CHUNK,
+        limit,
+        |range| {
             let mut acc = vec![0.0f64; tiles.0 * tiles.1];
             let mut rays = LocalRayCount::default();
-            for i in c * CHUNK..((c + 1) * CHUNK).min(two.samples) {
-                for (wt, p, _) in bootstrap_sample(scene, settings, &plain, film, i, false, Pass::Pilot, &mut rays) {
+            for i in range {
+                if limit.stopped() {
+                    return None;
+                }
+                for (wt, p, _, _) in bootstrap_sample(scene, settings, &plain, film, i, false, Pass::Pilot, &mut rays) {
                     acc[grid.tile_of(p)] += wt;
                 }
             }
-            acc
-        })
-        .collect();
-    let mut sums = vec![0.0f64; tiles.0 * tiles.1];
-    for chunk in &chunks {
-        sums.iter_mut().zip(chunk).for_each(|(x, y)| *x += y);
+            Some(acc)
+        },
+        |chunks| {
+            for chunk in &chunks {
+                sums.iter_mut().zip(chunk).for_each(|(x, y)| *x += y);
+            }
+        },
+    );
+    if end.interrupted {
+        return (None, end);
     }
     // Σ w / n is the image's mean luminance; a tile's share of it, over its share of the
     // pixels, is the tile's mean.
@@ -573,7 +598,7 @@ pub fn pilot(scene: &Scene, settings: &MltSettings, two: &TwoStage, domain: &Pat
             let (tx, ty) = (t % tiles.0, t / tiles.0);
             let tw = (w - tx * tile as usize).min(tile as usize);
             let th = (h - ty * tile as usize).min(tile as usize);
-            s / two.samples.max(1) as f64 * pixels / (tw * th) as f64
+            s / end.done.max(1) as f64 * pixels / (tw * th) as f64
         })
         .collect();
     // A 3×3 box blur over the tiles: a pilot that errs low in a tile gives the bootstrap's and
@@ -592,7 +617,7 @@ pub fn pilot(scene: &Scene, settings: &MltSettings, two: &TwoStage, domain: &Pat
             sum / n
         })
         .collect();
-    Pilot::from_tile_means(tile, tiles, origin, &blurred, two.floor)
+    (Pilot::from_tile_means(tile, tiles, origin, &blurred, two.floor), end)
 }
 
 /// The start-up (thesis §11.3): `settings.bootstrap` BDPT samples estimate b, and
@@ -605,36 +630,91 @@ pub fn start_up(
     domain: &PathDomain,
     film: &Film,
 ) -> (Bootstrap, Vec<MltPath>, u64) {
-    let boot = Bootstrap::run(settings.bootstrap, |i| {
-        let mut rays = LocalRayCount::default();
-        bootstrap_sample(scene, settings, domain, film, i, false, Pass::Bootstrap, &mut rays)
-            .iter()
-            .map(|(w, _, _)| w)
-            .sum()
-    });
+    let never = AtomicBool::new(false);
+    let (boot, states, failures, _) = start_up_limited(
+        scene,
+        settings,
+        domain,
+        film,
+        settings.bootstrap,
+        &PhaseLimit::unlimited(&never),
+        |_| {},
+    );
+    (boot, states, failures)
+}
+
+/// [`start_up`] as a fixed phase of a render: the first `candidates` bootstrap samples in
+/// chunks, ending early (a prefix of them) when `limit`'s deadline passes or its stop flag is
+/// set (then no chain is seeded), with each kept chunk's image contributions (raster
+/// position, MIS-weighted value: the bootstrap's own estimate of the chains' part of the
+/// image, `pixels / candidates` × their sum) given to `on_splats` in chunk order.
+pub fn start_up_limited(
+    scene: &Scene,
+    settings: &MltSettings,
+    domain: &PathDomain,
+    film: &Film,
+    candidates: usize,
+    limit: &PhaseLimit,
+    on_splats: impl FnMut(&[(Vec2, Rgb)]),
+) -> (Bootstrap, Vec<MltPath>, u64, PhaseEnd) {
+    let (boot, end) = Bootstrap::run_limited(
+        candidates,
+        CHUNK,
+        limit,
+        |i, splats| {
+            let mut rays = LocalRayCount::default();
+            let cands = bootstrap_sample(scene, settings, domain, film, i, false, Pass::Bootstrap, &mut rays);
+            splats.extend(cands.iter().map(|&(_, p, v, _)| (p, v)));
+            cands.iter().map(|(w, _, _, _)| w).sum()
+        },
+        on_splats,
+    );
+    if end.interrupted {
+        return (boot, Vec::new(), 0, end);
+    }
     let seeds = boot.select(settings.chains, settings.seed);
+    // The seeds' paths, rebuilt in parallel (each from its own candidate and stream, kept in
+    // seed order: the result does not depend on the threads).
+    use rayon::prelude::*;
+    let rebuilt: Vec<Option<Option<MltPath>>> = seeds
+        .par_iter()
+        .enumerate()
+        .map(|(c, &i)| {
+            if limit.stopped() {
+                return None;
+            }
+            let mut rays = LocalRayCount::default();
+            let cands = bootstrap_sample(scene, settings, domain, film, i, true, Pass::Bootstrap, &mut rays);
+            let total: f64 = cands.iter().map(|(w, _, _, _)| w).sum();
+            let mut rng = Rng::new(settings.seed, 0x5EED_0000 + c as u64);
+            let mut u = rng.uniform_f64() * total;
+            let mut chosen = None;
+            for (w, _, _, p) in cands {
+                chosen = p;
+                if u < w {
+                    break;
+                }
+                u -= w;
+            }
+            Some(chosen.and_then(|p| MltPath::evaluate(scene, p, domain, &[], &mut rays)))
+        })
+        .collect();
+    if rebuilt.iter().any(Option::is_none) {
+        let end = PhaseEnd {
+            interrupted: true,
+            ..end
+        };
+        return (boot, Vec::new(), 0, end);
+    }
     let mut states = Vec::with_capacity(seeds.len());
     let mut failures = 0;
-    for (c, &i) in seeds.iter().enumerate() {
-        let mut rays = LocalRayCount::default();
-        let cands = bootstrap_sample(scene, settings, domain, film, i, true, Pass::Bootstrap, &mut rays);
-        let total: f64 = cands.iter().map(|(w, _, _)| w).sum();
-        let mut rng = Rng::new(settings.seed, 0x5EED_0000 + c as u64);
-        let mut u = rng.uniform_f64() * total;
-        let mut chosen = None;
-        for (w, _, p) in cands {
-            chosen = p;
-            if u < w {
-                break;
-            }
-            u -= w;
-        }
-        match chosen.and_then(|p| MltPath::evaluate(scene, p, domain, &[], &mut rays)) {
+    for state in rebuilt.into_iter().flatten() {
+        match state {
             Some(state) => states.push(state),
             None => failures += 1,
         }
     }
-    (boot, states, failures)
+    (boot, states, failures, end)
 }
 
 /// The chains' first states for `settings` (see [`start_up`]).
@@ -652,8 +732,17 @@ pub struct MltStats {
     pub b: f64,
     /// Standard error of b.
     pub b_std_error: f64,
-    /// Bootstrap candidates (BDPT samples).
+    /// Bootstrap candidates (BDPT samples) used.
     pub bootstrap_samples: usize,
+    /// Bootstrap candidates asked for (more than used when a time budget cut it short).
+    pub bootstrap_requested: usize,
+    /// True if a time budget cut the bootstrap short.
+    pub bootstrap_truncated: bool,
+    /// Two-stage MLT: the pilot's samples used.
+    pub pilot_samples: Option<usize>,
+    /// True if the chains made no mutation and the chains' part of the image is the
+    /// bootstrap's estimate.
+    pub image_from_bootstrap: bool,
     /// Chains run.
     pub chains: usize,
     /// Mutations made.
@@ -744,6 +833,9 @@ pub struct MltRun {
     pub info: Option<ChainsInfo>,
     /// The chains' final state, when the job asked to keep it.
     pub chain_state: Option<Vec<u8>>,
+    /// The bootstrap's estimate of the chains' part of the image (scaled), when the chains
+    /// made no mutation: the caller uses it instead of `film.image(scale)`.
+    pub bootstrap_image: Option<crate::film::image::Image>,
 }
 
 /// [`render_mlt`] for a [`ChainJob`]: the shard's share of the Monte Carlo pass's sample
@@ -791,6 +883,7 @@ pub fn render_mlt_job(
             spp: todo as u32,
             time: time.map(|t| t * MONTE_CARLO_SHARE),
             first_sample: begin + done0,
+            max_spp: None,
         };
         // With checkpoints, passes of about a second each, so that the film always holds
         // whole passes (an interrupted one is discarded).
@@ -842,9 +935,36 @@ pub fn render_mlt_job(
         return Ok(run);
     }
 
+    // The fixed start-up phases, the pilot and the bootstrap, take at most `START_UP_SHARE` of
+    // a time budget together (the pilot half of it, the bootstrap the rest), with fewer
+    // samples when they must. A resumed render repeats its checkpoint's exactly: its b and
+    // its chains' seeds depend on them.
+    let resumed = job.resume.and_then(|r| r.info);
+    let phase_start = std::time::Instant::now();
+    let limit = |share: f64| PhaseLimit {
+        deadline: time
+            .filter(|_| resumed.is_none())
+            .map(|t| phase_start + std::time::Duration::from_secs_f64((t * share).clamp(0.0, 1e9))),
+        stop,
+    };
+    let pixels = film.pixel_bounds().area() as f64;
     // Two-stage MLT: the pilot image divides f* (and the bootstrap's weights with it).
     if let Some(two) = &settings.two_stage {
-        match pilot(scene, settings, two, &domain, film) {
+        let two = TwoStage {
+            samples: resumed.and_then(|c| c.pilot_samples).map_or(two.samples, |n| n as usize),
+            ..*two
+        };
+        let (p, end) = pilot_limited(scene, settings, &two, &domain, film, &limit(START_UP_SHARE / 2.0));
+        stats.pilot_samples = Some(end.done);
+        match p {
+            _ if end.interrupted => {
+                stats.interrupted = true;
+                stats.message = Some(
+                    "interrupted before the chains started: the image holds the Monte Carlo pass only".into(),
+                );
+                run.stats = stats;
+                return Ok(run);
+            }
             Some(p) => {
                 stats.pilot_tiles = Some(p.tiles);
                 domain.pilot = Some(std::sync::Arc::new(p));
@@ -854,12 +974,44 @@ pub fn render_mlt_job(
             }
         }
     }
-    // Start-up: the bootstrap estimates b and seeds the chains (every shard the same).
-    let (boot, states, failures) = start_up(scene, settings, &domain, film);
+    // Start-up: the bootstrap estimates b and seeds the chains (every shard the same). Its
+    // samples also estimate the chains' part of the image (`pixels / candidates` × their
+    // splats), the image when the chains cannot start.
+    let boot_film = film.blank();
+    let candidates = resumed.map_or(settings.bootstrap, |c| c.bootstrap_samples as usize);
+    let (boot, states, failures, boot_end) = start_up_limited(
+        scene,
+        settings,
+        &domain,
+        film,
+        candidates,
+        &limit(START_UP_SHARE),
+        |splats| {
+            for &(p, v) in splats {
+                if settings.filtered {
+                    boot_film.add_splat_filtered(p, v);
+                } else {
+                    boot_film.add_splat(p, v);
+                }
+            }
+        },
+    );
+    let bootstrap_image =
+        || (boot.b > 0.0).then(|| boot_film.image(pixels / boot.weights.len().max(1) as f64));
     stats.b = boot.b;
     stats.b_std_error = boot.b_std_error;
-    stats.bootstrap_samples = settings.bootstrap;
+    stats.bootstrap_samples = boot.weights.len();
+    stats.bootstrap_requested = candidates;
+    stats.bootstrap_truncated = boot_end.truncated;
     stats.seed_failures = failures;
+    if boot_end.interrupted {
+        stats.interrupted = true;
+        run.bootstrap_image = bootstrap_image();
+        stats.image_from_bootstrap = run.bootstrap_image.is_some();
+        stats.message = Some("interrupted before the chains started: the image is the bootstrap's estimate".into());
+        run.stats = stats;
+        return Ok(run);
+    }
     if failures > 0 {
         // A bootstrap path the chains cannot hold: b counts it, no chain can stand on it.
         stats.message = Some(format!(
@@ -875,7 +1027,6 @@ pub fn render_mlt_job(
         run.stats = stats;
         return Ok(run);
     }
-    let pixels = film.pixel_bounds().area() as f64;
     let total = (settings.mpp * pixels).round() as u64;
     let (first, last, shard_total) = shard_chains(job.shard, states.len() as u64, total);
     let header = StateHeader {
@@ -901,13 +1052,16 @@ pub fn render_mlt_job(
             }
         }
         None => {
-            chains.extend((first as usize..last as usize).map(fresh));
+            use rayon::prelude::*;
+            chains = (first as usize..last as usize).into_par_iter().map(fresh).collect();
             done.resize(chains.len(), 0);
         }
     }
     let time = time.map(|t| (t - start.elapsed().as_secs_f64()).max(0.0));
     let budget = ChainBudget {
-        mutations: if time.is_some() { u64::MAX / 2 } else { shard_total },
+        // With a time budget the mutations are an upper bound (`settings.mpp` infinite when
+        // only the time decides).
+        mutations: shard_total.min(u64::MAX / 2),
         time,
         preview_every,
         filtered: settings.filtered,
@@ -921,8 +1075,9 @@ pub fn render_mlt_job(
         mutations_requested: time.is_none().then_some(shard_total),
         b,
         b_std_error: boot.b_std_error,
-        bootstrap_samples: settings.bootstrap as u64,
+        bootstrap_samples: boot.weights.len() as u64,
         large_steps: None,
+        pilot_samples: stats.pilot_samples.map(|n| n as u64),
     };
     let encode_state = |chains: &[MltChain], run: &ChainRun| {
         encode(&header, &run.per_chain, |k, w| checkpoint::write_chain(&chains[k], w))
@@ -980,6 +1135,9 @@ pub fn render_mlt_job(
     run.scale = if chain_run.mutations > 0 {
         b * pixels / chain_run.mutations as f64
     } else {
+        // The chains could not run (the budget ended, or an interrupt came, first).
+        run.bootstrap_image = bootstrap_image();
+        stats.image_from_bootstrap = run.bootstrap_image.is_some();
         0.0
     };
     run.info = Some(info_of(&chain_run));
