@@ -9,3 +9,4 @@ mod robust_malformed;
 mod robust_signals;
 mod shard;
 mod tev;
+mod time_budget;

@@ -144,7 +144,13 @@ mod tests {
         assert_eq!(seen.len(), 100);
         assert_eq!(seen.iter().sum::<usize>(), (0..10_000).sum::<usize>());
         // A deadline in the past: one batch runs.
-        let end = run_chunks(1_000_000, 10, &PhaseLimit::within(Some(0.0), &stop), |r| Some(r.len()), |_| {});
+        let end = run_chunks(
+            1_000_000,
+            10,
+            &PhaseLimit::within(Some(0.0), &stop),
+            |r| Some(r.len()),
+            |_| {},
+        );
         assert!(end.truncated && end.done > 0 && end.done < 1_000_000 && end.done % 10 == 0);
         stop.store(true, Ordering::Relaxed);
         let end = run_chunks(1_000, 10, &PhaseLimit::unlimited(&stop), |r| Some(r.len()), |_| {});

@@ -21,9 +21,9 @@
 //! no burn-in) and run in parallel through [`super::chains::run_chains`].
 
 use super::bdpt::BdptIntegrator;
+use super::budget::{PhaseEnd, PhaseLimit, CHUNK, START_UP_SHARE};
 use super::chain_checkpoint::{decode, encode, shard_chains, ChainJob, ChainSnapshot, StateError, StateHeader};
 use super::chain_checkpoint::{StateReader, StateWriter};
-use super::budget::{PhaseEnd, PhaseLimit, CHUNK, START_UP_SHARE};
 use super::chains::{run_chains_from, Bootstrap, ChainBudget, ChainRun, MarkovChain, Splats};
 use super::{SampleIntegrator, TileContext};
 use crate::film::image::Image;
@@ -578,7 +578,10 @@ pub fn run_primary<E: PrimaryEvaluator>(
     let resumed_candidates = job.resume.and_then(|r| r.info).map(|c| c.bootstrap_samples as usize);
     let (candidates, limit) = match resumed_candidates {
         Some(n) => (n.min(candidates), PhaseLimit::unlimited(stop)),
-        None => (candidates, PhaseLimit::within(settings.time.map(|t| t * START_UP_SHARE), stop)),
+        None => (
+            candidates,
+            PhaseLimit::within(settings.time.map(|t| t * START_UP_SHARE), stop),
+        ),
     };
     let group = kind.b_factor.max(1.0) as usize;
     let chunk = CHUNK.div_ceil(group) * group;

@@ -24,9 +24,9 @@ pub mod state;
 
 use self::lens::LensPerturbation;
 use self::state::{MltPath, PathDomain, Pilot};
+use super::budget::{run_chunks, PhaseEnd, PhaseLimit, CHUNK, START_UP_SHARE};
 use super::chain_checkpoint::StateReader;
 use super::chain_checkpoint::{decode, encode, shard_chains, ChainJob, ChainSnapshot, StateError, StateHeader};
-use super::budget::{run_chunks, PhaseEnd, PhaseLimit, CHUNK, START_UP_SHARE};
 use super::chains::{run_chains_from, Bootstrap, ChainBudget, ChainRun, MarkovChain, Splats};
 use super::path::PathIntegrator;
 use super::{render_samples_with, PassPlan, RenderOptions, RenderStats};
@@ -441,7 +441,8 @@ enum Pass {
 /// One bootstrap candidate: the BDPT sample with index `i` through a uniformly chosen point of
 /// the film, and for each of its (s, t) paths inside the chains' domain the MIS-weighted
 /// f*/p, the raster position, the MIS-weighted value (its contribution to the image estimate
-/// of the BDPT sample) and (with `keep_paths`) the path itself.
+/// of the BDPT sample) and (with `keep_paths`) the path itself; `keep_only = Some(k)` keeps
+/// the path of the k-th entry only (the entries are the same whatever is kept).
 #[allow(clippy::too_many_arguments)]
 fn bootstrap_sample(
     scene: &Scene,
@@ -450,6 +451,7 @@ fn bootstrap_sample(
     film: &Film,
     i: usize,
     keep_paths: bool,
+    keep_only: Option<usize>,
     pass: Pass,
     rays: &mut LocalRayCount,
 ) -> Vec<(f64, Vec2, Rgb, Option<FullPath>)> {
@@ -498,7 +500,8 @@ fn bootstrap_sample(
         if !(w > 0.0) || !w.is_finite() {
             continue;
         }
-        let path = keep_paths.then(|| FullPath::from_connection(&light, &camera, s, t, c.sampled));
+        let keep = keep_paths && keep_only.is_none_or(|k| k == out.len());
+        let path = keep.then(|| FullPath::from_connection(&light, &camera, s, t, c.sampled));
         out.push((w, p_raster, v, path));
     }
     out
@@ -515,7 +518,7 @@ pub fn bootstrap_candidates(
     i: usize,
 ) -> Vec<(f64, MltPath)> {
     let mut rays = LocalRayCount::default();
-    bootstrap_sample(scene, settings, domain, film, i, true, Pass::Bootstrap, &mut rays)
+    bootstrap_sample(scene, settings, domain, film, i, true, None, Pass::Bootstrap, &mut rays)
         .into_iter()
         .filter_map(|(w, _, _, p)| Some((w, MltPath::evaluate(scene, p?, domain, &[], &mut rays)?)))
         .collect()
@@ -573,7 +576,9 @@ pub fn pilot_limited(
                 if limit.stopped() {
                     return None;
                 }
-                for (wt, p, _, _) in bootstrap_sample(scene, settings, &plain, film, i, false, Pass::Pilot, &mut rays) {
+                for (wt, p, _, _) in
+                    bootstrap_sample(scene, settings, &plain, film, i, false, None, Pass::Pilot, &mut rays)
+                {
                     acc[grid.tile_of(p)] += wt;
                 }
             }
@@ -663,7 +668,17 @@ pub fn start_up_limited(
         limit,
         |i, splats| {
             let mut rays = LocalRayCount::default();
-            let cands = bootstrap_sample(scene, settings, domain, film, i, false, Pass::Bootstrap, &mut rays);
+            let cands = bootstrap_sample(
+                scene,
+                settings,
+                domain,
+                film,
+                i,
+                false,
+                None,
+                Pass::Bootstrap,
+                &mut rays,
+            );
             splats.extend(cands.iter().map(|&(_, p, v, _)| (p, v)));
             cands.iter().map(|(w, _, _, _)| w).sum()
         },
@@ -684,19 +699,45 @@ pub fn start_up_limited(
                 return None;
             }
             let mut rays = LocalRayCount::default();
-            let cands = bootstrap_sample(scene, settings, domain, film, i, true, Pass::Bootstrap, &mut rays);
+            // The entry is chosen from the weights, then only its path is built (building
+            // every entry's path costs more than drawing the sample twice).
+            let cands = bootstrap_sample(
+                scene,
+                settings,
+                domain,
+                film,
+                i,
+                false,
+                None,
+                Pass::Bootstrap,
+                &mut rays,
+            );
             let total: f64 = cands.iter().map(|(w, _, _, _)| w).sum();
             let mut rng = Rng::new(settings.seed, 0x5EED_0000 + c as u64);
             let mut u = rng.uniform_f64() * total;
             let mut chosen = None;
-            for (w, _, _, p) in cands {
-                chosen = p;
-                if u < w {
+            for (k, (w, _, _, _)) in cands.iter().enumerate() {
+                chosen = Some(k);
+                if u < *w {
                     break;
                 }
                 u -= w;
             }
-            Some(chosen.and_then(|p| MltPath::evaluate(scene, p, domain, &[], &mut rays)))
+            let path = chosen.and_then(|k| {
+                let mut kept = bootstrap_sample(
+                    scene,
+                    settings,
+                    domain,
+                    film,
+                    i,
+                    true,
+                    Some(k),
+                    Pass::Bootstrap,
+                    &mut rays,
+                );
+                kept.get_mut(k).and_then(|e| e.3.take())
+            });
+            Some(path.and_then(|p| MltPath::evaluate(scene, p, domain, &[], &mut rays)))
         })
         .collect();
     if rebuilt.iter().any(Option::is_none) {
@@ -951,7 +992,9 @@ pub fn render_mlt_job(
     // Two-stage MLT: the pilot image divides f* (and the bootstrap's weights with it).
     if let Some(two) = &settings.two_stage {
         let two = TwoStage {
-            samples: resumed.and_then(|c| c.pilot_samples).map_or(two.samples, |n| n as usize),
+            samples: resumed
+                .and_then(|c| c.pilot_samples)
+                .map_or(two.samples, |n| n as usize),
             ..*two
         };
         let (p, end) = pilot_limited(scene, settings, &two, &domain, film, &limit(START_UP_SHARE / 2.0));
@@ -959,9 +1002,8 @@ pub fn render_mlt_job(
         match p {
             _ if end.interrupted => {
                 stats.interrupted = true;
-                stats.message = Some(
-                    "interrupted before the chains started: the image holds the Monte Carlo pass only".into(),
-                );
+                stats.message =
+                    Some("interrupted before the chains started: the image holds the Monte Carlo pass only".into());
                 run.stats = stats;
                 return Ok(run);
             }
@@ -996,8 +1038,7 @@ pub fn render_mlt_job(
             }
         },
     );
-    let bootstrap_image =
-        || (boot.b > 0.0).then(|| boot_film.image(pixels / boot.weights.len().max(1) as f64));
+    let bootstrap_image = || (boot.b > 0.0).then(|| boot_film.image(pixels / boot.weights.len().max(1) as f64));
     stats.b = boot.b;
     stats.b_std_error = boot.b_std_error;
     stats.bootstrap_samples = boot.weights.len();
