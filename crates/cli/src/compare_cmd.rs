@@ -17,7 +17,7 @@ use clap::Args;
 use plotters::prelude::*;
 use render::film::compare::{compare, CompareOptions, RELMSE_EPSILON};
 use render::film::image::Image;
-use render::integrators::{render_with_preview, RenderRequest, INTEGRATORS};
+use render::integrators::{render_with_preview, IntegratorKind, RenderOutput, RenderRequest};
 use render::scene::LoadOptions;
 use std::path::{Path, PathBuf};
 use std::sync::atomic::AtomicBool;
@@ -77,8 +77,14 @@ pub struct CompareArgs {
 struct RunResult {
     seed: u64,
     /// Pixel samples or mutations.
+    /// Samples (sample integrators) or the chains' mutations (Metropolis integrators; for
+    /// `mlt` without its Monte Carlo pass's samples).
     work: u64,
+    /// Wall time of the run, the whole render (how much of `--time` it really used).
     elapsed_seconds: f64,
+    /// Metropolis integrators: whether the chains made any mutation (`false`: the image is the
+    /// bootstrap's estimate, or what came before the chains).
+    chains_started: Option<bool>,
     relmse: f64,
     rmse: f64,
     luminance: f64,
@@ -109,6 +115,8 @@ struct Summary {
     large_step_acceptance: Option<f64>,
     small_step_acceptance: Option<f64>,
     acceptance: Option<f64>,
+    /// Runs whose chains did not start (Metropolis integrators).
+    runs_without_chains: usize,
     runs: Vec<RunResult>,
 }
 
@@ -123,17 +131,24 @@ fn mean_std(xs: &[f64]) -> (f64, f64) {
     (m, v.sqrt())
 }
 
-fn is_chain_integrator(name: &str) -> bool {
-    matches!(name, "pssmlt" | "mmlt" | "mlt")
+/// The chains' mutations of a Metropolis render (its stats' count; `mlt`'s excludes the
+/// Monte Carlo pass's samples), else `None`.
+fn chain_mutations(out: &RenderOutput) -> Option<u64> {
+    match out.integrator {
+        IntegratorKind::Mlt => out.integrator_stats["total_mutations"].as_u64(),
+        IntegratorKind::Pssmlt | IntegratorKind::Mmlt => out.integrator_stats["mutations"].as_u64(),
+        IntegratorKind::Path | IntegratorKind::Bdpt => None,
+    }
 }
 
 /// `mlt compare`.
 pub fn run(args: &CompareArgs) -> Result<()> {
-    for name in &args.integrators {
-        if !INTEGRATORS.contains(&name.as_str()) {
-            bail!("unknown integrator \"{name}\" (known: {})", INTEGRATORS.join(", "));
-        }
-    }
+    // The integrators, parsed once.
+    let kinds: Vec<IntegratorKind> = args
+        .integrators
+        .iter()
+        .map(|name| name.parse::<IntegratorKind>())
+        .collect::<Result<_, _>>()?;
     if !(args.time > 0.0 && args.time.is_finite()) {
         bail!("--time must be a positive number of seconds");
     }
@@ -190,7 +205,7 @@ pub fn run(args: &CompareArgs) -> Result<()> {
             let t = args.reference_time.unwrap_or(10.0 * args.time);
             eprintln!("no --reference given: rendering a BDPT reference for {t} s first (seed 1000003)");
             let req = RenderRequest {
-                integrator: Some("bdpt".into()),
+                integrator: Some(IntegratorKind::Bdpt),
                 time: Some(t),
                 seed: 1_000_003,
                 ..base_request.clone()
@@ -213,17 +228,17 @@ pub fn run(args: &CompareArgs) -> Result<()> {
         ..Default::default()
     };
     let mut summaries = Vec::new();
-    for name in &args.integrators {
+    for (&kind, name) in kinds.iter().zip(&args.integrators) {
+        let work_unit = if kind.is_chain() { "mutations" } else { "samples" };
         let mut runs = Vec::new();
         let mut relmse_sum: Option<Vec<f64>> = None;
         for k in 0..args.runs {
             let seed = args.seed + k as u64;
             let req = RenderRequest {
-                integrator: Some(name.clone()),
+                integrator: Some(kind),
+                // The time alone decides, for every integrator.
                 time: Some(args.time),
                 seed,
-                // Chain integrators: the time is the budget, the mutation count only a bound.
-                mpp: Some(1 << 40),
                 preview_every: Some(args.time / args.snapshots.max(1) as f64),
                 ..base_request.clone()
             };
@@ -244,18 +259,20 @@ pub fn run(args: &CompareArgs) -> Result<()> {
             let written = render::film::io::read_image(&exr)?;
             let c = compare(&written, &reference, &opts)?;
             convergence.push((start.elapsed().as_secs_f64(), c.relmse));
+            let elapsed = start.elapsed().as_secs_f64();
             let acc = |kind: &str| out.integrator_stats.get(kind).and_then(|v| v["acceptance"].as_f64());
+            let work = chain_mutations(&out).unwrap_or(out.stats.samples);
+            let chains_started = kind
+                .is_chain()
+                .then_some(out.stats.chains_not_started.is_none() && work > 0);
+            let flag = match (chains_started, &out.stats.chains_not_started) {
+                (Some(false), Some(why)) => format!(" — CHAINS DID NOT START: {why}"),
+                (Some(false), None) => " — CHAINS DID NOT START".to_string(),
+                _ => String::new(),
+            };
             say(format!(
-                "{name} run {k}: {} {} in {:.1} s, relMSE {:.5}, RMSE {:.5}",
-                out.stats.samples,
-                if is_chain_integrator(name) {
-                    "mutations"
-                } else {
-                    "samples"
-                },
-                out.stats.elapsed_seconds,
-                c.relmse,
-                c.rmse
+                "{name} run {k}: {work} {work_unit} in {elapsed:.1} s, relMSE {:.5}, RMSE {:.5}{flag}",
+                c.relmse, c.rmse
             ));
             let map = relmse_map(&written, &reference);
             match &mut relmse_sum {
@@ -264,8 +281,9 @@ pub fn run(args: &CompareArgs) -> Result<()> {
             }
             runs.push(RunResult {
                 seed,
-                work: out.stats.samples,
-                elapsed_seconds: out.stats.elapsed_seconds,
+                work,
+                elapsed_seconds: elapsed,
+                chains_started,
                 relmse: c.relmse,
                 rmse: c.rmse,
                 luminance: c.luminance,
@@ -294,11 +312,8 @@ pub fn run(args: &CompareArgs) -> Result<()> {
         };
         summaries.push(Summary {
             integrator: name.clone(),
-            work_unit: if is_chain_integrator(name) {
-                "mutations"
-            } else {
-                "samples"
-            },
+            work_unit,
+            runs_without_chains: runs.iter().filter(|r| r.chains_started == Some(false)).count(),
             work_mean: mean_std(&col(|r| r.work as f64)).0,
             relmse_mean,
             relmse_std,
@@ -524,9 +539,13 @@ fn write_convergence_plot(path: &Path, scene: &str, time: f64, s: &[Summary]) ->
 /// The cells of one integrator's row of the results table (markdown and report.html alike).
 fn row_cells(x: &Summary) -> Vec<String> {
     let pct = |v: Option<f64>| v.map_or("–".to_string(), |a| format!("{:.1} %", 100.0 * a));
+    let flag = match x.runs_without_chains {
+        0 => String::new(),
+        n => format!(" (chains did not start in {n} of {} runs)", x.runs.len()),
+    };
     vec![
         x.integrator.clone(),
-        format!("{:.3e} {}", x.work_mean, x.work_unit),
+        format!("{:.3e} {}{flag}", x.work_mean, x.work_unit),
         format!("{:.1}", x.seconds_mean),
         format!("{:.5} ± {:.5}", x.relmse_mean, x.relmse_std),
         format!("{:.5}", x.rmse_mean),

@@ -316,14 +316,16 @@ pub fn run(args: &RenderArgs) -> Result<()> {
             bail!("--time must be a positive number of seconds");
         }
     }
-    if let Some(name) = &args.integrator {
-        if !integrators::INTEGRATORS.contains(&name.as_str()) {
-            bail!(
+    // The integrator, parsed once.
+    let requested: Option<integrators::IntegratorKind> = match &args.integrator {
+        Some(name) => Some(name.parse().map_err(|_| {
+            anyhow!(
                 "--integrator {name}: unknown integrator (known: {})",
-                integrators::INTEGRATORS.join(", ")
-            );
-        }
-    }
+                integrators::IntegratorKind::known()
+            )
+        })?),
+        None => None,
+    };
     let pool = thread_pool(args.threads)?;
     let output_kind = if args.shard.is_some() {
         outputs::Kind::Partial
@@ -375,12 +377,11 @@ pub fn run(args: &RenderArgs) -> Result<()> {
             o
         }
     };
-    let chain_integrator = |name: &str| matches!(name, "mlt" | "pssmlt" | "mmlt");
-    let integrator = args
-        .integrator
-        .clone()
-        .unwrap_or_else(|| scene.settings.integrator.clone());
-    let metropolis = chain_integrator(&integrator);
+    // The scene's integrator when none is asked for (an unknown name is the render's error,
+    // which names the scene's directive).
+    let kind = requested.or_else(|| scene.settings.integrator.parse().ok());
+    let integrator = kind.map_or_else(|| scene.settings.integrator.clone(), |k| k.name().to_string());
+    let metropolis = kind.is_some_and(|k| k.is_chain());
     if args.mpp.is_some() && !metropolis {
         warnings.warn(format!(
             "--mpp is for the Metropolis integrators (mlt, pssmlt, mmlt); the {integrator} integrator ignores it"
@@ -392,8 +393,8 @@ pub fn run(args: &RenderArgs) -> Result<()> {
         ));
     }
     // The mutation weights in effect, for the summary (and a bad --mutations before the render).
-    let weights = match integrator.as_str() {
-        "mlt" => Some(mlt_weights(
+    let weights = match kind {
+        Some(integrators::IntegratorKind::Mlt) => Some(mlt_weights(
             &scene,
             args.max_depth.unwrap_or(scene.settings.max_depth),
             args.chain.mutations.as_deref(),
@@ -411,7 +412,7 @@ pub fn run(args: &RenderArgs) -> Result<()> {
     // The budget is the whole render's: what loading took is spent.
     let time = args.time.map(|t| (t - load_seconds).max(1e-3));
     let mut req = args.chain.apply(RenderRequest {
-        integrator: args.integrator.clone(),
+        integrator: requested,
         spp,
         time,
         seed: args.seed,
@@ -570,7 +571,7 @@ pub fn run(args: &RenderArgs) -> Result<()> {
     }
     if let Some(path) = &args.stats {
         let mut json = serde_json::json!({
-            "integrator": out.integrator,
+            "integrator": out.integrator.name(),
             "scene": scene.name,
             "resolution": [scene.settings.resolution.0, scene.settings.resolution.1],
             "threads": threads,
@@ -595,7 +596,7 @@ pub fn run(args: &RenderArgs) -> Result<()> {
             "shard": out.shard.to_string(),
             "sample_range": out.samples,
             "resumed": partial.resumed(),
-            out.integrator.clone(): out.integrator_stats,
+            out.integrator.name(): out.integrator_stats,
         });
         if let (Some(w), Some(m)) = (&weights, json.get_mut("mlt").and_then(|m| m.as_object_mut())) {
             let names = render::integrators::mlt::MutationKind::ALL

@@ -763,7 +763,7 @@ fn execute(kind: Kind, data: &[u8], dir: &Path) -> Result<Reached, String> {
         let stop = AtomicBool::new(false);
         for integrator in integrators() {
             let req = render::integrators::RenderRequest {
-                integrator: Some(integrator.to_string()),
+                integrator: Some(integrator.parse().unwrap()),
                 spp: Some(1),
                 max_depth: Some(4),
                 mpp: Some(2),

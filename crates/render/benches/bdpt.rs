@@ -76,7 +76,7 @@ fn bdpt(c: &mut Criterion) {
                 // A new seed per iteration: every iteration traces different paths.
                 seed += 1;
                 let req = RenderRequest {
-                    integrator: Some("bdpt".into()),
+                    integrator: Some("bdpt".parse().unwrap()),
                     spp: Some(1),
                     seed,
                     max_depth,

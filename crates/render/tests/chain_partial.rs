@@ -35,7 +35,7 @@ fn tmp(name: &str) -> PathBuf {
 /// A small Metropolis render of `integrator` (32×32): `mpp` mutations per pixel over 16 chains.
 fn request(scene: &Scene, integrator: &str, mpp: u64, seed: u64, max_depth: u32) -> RenderRequest {
     RenderRequest {
-        integrator: Some(integrator.into()),
+        integrator: Some(integrator.parse().unwrap()),
         seed,
         max_depth: Some(max_depth),
         mpp: Some(mpp),
@@ -258,7 +258,7 @@ fn merge_and_resume_refuse_other_renders() {
         "chains",
     );
     let bdpt = RenderRequest {
-        integrator: Some("bdpt".into()),
+        integrator: Some("bdpt".parse().unwrap()),
         spp: Some(4),
         ..base.clone()
     };

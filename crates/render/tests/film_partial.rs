@@ -42,7 +42,7 @@ fn tmp(name: &str) -> PathBuf {
 fn request(integrator: &str, spp: u32, seed: u64) -> RenderRequest {
     let scene = cornell((1, 1));
     RenderRequest {
-        integrator: Some(integrator.into()),
+        integrator: Some(integrator.parse().unwrap()),
         spp: Some(spp),
         seed,
         max_depth: Some(5),

@@ -83,7 +83,7 @@ fn white_furnace_mlt() {
     use render::integrators::{render, RenderRequest};
     furnace_with("mlt", |scene, seed| {
         let req = RenderRequest {
-            integrator: Some("mlt".into()),
+            integrator: Some("mlt".parse().unwrap()),
             seed,
             mpp: Some(4096),
             bootstrap: Some(20_000),

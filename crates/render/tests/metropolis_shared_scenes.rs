@@ -97,7 +97,7 @@ fn chain_output(
     mutations: Option<String>,
 ) -> RenderOutput {
     let req = RenderRequest {
-        integrator: Some(integrator.into()),
+        integrator: Some(integrator.parse().unwrap()),
         seed,
         max_depth: Some(s.max_depth),
         mpp: Some(mpp),

@@ -51,7 +51,7 @@ fn class_scene(name: &str) -> Scene {
 
 fn mlt(scene: &Scene, seed: u64, two_stage: bool, mpp: u64, chains: usize) -> RenderOutput {
     let req = RenderRequest {
-        integrator: Some("mlt".into()),
+        integrator: Some("mlt".parse().unwrap()),
         seed,
         max_depth: Some(MAX_DEPTH),
         mpp: Some(mpp),

@@ -21,7 +21,7 @@ const RUNS: u64 = 8;
 
 fn chain_render(scene: &Scene, integrator: &str, seed: u64, large_step: f64, bootstrap: usize) -> Image {
     let req = RenderRequest {
-        integrator: Some(integrator.into()),
+        integrator: Some(integrator.parse().unwrap()),
         seed,
         max_depth: Some(DEPTH),
         mpp: Some(24),

@@ -11,6 +11,7 @@ pub mod bdpt;
 pub mod budget;
 pub mod chain_checkpoint;
 pub mod chains;
+pub mod kind;
 pub mod mlt;
 pub mod mmlt;
 pub mod path;
@@ -23,6 +24,7 @@ use crate::sampler::Sampler;
 use crate::scene::{LocalRayCount, RayCounter, Scene, MAX_PIXEL_SAMPLES};
 use crate::spectrum::Rgb;
 use chain_checkpoint::{ChainJob, ChainResume, ChainSnapshot};
+pub use kind::IntegratorKind;
 use rayon::prelude::*;
 use std::sync::atomic::{AtomicBool, Ordering};
 use std::time::Instant;
@@ -543,8 +545,8 @@ fn render_sliced<I: SampleIntegrator>(
 /// What the user asked of one render (each `None` takes the scene's setting).
 #[derive(Clone, Debug, Default)]
 pub struct RenderRequest {
-    /// Integrator name (`path`, ...).
-    pub integrator: Option<String>,
+    /// The integrator (default: the scene's `Integrator`).
+    pub integrator: Option<IntegratorKind>,
     /// Samples per pixel.
     pub spp: Option<u32>,
     /// Wall-clock budget, seconds.
@@ -604,7 +606,7 @@ pub struct RenderOutput {
     /// What the render did (including the work of a resumed checkpoint).
     pub stats: RenderStats,
     /// The integrator that ran.
-    pub integrator: String,
+    pub integrator: IntegratorKind,
     /// The maximum depth used.
     pub max_depth: u32,
     /// Integrator-specific statistics (JSON object).
@@ -706,7 +708,7 @@ impl PassReport<'_> {
     }
 }
 
-/// Names of the integrators [`render`] knows.
+/// Names of the integrators [`render`] knows ([`IntegratorKind::ALL`]'s).
 pub const INTEGRATORS: &[&str] = &["path", "bdpt", "mlt", "pssmlt", "mmlt"];
 
 /// Default bootstrap size of the Metropolis integrators (pbrt-v3's `bootstrapsamples`).
@@ -718,24 +720,35 @@ pub const DEFAULT_LARGE_STEP: f64 = 0.3;
 
 /// The integrator, maximum depth, film and sampler a request resolves to on a scene.
 struct Resolved {
-    integrator: String,
+    integrator: IntegratorKind,
     max_depth: u32,
     film: Film,
     sampler: Sampler,
     spp: u32,
 }
 
-fn resolve(scene: &Scene, req: &RenderRequest) -> Resolved {
+fn resolve(scene: &Scene, req: &RenderRequest) -> crate::error::Result<Resolved> {
     let s = &scene.settings;
+    let integrator = match req.integrator {
+        Some(k) => k,
+        // The scene's name, parsed here once; the error names its Integrator directive.
+        None => s.integrator.parse().map_err(|e| {
+            let at = s
+                .integrator_directive
+                .as_ref()
+                .map_or(String::new(), |d| format!("{}: ", d.loc));
+            crate::error::Error::msg(format!("{at}{e}"))
+        })?,
+    };
     let film = Film::new(s.resolution, s.crop_window, s.filter, s.film_scale);
     let sampler = make_sampler(s, req.spp, req.seed, &film);
-    Resolved {
-        integrator: req.integrator.clone().unwrap_or_else(|| s.integrator.clone()),
+    Ok(Resolved {
+        integrator,
         max_depth: req.max_depth.unwrap_or(s.max_depth),
         spp: sampler.samples_per_pixel().min(MAX_PIXEL_SAMPLES) as u32,
         film,
         sampler,
-    }
+    })
 }
 
 /// What a render resolved as `r` from `req` must share with another to be merged with it or
@@ -746,7 +759,7 @@ fn render_identity(r: &Resolved, req: &RenderRequest) -> RenderIdentity {
         mlt_version: env!("CARGO_PKG_VERSION").to_string(),
         scene: req.scene_id.label.clone(),
         scene_hash: req.scene_id.hash.clone(),
-        integrator: r.integrator.clone(),
+        integrator: r.integrator.name().to_string(),
         max_depth: r.max_depth,
         spp: r.spp as u64,
         seed: req.seed,
@@ -808,7 +821,7 @@ pub fn render_full(
     use crate::error::Error;
     // On a pool of thousands of threads a render looks like a hang (`crate::threads`).
     crate::threads::check_threads(rayon::current_num_threads())?;
-    let resolved = resolve(scene, req);
+    let resolved = resolve(scene, req)?;
     let identity = render_identity(&resolved, req);
     let Resolved {
         integrator,
@@ -821,7 +834,7 @@ pub fn render_full(
         Some((i, n)) => Shard::new(i, n).map_err(|e| Error::msg(e.to_string()))?,
         None => Shard::WHOLE,
     };
-    if CHAIN_INTEGRATORS.contains(&integrator.as_str()) {
+    if integrator.is_chain() {
         let r = ChainRequest {
             integrator,
             max_depth,
@@ -916,8 +929,8 @@ pub fn render_full(
         preview(img, work);
     };
     let preview: &mut dyn FnMut(&crate::film::image::Image, u64) = &mut preview_to_path;
-    let (st, integrator_stats, splat_scale) = match integrator.as_str() {
-        "path" => {
+    let (st, integrator_stats, splat_scale) = match integrator {
+        IntegratorKind::Path => {
             let pt = path::PathIntegrator::new(max_depth);
             let st = run_samples(
                 scene,
@@ -938,7 +951,7 @@ pub fn render_full(
                 None,
             )
         }
-        "bdpt" => {
+        IntegratorKind::Bdpt => {
             let mut bd = bdpt::BdptIntegrator::new(max_depth);
             bd.light = bdpt::LightSplats::of(&film);
             if req.bdpt_strategies.is_some() {
@@ -969,16 +982,8 @@ pub fn render_full(
                 None,
             )
         }
-        other => {
-            // Name the scene's Integrator directive when the name came from there.
-            let at = match (&req.integrator, &scene.settings.integrator_directive) {
-                (None, Some(d)) => format!("{}: ", d.loc),
-                _ => String::new(),
-            };
-            return Err(crate::error::Error::msg(format!(
-                "{at}unknown integrator \"{other}\" (known: {})",
-                INTEGRATORS.join(", ")
-            )));
+        IntegratorKind::Mlt | IntegratorKind::Pssmlt | IntegratorKind::Mmlt => {
+            unreachable!("the chain integrators are rendered by render_chains")
         }
     };
     let stats = combine(&st);
@@ -1041,12 +1046,9 @@ fn run_samples<I: SampleIntegrator>(
     }
 }
 
-/// The integrators driven by Markov chains ([`chains`]).
-pub const CHAIN_INTEGRATORS: &[&str] = &["mlt", "pssmlt", "mmlt"];
-
 /// What [`render_full`] resolved for a Metropolis render.
 struct ChainRequest {
-    integrator: String,
+    integrator: IntegratorKind,
     max_depth: u32,
     film: Film,
     spp: u32,
@@ -1141,7 +1143,7 @@ fn render_chains(
         mut identity,
         shard,
     } = r;
-    let is_mlt = integrator == "mlt";
+    let is_mlt = integrator == IntegratorKind::Mlt;
     let mlt_defaults = mlt::MltSettings::new(max_depth, scene.settings.resolution);
     let chains = match (req.chains, is_mlt) {
         (Some(c), _) => c.max(1),
@@ -1255,7 +1257,8 @@ fn render_chains(
     };
     let mut bd = bdpt::BdptIntegrator::new(max_depth);
     bd.light = bdpt::LightSplats::of(&film);
-    let result = if integrator == "pssmlt" {
+    let pssmlt = integrator == IntegratorKind::Pssmlt;
+    let result = if pssmlt {
         pssmlt::render_pssmlt(
             scene,
             &bd,
@@ -1279,7 +1282,7 @@ fn render_chains(
         )
     };
     let run = result.map_err(|e| plumbing.resume_error(e))?;
-    let integrator_stats = if integrator == "pssmlt" {
+    let integrator_stats = if pssmlt {
         pssmlt::stats_json(&run, &settings, max_depth)
     } else {
         mmlt::stats_json(&run, &settings, max_depth)
@@ -1490,7 +1493,7 @@ fn render_mlt_request(
         film: direct_film,
         image,
         stats: render_stats,
-        integrator: "mlt".into(),
+        integrator: IntegratorKind::Mlt,
         max_depth,
         integrator_stats,
         shard: plumbing.shard,

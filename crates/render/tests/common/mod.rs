@@ -51,7 +51,7 @@ pub fn scene_from_str(text: &str) -> Scene {
 /// Renders with an integrator, spp and seed.
 pub fn render_image(scene: &Scene, integrator: &str, spp: u32, seed: u64, max_depth: Option<u32>) -> Image {
     let req = RenderRequest {
-        integrator: Some(integrator.into()),
+        integrator: Some(integrator.parse().unwrap()),
         spp: Some(spp),
         time: None,
         seed,

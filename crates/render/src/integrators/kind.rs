@@ -1,0 +1,108 @@
+//! Which integrator renders: parsed once from its name (the command line's or the scene's
+//! `Integrator` directive), then matched on, never compared as a string.
+
+use std::fmt;
+use std::str::FromStr;
+
+/// The integrators [`super::render`] knows.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Hash)]
+pub enum IntegratorKind {
+    /// Path tracing ([`super::path`]).
+    Path,
+    /// Bidirectional path tracing ([`super::bdpt`]).
+    Bdpt,
+    /// Veach's path-space Metropolis light transport ([`super::mlt`]).
+    Mlt,
+    /// Kelemen's primary-sample-space MLT ([`super::pssmlt`]).
+    Pssmlt,
+    /// Hachisuka's multiplexed MLT ([`super::mmlt`]).
+    Mmlt,
+}
+
+impl IntegratorKind {
+    /// Every integrator, in the order the help lists them.
+    pub const ALL: [IntegratorKind; 5] = [
+        IntegratorKind::Path,
+        IntegratorKind::Bdpt,
+        IntegratorKind::Mlt,
+        IntegratorKind::Pssmlt,
+        IntegratorKind::Mmlt,
+    ];
+
+    /// The name on the command line, in scenes, stats and partial films.
+    pub fn name(self) -> &'static str {
+        match self {
+            IntegratorKind::Path => "path",
+            IntegratorKind::Bdpt => "bdpt",
+            IntegratorKind::Mlt => "mlt",
+            IntegratorKind::Pssmlt => "pssmlt",
+            IntegratorKind::Mmlt => "mmlt",
+        }
+    }
+
+    /// True for the integrators driven by Markov chains ([`super::chains`]): a bootstrap, chains,
+    /// mutations per pixel.
+    pub fn is_chain(self) -> bool {
+        matches!(
+            self,
+            IntegratorKind::Mlt | IntegratorKind::Pssmlt | IntegratorKind::Mmlt
+        )
+    }
+
+    /// The known names, comma-separated (for messages).
+    pub fn known() -> String {
+        IntegratorKind::ALL.map(|k| k.name()).join(", ")
+    }
+}
+
+impl fmt::Display for IntegratorKind {
+    fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
+        f.write_str(self.name())
+    }
+}
+
+/// A name that is not an integrator's.
+#[derive(Clone, Debug, PartialEq, Eq)]
+pub struct UnknownIntegrator(pub String);
+
+impl fmt::Display for UnknownIntegrator {
+    fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
+        write!(
+            f,
+            "unknown integrator \"{}\" (known: {})",
+            self.0,
+            IntegratorKind::known()
+        )
+    }
+}
+
+impl std::error::Error for UnknownIntegrator {}
+
+impl FromStr for IntegratorKind {
+    type Err = UnknownIntegrator;
+    fn from_str(s: &str) -> Result<Self, Self::Err> {
+        IntegratorKind::ALL
+            .into_iter()
+            .find(|k| k.name() == s)
+            .ok_or_else(|| UnknownIntegrator(s.to_string()))
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn names_round_trip_and_unknown_ones_are_refused() {
+        for k in IntegratorKind::ALL {
+            assert_eq!(k.name().parse::<IntegratorKind>(), Ok(k));
+        }
+        assert_eq!(
+            IntegratorKind::ALL.iter().filter(|k| k.is_chain()).count(),
+            3,
+            "mlt, pssmlt and mmlt run chains"
+        );
+        let e = "volpath".parse::<IntegratorKind>().unwrap_err();
+        assert!(e.to_string().contains("path, bdpt, mlt, pssmlt, mmlt"), "{e}");
+    }
+}
