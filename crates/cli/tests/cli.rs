@@ -515,28 +515,31 @@ fn help_describes_every_command_and_lists_the_integrators() {
 }
 
 #[test]
-fn time_with_spp_warns_and_mutations_name_the_only_ones_that_run() {
+fn time_with_spp_ends_at_whichever_comes_first_and_mutations_name_the_only_ones_that_run() {
+    // --time with --spp: whichever comes first (here the 4 samples per pixel), no warning.
+    let time_stats = tmp("time-spp.json");
     let out = mlt()
         .args([
             "render",
             "--resolution",
             "8x8",
             "--time",
-            "0.05",
+            "30",
             "--spp",
             "4",
             "-q",
             "-o",
         ])
         .arg(tmp("time-spp.pfm"))
+        .arg("--stats")
+        .arg(&time_stats)
         .output()
         .unwrap();
     let err = String::from_utf8_lossy(&out.stderr);
     assert!(out.status.success(), "{err}");
-    assert!(
-        err.contains("warning: --time decides") && err.contains("--spp ignored"),
-        "{err}"
-    );
+    assert!(!err.contains("ignored"), "{err}");
+    let st: serde_json::Value = serde_json::from_str(&std::fs::read_to_string(&time_stats).unwrap()).unwrap();
+    assert_eq!(st["spp"], serde_json::json!(4), "{st}");
     // Naming one mutation runs only that one, and the summary says so.
     let stats = tmp("only-bidir.json");
     let out = mlt()

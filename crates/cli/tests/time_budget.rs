@@ -86,7 +86,11 @@ fn blocks(path: &Path) -> Vec<f64> {
 fn b_relative_error(st: &serde_json::Value, integrator: &str) -> f64 {
     let s = &st[integrator];
     match integrator {
-        "mlt" => s["b_std_error"].as_f64().unwrap() / s["b"].as_f64().unwrap(),
+        // b = 0: no bootstrap ran (an image from the pilot, not scaled by b).
+        "mlt" => match s["b"].as_f64().unwrap() {
+            b if b > 0.0 => s["b_std_error"].as_f64().unwrap() / b,
+            _ => 0.0,
+        },
         "pssmlt" | "mmlt" => s["b_bootstrap_relative_std_error"].as_f64().unwrap(),
         _ => 0.0,
     }
@@ -236,13 +240,20 @@ fn sigint_during_the_bootstrap_stops_within_a_fifth_of_a_second() {
     };
     let scene = shared.join("scenes/cornell-box/scene.pbrt");
     let reference = blocks(&shared.join("references/cornell-box-256x256.pfm"));
-    for integrator in ["mmlt", "mlt"] {
-        let (out, stats) = (
-            tmp(&format!("{integrator}-int.pfm")),
-            tmp(&format!("{integrator}-int.json")),
-        );
-        // A bootstrap far longer than the 1.5 s before the signal (mmlt: 100 000 × 66 depths;
-        // mlt: 10⁷ candidates, no Monte Carlo pass, no pilot).
+    // A bootstrap (or pilot) far longer than the 1.5 s before the signal: mmlt's 100 000 × 66
+    // depths; mlt's 10⁷ candidates without the Monte Carlo pass, with and without the
+    // two-stage pilot (which has as many samples, and is interrupted first).
+    let cases: [(&str, &str, &[&str]); 3] = [
+        ("mmlt", "mmlt", &[]),
+        (
+            "mlt",
+            "mlt",
+            &["--bootstrap", "10000000", "--direct-spp", "0", "--two-stage=false"],
+        ),
+        ("mlt-pilot", "mlt", &["--bootstrap", "10000000", "--direct-spp", "0"]),
+    ];
+    for (case, integrator, extra) in cases {
+        let (out, stats) = (tmp(&format!("{case}-int.pfm")), tmp(&format!("{case}-int.json")));
         let mut child = Command::new(env!("CARGO_BIN_EXE_mlt"))
             .arg("render")
             .arg(&scene)
@@ -255,11 +266,7 @@ fn sigint_during_the_bootstrap_stops_within_a_fifth_of_a_second() {
                 "--resolution",
                 "64x64",
             ])
-            .args(if integrator == "mlt" {
-                &["--bootstrap", "10000000", "--direct-spp", "0", "--two-stage=false"][..]
-            } else {
-                &[][..]
-            })
+            .args(extra)
             .arg("-o")
             .arg(&out)
             .arg("--stats")
@@ -279,21 +286,46 @@ fn sigint_during_the_bootstrap_stops_within_a_fifth_of_a_second() {
             if let Some(s) = child.try_wait().unwrap() {
                 break s;
             }
-            assert!(t.elapsed() < Duration::from_secs(20), "{integrator}: did not stop");
+            assert!(t.elapsed() < Duration::from_secs(20), "{case}: did not stop");
             std::thread::sleep(Duration::from_millis(2));
         };
         let took = t.elapsed();
-        eprintln!("{integrator}: stopped {took:?} after SIGINT");
-        assert!(status.success(), "{integrator}: {status}");
-        assert!(took < Duration::from_millis(200), "{integrator}: took {took:?} to stop");
+        eprintln!("{case}: stopped {took:?} after SIGINT");
+        assert!(status.success(), "{case}: {status}");
+        assert!(took < Duration::from_millis(200), "{case}: took {took:?} to stop");
         let j: serde_json::Value = serde_json::from_str(&std::fs::read_to_string(&stats).unwrap()).unwrap();
-        assert_eq!(j["interrupted"], serde_json::json!(true), "{integrator}: {j}");
-        assert!(j["chains_not_started"].is_string(), "{integrator}: {j}");
+        assert_eq!(j["interrupted"], serde_json::json!(true), "{case}: {j}");
+        assert!(j["chains_not_started"].is_string(), "{case}: {j}");
         check_mean(
             &out,
             &reference,
             b_relative_error(&j, integrator),
-            &format!("{integrator} interrupted in the bootstrap"),
+            &format!("{case} interrupted in the bootstrap"),
+        );
+    }
+}
+
+#[test]
+fn a_scene_without_light_stays_black_and_is_not_flagged() {
+    let _serial = serial();
+    let scene = tmp("dark.pbrt");
+    std::fs::write(
+        &scene,
+        "Film \"image\" \"integer xresolution\" 16 \"integer yresolution\" 16 Camera \"perspective\"
+         WorldBegin Material \"matte\" Shape \"sphere\" \"float radius\" 1 WorldEnd",
+    )
+    .unwrap();
+    for integrator in ["pssmlt", "mmlt"] {
+        let (o, _, st, out) = render(&scene, integrator, &["--time", "0.5"], &format!("dark-{integrator}"));
+        let img = render::film::io::read_image(&out).unwrap();
+        assert!(
+            img.pixels.iter().all(|p| p.is_black()),
+            "{integrator}: light from nowhere"
+        );
+        assert!(st["chains_not_started"].is_null(), "{integrator}: {st}");
+        assert!(
+            !String::from_utf8_lossy(&o.stderr).contains("made no mutation"),
+            "{integrator}: a black scene is not a failed start"
         );
     }
 }

@@ -529,12 +529,23 @@ pub fn bootstrap_candidates(
 /// `None` if they found no light.
 pub fn pilot(scene: &Scene, settings: &MltSettings, two: &TwoStage, domain: &PathDomain, film: &Film) -> Option<Pilot> {
     let never = AtomicBool::new(false);
-    pilot_limited(scene, settings, two, domain, film, &PhaseLimit::unlimited(&never)).0
+    pilot_limited(
+        scene,
+        settings,
+        two,
+        domain,
+        film,
+        &PhaseLimit::unlimited(&never),
+        |_: &[(Vec2, Rgb)]| {},
+    )
+    .0
 }
 
 /// [`pilot`] as a fixed phase of a render: its samples in chunks, ending early (with the
 /// samples done, a prefix of the pilot's) when `limit`'s deadline passes or its stop flag is
-/// set (an interrupted pilot gives `None`).
+/// set (an interrupted pilot gives `None`). Its samples are BDPT samples of the chains' part
+/// of the image like the bootstrap's: each kept chunk's (raster position, value) go to
+/// `on_splats`, in chunk order (`pixels / samples` × their sum estimates that part).
 pub fn pilot_limited(
     scene: &Scene,
     settings: &MltSettings,
@@ -542,6 +553,7 @@ pub fn pilot_limited(
     domain: &PathDomain,
     film: &Film,
     limit: &PhaseLimit,
+    mut on_splats: impl FnMut(&[(Vec2, Rgb)]),
 ) -> (Option<Pilot>, PhaseEnd) {
     let b = film.pixel_bounds();
     let (w, h) = (b.width(), b.height());
@@ -571,22 +583,25 @@ pub fn pilot_limited(
         limit,
         |range| {
             let mut acc = vec![0.0f64; tiles.0 * tiles.1];
+            let mut splats = Vec::new();
             let mut rays = LocalRayCount::default();
             for i in range {
                 if limit.stopped() {
                     return None;
                 }
-                for (wt, p, _, _) in
+                for (wt, p, v, _) in
                     bootstrap_sample(scene, settings, &plain, film, i, false, None, Pass::Pilot, &mut rays)
                 {
                     acc[grid.tile_of(p)] += wt;
+                    splats.push((p, v));
                 }
             }
-            Some(acc)
+            Some((acc, splats))
         },
         |chunks| {
-            for chunk in &chunks {
+            for (chunk, splats) in &chunks {
                 sums.iter_mut().zip(chunk).for_each(|(x, y)| *x += y);
+                on_splats(splats);
             }
         },
     );
@@ -997,13 +1012,34 @@ pub fn render_mlt_job(
                 .map_or(two.samples, |n| n as usize),
             ..*two
         };
-        let (p, end) = pilot_limited(scene, settings, &two, &domain, film, &limit(START_UP_SHARE / 2.0));
+        // The pilot's own estimate of the chains' part: the image if it is interrupted.
+        let pilot_film = film.blank();
+        let (p, end) = pilot_limited(
+            scene,
+            settings,
+            &two,
+            &domain,
+            film,
+            &limit(START_UP_SHARE / 2.0),
+            |splats: &[(Vec2, Rgb)]| {
+                for &(p, v) in splats {
+                    if settings.filtered {
+                        pilot_film.add_splat_filtered(p, v);
+                    } else {
+                        pilot_film.add_splat(p, v);
+                    }
+                }
+            },
+        );
         stats.pilot_samples = Some(end.done);
         match p {
             _ if end.interrupted => {
                 stats.interrupted = true;
-                stats.message =
-                    Some("interrupted before the chains started: the image holds the Monte Carlo pass only".into());
+                if end.done > 0 {
+                    run.bootstrap_image = Some(pilot_film.image(pixels / end.done as f64));
+                    stats.image_from_bootstrap = true;
+                }
+                stats.message = Some("interrupted before the chains started: the image is the pilot's estimate".into());
                 run.stats = stats;
                 return Ok(run);
             }
