@@ -834,8 +834,11 @@ pub struct MltStats {
 
 /// Renders with MLT: the Monte Carlo pass into `direct_film`, the chains into `film`; the
 /// caller adds `direct_film.image(1/spp)` and `film.image(scale)` with the returned scale.
-/// `time` is the wall-clock budget of the whole: a quarter for the Monte Carlo pass, the
-/// bootstrap and the chains the rest.
+/// `time` is the wall-clock budget of the whole: a quarter for the Monte Carlo pass, at most
+/// [`START_UP_SHARE`] for the pilot and the bootstrap together (fewer samples when they must),
+/// the chains the rest. (Chains that could not run leave the bootstrap's estimate in
+/// [`MltRun::bootstrap_image`], which this function does not return: see
+/// [`render_mlt_job`].)
 #[allow(clippy::too_many_arguments)]
 pub fn render_mlt(
     scene: &Scene,
@@ -915,7 +918,8 @@ pub fn render_mlt_job(
     let mut stats = MltStats::default();
     let mut domain = settings.domain(film);
     // The Monte Carlo pass: direct lighting (paths of at most two edges) by a depth-1 path
-    // tracer. With a time budget, it gets a quarter of it (whole passes), the chains the rest.
+    // tracer. With a time budget, it gets a quarter of it (whole passes), the pilot and the
+    // bootstrap at most `START_UP_SHARE`, the chains the rest.
     let start = std::time::Instant::now();
     let direct_spp = settings.direct_spp;
     let (begin, end) = job.shard.range(direct_spp as u64);
