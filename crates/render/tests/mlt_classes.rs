@@ -35,7 +35,7 @@ const MAX_DEPTH: u32 = 8;
 
 fn mlt(scene: &Scene, seed: u64, two_stage: bool, mpp: u64, chains: usize) -> RenderOutput {
     let req = RenderRequest {
-        integrator: Some("mlt".into()),
+        integrator: Some("mlt".parse().unwrap()),
         seed,
         max_depth: Some(MAX_DEPTH),
         mpp: Some(mpp),
@@ -188,7 +188,7 @@ Shape "trianglemesh" "integer indices" [ 0 2 1 0 3 2  4 5 6 4 6 7  0 1 5 0 5 4  
 fn paths_through_thin_glass_are_chain_states() {
     let scene = scene_from_str(THIN_PANE);
     let req = RenderRequest {
-        integrator: Some("mlt".into()),
+        integrator: Some("mlt".parse().unwrap()),
         seed: 3,
         max_depth: Some(MAX_DEPTH),
         mpp: Some(1),
