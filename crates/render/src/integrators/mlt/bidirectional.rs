@@ -116,30 +116,45 @@ fn deletion_weight_at(k: usize, kd: usize) -> f64 {
     deletion_weight(kd) / (k + 2 - kd) as f64
 }
 
-/// The deletions the mutation may make from `x`, with their unnormalised probabilities: the
-/// (kd, l) that `deletion_valid` allows, its rules on the kept light end x_l and on the kept
-/// x_m evaluated once per vertex rather than once per deletion (a fifth of the chains' time
-/// went into this enumeration when every deletion re-evaluated them).
-fn deletions(scene: &Scene, x: &FullPath, domain: &PathDomain) -> Vec<((usize, isize), f64)> {
+/// Calls `f` with each deletion (kd, l) the mutation may make from `x` and its unnormalised
+/// probability: the deletions `deletion_valid` allows, with its rules on the kept light end x_l
+/// and on the kept x_m evaluated once per vertex rather than once per deletion, and without
+/// allocating for paths of up to 126 edges (a fifth of the chains' time went into this
+/// enumeration when every deletion re-evaluated the rules).
+fn for_each_deletion(scene: &Scene, x: &FullPath, domain: &PathDomain, mut f: impl FnMut((usize, isize), f64)) {
     let k = x.edges();
     let xv = &x.vertices;
-    // start_ok[l + 1]: the deletion may start after x_l (l = −1: the light end too).
-    let start_ok: Vec<bool> = (-1..k as isize)
-        .map(|l| deletion_allowed(scene, &xv[0], l) && (l < 0 || keeps_measure(x, l as usize)))
-        .collect();
-    // end_ok[m]: the deletion may end at x_m.
-    let end_ok: Vec<bool> = (0..=k)
-        .map(|m| m == k || (!xv[m].delta && xv[m].bsdf.is_some()))
-        .collect();
-    let mut out = Vec::new();
+    // ok[l + 1] for l = −1 … k − 1: the deletion may start after x_l (l = −1: the light end
+    // too); ok[k + 1 + m] for m = 0 … k: it may end at x_m.
+    let n = 2 * k + 2;
+    let mut stack = [false; 256];
+    let mut heap = Vec::new();
+    let ok: &mut [bool] = if n <= stack.len() {
+        &mut stack[..n]
+    } else {
+        heap.resize(n, false);
+        &mut heap
+    };
+    for l in -1..k as isize {
+        ok[(l + 1) as usize] = deletion_allowed(scene, &xv[0], l) && (l < 0 || keeps_measure(x, l as usize));
+    }
+    for m in 0..=k {
+        ok[k + 1 + m] = m == k || (!xv[m].delta && xv[m].bsdf.is_some());
+    }
     for kd in (1..=k + 1).filter(|&kd| addition_range(kept_edges(k, kd), domain).is_some()) {
         let w = deletion_weight_at(k, kd);
         for l in -1..=k as isize - kd as isize {
-            if start_ok[(l + 1) as usize] && end_ok[(l + kd as isize) as usize] {
-                out.push(((kd, l), w));
+            if ok[(l + 1) as usize] && ok[k + 1 + (l + kd as isize) as usize] {
+                f((kd, l), w);
             }
         }
     }
+}
+
+/// The deletions of [`for_each_deletion`], collected.
+fn deletions(scene: &Scene, x: &FullPath, domain: &PathDomain) -> Vec<((usize, isize), f64)> {
+    let mut out = Vec::new();
+    for_each_deletion(scene, x, domain, |d, w| out.push((d, w)));
     out
 }
 
@@ -155,7 +170,9 @@ pub fn deletion_choice_probability(scene: &Scene, x: &FullPath, l: isize, kd: us
 /// The sum of the unnormalised probabilities of the valid deletions from `x` (the
 /// conditioning's normaliser).
 fn deletions_total(scene: &Scene, x: &FullPath, domain: &PathDomain) -> f64 {
-    deletions(scene, x, domain).iter().map(|(_, w)| w).sum()
+    let mut total = 0.0;
+    for_each_deletion(scene, x, domain, |_, w| total += w);
+    total
 }
 
 /// [`deletion_choice_probability`] with the normaliser `total` of `x`'s deletions given.
