@@ -29,6 +29,15 @@ fn serial() -> std::sync::MutexGuard<'static, ()> {
     SERIAL.lock().unwrap_or_else(|e| e.into_inner())
 }
 
+/// [`shared`], saying that the test is skipped when there is none.
+fn shared_or_skip() -> Option<PathBuf> {
+    let found = shared();
+    if found.is_none() {
+        eprintln!("skipped: shared scenes and references not found (set MLT_SHARED_DIR)");
+    }
+    found
+}
+
 fn shared() -> Option<PathBuf> {
     let manifest = Path::new(env!("CARGO_MANIFEST_DIR"));
     let candidates = [
@@ -122,8 +131,7 @@ fn allowed(t: f64) -> Duration {
 #[test]
 fn every_integrator_keeps_the_budget_and_its_image_mean() {
     let _serial = serial();
-    let Some(shared) = shared() else {
-        eprintln!("skipped: shared scenes and references not found (set MLT_SHARED_DIR)");
+    let Some(shared) = shared_or_skip() else {
         return;
     };
     let scene = shared.join("scenes/cornell-box/scene.pbrt");
@@ -152,8 +160,7 @@ fn every_integrator_keeps_the_budget_and_its_image_mean() {
 #[test]
 fn spp_or_mpp_with_time_ends_at_whichever_comes_first() {
     let _serial = serial();
-    let Some(shared) = shared() else {
-        eprintln!("skipped: shared scenes and references not found (set MLT_SHARED_DIR)");
+    let Some(shared) = shared_or_skip() else {
         return;
     };
     let scene = shared.join("scenes/cornell-box/scene.pbrt");
@@ -180,8 +187,7 @@ fn mmlt_on_veach_ajar_runs_for_its_budget() {
     // The issue asks for 20 s; 6 s keeps the test cheap and shows the same thing: before, the
     // render stopped at the scene's 64 pixelsamples whatever the budget.
     let _serial = serial();
-    let Some(shared) = shared() else {
-        eprintln!("skipped: shared scenes and references not found (set MLT_SHARED_DIR)");
+    let Some(shared) = shared_or_skip() else {
         return;
     };
     let scene = shared.join("scenes/veach-ajar/scene.pbrt");
@@ -203,8 +209,7 @@ fn mmlt_on_veach_ajar_runs_for_its_budget() {
 #[test]
 fn a_budget_smaller_than_the_bootstrap_gives_the_bootstraps_image() {
     let _serial = serial();
-    let Some(shared) = shared() else {
-        eprintln!("skipped: shared scenes and references not found (set MLT_SHARED_DIR)");
+    let Some(shared) = shared_or_skip() else {
         return;
     };
     let scene = shared.join("scenes/cornell-box/scene.pbrt");
@@ -234,8 +239,7 @@ fn a_budget_smaller_than_the_bootstrap_gives_the_bootstraps_image() {
 #[test]
 fn sigint_during_the_bootstrap_stops_within_a_fifth_of_a_second() {
     let _serial = serial();
-    let Some(shared) = shared() else {
-        eprintln!("skipped: shared scenes and references not found (set MLT_SHARED_DIR)");
+    let Some(shared) = shared_or_skip() else {
         return;
     };
     let scene = shared.join("scenes/cornell-box/scene.pbrt");

@@ -677,23 +677,17 @@ pub fn start_up_limited(
     limit: &PhaseLimit,
     on_splats: impl FnMut(&[(Vec2, Rgb)]),
 ) -> (Bootstrap, Vec<MltPath>, u64, PhaseEnd) {
+    // The start-up's BDPT sample `i`: its candidates, without their paths.
+    let sample = |i: usize, rays: &mut LocalRayCount| {
+        bootstrap_sample(scene, settings, domain, film, i, false, None, Pass::Bootstrap, rays)
+    };
     let (boot, end) = Bootstrap::run_limited(
         candidates,
         CHUNK,
         limit,
         |i, splats| {
             let mut rays = LocalRayCount::default();
-            let cands = bootstrap_sample(
-                scene,
-                settings,
-                domain,
-                film,
-                i,
-                false,
-                None,
-                Pass::Bootstrap,
-                &mut rays,
-            );
+            let cands = sample(i, &mut rays);
             splats.extend(cands.iter().map(|&(_, p, v, _)| (p, v)));
             cands.iter().map(|(w, _, _, _)| w).sum()
         },
@@ -716,17 +710,7 @@ pub fn start_up_limited(
             let mut rays = LocalRayCount::default();
             // The entry is chosen from the weights, then only its path is built (building
             // every entry's path costs more than drawing the sample twice).
-            let cands = bootstrap_sample(
-                scene,
-                settings,
-                domain,
-                film,
-                i,
-                false,
-                None,
-                Pass::Bootstrap,
-                &mut rays,
-            );
+            let cands = sample(i, &mut rays);
             let total: f64 = cands.iter().map(|(w, _, _, _)| w).sum();
             let mut rng = Rng::new(settings.seed, 0x5EED_0000 + c as u64);
             let mut u = rng.uniform_f64() * total;
