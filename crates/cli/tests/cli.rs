@@ -413,6 +413,22 @@ fn remove_folder(dir: &Path) {
     panic!("cannot remove {}", dir.display());
 }
 
+/// A 1.5 s render in `work` that writes its output every 0.1 s (outputs still to be added).
+fn previewing_render(work: &Path) -> Command {
+    let mut c = mlt();
+    c.current_dir(work).args([
+        "render",
+        "--resolution",
+        "24x24",
+        "--time",
+        "1.5",
+        "--preview-every",
+        "0.1",
+        "-q",
+    ]);
+    c
+}
+
 #[test]
 fn an_output_folder_removed_during_the_render_is_rescued() {
     let work = fresh_dir("rescue");
@@ -420,18 +436,7 @@ fn an_output_folder_removed_during_the_render_is_rescued() {
     // The image and the statistics lose their folder; the checkpoint is written all the same.
     std::fs::create_dir_all(&gone).unwrap();
     std::fs::create_dir_all(&kept).unwrap();
-    let mut child = mlt()
-        .current_dir(&work)
-        .args([
-            "render",
-            "--resolution",
-            "24x24",
-            "--time",
-            "1.5",
-            "--preview-every",
-            "0.1",
-            "-q",
-        ])
+    let mut child = previewing_render(&work)
         .args([
             "-o",
             "gone/out.pfm",
@@ -469,18 +474,7 @@ fn an_output_folder_removed_during_the_render_is_rescued() {
 
     // The other way round: the checkpoint loses its folder, the image is written.
     std::fs::create_dir_all(&gone).unwrap();
-    let mut child = mlt()
-        .current_dir(&work)
-        .args([
-            "render",
-            "--resolution",
-            "24x24",
-            "--time",
-            "1.5",
-            "--preview-every",
-            "0.1",
-            "-q",
-        ])
+    let mut child = previewing_render(&work)
         .args(["-o", "kept/out.pfm", "--checkpoint", "gone/cp.exr"])
         .stderr(std::process::Stdio::piped())
         .spawn()

@@ -38,6 +38,14 @@ fn shared_or_skip() -> Option<PathBuf> {
     found
 }
 
+/// The lock, the shared cornell-box scene and its reference's block means (`None`: skipped).
+fn cornell_or_skip() -> Option<(std::sync::MutexGuard<'static, ()>, PathBuf, Vec<f64>)> {
+    let serial = serial();
+    let shared = shared_or_skip()?;
+    let reference = blocks(&shared.join("references/cornell-box-256x256.pfm"));
+    Some((serial, shared.join("scenes/cornell-box/scene.pbrt"), reference))
+}
+
 fn shared() -> Option<PathBuf> {
     let manifest = Path::new(env!("CARGO_MANIFEST_DIR"));
     let candidates = [
@@ -130,12 +138,9 @@ fn allowed(t: f64) -> Duration {
 
 #[test]
 fn every_integrator_keeps_the_budget_and_its_image_mean() {
-    let _serial = serial();
-    let Some(shared) = shared_or_skip() else {
+    let Some((_serial, scene, reference)) = cornell_or_skip() else {
         return;
     };
-    let scene = shared.join("scenes/cornell-box/scene.pbrt");
-    let reference = blocks(&shared.join("references/cornell-box-256x256.pfm"));
     for t in [1.0, 3.0] {
         for integrator in ["path", "bdpt", "mlt", "pssmlt", "mmlt"] {
             let tag = format!("{integrator}-{t}");
@@ -208,12 +213,9 @@ fn mmlt_on_veach_ajar_runs_for_its_budget() {
 
 #[test]
 fn a_budget_smaller_than_the_bootstrap_gives_the_bootstraps_image() {
-    let _serial = serial();
-    let Some(shared) = shared_or_skip() else {
+    let Some((_serial, scene, reference)) = cornell_or_skip() else {
         return;
     };
-    let scene = shared.join("scenes/cornell-box/scene.pbrt");
-    let reference = blocks(&shared.join("references/cornell-box-256x256.pfm"));
     for integrator in ["mlt", "pssmlt", "mmlt"] {
         // 1 ms: the first chunks of the bootstrap run, the chains get no time at all.
         let tag = format!("{integrator}-tiny");
@@ -238,12 +240,9 @@ fn a_budget_smaller_than_the_bootstrap_gives_the_bootstraps_image() {
 
 #[test]
 fn sigint_during_the_bootstrap_stops_within_a_fifth_of_a_second() {
-    let _serial = serial();
-    let Some(shared) = shared_or_skip() else {
+    let Some((_serial, scene, reference)) = cornell_or_skip() else {
         return;
     };
-    let scene = shared.join("scenes/cornell-box/scene.pbrt");
-    let reference = blocks(&shared.join("references/cornell-box-256x256.pfm"));
     // A bootstrap (or pilot) far longer than the 1.5 s before the signal: mmlt's 100 000 × 66
     // depths; mlt's 10⁷ candidates without the Monte Carlo pass, with and without the
     // two-stage pilot (which has as many samples, and is interrupted first).
