@@ -4,7 +4,7 @@
 //! produced it. Metropolis light transport evaluates mutated paths with it; BDPT's incremental
 //! weights are tested against it.
 
-use super::{visible, MisHeuristic, Vertex, VertexKind};
+use super::{visible, MisHeuristic, SpecularScatter, Vertex, VertexKind};
 use crate::bsdf::TransportMode;
 use crate::geometry::Ray;
 use crate::scene::{LocalRayCount, Scene};
@@ -27,6 +27,43 @@ pub struct PathDensities {
     pub fwd: Vec<f32>,
     /// `rev[i]`: density of x_i when sampled from x_{i+1} (eye direction); `rev[k]` is unused.
     pub rev: Vec<f32>,
+}
+
+/// The delta scattering of each delta vertex of a path ([`Vertex::specular_scatter`]), found
+/// once: the path's f̃, its reduced densities and the perturbations that retrace its delta
+/// chains all read them.
+#[derive(Clone, Debug, Default)]
+pub struct SpecularScatters(Vec<Option<SpecularScatter>>);
+
+impl SpecularScatters {
+    /// The scatterings of `path`'s delta vertices; `None` if one of them matches no lobe (then
+    /// f(x̄) = 0). Allocates nothing for a path without delta vertices.
+    pub fn of(path: &FullPath) -> Option<SpecularScatters> {
+        let scatters = SpecularScatters::found(path);
+        let x = &path.vertices;
+        let all = (1..x.len().saturating_sub(1)).all(|i| !x[i].delta || scatters.at(i).is_some());
+        all.then_some(scatters)
+    }
+
+    /// The scatterings that exist (a delta vertex that matches no lobe has none).
+    fn found(path: &FullPath) -> SpecularScatters {
+        let x = &path.vertices;
+        let n = x.len();
+        if !x.iter().take(n.saturating_sub(1)).skip(1).any(|v| v.delta) {
+            return SpecularScatters(Vec::new());
+        }
+        let mut out = Vec::with_capacity(n);
+        out.push(None);
+        for i in 1..n - 1 {
+            out.push(if x[i].delta { x[i].specular_scatter(&x[i + 1], &x[i - 1]) } else { None });
+        }
+        SpecularScatters(out)
+    }
+
+    /// The scattering at vertex i (`None` if x_i is no delta vertex).
+    pub fn at(&self, i: usize) -> Option<&SpecularScatter> {
+        self.0.get(i).and_then(Option::as_ref)
+    }
 }
 
 impl FullPath {
@@ -119,6 +156,12 @@ impl FullPath {
     /// of the light direction's own reduced measure carried over by the local change of
     /// variables. Without delta vertices these are [`Self::densities`].
     pub fn reduced_densities(&self, scene: &Scene) -> PathDensities {
+        self.reduced_densities_with(scene, &SpecularScatters::found(self))
+    }
+
+    /// [`Self::reduced_densities`] with the path's delta scatterings already found (a delta
+    /// vertex without one gets zero densities).
+    pub fn reduced_densities_with(&self, scene: &Scene, scatters: &SpecularScatters) -> PathDensities {
         let mut d = self.densities(scene);
         let x = &self.vertices;
         let n = x.len();
@@ -126,7 +169,7 @@ impl FullPath {
             if !x[i].delta {
                 continue;
             }
-            match x[i].specular_scatter(&x[i + 1], &x[i - 1]) {
+            match scatters.at(i) {
                 Some(sp) => {
                     d.rev[i - 1] = sp.pdf;
                     let conv_next = x[i].convert_density(1.0, &x[i + 1], scene);
@@ -152,13 +195,18 @@ impl FullPath {
     /// light subpath meets it): Π J · conv(x_i→x_{i−1}) / conv(x_i→x_{i+1}) over the delta
     /// vertices. 0 if a delta vertex matches no lobe.
     pub fn light_measure_factor(&self, scene: &Scene) -> f64 {
+        SpecularScatters::of(self).map_or(0.0, |scatters| self.light_measure_factor_with(scene, &scatters))
+    }
+
+    /// [`Self::light_measure_factor`] with the path's delta scatterings already found.
+    pub fn light_measure_factor_with(&self, scene: &Scene, scatters: &SpecularScatters) -> f64 {
         let x = &self.vertices;
         let mut factor = 1.0f64;
         for i in 1..x.len().saturating_sub(1) {
             if !x[i].delta {
                 continue;
             }
-            let Some(sp) = x[i].specular_scatter(&x[i + 1], &x[i - 1]) else {
+            let Some(sp) = scatters.at(i) else {
                 return 0.0;
             };
             let conv_next = x[i].convert_density(1.0, &x[i + 1], scene) as f64;
@@ -269,6 +317,15 @@ impl FullPath {
     /// [`Self::contribution`] without the visibility tests (for callers that know which edges
     /// are unblocked already and test the others with [`Self::edges_visible`]).
     pub fn unoccluded_contribution(&self, scene: &Scene) -> Option<(Rgb, crate::geometry::Vec2)> {
+        self.unoccluded_contribution_with(scene, &SpecularScatters::of(self)?)
+    }
+
+    /// [`Self::unoccluded_contribution`] with the path's delta scatterings already found.
+    pub fn unoccluded_contribution_with(
+        &self,
+        scene: &Scene,
+        scatters: &SpecularScatters,
+    ) -> Option<(Rgb, crate::geometry::Vec2)> {
         let x = &self.vertices;
         let n = x.len();
         if n < 2 || x[n - 1].kind != VertexKind::Camera {
@@ -288,7 +345,7 @@ impl FullPath {
             // vertex contributes its lobe's weight instead (see `reduced_densities`).
             let v = &x[i];
             if v.delta {
-                f *= v.specular_scatter(&x[i + 1], &x[i - 1])?.r;
+                f *= scatters.at(i)?.r;
             } else {
                 let Some(bsdf) = &v.bsdf else {
                     return None;

@@ -25,9 +25,13 @@ fn deletion_weight(kd: usize) -> f64 {
     match kd {
         1 => 0.25,
         2 => 0.5,
-        // 2^−j by its exponent bits (exact; `powi` was a tenth of the chains' time).
-        j => f64::from_bits((1023 - j.min(1022) as u64) << 52),
+        j => exp2_neg(j),
     }
+}
+
+/// 2^−j by its exponent bits (exact; `powi` was a tenth of the chains' time).
+fn exp2_neg(j: usize) -> f64 {
+    f64::from_bits((1023 - j.min(1022) as u64) << 52)
 }
 
 /// P_d(kd | k): the probability of deleting kd edges (1 ≤ kd ≤ k + 1, the extra one being the
@@ -44,7 +48,7 @@ fn addition_weight(ka: usize, kd: usize) -> f64 {
     match ka.abs_diff(kd) {
         0 => 0.5,
         1 => 0.15,
-        j => 0.2 * 0.5f64.powi(j as i32),
+        j => 0.2 * exp2_neg(j),
     }
 }
 
@@ -151,13 +155,6 @@ fn for_each_deletion(scene: &Scene, x: &FullPath, domain: &PathDomain, mut f: im
     }
 }
 
-/// The deletions of [`for_each_deletion`], collected.
-fn deletions(scene: &Scene, x: &FullPath, domain: &PathDomain) -> Vec<((usize, isize), f64)> {
-    let mut out = Vec::new();
-    for_each_deletion(scene, x, domain, |d, w| out.push((d, w)));
-    out
-}
-
 /// P(kd, l | x̄): Veach's deletion distribution (P_d(kd) · a uniform position) conditioned on
 /// the deletions `deletion_valid` allows from x̄. Without the conditioning, most proposals from
 /// a path with delta vertices would delete a subpath the rules then refuse: a caustic from a
@@ -206,16 +203,15 @@ fn density_of(
     if p == 0.0 {
         return 0.0;
     }
-    let splits: Vec<usize> = (0..ka)
-        .filter(|&la| split_allowed(l, m, k, la, ka - 1 - la, pinhole))
-        .collect();
-    if splits.is_empty() {
+    let splits = (0..ka).filter(|&la| split_allowed(l, m, k, la, ka - 1 - la, pinhole));
+    let n_splits = splits.clone().count();
+    if n_splits == 0 {
         return 0.0;
     }
     let first = (l + 1) as usize; // first new vertex in ȳ
     let end = first + ka - 1; // one past the last new vertex
     let mut sum = 0.0f64;
-    for &la in &splits {
+    for la in splits {
         // The connection joins ȳ[c] and ȳ[c+1], c = l + la: strategy s = c + 1.
         let s = (l + la as isize + 1) as usize;
         if !y.path.strategy_possible(scene, s) {
@@ -230,7 +226,7 @@ fn density_of(
         }
         sum += ps;
     }
-    p * sum / splits.len() as f64
+    p * sum / n_splits as f64
 }
 
 /// True if the kept light end x₀ … x_l carries the same reduced measure in a path as in the
@@ -338,10 +334,23 @@ pub fn propose(cx: &mut MutationContext, x: &MltPath) -> Option<Proposal> {
     let k = x.edges();
     let pinhole = scene.camera.lens_radius == 0.0;
     // Deletion: kd edges after x_l, among those the rules allow from x̄.
-    let choices = deletions(scene, &x.path, domain);
-    let total_x: f64 = choices.iter().map(|(_, w)| w).sum();
-    let c = draw(choices.iter().enumerate().map(|(i, (_, w))| (i, *w)), rng.uniform_f64())?;
-    let (kd, l) = choices[c].0;
+    // (Two passes over the deletions instead of collecting them: no allocation.)
+    let total_x = deletions_total(scene, &x.path, domain);
+    if !(total_x > 0.0) {
+        return None;
+    }
+    let target = rng.uniform_f64() * total_x;
+    let (mut acc, mut chosen, mut last) = (0.0, None, None);
+    for_each_deletion(scene, &x.path, domain, |d, w| {
+        if chosen.is_none() && w > 0.0 {
+            acc += w;
+            last = Some(d);
+            if target < acc {
+                chosen = Some(d);
+            }
+        }
+    });
+    let (kd, l) = chosen.or(last)?;
     let m = (l + kd as isize) as usize;
     // Addition: ka edges (ka − 1 new vertices), split la from the light end, ma from the eye.
     let (lo, hi) = addition_range(kept_edges(k, kd), domain)?;
@@ -350,13 +359,12 @@ pub fn propose(cx: &mut MutationContext, x: &MltPath) -> Option<Proposal> {
         // Deleting one edge and adding it back is the null move: ȳ = x̄.
         return None;
     }
-    let splits: Vec<usize> = (0..ka)
-        .filter(|&la| split_allowed(l, m, k, la, ka - 1 - la, pinhole))
-        .collect();
-    if splits.is_empty() {
+    let splits = (0..ka).filter(|&la| split_allowed(l, m, k, la, ka - 1 - la, pinhole));
+    let n_splits = splits.clone().count();
+    if n_splits == 0 {
         return None;
     }
-    let la = splits[rng.below(splits.len() as u32) as usize];
+    let la = splits.clone().nth(rng.below(n_splits as u32) as usize)?;
     let ma = ka - 1 - la;
 
     // The light end: kept x₀ … x_l, then la new vertices. A kept end vertex that is joined
@@ -365,7 +373,11 @@ pub fn propose(cx: &mut MutationContext, x: &MltPath) -> Option<Proposal> {
     // x_{m+1} fixes the direction to x_{m−1}: the "new" x_{m−1} would be the old one again as
     // often as the same lobe is chosen, a second decomposition of the move that T does not
     // count.)
-    let mut light: Vec<Vertex> = if l >= 0 { xv[..=l as usize].to_vec() } else { Vec::new() };
+    // ȳ has (l + 1) + (ka − 1) + (k + 1 − m) vertices: built in one buffer of that size.
+    let mut light: Vec<Vertex> = Vec::with_capacity((l + 1) as usize + ka + k - m);
+    if l >= 0 {
+        light.extend_from_slice(&xv[..=l as usize]);
+    }
     if let Some(end) = light.last_mut() {
         end.delta = false;
     }
@@ -393,7 +405,7 @@ pub fn propose(cx: &mut MutationContext, x: &MltPath) -> Option<Proposal> {
         }
     }
     // The eye end: ma new vertices from x_m, in order of generation (towards the light).
-    let mut eye: Vec<Vertex> = Vec::new();
+    let mut eye: Vec<Vertex> = Vec::with_capacity(ma);
     let mut m_delta = false;
     if ma > 0 {
         let ray = if m == k {
@@ -422,11 +434,12 @@ pub fn propose(cx: &mut MutationContext, x: &MltPath) -> Option<Proposal> {
     }
     // Only the connection edge is untested: traced edges and kept edges are unblocked.
     let c = l + la as isize;
-    let test: Vec<usize> = if c >= 0 { vec![c as usize] } else { Vec::new() };
+    let join = [c.max(0) as usize];
+    let test: &[usize] = if c >= 0 { &join } else { &[] };
     if !y.strategy_possible(scene, (c + 1) as usize) {
         return None;
     }
-    let y = MltPath::evaluate(scene, y, domain, &test, rays)?;
+    let y = MltPath::evaluate(scene, y, domain, test, rays)?;
     let forward = density_of(scene, &x.path, l, kd, ka, &y, domain, total_x);
     let total_y = deletions_total(scene, &y.path, domain);
     let backward = density_of(scene, &y.path, l, ka, kd, x, domain, total_y);

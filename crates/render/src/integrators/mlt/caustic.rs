@@ -75,12 +75,13 @@ impl CausticPerturbation {
         // The lobes of the chain, light → eye.
         let mut flags: Vec<BxdfFlags> = Vec::with_capacity(k - 2 - j);
         for i in j + 1..k - 1 {
-            flags.push(v[i].specular_scatter(&v[i + 1], &v[i - 1])?.flags);
+            flags.push(x.scatter(i)?.flags);
         }
         let old = (v[j + 1].p - v[j].p).normalize_or_zero();
         let (dir, theta) = self.turn(old, cx.rng);
         let mut ray = Scene::spawn_ray(v[j].p, v[j].ng, dir);
-        let mut vertices: Vec<Vertex> = v[..=j].to_vec();
+        let mut vertices: Vec<Vertex> = Vec::with_capacity(k + 1);
+        vertices.extend_from_slice(&v[..=j]);
         for &want in &flags {
             let (w, next) = retrace_delta(cx, ray, want, TransportMode::Importance)?;
             vertices.push(w);
@@ -100,7 +101,7 @@ impl CausticPerturbation {
         let t_forward_light = p * v[j].convert_density(1.0, &yv[j + 1], scene) as f64;
         let t_backward_light = p * v[j].convert_density(1.0, &v[j + 1], scene) as f64;
         // Light-direction densities divided by dν_E/dν_L of their target path.
-        let (ly, lx) = (y.path.light_measure_factor(scene), x.path.light_measure_factor(scene));
+        let (ly, lx) = (y.light_measure_factor(scene), x.light_measure_factor(scene));
         if !(ly > 0.0 && lx > 0.0) {
             return None;
         }

@@ -39,7 +39,7 @@ enum Lobes<'a> {
 /// subpath in eye → light order (without the camera), its last vertex not flagged `delta`.
 fn trace_lens_subpath(cx: &mut MutationContext, mut ray: Ray, lobes: Lobes) -> Option<Vec<Vertex>> {
     let scene = cx.scene;
-    let mut out: Vec<Vertex> = Vec::new();
+    let mut out: Vec<Vertex> = Vec::with_capacity(4);
     loop {
         let mut v = trace_vertex(scene, ray, Rgb::WHITE, TransportMode::Radiance, cx.rays)?;
         let wo = -ray.d;
@@ -82,17 +82,19 @@ fn retrace(cx: &mut MutationContext, x: &MltPath, p_raster: Vec2, u_lens: Vec2, 
     let j = lens_subpath_start(x);
     let ray = scene.camera.generate_ray(p_raster, u_lens);
     let new = trace_lens_subpath(cx, ray, lobes)?;
-    let mut vertices: Vec<Vertex> = x.vertices()[..j].to_vec();
+    let mut vertices: Vec<Vertex> = Vec::with_capacity(j + new.len() + 1);
+    vertices.extend_from_slice(&x.vertices()[..j]);
     vertices.extend(new.into_iter().rev());
     vertices.push(Vertex::camera(ray.o, Rgb::WHITE));
     let y = FullPath { vertices };
     // Traced edges are unblocked; only the join x_{j−1} — x'_j is new (none when j = 0, where
     // x'_0 must emit).
-    let test: Vec<usize> = if j >= 1 { vec![j - 1] } else { Vec::new() };
+    let join = [j.wrapping_sub(1)];
+    let test: &[usize] = if j >= 1 { &join } else { &[] };
     if !y.strategy_possible(scene, j) {
         return None;
     }
-    MltPath::evaluate(scene, y, cx.domain, &test, cx.rays)
+    MltPath::evaluate(scene, y, cx.domain, test, cx.rays)
 }
 
 /// True if the lens subpath mutation applies to `x`: its new lens subpath is joined to
@@ -182,7 +184,7 @@ impl LensPerturbation {
         // The lobes of x's delta vertices, eye → light.
         let mut flags = Vec::with_capacity(k - 1 - j);
         for i in (j + 1..k).rev() {
-            flags.push(v[i].specular_scatter(&v[i + 1], &v[i - 1])?.flags);
+            flags.push(x.scatter(i)?.flags);
         }
         let y = retrace(cx, x, p, Vec2::splat(0.5), Lobes::Same(&flags))?;
         if y.edges() != k {

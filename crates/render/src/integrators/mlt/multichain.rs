@@ -109,7 +109,7 @@ impl MultiChainPerturbation {
         let mut from = k;
         for &to in &ends {
             for i in (to + 1..from).rev() {
-                let want: BxdfFlags = v[i].specular_scatter(&v[i + 1], &v[i - 1])?.flags;
+                let want: BxdfFlags = x.scatter(i)?.flags;
                 let (vi, next) = retrace_delta(cx, ray, want, TransportMode::Radiance)?;
                 y[i] = vi;
                 ray = next;
@@ -136,8 +136,9 @@ impl MultiChainPerturbation {
             return None;
         }
         // Traced edges are unblocked; only the join x_{last−1} — y_last is new.
-        let test: Vec<usize> = if last >= 1 { vec![last - 1] } else { Vec::new() };
-        let y = MltPath::evaluate(scene, y, cx.domain, &test, cx.rays)?;
+        let join = [last.wrapping_sub(1)];
+        let test: &[usize] = if last >= 1 { &join } else { &[] };
+        let y = MltPath::evaluate(scene, y, cx.domain, test, cx.rays)?;
         let yv = y.vertices();
         let scale = self.lens.offset_density(offset.length()) * (w as f64 * h as f64);
         let forward = scale * y.densities().rev[k - 1] as f64 * self.turns_density(scene, &ends, v, yv);

@@ -3,8 +3,8 @@
 //! a pilot image's brightness in two-stage MLT).
 
 use crate::geometry::Vec2;
-use crate::path::full::{FullPath, PathDensities};
-use crate::path::{Vertex, VertexKind};
+use crate::path::full::{FullPath, PathDensities, SpecularScatters};
+use crate::path::{SpecularScatter, Vertex, VertexKind};
 use crate::scene::{LocalRayCount, Scene};
 use crate::spectrum::Rgb;
 
@@ -141,6 +141,8 @@ pub struct MltPath {
     /// The per-vertex densities in the reduced measure of [`FullPath::reduced_densities`],
     /// computed once with f: every mutation's T(x̄→ȳ) and T(ȳ→x̄) reads them.
     densities: PathDensities,
+    /// Its delta vertices' lobes, found once with f.
+    scatters: SpecularScatters,
 }
 
 impl MltPath {
@@ -157,6 +159,14 @@ impl MltPath {
     pub fn densities(&self) -> &PathDensities {
         &self.densities
     }
+    /// The delta scattering at vertex i (`None` if x_i is no delta vertex).
+    pub fn scatter(&self, i: usize) -> Option<&SpecularScatter> {
+        self.scatters.at(i)
+    }
+    /// dν_E/dν_L of [`FullPath::light_measure_factor`].
+    pub fn light_measure_factor(&self, scene: &Scene) -> f64 {
+        self.path.light_measure_factor_with(scene, &self.scatters)
+    }
 
     /// Evaluates a candidate path: `None` unless it lies in the domain, ends at the camera,
     /// has f* > 0 and the edges in `test_edges` (those not already known to be unblocked) are
@@ -172,7 +182,8 @@ impl MltPath {
         if x.len() < 2 || !domain.contains(x) || x[x.len() - 1].kind != VertexKind::Camera {
             return None;
         }
-        let (f, p_raster) = path.unoccluded_contribution(scene)?;
+        let scatters = SpecularScatters::of(&path)?;
+        let (f, p_raster) = path.unoccluded_contribution_with(scene, &scatters)?;
         let fstar = f.luminance() as f64 * domain.pilot.as_ref().map_or(1.0, |p| p.weight(p_raster));
         let (lo, hi) = domain.raster;
         let inside = p_raster.x >= lo.x && p_raster.y >= lo.y && p_raster.x < hi.x && p_raster.y < hi.y;
@@ -184,8 +195,9 @@ impl MltPath {
                 return None;
             }
         }
-        let densities = path.reduced_densities(scene);
+        let densities = path.reduced_densities_with(scene, &scatters);
         Some(MltPath {
+            scatters,
             signature: Signature::of(&path.vertices),
             densities,
             path,
