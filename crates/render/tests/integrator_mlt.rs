@@ -196,6 +196,7 @@ fn bidirectional_t_matches_a_brute_force_enumeration_of_deletions() {
                 domain: &domain,
                 rng: &mut cx_rng,
                 rays: &mut rays,
+                buffers: &mut Default::default(),
             };
             let Some(p) = bidirectional::propose(&mut cx, x) else {
                 continue;
@@ -343,6 +344,7 @@ fn every_mutation_has_a_name_and_the_perturbations_keep_the_path_length() {
             domain: &domain,
             rng: &mut rng,
             rays: &mut rays,
+            buffers: &mut Default::default(),
         };
         if let Some(p) = render::integrators::mlt::propose(
             &mut cx,

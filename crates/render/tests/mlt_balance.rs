@@ -91,6 +91,7 @@ fn flows(
                         domain: &domain,
                         rng: &mut rng,
                         rays: &mut rays,
+                        buffers: &mut Default::default(),
                     };
                     let u = render::geometry::Vec2::new(cx.rng.uniform_f32(), cx.rng.uniform_f32());
                     let Some(p) = propose(&mut cx, &settings, kind, &x, u) else {

@@ -329,13 +329,13 @@ pub(super) fn camera_ray(scene: &Scene, rng: &mut Rng) -> (Ray, Vec2) {
 /// Proposes ȳ from x̄ by a bidirectional mutation, with T(x̄→ȳ) and T(ȳ→x̄).
 pub fn propose(cx: &mut MutationContext, x: &MltPath) -> Option<Proposal> {
     let (scene, domain) = (cx.scene, cx.domain);
-    let (rng, rays) = (&mut *cx.rng, &mut *cx.rays);
+    let (rng, rays, buffers) = (&mut *cx.rng, &mut *cx.rays, &mut *cx.buffers);
     let xv = x.vertices();
     let k = x.edges();
     let pinhole = scene.camera.lens_radius == 0.0;
     // Deletion: kd edges after x_l, among those the rules allow from x̄.
     // (Two passes over the deletions instead of collecting them: no allocation.)
-    let total_x = deletions_total(scene, &x.path, domain);
+    let total_x = x.deletions_total(|| deletions_total(scene, &x.path, domain));
     if !(total_x > 0.0) {
         return None;
     }
@@ -374,7 +374,7 @@ pub fn propose(cx: &mut MutationContext, x: &MltPath) -> Option<Proposal> {
     // often as the same lobe is chosen, a second decomposition of the move that T does not
     // count.)
     // ȳ has (l + 1) + (ka − 1) + (k + 1 − m) vertices: built in one buffer of that size.
-    let mut light: Vec<Vertex> = Vec::with_capacity((l + 1) as usize + ka + k - m);
+    let mut light: Vec<Vertex> = buffers.take((l + 1) as usize + ka + k - m);
     if l >= 0 {
         light.extend_from_slice(&xv[..=l as usize]);
     }
@@ -405,7 +405,7 @@ pub fn propose(cx: &mut MutationContext, x: &MltPath) -> Option<Proposal> {
         }
     }
     // The eye end: ma new vertices from x_m, in order of generation (towards the light).
-    let mut eye: Vec<Vertex> = Vec::with_capacity(ma);
+    let mut eye: Vec<Vertex> = buffers.take(ma);
     let mut m_delta = false;
     if ma > 0 {
         let ray = if m == k {
@@ -420,7 +420,8 @@ pub fn propose(cx: &mut MutationContext, x: &MltPath) -> Option<Proposal> {
         }
     }
     let mut vertices = light;
-    vertices.extend(eye.into_iter().rev());
+    vertices.extend(eye.drain(..).rev());
+    buffers.give(eye);
     let x_m = vertices.len();
     vertices.extend_from_slice(&xv[m..]);
     if m_delta {
@@ -441,7 +442,7 @@ pub fn propose(cx: &mut MutationContext, x: &MltPath) -> Option<Proposal> {
     }
     let y = MltPath::evaluate(scene, y, domain, test, rays)?;
     let forward = density_of(scene, &x.path, l, kd, ka, &y, domain, total_x);
-    let total_y = deletions_total(scene, &y.path, domain);
+    let total_y = y.deletions_total(|| deletions_total(scene, &y.path, domain));
     let backward = density_of(scene, &y.path, l, ka, kd, x, domain, total_y);
     Some(Proposal { y, forward, backward })
 }

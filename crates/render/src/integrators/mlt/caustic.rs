@@ -80,7 +80,7 @@ impl CausticPerturbation {
         let old = (v[j + 1].p - v[j].p).normalize_or_zero();
         let (dir, theta) = self.turn(old, cx.rng);
         let mut ray = Scene::spawn_ray(v[j].p, v[j].ng, dir);
-        let mut vertices: Vec<Vertex> = Vec::with_capacity(k + 1);
+        let mut vertices: Vec<Vertex> = cx.buffers.take(k + 1);
         vertices.extend_from_slice(&v[..=j]);
         for &want in &flags {
             let (w, next) = retrace_delta(cx, ray, want, TransportMode::Importance)?;

@@ -191,5 +191,6 @@ pub fn read_chain<'a>(
     }
     let rebuilt = path.is_some();
     chain.state = path.unwrap_or_else(|| seed.clone());
+    chain.weights = None;
     Ok((chain, rebuilt))
 }

@@ -39,7 +39,7 @@ enum Lobes<'a> {
 /// subpath in eye → light order (without the camera), its last vertex not flagged `delta`.
 fn trace_lens_subpath(cx: &mut MutationContext, mut ray: Ray, lobes: Lobes) -> Option<Vec<Vertex>> {
     let scene = cx.scene;
-    let mut out: Vec<Vertex> = Vec::with_capacity(4);
+    let mut out: Vec<Vertex> = cx.buffers.take(4);
     loop {
         let mut v = trace_vertex(scene, ray, Rgb::WHITE, TransportMode::Radiance, cx.rays)?;
         let wo = -ray.d;
@@ -81,10 +81,11 @@ fn retrace(cx: &mut MutationContext, x: &MltPath, p_raster: Vec2, u_lens: Vec2, 
     let scene = cx.scene;
     let j = lens_subpath_start(x);
     let ray = scene.camera.generate_ray(p_raster, u_lens);
-    let new = trace_lens_subpath(cx, ray, lobes)?;
-    let mut vertices: Vec<Vertex> = Vec::with_capacity(j + new.len() + 1);
+    let mut new = trace_lens_subpath(cx, ray, lobes)?;
+    let mut vertices: Vec<Vertex> = cx.buffers.take(j + new.len() + 1);
     vertices.extend_from_slice(&x.vertices()[..j]);
-    vertices.extend(new.into_iter().rev());
+    vertices.extend(new.drain(..).rev());
+    cx.buffers.give(new);
     vertices.push(Vertex::camera(ray.o, Rgb::WHITE));
     let y = FullPath { vertices };
     // Traced edges are unblocked; only the join x_{j−1} — x'_j is new (none when j = 0, where

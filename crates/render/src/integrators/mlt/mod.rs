@@ -55,6 +55,31 @@ pub struct MutationContext<'a> {
     pub rng: &'a mut Rng,
     /// Rays traced.
     pub rays: &'a mut LocalRayCount,
+    /// The chain's spare vertex buffers, for the proposal's path.
+    pub buffers: &'a mut PathBuffers,
+}
+
+/// A chain's spare vertex buffers: those of its rejected proposals and replaced states, reused
+/// by its next proposals. (A path's buffer holds kilobytes: allocating and freeing one per
+/// proposal was a tenth of the chains' time.)
+#[derive(Debug, Default)]
+pub struct PathBuffers(Vec<Vec<Vertex>>);
+
+impl PathBuffers {
+    /// An empty buffer with room for `capacity` vertices.
+    pub fn take(&mut self, capacity: usize) -> Vec<Vertex> {
+        let mut v = self.0.pop().unwrap_or_default();
+        v.reserve(capacity);
+        v
+    }
+
+    /// Gives `v` back for reuse (emptied; a few are kept).
+    pub fn give(&mut self, mut v: Vec<Vertex>) {
+        if self.0.len() < 4 {
+            v.clear();
+            self.0.push(v);
+        }
+    }
 }
 
 /// The delta lobe of kind `want` into which `v`'s BSDF scatters `wo`, if it has one: the
@@ -344,6 +369,9 @@ pub struct MltChain<'a> {
     pub diagnostics: diagnostics::ChainDiagnostics,
     /// Rays traced.
     pub rays: LocalRayCount,
+    buffers: PathBuffers,
+    /// The mutation weights suitable for `state` (kept while it stays the state).
+    weights: Option<[f64; 5]>,
 }
 
 impl<'a> MltChain<'a> {
@@ -359,6 +387,8 @@ impl<'a> MltChain<'a> {
             lengths: Vec::new(),
             diagnostics: Default::default(),
             rays: LocalRayCount::default(),
+            buffers: PathBuffers::default(),
+            weights: None,
         }
     }
 }
@@ -367,7 +397,7 @@ impl MarkovChain for MltChain<'_> {
     fn step(&mut self, scene: &Scene, splats: &mut Splats) {
         let s = self.settings;
         let x = &self.state;
-        let weights = suitable_weights(scene, s, x);
+        let weights = *self.weights.get_or_insert_with(|| suitable_weights(scene, s, x));
         let total: f64 = weights.iter().sum();
         let mut u = self.rng.uniform_f64() * total;
         let mut kind = MutationKind::Bidirectional;
@@ -393,15 +423,18 @@ impl MarkovChain for MltChain<'_> {
             domain: &self.domain,
             rng: &mut self.rng,
             rays: &mut self.rays,
+            buffers: &mut self.buffers,
         };
         let proposal = propose(&mut cx, s, kind, x, u_image);
         let counts = &mut self.counts[kind as usize];
         counts.proposed += 1;
+        let mut weights_y = [0.0; 5];
         let a = match &proposal {
             None => 0.0,
             Some(p) => {
+                weights_y = suitable_weights(scene, s, &p.y);
                 let forward = choice_probability(&weights, kind) * p.forward;
-                let backward = choice_probability(&suitable_weights(scene, s, &p.y), kind) * p.backward;
+                let backward = choice_probability(&weights_y, kind) * p.backward;
                 let t = Tentative::Densities { forward, backward };
                 acceptance_probability(x.fstar, p.y.fstar, t, s.acceptance, kind.name()).unwrap_or(0.0)
             }
@@ -417,9 +450,15 @@ impl MarkovChain for MltChain<'_> {
         }
         let moved = proposal.is_some() && self.rng.uniform_f64() < a;
         self.diagnostics.record(x, kind, a, moved);
-        if let (true, Some(p)) = (moved, proposal) {
-            self.state = p.y;
-            counts.accepted += 1;
+        if let Some(p) = proposal {
+            if moved {
+                let old = std::mem::replace(&mut self.state, p.y);
+                self.weights = Some(weights_y);
+                self.buffers.give(old.path.vertices);
+                counts.accepted += 1;
+            } else {
+                self.buffers.give(p.y.path.vertices);
+            }
         }
         let k = self.state.edges();
         if self.lengths.len() <= k {

@@ -100,7 +100,8 @@ impl MultiChainPerturbation {
             return None;
         }
         // The new vertices, indexed as in x̄ (the path length is kept).
-        let mut y: Vec<Vertex> = v.to_vec();
+        let mut y: Vec<Vertex> = cx.buffers.take(v.len());
+        y.extend_from_slice(v);
         let camera_ray = scene.camera.generate_ray(p, Vec2::splat(0.5));
         y[k] = Vertex::camera(camera_ray.o, Rgb::WHITE);
         // Each chain: from the vertex `from` along `ray`, through the delta vertices `from−1`

@@ -143,6 +143,9 @@ pub struct MltPath {
     densities: PathDensities,
     /// Its delta vertices' lobes, found once with f.
     scatters: SpecularScatters,
+    /// The normaliser of its bidirectional deletions, once a proposal needed it (the chain's
+    /// state keeps it across its rejected proposals).
+    deletions_total: std::sync::OnceLock<f64>,
 }
 
 impl MltPath {
@@ -162,6 +165,11 @@ impl MltPath {
     /// The delta scattering at vertex i (`None` if x_i is no delta vertex).
     pub fn scatter(&self, i: usize) -> Option<&SpecularScatter> {
         self.scatters.at(i)
+    }
+    /// The normaliser of the bidirectional mutation's deletions from this path, `compute`d
+    /// the first time it is asked for.
+    pub fn deletions_total(&self, compute: impl FnOnce() -> f64) -> f64 {
+        *self.deletions_total.get_or_init(compute)
     }
     /// dν_E/dν_L of [`FullPath::light_measure_factor`].
     pub fn light_measure_factor(&self, scene: &Scene) -> f64 {
@@ -198,6 +206,7 @@ impl MltPath {
         let densities = path.reduced_densities_with(scene, &scatters);
         Some(MltPath {
             scatters,
+            deletions_total: Default::default(),
             signature: Signature::of(&path.vertices),
             densities,
             path,
