@@ -171,7 +171,7 @@ pub fn run(args: &CompareArgs) -> Result<()> {
             ..Default::default()
         },
     )?;
-    let warnings = crate::render_cmd::Warnings {
+    let warnings = crate::warnings::Warnings {
         enabled: !args.no_warnings,
     };
     for w in &scene.warnings {

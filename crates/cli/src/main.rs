@@ -5,10 +5,12 @@ mod compare_cmd;
 mod diff_cmd;
 mod merge_cmd;
 mod outputs;
+mod partial_setup;
 mod render_cmd;
 mod signals;
 mod tev;
 mod tutorial;
+mod warnings;
 
 use clap::{Parser, Subcommand};
 

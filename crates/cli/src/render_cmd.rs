@@ -1,7 +1,9 @@
 //! `mlt render`, `mlt info`: argument parsing, progress and output around the `render` library.
 
 use crate::outputs;
-use anyhow::{anyhow, bail, Result};
+use crate::partial_setup::{PartialArgs, PartialSetup};
+use crate::warnings::Warnings;
+use anyhow::{anyhow, bail, Context, Result};
 use clap::Args;
 use indicatif::{ProgressBar, ProgressDrawTarget, ProgressStyle};
 use render::integrators::{self, RenderRequest};
@@ -11,7 +13,7 @@ use std::path::{Path, PathBuf};
 use std::time::Instant;
 
 /// The built-in scene: Bitterli's Cornell box (CC0; see scenes/cornell-box/ATTRIBUTION.md).
-pub(crate) const BUILTIN_SCENE: &str = include_str!("../scenes/cornell-box/scene.pbrt");
+const BUILTIN_SCENE: &str = include_str!("../scenes/cornell-box/scene.pbrt");
 /// Built-in defaults that keep `mlt render` well under a minute on 2 cores.
 const BUILTIN_RESOLUTION: (u32, u32) = (512, 512);
 const BUILTIN_SPP: u32 = 16;
@@ -75,23 +77,9 @@ pub struct RenderArgs {
     /// (strategies of depth ≤ 6; for short renders).
     #[arg(long = "bdpt-strategies", value_name = "DIR")]
     pub bdpt_strategies: Option<PathBuf>,
-    /// Render shard I of N (0-based; `env/N` takes I from SLURM_ARRAY_TASK_ID or
-    /// JOB_COMPLETION_INDEX): sample indices [I·spp/N, (I+1)·spp/N); Metropolis integrators:
-    /// chains [I·M/N, (I+1)·M/N) of the M chains after the same bootstrap. Writes a partial
-    /// film (.exr) at -o for `mlt merge`.
-    #[arg(long, value_name = "I/N")]
-    pub shard: Option<String>,
-    /// Write a checkpoint (a partial film, .exr; Metropolis integrators: with every chain's
-    /// state) here every --checkpoint-every seconds and at the end, atomically.
-    #[arg(long, value_name = "FILE")]
-    pub checkpoint: Option<PathBuf>,
-    /// Seconds between checkpoints.
-    #[arg(long = "checkpoint-every", value_name = "SECONDS", default_value_t = 60.0)]
-    pub checkpoint_every: f64,
-    /// Continue the render saved in this checkpoint (same scene, settings and seed) to the
-    /// requested spp or time.
-    #[arg(long, value_name = "FILE")]
-    pub resume: Option<PathBuf>,
+    /// Shards, checkpoints and resuming.
+    #[command(flatten)]
+    pub partial: PartialArgs,
     /// Metropolis integrators: mutations per pixel (default: mlt 16, pssmlt/mmlt --spp or the
     /// scene's pixelsamples; with --time, the time decides).
     #[arg(long)]
@@ -227,20 +215,6 @@ pub(crate) fn thread_pool(threads: Option<usize>) -> Result<rayon::ThreadPool> {
     })
 }
 
-/// Prints warnings to stderr (whatever `--quiet` says) unless `--no-warnings`.
-#[derive(Clone, Copy)]
-pub(crate) struct Warnings {
-    pub(crate) enabled: bool,
-}
-
-impl Warnings {
-    pub(crate) fn warn(&self, message: impl std::fmt::Display) {
-        if self.enabled {
-            eprintln!("warning: {message}");
-        }
-    }
-}
-
 /// `-v` for Veach MLT: the classes of paths the chains spent most steps on, and the chains that
 /// stood still longest (pixel and signature), from the stats' `path_classes` and `stuck`.
 fn describe_chains(stats: &serde_json::Value) {
@@ -327,7 +301,7 @@ pub fn run(args: &RenderArgs) -> Result<()> {
         None => None,
     };
     let pool = thread_pool(args.threads)?;
-    let output_kind = if args.shard.is_some() {
+    let output_kind = if args.partial.shard.is_some() {
         outputs::Kind::Partial
     } else {
         outputs::Kind::Image
@@ -344,7 +318,7 @@ pub fn run(args: &RenderArgs) -> Result<()> {
     if let Some(p) = &args.stats {
         targets.push(outputs::Target::new("--stats", p, outputs::Kind::Json));
     }
-    if let Some(p) = &args.checkpoint {
+    if let Some(p) = &args.partial.checkpoint {
         targets.push(outputs::Target::new("--checkpoint", p, outputs::Kind::Partial));
     }
     outputs::check(&targets)?;
@@ -430,7 +404,14 @@ pub fn run(args: &RenderArgs) -> Result<()> {
         }
         crate::tev::Display::connect(address, format!("{} ({})", output.display(), std::process::id()))
     });
-    let mut partial = crate::merge_cmd::PartialSetup::new(args, &scene, &mut req, warnings)?;
+    let source = match &args.scene {
+        Some(p) => (
+            p.display().to_string(),
+            std::fs::read(p).with_context(|| format!("reading {}", p.display()))?,
+        ),
+        None => (scene.name.clone(), BUILTIN_SCENE.as_bytes().to_vec()),
+    };
+    let mut partial = PartialSetup::new(&args.partial, source, args.quiet, &scene, &mut req, warnings)?;
     let threads = pool.current_num_threads();
     let show = !args.quiet && std::io::stderr().is_terminal();
     let bar = if show {
@@ -496,7 +477,7 @@ pub fn run(args: &RenderArgs) -> Result<()> {
             }
         }
     };
-    if let Some(path) = &args.checkpoint {
+    if let Some(path) = &args.partial.checkpoint {
         // With the chains' state: an interrupted Metropolis render continues from it.
         let bytes = out
             .partial(true)
@@ -504,7 +485,7 @@ pub fn run(args: &RenderArgs) -> Result<()> {
             .and_then(|p| render::film::partial::encode_partial(&p).map_err(|e| e.to_string()));
         write("the checkpoint", path, bytes);
     }
-    let bytes = if args.shard.is_some() {
+    let bytes = if args.partial.shard.is_some() {
         out.partial(false)
             .map_err(|e| e.to_string())
             .and_then(|p| render::film::partial::encode_partial(&p).map_err(|e| e.to_string()))
@@ -512,7 +493,7 @@ pub fn run(args: &RenderArgs) -> Result<()> {
         render::film::io::encode_image(&output, &out.image).map_err(|e| e.to_string())
     };
     let written = write(
-        if args.shard.is_some() {
+        if args.partial.shard.is_some() {
             "the partial film"
         } else {
             "the image"

@@ -44,7 +44,7 @@ use serde::{Deserialize, Serialize};
 use crate::film::image::Image;
 use crate::film::io::{write_atomic, ImageError};
 use crate::film::{Film, PixelAccumulator};
-use crate::integrators::RenderStats;
+use crate::stats::RenderStats;
 use crate::scene::Scene;
 
 /// Version of the partial-film layout; files of another version are refused.
@@ -980,7 +980,7 @@ pub fn merge_stats(all: &[RenderStats]) -> RenderStats {
         out.shadow_rays += s.shadow_rays;
         out.elapsed_seconds += s.elapsed_seconds;
         out.nan_or_inf_samples += s.nan_or_inf_samples;
-        let room = crate::integrators::MAX_BAD_SAMPLE_NOTES.saturating_sub(out.nan_or_inf_examples.len());
+        let room = crate::stats::MAX_BAD_SAMPLE_NOTES.saturating_sub(out.nan_or_inf_examples.len());
         out.nan_or_inf_examples
             .extend(s.nan_or_inf_examples.iter().take(room).cloned());
         out.interrupted |= s.interrupted;

@@ -23,7 +23,7 @@
 
 use crate::film::partial::{ChainsInfo, SampleRange, Shard};
 use crate::film::Film;
-use crate::integrators::RenderStats;
+use crate::stats::RenderStats;
 
 /// Format tag of the encoded chain state (the last byte is its version).
 const MAGIC: &[u8; 8] = b"MLTCHNS\x01";

@@ -84,6 +84,8 @@ pub struct RenderOptions {
     pub max_spp: Option<u64>,
 }
 
+pub use crate::stats::{RenderStats, MAX_BAD_SAMPLE_NOTES};
+
 /// How [`render_samples_with`] splits a render into passes. By default a sample budget runs in
 /// one pass and a time budget in passes of about 1 s.
 #[derive(Clone, Copy, Debug, Default, PartialEq)]
@@ -94,36 +96,6 @@ pub struct PassPlan {
     pub seconds: Option<f64>,
 }
 
-/// What a render did.
-#[derive(Clone, Debug, Default, PartialEq, serde::Serialize, serde::Deserialize)]
-pub struct RenderStats {
-    /// Camera samples taken (pixel samples).
-    pub samples: u64,
-    /// Samples per pixel completed.
-    pub spp: u64,
-    /// Rays traced (closest hit + occlusion).
-    pub rays: u64,
-    /// Closest-hit rays.
-    pub intersect_rays: u64,
-    /// Occlusion rays.
-    pub shadow_rays: u64,
-    /// Wall time of the sampling, seconds.
-    pub elapsed_seconds: f64,
-    /// Samples that were NaN, infinite or negative and were not added.
-    pub nan_or_inf_samples: u64,
-    /// True if the render stopped early because of an interruption.
-    pub interrupted: bool,
-    /// The first few NaN/Inf/negative samples: pixel, sample index and path description.
-    pub nan_or_inf_examples: Vec<String>,
-    /// Share of the image's luminance carried by paths of each depth (index = number of
-    /// scattering vertices, pbrt-v3's depth).
-    pub depth_share: Vec<f64>,
-    /// Metropolis integrators: why the chains made no mutation (too short a budget, an
-    /// interrupt), and what the image holds instead (the bootstrap's estimate); `None` when
-    /// they ran, or when nothing carried light (a black image for a real reason).
-    #[serde(default, skip_serializing_if = "Option::is_none")]
-    pub chains_not_started: Option<String>,
-}
 
 /// [`RenderStats::chains_not_started`] of a chain render that made `mutations` mutations
 /// (resumed ones included) with normalisation `b`.
@@ -143,20 +115,6 @@ fn chains_not_started(mutations: u64, from_bootstrap: bool, b: f64, interrupted:
     })
 }
 
-impl RenderStats {
-    /// The factor that turns the film's splat sums into an estimate: pixels over the camera
-    /// samples taken (1/spp for a complete render; 0 if nothing was rendered).
-    pub fn splat_scale(&self, pixels: u64) -> f64 {
-        if self.samples > 0 {
-            pixels as f64 / self.samples as f64
-        } else {
-            0.0
-        }
-    }
-}
-
-/// How many NaN/Inf/negative samples are described (per tile and per render).
-pub const MAX_BAD_SAMPLE_NOTES: usize = 8;
 
 impl TileContext {
     /// Counts a NaN, infinite or negative sample (which the caller drops) and, for the first
