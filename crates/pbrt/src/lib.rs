@@ -28,7 +28,8 @@ pub use math::Matrix4;
 pub use params::{FloatParam, Param, ParamSet, ParamType, ParamValue, SpectrumParam};
 pub use parser::DIRECTIVES;
 pub use scene::{
-    CameraDesc, Directive, InstanceDesc, LightDesc, MaterialDesc, SceneDesc, ShapeDesc, TextureDesc, TextureScope,
+    CameraDesc, Directive, InstanceDesc, LightDesc, MaterialDesc, MediumDesc, MediumInterfaceDesc, SceneDesc,
+    ShapeDesc, TextureDesc, TextureScope,
 };
 
 /// Reads and parses the scene file at `path` (and the files it includes).

@@ -9,7 +9,8 @@ use crate::lexer::{Lexer, Token, TokenKind};
 use crate::math::{self, Matrix4, IDENTITY};
 use crate::params::{Param, ParamSet, ParamType, ParamValue};
 use crate::scene::{
-    CameraDesc, Directive, InstanceDesc, LightDesc, MaterialDesc, SceneDesc, ShapeDesc, TextureDesc, TextureScope,
+    CameraDesc, Directive, InstanceDesc, LightDesc, MaterialDesc, MediumDesc, MediumInterfaceDesc, SceneDesc,
+    ShapeDesc, TextureDesc, TextureScope,
 };
 
 /// Deepest `Include` nesting accepted (loops are detected separately).
@@ -48,8 +49,10 @@ pub(crate) fn parse_bytes(bytes: &[u8], path: &Path) -> Result<SceneDesc, Error>
         current_object: None,
         warned_once: HashSet::new(),
         seen_directive: false,
+        camera_medium: None,
     };
     p.run()?;
+    p.resolve_camera_medium()?;
     Ok(p.scene)
 }
 
@@ -188,10 +191,20 @@ impl<'a> Tokens<'a> {
 #[derive(Debug, Clone, Default)]
 struct GraphicsState {
     material: Option<usize>,
+    /// The names of the current `MediumInterface` ("" = vacuum) and where it was given.
+    media: Option<MediumNames>,
     area_light: Option<Directive>,
     reverse_orientation: bool,
     named_materials: Arc<HashMap<String, usize>>,
     textures: Arc<TextureScope>,
+}
+
+/// The medium names of a `MediumInterface "inside" "outside"` directive.
+#[derive(Debug, Clone)]
+struct MediumNames {
+    inside: String,
+    outside: String,
+    loc: Loc,
 }
 
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
@@ -241,6 +254,8 @@ struct Parser<'a> {
     warned_once: HashSet<&'static str>,
     /// Some directive was read (an empty file is an error).
     seen_directive: bool,
+    /// The outside medium's name at `Camera` and where `Camera` is (resolved at the end).
+    camera_medium: Option<(String, Loc)>,
 }
 
 /// Values collected for one parameter before type conversion.
@@ -262,6 +277,54 @@ impl<'a> Parser<'a> {
         if self.warned_once.insert(key) {
             self.warn(loc, msg);
         }
+    }
+
+    /// The index of the medium called `name` (`""`: vacuum), or an error at `at` that says
+    /// where the `MediumInterface` naming it is.
+    fn medium_index(&self, name: &str, what: &str, names: &MediumNames, at: &Loc) -> Result<Option<usize>, Error> {
+        if name.is_empty() {
+            return Ok(None);
+        }
+        match self.scene.named_media.get(name) {
+            Some(&i) => Ok(Some(i)),
+            None => Err(Error::at(
+                at,
+                format!(
+                    "{what}: no medium named \"{name}\" (named by the MediumInterface at {}:{}; \
+                     MakeNamedMedium must come first)",
+                    names.loc.line, names.loc.col
+                ),
+            )),
+        }
+    }
+
+    /// The current `MediumInterface` resolved to medium indices, for a directive at `at`.
+    fn medium_interface(&self, what: &str, at: &Loc) -> Result<MediumInterfaceDesc, Error> {
+        let Some(names) = &self.gs.media else {
+            return Ok(MediumInterfaceDesc::default());
+        };
+        Ok(MediumInterfaceDesc {
+            inside: self.medium_index(&names.inside, what, names, at)?,
+            outside: self.medium_index(&names.outside, what, names, at)?,
+        })
+    }
+
+    /// The camera's medium, named at `Camera`, resolved once the whole file is read (pbrt-v3
+    /// looks it up when it builds the camera, at the end of the world block).
+    fn resolve_camera_medium(&mut self) -> Result<(), Error> {
+        let Some((name, loc)) = self.camera_medium.take() else {
+            return Ok(());
+        };
+        let i = self.scene.named_media.get(&name).copied().ok_or_else(|| {
+            Error::at(
+                &loc,
+                format!("Camera: the camera's medium \"{name}\" is never defined by MakeNamedMedium"),
+            )
+        })?;
+        if let Some(c) = &mut self.scene.camera {
+            c.medium = Some(i);
+        }
+        Ok(())
     }
 
     fn unexpected_eof(&self, expected: &str) -> Error {
@@ -808,10 +871,17 @@ impl<'a> Parser<'a> {
                 self.scene
                     .named_coordinate_systems
                     .insert("camera".to_string(), camera_to_world);
+                self.camera_medium = self
+                    .gs
+                    .media
+                    .as_ref()
+                    .filter(|m| !m.outside.is_empty())
+                    .map(|m| (m.outside.clone(), loc.clone()));
                 self.scene.camera = Some(CameraDesc {
                     directive: d,
                     camera_to_world,
                     world_to_camera: self.ctm,
+                    medium: None,
                 });
             }
             "Film" | "Sampler" | "PixelFilter" | "Integrator" | "Accelerator" => {
@@ -942,9 +1012,11 @@ impl<'a> Parser<'a> {
             "LightSource" => {
                 let d = directive!("the light type");
                 self.require_world(word, &loc)?;
+                let medium = self.medium_interface("LightSource", &loc)?.outside;
                 self.scene.lights.push(LightDesc {
                     directive: d,
                     light_to_world: self.ctm,
+                    medium,
                 });
             }
             "AreaLightSource" => {
@@ -955,7 +1027,9 @@ impl<'a> Parser<'a> {
             "Shape" => {
                 let d = directive!("the shape type");
                 self.require_world(word, &loc)?;
+                let medium_interface = self.medium_interface("Shape", &loc)?;
                 let mut shape = ShapeDesc {
+                    medium_interface,
                     name: d.name,
                     params: d.params,
                     object_to_world: self.ctm,
@@ -1023,29 +1097,38 @@ impl<'a> Parser<'a> {
             }
             "MakeNamedMedium" => {
                 let d = directive!("the medium name");
-                self.warn_once(
-                    "medium",
-                    &loc,
-                    format!(
-                        "participating media are not supported: MakeNamedMedium \"{}\" ignored",
-                        d.name
-                    ),
-                );
+                let ty = match d.params.find_string("type")? {
+                    Some(t) => t.to_string(),
+                    None => {
+                        return Err(Error::at(
+                            &loc,
+                            format!("MakeNamedMedium \"{}\" has no \"string type\" parameter", d.name),
+                        ))
+                    }
+                };
+                if self.scene.named_media.contains_key(&d.name) {
+                    self.warn(&loc, format!("named medium \"{}\" redefined", d.name));
+                }
+                self.scene.named_media.insert(d.name.clone(), self.scene.media.len());
+                self.scene.media.push(MediumDesc {
+                    name: d.name,
+                    ty,
+                    params: d.params,
+                    medium_to_world: self.ctm,
+                    loc,
+                });
             }
             "MediumInterface" => {
-                self.expect_string("the interior medium name", word)?;
-                if let Some(Token {
-                    kind: TokenKind::Str(_),
-                    ..
-                }) = self.toks.peek()?
-                {
-                    self.toks.next()?;
-                }
-                self.warn_once(
-                    "mediuminterface",
-                    &loc,
-                    "participating media are not supported: MediumInterface ignored",
-                );
+                // One name means the same medium on both sides (pbrt-v3).
+                let (inside, _) = self.expect_string("the interior medium name", word)?;
+                let outside = match self.toks.peek()? {
+                    Some(Token {
+                        kind: TokenKind::Str(_),
+                        ..
+                    }) => self.expect_string("the exterior medium name", word)?.0,
+                    _ => inside.clone(),
+                };
+                self.gs.media = Some(MediumNames { inside, outside, loc });
             }
             other => {
                 // pbrt-v3 stops at an unknown directive too: a typo (`AreaLightSourc`) would

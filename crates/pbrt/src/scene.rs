@@ -33,6 +33,10 @@ pub struct CameraDesc {
     pub camera_to_world: Matrix4,
     /// The CTM at `Camera` as written (world→camera).
     pub world_to_camera: Matrix4,
+    /// The medium the camera is in: the outside medium of the `MediumInterface` in effect at
+    /// `Camera` (an index into [`SceneDesc::media`]; `None` = vacuum). As in pbrt-v3, the name
+    /// is resolved at the end of the file, so the medium may be defined after `Camera`.
+    pub medium: Option<usize>,
 }
 
 /// Texture names visible at some point of the file, per namespace (pbrt-v3 keeps float and
@@ -114,6 +118,8 @@ pub struct ShapeDesc {
     /// The current material: an index into [`SceneDesc::materials`]; `None` = pbrt-v3's
     /// default material (`matte` with `Kd` 0.5).
     pub material: Option<usize>,
+    /// The `MediumInterface` in effect (indices into [`SceneDesc::media`]).
+    pub medium_interface: MediumInterfaceDesc,
     /// The current `AreaLightSource`, if any (never set for shapes inside ObjectBegin/End,
     /// which pbrt-v3 does not support; a warning is issued).
     pub area_light: Option<Directive>,
@@ -130,6 +136,41 @@ pub struct LightDesc {
     pub directive: Directive,
     /// The CTM at the directive (light → world).
     pub light_to_world: Matrix4,
+    /// The medium the light is in: the outside medium of the `MediumInterface` in effect (an
+    /// index into [`SceneDesc::media`]; `None` = vacuum).
+    pub medium: Option<usize>,
+}
+
+/// `MakeNamedMedium "name" "string type" "homogeneous" ...`.
+#[derive(Debug, Clone, PartialEq)]
+pub struct MediumDesc {
+    /// The medium's name.
+    pub name: String,
+    /// The value of `string type` (`"homogeneous"`, `"heterogeneous"`, ...), marked used.
+    pub ty: String,
+    /// The parameters (`sigma_a`, `sigma_s`, `scale`, `g`, `preset`, `density`, ...).
+    pub params: ParamSet,
+    /// The CTM at the directive (medium → world; pbrt-v3 places grids with it).
+    pub medium_to_world: Matrix4,
+    /// Where the directive is.
+    pub loc: Loc,
+}
+
+/// The media on the two sides of a surface (pbrt-v3's `MediumInterface`): indices into
+/// [`SceneDesc::media`], `None` = vacuum. `inside` is on the side opposite the surface normal.
+#[derive(Debug, Clone, Copy, Default, PartialEq, Eq)]
+pub struct MediumInterfaceDesc {
+    /// The medium on the inside (against the normal).
+    pub inside: Option<usize>,
+    /// The medium on the outside (along the normal).
+    pub outside: Option<usize>,
+}
+
+impl MediumInterfaceDesc {
+    /// True if the two sides differ (pbrt-v3: only such surfaces change a ray's medium).
+    pub fn is_transition(&self) -> bool {
+        self.inside != self.outside
+    }
 }
 
 /// An `ObjectInstance "name"`.
@@ -175,6 +216,11 @@ pub struct SceneDesc {
     pub objects: HashMap<String, Vec<ShapeDesc>>,
     /// `ObjectInstance`s, in file order.
     pub instances: Vec<InstanceDesc>,
+    /// Every `MakeNamedMedium`, in file order.
+    pub media: Vec<MediumDesc>,
+    /// Named media: name → index into `media` (the last definition of each name; pbrt-v3's
+    /// named media are global, not scoped by AttributeBegin/End).
+    pub named_media: HashMap<String, usize>,
     /// Named coordinate systems (`CoordinateSystem`, plus `"camera"` = camera→world set by
     /// `Camera` and `"world"` = identity set by `WorldBegin`).
     pub named_coordinate_systems: HashMap<String, Matrix4>,
