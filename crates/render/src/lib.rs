@@ -18,6 +18,7 @@ pub mod integrators;
 pub mod interaction;
 pub mod light;
 pub mod material;
+pub mod medium;
 pub mod path;
 pub mod sampler;
 pub mod sampling;
