@@ -560,8 +560,8 @@ pub fn from_desc(d: &MaterialDesc, materials: &[Material], ctx: &mut BuildContex
         warn(ctx.warnings, &loc, "bump mapping is not supported; 'bumpmap' ignored");
     }
     let m = match d.ty.as_str() {
-        // `interface` only delimits participating media in pbrt-v3 (not supported here): no
-        // surface either.
+        // `interface` only delimits participating media in pbrt-v3: no surface either (the
+        // shape's `MediumInterface` says which media it separates).
         "" | "none" | "interface" => Material::None,
         "matte" => Material::Matte {
             kd: st!("Kd", Rgb::splat(0.5)),

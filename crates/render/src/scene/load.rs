@@ -197,10 +197,22 @@ pub fn build(desc: &SceneDesc, opts: &LoadOptions, name: String) -> Result<Scene
     let mut meshes: Vec<TriangleMesh> = Vec::new();
     let mut prims: Vec<Primitive> = Vec::new();
     let mut lights: Vec<Light> = Vec::new();
+    let mut light_media: Vec<Option<u32>> = Vec::new();
+    // --- Media.
+    let media = desc
+        .media
+        .iter()
+        .map(|m| super::media::build_medium(m, &mut warnings))
+        .collect::<Result<Vec<_>>>()?;
     for (shape, o2w) in desc.world_shapes() {
         let loc = &shape.loc;
         let t = transform(&o2w, loc)?;
         let flip = shape.reverse_orientation ^ t.swaps_handedness();
+        let mi = shape.medium_interface;
+        let medium_interface = mi.is_transition().then(|| crate::medium::MediumInterface {
+            inside: mi.inside.map(|i| i as u32),
+            outside: mi.outside.map(|i| i as u32),
+        });
         let material = match shape.material {
             Some(i) => {
                 let m = &desc.materials[i];
@@ -348,6 +360,7 @@ pub fn build(desc: &SceneDesc, opts: &LoadOptions, name: String) -> Result<Scene
             }
             let area_light = area.map(|(l_emit, two_sided)| {
                 let a = s.area(&meshes);
+                light_media.push(mi.outside.map(|i| i as u32));
                 lights.push(Light::Area {
                     prim: prims.len() as u32,
                     shape: s.clone(),
@@ -361,6 +374,7 @@ pub fn build(desc: &SceneDesc, opts: &LoadOptions, name: String) -> Result<Scene
                 shape: s,
                 material,
                 area_light,
+                medium_interface,
             });
         }
         if unusable > 0 {
@@ -466,6 +480,7 @@ pub fn build(desc: &SceneDesc, opts: &LoadOptions, name: String) -> Result<Scene
         warn_unused(&d.params, "LightSource", &d.loc, &mut warnings);
         if let Some(l) = light {
             lights.push(l);
+            light_media.push(ld.medium.map(|i| i as u32));
         }
     }
     let (center, radius) = bounds.bounding_sphere();
@@ -544,6 +559,10 @@ pub fn build(desc: &SceneDesc, opts: &LoadOptions, name: String) -> Result<Scene
         },
         warnings,
         name,
+        media,
+        camera_medium: desc.camera.as_ref().and_then(|c| c.medium).map(|i| i as u32),
+        light_media,
+        media_loc: desc.media.first().map(|m| m.loc.to_string()),
     })
 }
 

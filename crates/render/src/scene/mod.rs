@@ -3,6 +3,7 @@
 //! back-end, and the render settings the scene file asked for.
 
 mod load;
+pub mod media;
 pub mod names;
 
 pub use load::{
@@ -16,6 +17,7 @@ use crate::geometry::{offset_ray_origin, spawn_ray_to, Bounds3, Ray, Vec3};
 use crate::interaction::SurfaceInteraction;
 use crate::light::Light;
 use crate::material::Material;
+use crate::medium::{Medium, MediumInterface};
 use crate::sampling::Distribution1D;
 use crate::shape::{Shape, TriangleMesh};
 use std::sync::atomic::{AtomicU64, Ordering};
@@ -31,6 +33,9 @@ pub struct Primitive {
     pub material: Option<u32>,
     /// Index into [`Scene::lights`] if the shape emits.
     pub area_light: Option<u32>,
+    /// The media on its two sides, if they differ (pbrt-v3: a surface whose sides are in the
+    /// same medium leaves a ray's medium as it is, so `None` means "the ray's medium").
+    pub medium_interface: Option<MediumInterface>,
 }
 
 /// Settings the scene file gives (each overridable from the command line).
@@ -92,6 +97,14 @@ pub struct Scene {
     pub world_radius: f32,
     /// What the file asked for.
     pub settings: SceneSettings,
+    /// Participating media (indexed by [`MediumInterface`]s), in `MakeNamedMedium` order.
+    pub media: Vec<Medium>,
+    /// The medium the camera is in (`None`: vacuum).
+    pub camera_medium: Option<u32>,
+    /// The medium each light is in, indexed as [`Scene::lights`] (`None`: vacuum).
+    pub light_media: Vec<Option<u32>>,
+    /// Where the first `MakeNamedMedium` is (`file:line:column`), if the scene has media.
+    pub media_loc: Option<String>,
     /// Warnings from loading (unknown parameters, ignored directives, fallbacks).
     pub warnings: Vec<String>,
     /// Name used in stats (the scene file, or "built-in").
@@ -136,6 +149,20 @@ impl Scene {
     #[inline]
     pub fn light_pdf(&self, i: u32) -> f32 {
         self.light_distribution.discrete_pdf(i as usize)
+    }
+    /// True if the scene has participating media: only the path tracer renders those so far.
+    #[inline]
+    pub fn has_media(&self) -> bool {
+        !self.media.is_empty()
+    }
+    /// The medium a ray leaving surface `si` in direction `w` is in, given `current`, the medium
+    /// of the ray that reached `si` (unchanged unless the surface separates two media).
+    #[inline]
+    pub fn medium_after(&self, si: &SurfaceInteraction, w: Vec3, current: Option<u32>) -> Option<u32> {
+        match &self.prims[si.prim as usize].medium_interface {
+            Some(mi) => mi.towards(si.n, w),
+            None => current,
+        }
     }
     /// Number of triangles.
     pub fn triangle_count(&self) -> usize {

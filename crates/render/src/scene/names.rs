@@ -110,5 +110,5 @@ pub const PBRT_INTEGRATORS: &[&str] = &[
 /// `Accelerator` types (the renderer always builds its own BVH; see `--accel`).
 pub const PBRT_ACCELERATORS: &[&str] = &["bvh", "kdtree"];
 
-/// `MakeNamedMedium` types (participating media are not supported: ignored with a warning).
+/// `MakeNamedMedium` types (both supported; see [`crate::medium`]).
 pub const PBRT_MEDIA: &[&str] = &["homogeneous", "heterogeneous"];
