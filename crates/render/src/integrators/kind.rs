@@ -61,6 +61,10 @@ impl fmt::Display for IntegratorKind {
     }
 }
 
+/// pbrt-v3's name of its path tracer with participating media, which parses as
+/// [`IntegratorKind::Path`] (the path tracer handles media whenever the scene has them).
+pub const VOLPATH: &str = "volpath";
+
 /// A name that is not an integrator's.
 #[derive(Clone, Debug, PartialEq, Eq)]
 pub struct UnknownIntegrator(pub String);
@@ -81,6 +85,10 @@ impl std::error::Error for UnknownIntegrator {}
 impl FromStr for IntegratorKind {
     type Err = UnknownIntegrator;
     fn from_str(s: &str) -> Result<Self, Self::Err> {
+        // pbrt-v3's path tracer with media: here the path tracer renders media itself.
+        if s == VOLPATH {
+            return Ok(IntegratorKind::Path);
+        }
         IntegratorKind::ALL
             .into_iter()
             .find(|k| k.name() == s)
@@ -102,7 +110,8 @@ mod tests {
             3,
             "mlt, pssmlt and mmlt run chains"
         );
-        let e = "volpath".parse::<IntegratorKind>().unwrap_err();
+        assert_eq!("volpath".parse::<IntegratorKind>(), Ok(IntegratorKind::Path));
+        let e = "whitted".parse::<IntegratorKind>().unwrap_err();
         assert!(e.to_string().contains("path, bdpt, mlt, pssmlt, mmlt"), "{e}");
     }
 }

@@ -16,6 +16,7 @@ pub mod mlt;
 pub mod mmlt;
 pub mod path;
 pub mod pssmlt;
+pub mod volpath;
 
 use crate::film::partial::{ChainsInfo, PartialFilm, PartialHeader, RenderIdentity, SampleRange, SceneId, Shard};
 use crate::film::{Film, PixelAccumulator, PixelBounds};
@@ -740,6 +741,7 @@ fn resolve(scene: &Scene, req: &RenderRequest) -> crate::error::Result<Resolved>
             crate::error::Error::msg(format!("{at}{e}"))
         })?,
     };
+    check_media_support(scene, integrator)?;
     let film = Film::new(s.resolution, s.crop_window, s.filter, s.film_scale);
     let sampler = make_sampler(s, req.spp, req.seed, &film);
     Ok(Resolved {
@@ -749,6 +751,19 @@ fn resolve(scene: &Scene, req: &RenderRequest) -> crate::error::Result<Resolved>
         film,
         sampler,
     })
+}
+
+/// Only the path tracer renders participating media so far: any other integrator refuses a
+/// scene with media before rendering (never an image without its media).
+pub fn check_media_support(scene: &Scene, integrator: IntegratorKind) -> crate::error::Result<()> {
+    if !scene.has_media() || integrator == IntegratorKind::Path {
+        return Ok(());
+    }
+    Err(crate::error::Error::msg(format!(
+        "{}: the scene has participating media (MakeNamedMedium), which only the path tracer \
+         supports so far: render it with --integrator path (or volpath), not {integrator}",
+        scene.media_loc.as_deref().unwrap_or("the scene")
+    )))
 }
 
 /// What a render resolved as `r` from `req` must share with another to be merged with it or
@@ -931,23 +946,27 @@ pub fn render_full(
     let preview: &mut dyn FnMut(&crate::film::image::Image, u64) = &mut preview_to_path;
     let (st, integrator_stats, splat_scale) = match integrator {
         IntegratorKind::Path => {
-            let pt = path::PathIntegrator::new(max_depth);
-            let st = run_samples(
-                scene,
-                &pt,
-                &sampler,
-                &film,
-                &opts,
-                req,
-                nothing_to_do,
-                stop,
-                progress,
-                preview,
-                &mut hook,
-            );
+            // Media, or surfaces that only delimit them, need the volumetric path tracer; the
+            // plain one keeps its speed on every other scene.
+            let volumetric = scene.needs_volumetric_path();
+            let st = if volumetric {
+                let pt = volpath::VolPathIntegrator::new(max_depth);
+                run_samples(
+                    scene, &pt, &sampler, &film, &opts, req, nothing_to_do, stop, progress, preview, &mut hook,
+                )
+            } else {
+                let pt = path::PathIntegrator::new(max_depth);
+                run_samples(
+                    scene, &pt, &sampler, &film, &opts, req, nothing_to_do, stop, progress, preview, &mut hook,
+                )
+            };
+            let mut stats = serde_json::json!({ "max_depth": max_depth, "sampler": sampler.kind().name() });
+            if volumetric {
+                stats["volumetric"] = serde_json::Value::Bool(true);
+            }
             (
                 st,
-                serde_json::json!({ "max_depth": max_depth, "sampler": sampler.kind().name() }),
+                stats,
                 None,
             )
         }

@@ -20,6 +20,7 @@ use crate::material::Material;
 use crate::medium::{Medium, MediumInterface};
 use crate::sampling::Distribution1D;
 use crate::shape::{Shape, TriangleMesh};
+use crate::spectrum::Rgb;
 use std::sync::atomic::{AtomicU64, Ordering};
 use std::sync::Arc;
 
@@ -155,6 +156,11 @@ impl Scene {
     pub fn has_media(&self) -> bool {
         !self.media.is_empty()
     }
+    /// True if the path tracer must follow media and boundaries ([`crate::integrators::volpath`]):
+    /// the scene has media or surfaces without material (which do not block shadow rays there).
+    pub fn needs_volumetric_path(&self) -> bool {
+        self.has_media() || self.prims.iter().any(|p| p.material.is_none())
+    }
     /// The medium a ray leaving surface `si` in direction `w` is in, given `current`, the medium
     /// of the ray that reached `si` (unchanged unless the surface separates two media).
     #[inline]
@@ -163,6 +169,43 @@ impl Scene {
             Some(mi) => mi.towards(si.n, w),
             None => current,
         }
+    }
+    /// The transmittance between `p0` (normal `n0`; zero for a point in a medium) and `p1`
+    /// (normal `n1`), leaving `p0` in `medium`: the product over the segments between
+    /// boundaries of each medium's [`Medium::tr`], crossing any number of surfaces without
+    /// material (each may change the medium); black if a surface with a material is in the way.
+    /// `u` gives the random numbers of ratio tracking; `rays` counts the rays traced.
+    pub fn tr(
+        &self,
+        p0: Vec3,
+        n0: Vec3,
+        p1: Vec3,
+        n1: Vec3,
+        mut medium: Option<u32>,
+        u: &mut impl FnMut() -> f32,
+        rays: &mut LocalRayCount,
+    ) -> Rgb {
+        /// More boundaries than this between two points means a ray stuck on a surface.
+        const MAX_CROSSINGS: usize = 10_000;
+        let mut ray = spawn_ray_to(p0, n0, p1, n1);
+        let mut tr = Rgb::WHITE;
+        for _ in 0..MAX_CROSSINGS {
+            rays.intersect += 1;
+            let hit = self.intersect(&ray);
+            if let Some(m) = medium {
+                let t = hit.as_ref().map_or(ray.t_max, |si| si.t);
+                tr *= self.media[m as usize].tr(&ray, t, u);
+            }
+            let Some(si) = hit else {
+                return tr;
+            };
+            if self.prims[si.prim as usize].material.is_some() || tr.is_black() {
+                return Rgb::BLACK;
+            }
+            medium = self.medium_after(&si, ray.d, medium);
+            ray = spawn_ray_to(si.p, si.n, p1, n1);
+        }
+        Rgb::BLACK
     }
     /// Number of triangles.
     pub fn triangle_count(&self) -> usize {

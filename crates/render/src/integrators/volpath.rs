@@ -1,0 +1,271 @@
+//! The path tracer with participating media (`--integrator path` on a scene with media, or
+//! `Integrator "volpath"`): pbrt-v3's `VolPathIntegrator` in this renderer's shape. Along each
+//! ray, the medium it is in samples a scattering point (free-flight or delta tracking); there
+//! the phase function continues the path, as a BSDF does at a surface. Next-event estimation
+//! from medium and surface vertices multiplies the light by the transmittance through every
+//! boundary on the way ([`Scene::tr`]); surfaces without material only change the medium.
+//!
+//! As in [`super::path`], the direction that continues the path also serves as the
+//! phase/BSDF strategy of direct lighting, combined with light sampling by the power heuristic
+//! on the two directional densities. Emission reached by that direction has survived
+//! free-flight sampling with some probability the light strategy does not have; leaving it out
+//! of both weights keeps them summing to one for every path (so the estimate is unbiased), at a
+//! small cost in variance. Medium vertices count as bounces, as in pbrt-v3.
+
+use super::{SampleIntegrator, TileContext};
+use crate::bsdf::TransportMode;
+use crate::geometry::{Ray, Vec2, Vec3};
+use crate::sampler::Sampler;
+use crate::sampling::power_heuristic;
+use crate::scene::Scene;
+use crate::spectrum::Rgb;
+
+/// The settings of the path tracer with media.
+#[derive(Clone, Debug)]
+pub struct VolPathIntegrator {
+    /// Maximum number of scattering events, at surfaces and in media (pbrt-v3's `maxdepth`).
+    pub max_depth: u32,
+    /// Russian roulette starts after this many bounces (pbrt-v3: 3).
+    pub rr_depth: u32,
+    /// Next-event estimation (light sampling) on; off, light is found only by the path's own
+    /// directions (a brute-force estimator for tests).
+    pub nee: bool,
+}
+
+impl VolPathIntegrator {
+    /// With pbrt-v3's Russian roulette start and next-event estimation.
+    pub fn new(max_depth: u32) -> VolPathIntegrator {
+        VolPathIntegrator {
+            max_depth,
+            rr_depth: 3,
+            nee: true,
+        }
+    }
+}
+
+/// Light sampled from a vertex at `p` (geometric normal `n`, zero in a medium) leaving it in
+/// `medium`: the light chosen by power, its radiance times the transmittance and `f` (the
+/// phase function or the cosine-weighted BSDF of the direction), weighted by MIS against the
+/// density `pdf_scatter` of sampling that direction.
+#[allow(clippy::too_many_arguments)]
+fn sample_light(
+    scene: &Scene,
+    p: Vec3,
+    n: Vec3,
+    medium_of: impl Fn(Vec3) -> Option<u32>,
+    f_and_pdf: impl Fn(Vec3) -> (Rgb, f32),
+    (u_select, u_light): (f32, Vec2),
+    sampler: &mut Sampler,
+    ctx: &mut TileContext,
+) -> Rgb {
+    let (li, light_pick_pdf, _) = scene.light_distribution.sample_discrete(u_select);
+    let light = &scene.lights[li];
+    let Some(ls) = light.sample_li(&scene.meshes, p, u_light) else {
+        return Rgb::BLACK;
+    };
+    if ls.li.is_black() || !(ls.pdf > 0.0) {
+        return Rgb::BLACK;
+    }
+    let (f, pdf_scatter) = f_and_pdf(ls.wi);
+    if f.is_black() {
+        return Rgb::BLACK;
+    }
+    let tr = scene.tr(p, n, ls.p, ls.n, medium_of(ls.wi), &mut || sampler.get_1d(), &mut ctx.rays);
+    if tr.is_black() {
+        return Rgb::BLACK;
+    }
+    let pdf_l = light_pick_pdf * ls.pdf;
+    let w = if light.is_delta() {
+        1.0
+    } else {
+        power_heuristic(1.0, pdf_l, 1.0, pdf_scatter)
+    };
+    f * tr * ls.li * (w / pdf_l)
+}
+
+impl VolPathIntegrator {
+    /// The MIS weight of emission found by the path's own direction from `prev` (position and
+    /// directional density of the scattering vertex; `None`: camera, specular bounce, or no
+    /// light sampling) towards light `li`'s point `p_light` (normal `n_light`).
+    fn emission_weight(
+        &self,
+        scene: &Scene,
+        prev: Option<(Vec3, f32)>,
+        li: u32,
+        d: Vec3,
+        p_light: Vec3,
+        n_light: Vec3,
+    ) -> f32 {
+        match prev {
+            None => 1.0,
+            Some((p, pdf_scatter)) => {
+                let light = &scene.lights[li as usize];
+                let pdf_light = scene.light_pdf(li) * light.pdf_li(&scene.meshes, p, d, p_light, n_light);
+                power_heuristic(1.0, pdf_scatter, 1.0, pdf_light)
+            }
+        }
+    }
+}
+
+impl SampleIntegrator for VolPathIntegrator {
+    fn li(&self, scene: &Scene, mut ray: Ray, _p_film: Vec2, sampler: &mut Sampler, ctx: &mut TileContext) -> Rgb {
+        let mut l = Rgb::BLACK;
+        let mut beta = Rgb::WHITE;
+        let mut bounces = 0u32;
+        let mut eta_scale = 1.0f32;
+        let mut medium = scene.camera_medium;
+        // The previous scattering vertex: position and directional density of the direction
+        // taken, for weighting emission found by it (None: no MIS weight applies).
+        let mut prev: Option<(Vec3, f32)> = None;
+        let can_sample_lights = self.nee && !scene.lights.is_empty();
+        loop {
+            ctx.rays.intersect += 1;
+            let hit = scene.intersect(&ray);
+            if let Some(m) = medium {
+                let t_hit = hit.as_ref().map_or(f32::INFINITY, |si| si.t);
+                let ms = scene.media[m as usize].sample(&ray, t_hit, &mut || sampler.get_1d());
+                beta *= ms.beta;
+                if beta.is_black() || !beta.is_finite() {
+                    break;
+                }
+                if ms.scattered {
+                    // A medium vertex.
+                    if bounces >= self.max_depth {
+                        break;
+                    }
+                    let p = ray.at(ms.t);
+                    let wo = -ray.d;
+                    let phase = scene.media[m as usize].phase;
+                    let u_light = (sampler.get_1d(), sampler.get_2d());
+                    if can_sample_lights {
+                        let v = beta
+                            * sample_light(
+                                scene,
+                                p,
+                                Vec3::ZERO,
+                                |_| medium,
+                                |wi| {
+                                    let f = phase.p(wo, wi);
+                                    (Rgb::splat(f), f)
+                                },
+                                u_light,
+                                sampler,
+                                ctx,
+                            );
+                        l += v;
+                        ctx.record_depth(bounces as usize + 1, v);
+                    }
+                    let ps = phase.sample_p(wo, sampler.get_2d());
+                    let u_rr = sampler.get_1d();
+                    // p / pdf = 1: the throughput is unchanged.
+                    ray = Ray::new(p, ps.wi);
+                    prev = self.nee.then_some((p, ps.p));
+                    bounces += 1;
+                    if !self.roulette(&mut beta, eta_scale, bounces, u_rr) {
+                        break;
+                    }
+                    continue;
+                }
+            }
+            let Some(si) = hit else {
+                for &li in &scene.infinite_lights {
+                    let le = scene.lights[li as usize].le(&ray);
+                    if le.is_black() {
+                        continue;
+                    }
+                    let w = self.emission_weight(scene, prev, li, ray.d, ray.o, ray.o);
+                    l += beta * le * w;
+                    ctx.record_depth(bounces as usize, beta * le * w);
+                }
+                break;
+            };
+            let prim = scene.primitive(&si);
+            if let Some(li) = prim.area_light {
+                let le = scene.lights[li as usize].l(si.n, -ray.d);
+                if !le.is_black() {
+                    let w = self.emission_weight(scene, prev, li, ray.d, si.p, si.n);
+                    l += beta * le * w;
+                    ctx.record_depth(bounces as usize, beta * le * w);
+                }
+            }
+            let bsdf = match prim.material {
+                Some(mat) if bounces < self.max_depth => scene.materials[mat as usize].bsdf(&si, TransportMode::Radiance),
+                Some(_) => break,
+                None => None,
+            };
+            let Some(bsdf) = bsdf else {
+                // A surface without material: the ray goes on, perhaps into another medium;
+                // not a bounce.
+                medium = scene.medium_after(&si, ray.d, medium);
+                ray = Scene::spawn_ray(si.p, si.n, ray.d);
+                continue;
+            };
+            let wo = si.wo;
+            let u_light = (sampler.get_1d(), sampler.get_2d());
+            if can_sample_lights && bsdf.has_non_specular() {
+                let v = beta
+                    * sample_light(
+                        scene,
+                        si.p,
+                        si.n,
+                        |wi| scene.medium_after(&si, wi, medium),
+                        |wi| {
+                            let f = bsdf.f(wo, wi, TransportMode::Radiance) * wi.dot(si.shading.n).abs();
+                            (f, bsdf.pdf(wo, wi))
+                        },
+                        u_light,
+                        sampler,
+                        ctx,
+                    );
+                l += v;
+                ctx.record_depth(bounces as usize + 1, v);
+            }
+            let u_bsdf = sampler.get_2d();
+            let u_rr = sampler.get_1d();
+            let Some(bs) = bsdf.sample_f(wo, u_bsdf, TransportMode::Radiance) else {
+                break;
+            };
+            if bs.f.is_black() || !(bs.pdf > 0.0) {
+                break;
+            }
+            beta *= bs.f * (bs.wi.dot(si.shading.n).abs() / bs.pdf);
+            let specular = bs.flags.is_specular();
+            if specular && bs.flags.is_transmission() {
+                // bs.eta is the relative index crossed (η_t/η_i): this is pbrt-v3's η² or 1/η².
+                eta_scale *= bs.eta * bs.eta;
+            }
+            medium = scene.medium_after(&si, bs.wi, medium);
+            ray = Scene::spawn_ray(si.p, si.n, bs.wi);
+            prev = (self.nee && !specular).then_some((ray.o, bs.pdf));
+            bounces += 1;
+            if !self.roulette(&mut beta, eta_scale, bounces, u_rr) {
+                break;
+            }
+        }
+        if !l.is_finite() || l.has_negative() {
+            ctx.record_bad_sample(|| format!("volumetric path tracing, {bounces} bounces: L = {l:?}"));
+            return Rgb::BLACK;
+        }
+        l
+    }
+}
+
+impl VolPathIntegrator {
+    /// Russian roulette after `rr_depth` bounces, as the path tracer plays it: false if the
+    /// path ends (or its throughput is no longer finite).
+    #[inline]
+    fn roulette(&self, beta: &mut Rgb, eta_scale: f32, bounces: u32, u_rr: f32) -> bool {
+        if !beta.is_finite() {
+            return false;
+        }
+        let rr_beta = (*beta * eta_scale).max_component();
+        if rr_beta < 1.0 && bounces > self.rr_depth {
+            let q = (1.0 - rr_beta).max(0.05);
+            if u_rr < q {
+                return false;
+            }
+            *beta /= 1.0 - q;
+        }
+        true
+    }
+}
