@@ -427,7 +427,9 @@ fn lights_textures_and_options() {
     assert_eq!(s.textures[0].class, "imagemap");
     assert_eq!(s.resolve("a b.tga"), Path::new("/virtual/a b.tga"));
     assert_eq!(s.resolve("/abs/x.ply"), Path::new("/abs/x.ply"));
-    assert_eq!(s.warnings.len(), 3, "{:?}", s.warnings); // ColorSpace, medium, medium interface
+    assert_eq!(s.warnings.len(), 1, "{:?}", s.warnings); // ColorSpace
+    assert_eq!(s.media.len(), 1);
+    assert_eq!(s.lights[1].medium, None, "the light precedes the MediumInterface");
 }
 
 #[test]
@@ -747,4 +749,63 @@ fn warnings_display_their_location_and_message_once() {
         "/virtual/test.pbrt:2:1: AttributeBegin is never closed by AttributeEnd"
     );
     assert!(!w.contains("warning"), "the caller says it is a warning: {w}");
+}
+
+// ---------------------------------------------------------------- participating media
+
+#[test]
+fn named_media_and_medium_interfaces_follow_the_graphics_state() {
+    let s = parse(
+        "MediumInterface \"\" \"air\"\nCamera \"perspective\"\n\
+         Translate 1 2 3\nMakeNamedMedium \"fog\" \"string type\" \"homogeneous\" \"float g\" 0.3\nWorldBegin\n\
+         MakeNamedMedium \"air\" \"string type\" \"heterogeneous\" \"integer nx\" 1 \"float density\" [2]\n\
+         Shape \"sphere\"\n\
+         AttributeBegin\nMediumInterface \"fog\" \"\"\nShape \"sphere\"\nLightSource \"point\"\nAttributeEnd\n\
+         Shape \"sphere\"\nMediumInterface \"fog\"\nShape \"sphere\"\nLightSource \"point\"\nWorldEnd\n",
+    );
+    assert_eq!(s.media.len(), 2);
+    assert_eq!((s.media[0].name.as_str(), s.media[0].ty.as_str()), ("fog", "homogeneous"));
+    assert_eq!(s.media[0].medium_to_world, math::translate([1.0, 2.0, 3.0]), "the CTM at MakeNamedMedium");
+    assert_eq!((s.media[0].loc.line, s.media[0].loc.col), (4, 1));
+    assert_eq!(s.media[1].ty, "heterogeneous");
+    assert_eq!(s.named_media["air"], 1);
+    // The camera's medium is named before it is defined: resolved at the end, as pbrt-v3.
+    assert_eq!(s.camera.as_ref().unwrap().medium, Some(1));
+    let mi: Vec<(Option<usize>, Option<usize>)> = s
+        .shapes
+        .iter()
+        .map(|x| (x.medium_interface.inside, x.medium_interface.outside))
+        .collect();
+    // Before WorldBegin's MediumInterface "" "air" is still in effect (graphics state is not
+    // reset by WorldBegin); AttributeEnd restores it; one name means both sides.
+    assert_eq!(mi, [(None, Some(1)), (Some(0), None), (None, Some(1)), (Some(0), Some(0))]);
+    assert!(!s.shapes[3].medium_interface.is_transition());
+    assert!(s.shapes[1].medium_interface.is_transition());
+    let lights: Vec<Option<usize>> = s.lights.iter().map(|l| l.medium).collect();
+    assert_eq!(lights, [None, Some(0)], "lights take the outside medium");
+}
+
+#[test]
+fn medium_errors_name_their_location() {
+    let e = err("WorldBegin\nMakeNamedMedium \"fog\" \"float g\" 0.5\nWorldEnd\n");
+    assert_eq!(e.loc.as_ref().map(|l| (l.line, l.col)), Some((2, 1)), "{e}");
+    assert!(e.message.contains("no \"string type\""), "{e}");
+    // A shape naming a medium that is not (yet) defined.
+    let e = err("WorldBegin\nMediumInterface \"fog\" \"\"\n  Shape \"sphere\"\nWorldEnd\n");
+    assert_eq!(e.loc.as_ref().map(|l| (l.line, l.col)), Some((3, 3)), "{e}");
+    assert!(e.message.contains("no medium named \"fog\""), "{e}");
+    assert!(e.message.contains("MediumInterface at 2:1"), "{e}");
+    // The camera's medium is never defined.
+    let e = err("MediumInterface \"mist\"\n Camera \"perspective\"\nWorldBegin\nWorldEnd\n");
+    assert_eq!(e.loc.as_ref().map(|l| (l.line, l.col)), Some((2, 2)), "{e}");
+    assert!(e.message.contains("\"mist\""), "{e}");
+    // A light naming an undefined medium.
+    let e = err("WorldBegin\nMediumInterface \"a\" \"b\"\nLightSource \"point\"\nWorldEnd\n");
+    assert_eq!(e.loc.as_ref().map(|l| l.line), Some(3), "{e}");
+    // A redefinition warns.
+    let s = world(
+        "MakeNamedMedium \"m\" \"string type\" \"homogeneous\"\nMakeNamedMedium \"m\" \"string type\" \"homogeneous\"",
+    );
+    assert_eq!(s.named_media["m"], 1);
+    assert!(s.warnings.iter().any(|w| w.message.contains("redefined")), "{:?}", s.warnings);
 }

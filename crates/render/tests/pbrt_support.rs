@@ -243,7 +243,12 @@ impl Probe {
                 self.load(11, &[(11, format!("AreaLightSource {} \"rgb L\" [1 1 1]", q(name)))])
             }
             "render::scene::names::PBRT_MEDIA" => {
-                self.load(9, &[(9, format!("MakeNamedMedium \"m\" \"string type\" {}", q(name)))])
+                let grid = if name == "heterogeneous" {
+                    " \"integer nx\" 2 \"float density\" [0.5 1]"
+                } else {
+                    ""
+                };
+                self.load(9, &[(9, format!("MakeNamedMedium \"m\" \"string type\" {}{grid}", q(name)))])
             }
             "render::scene::names::PBRT_CAMERAS" => self.load(2, &[(2, format!("Camera {}", q(name)))]),
             "render::scene::names::PBRT_SAMPLERS" => self.load(4, &[(4, format!("Sampler {}", q(name)))]),
