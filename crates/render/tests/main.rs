@@ -24,6 +24,7 @@ mod integrator_furnace;
 mod integrator_mlt;
 mod light_camera_chi2;
 mod material_desc;
+mod medium;
 mod metropolis_shared_scenes;
 mod mlt_balance;
 mod mlt_classes;

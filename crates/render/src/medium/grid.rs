@@ -60,10 +60,13 @@ impl GridDensityMedium {
         self.density[((z * ny + y) * nx + x) as usize]
     }
 
-    /// The density at a point `p` of the unit cube: samples sit at voxel centres and are
+    /// The density at a point `p` of grid space: samples sit at voxel centres and are
     /// interpolated trilinearly (so within half a voxel of the cube's faces it falls towards 0,
-    /// as in pbrt-v3).
+    /// as in pbrt-v3); 0 outside the unit cube (where pbrt-v3 never looks it up).
     pub fn density_at(&self, p: Vec3) -> f32 {
+        if !(p.cmpge(Vec3::ZERO).all() && p.cmple(Vec3::ONE).all()) {
+            return 0.0;
+        }
         let s = Vec3::new(
             p.x * self.n[0] as f32 - 0.5,
             p.y * self.n[1] as f32 - 0.5,

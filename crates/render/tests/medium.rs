@@ -1,0 +1,564 @@
+//! Participating media: transmittance (homogeneous against Beer–Lambert, grids against
+//! quadrature of their density), Henyey–Greenstein sampling (χ², with a negative control), a
+//! constant grid against the homogeneous medium, white furnaces (in a medium, in a grid, with
+//! the camera inside, inside glass), light sampling against a brute-force estimator, and the
+//! scene errors with their locations.
+//!
+//! Error bars: every Monte Carlo comparison uses the standard error estimated from the spread of
+//! independent estimates (samples, pixels or renders with different seeds), and a threshold of
+//! 5σ (a false alarm below 1e-6 per comparison for a normal estimate; the few dozen comparisons
+//! of this file keep the whole-file rate below 1e-4). Deterministic quantities (Beer–Lambert,
+//! quadrature) get a tolerance from their floating-point or discretisation error.
+
+use crate::common;
+use common::*;
+use mcmc::Rng;
+use render::film::image::Image;
+use render::film::Film;
+use render::geometry::{spherical_phi, Frame, Mat4, Ray, Transform, Vec2, Vec3};
+use render::integrators::volpath::VolPathIntegrator;
+use render::integrators::{make_sampler, render_samples, RenderOptions};
+use render::medium::{phase_hg, GridDensityMedium, HenyeyGreenstein, Medium, MediumKind};
+use render::scene::{LocalRayCount, Scene};
+use render::Rgb;
+use std::sync::atomic::AtomicBool;
+
+/// Mean and standard error of the estimates `f(i)`, `i < n`, per channel.
+fn mean_se_rgb(n: usize, mut f: impl FnMut(usize) -> Rgb) -> ([f64; 3], [f64; 3]) {
+    let mut s = [0.0f64; 3];
+    let mut s2 = [0.0f64; 3];
+    for i in 0..n {
+        let v = f(i).to_array();
+        for c in 0..3 {
+            s[c] += v[c] as f64;
+            s2[c] += (v[c] as f64).powi(2);
+        }
+    }
+    let n = n as f64;
+    let m = s.map(|x| x / n);
+    let se = [0, 1, 2].map(|c| ((s2[c] / n - m[c] * m[c]).max(0.0) / (n - 1.0)).sqrt());
+    (m, se)
+}
+
+fn assert_within(what: &str, m: [f64; 3], se: [f64; 3], expected: [f64; 3], slack: f64) {
+    for c in 0..3 {
+        let d = (m[c] - expected[c]).abs();
+        assert!(
+            d <= 5.0 * se[c] + slack,
+            "{what}, channel {c}: {} ± {} vs {} ({:.1}σ)",
+            m[c],
+            se[c],
+            expected[c],
+            d / se[c]
+        );
+    }
+}
+
+// ---------------------------------------------------------------- transmittance
+
+#[test]
+fn homogeneous_transmittance_is_beer_lambert() {
+    let (sa, ss) = (Rgb::new(0.1, 0.5, 0.0), Rgb::new(0.2, 0.3, 0.0));
+    let m = Medium::homogeneous(sa, ss, 0.0);
+    let ray = Ray::new(Vec3::ZERO, Vec3::X);
+    let mut u = || 0.5f32;
+    for d in [0.0f32, 0.25, 1.0, 3.7, 20.0] {
+        let tr = m.tr(&ray, d, &mut u);
+        let st = sa + ss;
+        for c in 0..3 {
+            let exact = (-(st[c] as f64) * d as f64).exp();
+            assert!((tr[c] as f64 - exact).abs() <= 1e-6 * exact.max(1e-30) + 1e-7, "d {d}: {tr:?}");
+        }
+    }
+    // A channel without extinction transmits fully even along an infinite ray.
+    let tr = m.tr(&ray, f32::INFINITY, &mut u);
+    assert_eq!(tr, Rgb::new(0.0, 0.0, 1.0));
+}
+
+/// Free-flight sampling is unbiased, per channel: E[β · 1(passed the segment)] is the
+/// transmittance exp(−σt d), and E[β · 1(scattered within it)] is σs/σt (1 − exp(−σt d)) (the
+/// albedo times the collision probability).
+#[test]
+fn homogeneous_free_flight_sampling_is_unbiased() {
+    let (sa, ss) = (Rgb::new(0.2, 0.5, 0.05), Rgb::new(0.6, 0.3, 1.5));
+    let m = Medium::homogeneous(sa, ss, 0.0);
+    let ray = Ray::new(Vec3::ZERO, Vec3::X);
+    let d = 1.3f32;
+    let mut rng = Rng::new(7, 0);
+    let n = 200_000;
+    let st = sa + ss;
+    let (mp, sp) = mean_se_rgb(n, |_| {
+        let s = m.sample(&ray, d, &mut || rng.uniform_f32());
+        if s.scattered {
+            Rgb::BLACK
+        } else {
+            s.beta
+        }
+    });
+    let tr = [0, 1, 2].map(|c| (-(st[c] as f64) * d as f64).exp());
+    assert_within("pass-through weight", mp, sp, tr, 1e-6);
+    let mut rng = Rng::new(8, 0);
+    let (ms, ss_) = mean_se_rgb(n, |_| {
+        let s = m.sample(&ray, d, &mut || rng.uniform_f32());
+        if s.scattered {
+            s.beta
+        } else {
+            Rgb::BLACK
+        }
+    });
+    let scat = [0, 1, 2].map(|c| ss[c] as f64 / st[c] as f64 * (1.0 - tr[c]));
+    assert_within("scattering weight", ms, ss_, scat, 1e-6);
+}
+
+/// A grid with random densities, placed by a non-trivial transform.
+fn random_grid(seed: u64, sa: Rgb, ss: Rgb) -> GridDensityMedium {
+    let mut rng = Rng::new(seed, 1);
+    let n = [4, 3, 5];
+    let density: Vec<f32> = (0..60).map(|_| rng.uniform_f32() * 2.0).collect();
+    let grid_to_world = Transform::new(
+        Mat4::from_translation(Vec3::new(-1.0, -0.5, -1.5)) * Mat4::from_scale(Vec3::new(2.0, 1.0, 3.0)),
+    )
+    .unwrap();
+    GridDensityMedium::new(sa, ss, n, density, grid_to_world).unwrap()
+}
+
+/// exp(−σt ∫ρ) along `ray` over (0, t_max), by the midpoint rule on 20 000 steps (the density
+/// is piecewise trilinear, so the error is O(h²) ≈ 1e-7 of the optical depth).
+fn quadrature_tr(g: &GridDensityMedium, ray: &Ray, t_max: f32) -> [f64; 3] {
+    let steps = 20_000;
+    let h = t_max as f64 / steps as f64;
+    let mut tau = 0.0f64;
+    for i in 0..steps {
+        let t = (i as f64 + 0.5) * h;
+        let p = g.world_to_grid.point(ray.at(t as f32));
+        tau += g.density_at(p) as f64 * h;
+    }
+    [0, 1, 2].map(|c| (-(g.sigma_t[c] as f64) * tau).exp())
+}
+
+#[test]
+fn grid_ratio_tracking_matches_quadrature() {
+    let g = random_grid(3, Rgb::new(0.3, 0.1, 0.6), Rgb::new(0.5, 0.2, 0.9));
+    let medium = Medium {
+        kind: MediumKind::Grid(g.clone()),
+        phase: HenyeyGreenstein::new(0.0),
+    };
+    let rays = [
+        (Ray::new(Vec3::new(-2.0, 0.1, 0.2), Vec3::X), 4.0f32),
+        (Ray::new(Vec3::new(0.3, -1.0, -2.0), Vec3::new(0.1, 0.4, 1.0).normalize()), 5.0),
+        // Starting inside the grid and ending inside it.
+        (Ray::new(Vec3::new(0.2, 0.1, 0.0), Vec3::new(-1.0, 0.2, 0.3).normalize()), 0.8),
+    ];
+    let mut rng = Rng::new(11, 0);
+    for (ray, t_max) in rays {
+        let exact = quadrature_tr(&g, &ray, t_max);
+        let (m, se) = mean_se_rgb(40_000, |_| medium.tr(&ray, t_max, &mut || rng.uniform_f32()));
+        assert_within("ratio tracking", m, se, exact, 1e-5);
+        assert!(exact.iter().all(|&t| t < 0.99), "the ray crosses some density: {exact:?}");
+    }
+}
+
+/// Delta tracking (with its per-channel weights) is unbiased: E[β · 1(passed)] is the
+/// transmittance, for a chromatic σt.
+#[test]
+fn grid_delta_tracking_is_unbiased() {
+    let g = random_grid(5, Rgb::new(0.3, 0.0, 0.9), Rgb::new(0.4, 0.2, 0.9));
+    let ray = Ray::new(Vec3::new(-2.0, 0.1, 0.2), Vec3::new(1.0, 0.05, -0.1).normalize());
+    let t_max = 4.0;
+    let exact = quadrature_tr(&g, &ray, t_max);
+    let mut rng = Rng::new(12, 0);
+    let (m, se) = mean_se_rgb(200_000, |_| {
+        let s = g.sample(&ray, t_max, &mut || rng.uniform_f32());
+        if s.scattered {
+            Rgb::BLACK
+        } else {
+            s.beta
+        }
+    });
+    assert_within("delta tracking, passing weight", m, se, exact, 1e-5);
+}
+
+/// A grid of density 1 on a box larger than the region used (pbrt-v3's density falls to 0
+/// within half a voxel of the grid's faces: 2 samples per axis over [-2, 2]³ are constant on
+/// [-1, 1]³) is the homogeneous medium there: ratio tracking averages to Beer–Lambert.
+#[test]
+fn constant_grid_transmittance_is_homogeneous() {
+    let (sa, ss) = (Rgb::new(0.4, 0.2, 0.1), Rgb::new(0.3, 0.6, 1.2));
+    let grid_to_world = Transform::new(Mat4::from_translation(Vec3::splat(-2.0)) * Mat4::from_scale(Vec3::splat(4.0)));
+    let g = GridDensityMedium::new(sa, ss, [2, 2, 2], vec![1.0; 8], grid_to_world.unwrap()).unwrap();
+    let ray = Ray::new(Vec3::new(-1.0, 0.2, -0.3), Vec3::new(1.0, 0.3, 0.2).normalize());
+    let t_max = 1.5;
+    let mut rng = Rng::new(13, 0);
+    let (m, se) = mean_se_rgb(40_000, |_| g.tr(&ray, t_max, &mut || rng.uniform_f32()));
+    let st = sa + ss;
+    let exact = [0, 1, 2].map(|c| (-(st[c] as f64) * t_max as f64).exp());
+    assert_within("constant grid", m, se, exact, 1e-6);
+}
+
+/// Shadow rays through any number of boundaries: nested spheres (radius 1 in medium A, then
+/// up to radius 2 in medium B, then vacuum), none with a material, multiply the segments'
+/// transmittances; an opaque sphere blocks.
+#[test]
+fn transmittance_crosses_every_boundary() {
+    let text = |opaque: &str| {
+        format!(
+            "Camera \"perspective\"\nWorldBegin\n\
+             MakeNamedMedium \"a\" \"string type\" \"homogeneous\" \"rgb sigma_a\" [0.5 0.2 0.1] \"rgb sigma_s\" [0.1 0.1 0.1]\n\
+             MakeNamedMedium \"b\" \"string type\" \"homogeneous\" \"rgb sigma_a\" [0.05 0.3 0.6] \"rgb sigma_s\" [0 0 0]\n\
+             Material \"none\"\n\
+             AttributeBegin\nMediumInterface \"a\" \"b\"\nShape \"sphere\" \"float radius\" 1\nAttributeEnd\n\
+             AttributeBegin\nMediumInterface \"b\" \"\"\nShape \"sphere\" \"float radius\" 2\nAttributeEnd\n\
+             {opaque}\nWorldEnd\n"
+        )
+    };
+    let scene = scene_from_str(&text(""));
+    let mut rays = LocalRayCount::default();
+    let mut u = || 0.5f32;
+    let (p0, p1) = (Vec3::ZERO, Vec3::new(0.0, 3.0, 0.0));
+    let tr = scene.tr(p0, Vec3::ZERO, p1, Vec3::ZERO, Some(0), &mut u, &mut rays);
+    let exact = [0.6f64 + 0.05, 0.3 + 0.3, 0.2 + 0.6].map(|tau| (-tau).exp());
+    for c in 0..3 {
+        assert!((tr[c] as f64 - exact[c]).abs() < 2e-4, "{tr:?} vs {exact:?}");
+    }
+    assert_eq!(rays.intersect, 3, "two boundaries, three segments");
+    // From outside, the other way (starting in vacuum).
+    let back = scene.tr(p1, Vec3::ZERO, p0, Vec3::ZERO, None, &mut u, &mut rays);
+    for c in 0..3 {
+        assert!((back[c] - tr[c]).abs() < 2e-4, "{back:?} vs {tr:?}");
+    }
+    let blocked = scene_from_str(&text("Material \"matte\"\nShape \"sphere\" \"float radius\" 2.5"));
+    let tr = blocked.tr(p0, Vec3::ZERO, p1, Vec3::ZERO, Some(0), &mut u, &mut rays);
+    assert_eq!(tr, Rgb::BLACK, "an opaque surface blocks");
+}
+
+// ---------------------------------------------------------------- Henyey–Greenstein
+
+/// χ² of HG samples binned by cos θ = wo · wi (20 bins) and azimuth about wo (8 bins), against
+/// probabilities integrated from `density` (Simpson's rule, 1024 intervals per bin: the
+/// integral's error is below 1e-6 even for g = 0.9's narrow peak); returns the
+/// p-value and the total probability of the bins (1 for a normalised density).
+fn hg_chi2(g: f32, density: impl Fn(f32) -> f64, seed: u64) -> (f64, f64) {
+    let (nc, nphi, n) = (20usize, 8usize, 200_000usize);
+    let hg = HenyeyGreenstein::new(g);
+    let wo = Vec3::new(0.2, -0.5, 0.8).normalize();
+    let frame = Frame::from_normal(wo);
+    let mut counts = vec![0.0f64; nc * nphi];
+    let mut rng = Rng::new(seed, 0);
+    for _ in 0..n {
+        let s = hg.sample_p(wo, Vec2::new(rng.uniform_f32(), rng.uniform_f32()));
+        let local = frame.to_local(s.wi);
+        let ci = (((local.z + 1.0) * 0.5 * nc as f32) as usize).min(nc - 1);
+        let pi = ((spherical_phi(local) / (2.0 * std::f32::consts::PI) * nphi as f32) as usize).min(nphi - 1);
+        counts[ci * nphi + pi] += 1.0;
+    }
+    let mut probs = Vec::with_capacity(nc * nphi);
+    let mut total = 0.0;
+    for ci in 0..nc {
+        let (a, b) = (-1.0 + 2.0 * ci as f64 / nc as f64, -1.0 + 2.0 * (ci + 1) as f64 / nc as f64);
+        let k = 1024;
+        let h = (b - a) / k as f64;
+        let mut s = 0.0;
+        for j in 0..=k {
+            let w = if j == 0 || j == k { 1.0 } else if j % 2 == 1 { 4.0 } else { 2.0 };
+            s += w * density((a + j as f64 * h) as f32);
+        }
+        // ∫ p dω over the band = 2π ∫ p(μ) dμ, shared equally by the azimuth bins.
+        let band = 2.0 * std::f64::consts::PI * s * h / 3.0;
+        total += band;
+        for _ in 0..nphi {
+            probs.push(band / nphi as f64);
+        }
+    }
+    let norm: Vec<f64> = probs.iter().map(|p| p / total).collect();
+    let chi = mcmc::diagnostics::chi_square_test(&counts, &norm, 5.0).unwrap();
+    (chi.p_value, total)
+}
+
+#[test]
+fn henyey_greenstein_sampling_passes_chi_square() {
+    for (i, g) in [-0.7f32, 0.0, 0.3, 0.9].into_iter().enumerate() {
+        let (p, total) = hg_chi2(g, |mu| phase_hg(mu, g) as f64, 100 + i as u64);
+        assert!((total - 1.0).abs() < 1e-4, "g = {g}: the pdf integrates to {total}");
+        // 1e-4: a false rejection once in 10 000 runs of a correct sampler.
+        assert!(p > 1e-4, "g = {g}: χ² p-value {p}");
+    }
+}
+
+/// The negative control: the same test with a wrong density (g replaced by −g, or for g = 0 a
+/// slightly forward one) must reject decisively, so the test above has the power to see a
+/// wrong sampler.
+#[test]
+fn henyey_greenstein_chi_square_rejects_a_wrong_density() {
+    for (i, g) in [-0.7f32, 0.0, 0.3, 0.9].into_iter().enumerate() {
+        let wrong = if g == 0.0 { 0.1 } else { -g };
+        let (p, _) = hg_chi2(g, |mu| phase_hg(mu, wrong) as f64, 200 + i as u64);
+        assert!(p < 1e-12, "g = {g}: χ² against the density of g = {wrong} gives p = {p}");
+    }
+}
+
+// ---------------------------------------------------------------- renders
+
+/// The volumetric path tracer's image of `scene` (`nee`: with light sampling).
+fn volpath_image(scene: &Scene, spp: u32, seed: u64, max_depth: u32, nee: bool) -> Image {
+    let s = &scene.settings;
+    let film = Film::new(s.resolution, s.crop_window, s.filter, s.film_scale);
+    let sampler = make_sampler(s, Some(spp), seed, &film);
+    let mut pt = VolPathIntegrator::new(max_depth);
+    pt.nee = nee;
+    let opts = RenderOptions {
+        spp,
+        time: None,
+        first_sample: 0,
+        max_spp: None,
+    };
+    let st = render_samples(scene, &pt, &sampler, &film, &opts, &AtomicBool::new(false), &|_, _| {});
+    film.image(1.0 / st.spp as f64)
+}
+
+/// A 16×16 view of a unit sphere at the origin, from distance 4 (`camera_medium`: the
+/// `MediumInterface` line before `Camera`), lit by a constant infinite light of radiance 1.
+fn furnace_scene(media: &str, camera_medium: &str, sphere: &str) -> Scene {
+    scene_from_str(&format!(
+        "{camera_medium}\nLookAt 0 0 -4 0 0 0 0 1 0\nCamera \"perspective\" \"float fov\" 40\n\
+         Sampler \"random\"\nPixelFilter \"box\" \"float xwidth\" 0.5 \"float ywidth\" 0.5\n\
+         Film \"image\" \"integer xresolution\" 16 \"integer yresolution\" 16\n\
+         WorldBegin\n{media}\nLightSource \"infinite\" \"rgb L\" [1 1 1]\n{sphere}\nWorldEnd\n"
+    ))
+}
+
+/// Every pixel of a white furnace is 1: the image's per-channel mean over pixels (independent
+/// estimates) within 5 standard errors, and no pixel far off.
+fn assert_furnace(what: &str, img: &Image) {
+    let n = img.pixels.len();
+    let (m, se) = mean_se_rgb(n, |i| img.pixels[i]);
+    eprintln!("{what}: {m:?} ± {se:?}");
+    assert_within(what, m, se, [1.0; 3], 1e-6);
+}
+
+const FOG: &str = "MakeNamedMedium \"fog\" \"string type\" \"homogeneous\" \"rgb sigma_a\" [0 0 0] \
+                   \"rgb sigma_s\" [2 1 0.5] \"float g\" 0.6";
+
+#[test]
+fn white_furnace_in_a_homogeneous_medium() {
+    let sphere = "AttributeBegin\nMediumInterface \"fog\" \"\"\nMaterial \"none\"\nShape \"sphere\"\nAttributeEnd";
+    let scene = furnace_scene(FOG, "", sphere);
+    assert!(scene.has_media());
+    assert_furnace("homogeneous", &volpath_image(&scene, 32, 1, 10_000, true));
+    assert_furnace("homogeneous, no light sampling", &volpath_image(&scene, 32, 2, 10_000, false));
+}
+
+#[test]
+fn white_furnace_in_a_grid_medium() {
+    let mut rng = Rng::new(21, 0);
+    let density: Vec<String> = (0..27).map(|_| format!("{:.3}", 0.2 + 3.0 * rng.uniform_f64())).collect();
+    let media = format!(
+        "MakeNamedMedium \"fog\" \"string type\" \"heterogeneous\" \"rgb sigma_a\" [0 0 0] \
+         \"rgb sigma_s\" [1 2 0.5] \"float g\" -0.3 \"integer nx\" 3 \"integer ny\" 3 \"integer nz\" 3 \
+         \"point p0\" [-1 -1 -1] \"point p1\" [1 1 1] \"float density\" [{}]",
+        density.join(" ")
+    );
+    let sphere = "AttributeBegin\nMediumInterface \"fog\" \"\"\nMaterial \"none\"\nShape \"sphere\"\nAttributeEnd";
+    let scene = furnace_scene(&media, "", sphere);
+    assert_furnace("grid", &volpath_image(&scene, 32, 3, 10_000, true));
+}
+
+/// The camera inside the medium (named before `Camera`, defined in the world block).
+#[test]
+fn white_furnace_with_the_camera_inside_the_medium() {
+    let sphere = "AttributeBegin\nMediumInterface \"fog\" \"\"\nMaterial \"none\"\nShape \"sphere\" \"float radius\" 6\nAttributeEnd";
+    let scene = furnace_scene(FOG, "MediumInterface \"fog\"", sphere);
+    assert_eq!(scene.camera_medium, Some(0));
+    assert_furnace("camera in the medium", &volpath_image(&scene, 32, 4, 10_000, true));
+}
+
+/// The camera in an absorbing medium with no boundary at all: every camera ray is absorbed
+/// (σt > 0 out to infinity), so the image is black although the environment shines.
+#[test]
+fn camera_in_an_unbounded_absorbing_medium_sees_nothing() {
+    let absorbing = "MakeNamedMedium \"fog\" \"string type\" \"homogeneous\" \"rgb sigma_a\" [1 1 1] \"rgb sigma_s\" [0 0 0]";
+    let scene = furnace_scene(absorbing, "MediumInterface \"fog\"", "Shape \"sphere\" \"float radius\" 0.1");
+    let img = volpath_image(&scene, 4, 5, 100, true);
+    assert!(img.pixels.iter().all(|p| p.is_black()), "absorbed");
+    let vacuum = furnace_scene(absorbing, "", "Shape \"sphere\" \"float radius\" 0.1");
+    assert!(volpath_image(&vacuum, 4, 5, 100, true).mean_luminance() > 0.5, "the medium is unused");
+}
+
+/// A non-absorbing medium inside a clear glass sphere (Kr = Kt = 1 conserves energy): still a
+/// white furnace, through refraction and total internal reflection.
+#[test]
+fn white_furnace_in_a_medium_inside_glass() {
+    let sphere = "AttributeBegin\nMediumInterface \"fog\" \"\"\nMaterial \"glass\" \"float index\" 1.5\nShape \"sphere\"\nAttributeEnd";
+    let scene = furnace_scene(FOG, "", sphere);
+    assert_furnace("medium in glass", &volpath_image(&scene, 64, 7, 10_000, true));
+}
+
+/// A purely absorbing sphere in front of a constant environment: the camera rays through its
+/// centre (a 0.2° field of view at distance 10 from a sphere of radius 3: chords of 6 within
+/// 2e-4) see exp(−σa · 6). Free-flight sampling makes each sample 0 or Tr / avg(Tr): 64 pixels
+/// of 256 samples give the mean and its standard error.
+#[test]
+fn absorbing_sphere_is_beer_lambert_through_its_centre() {
+    let media = "MakeNamedMedium \"ink\" \"string type\" \"homogeneous\" \"rgb sigma_a\" [0.2 0.5 0.9] \"rgb sigma_s\" [0 0 0]";
+    let sphere = "AttributeBegin\nMediumInterface \"ink\" \"\"\nMaterial \"\"\nShape \"sphere\" \"float radius\" 3\nAttributeEnd";
+    let scene = scene_from_str(&format!(
+        "LookAt 0 0 -10 0 0 0 0 1 0\nCamera \"perspective\" \"float fov\" 0.2\nSampler \"random\"\n\
+         Film \"image\" \"integer xresolution\" 8 \"integer yresolution\" 8\n\
+         WorldBegin\n{media}\nLightSource \"infinite\" \"rgb L\" [1 1 1]\n{sphere}\nWorldEnd\n"
+    ));
+    let img = volpath_image(&scene, 256, 8, 5, true);
+    let exact = [0.2f64, 0.5, 0.9].map(|s| (-s * 6.0).exp());
+    let (m, se) = mean_se_rgb(img.pixels.len(), |i| img.pixels[i]);
+    assert_within("absorbing sphere", m, se, exact, 2e-4);
+}
+
+/// A scene where light sampling matters: a matte floor and an area light in a sphere of haze (a
+/// grid), and a glass sphere filled with an absorbing, scattering smoke. The path tracer
+/// with light sampling and MIS against the same path tracer with light found only by its own
+/// directions (no light sampling, no MIS: they share the medium and BSDF sampling, nothing
+/// else): 6 seeds each, image means within 4σ and 4×4-pixel blocks within 5σ.
+#[test]
+fn light_sampling_agrees_with_brute_force_in_media() {
+    let scene = scene_from_str(
+        "LookAt 0 1.5 -5 0 0.5 0 0 1 0\nCamera \"perspective\" \"float fov\" 45\n\
+         Sampler \"random\"\nPixelFilter \"box\" \"float xwidth\" 0.5 \"float ywidth\" 0.5\n\
+         Film \"image\" \"integer xresolution\" 16 \"integer yresolution\" 16\n\
+         WorldBegin\n\
+         MakeNamedMedium \"smoke\" \"string type\" \"homogeneous\" \"rgb sigma_a\" [0.4 0.2 0.1] \"rgb sigma_s\" [1 1.5 2] \"float g\" 0.4\n\
+         MakeNamedMedium \"haze\" \"string type\" \"heterogeneous\" \"rgb sigma_a\" [0.05 0.05 0.05] \"rgb sigma_s\" [0.2 0.25 0.3] \
+           \"integer nx\" 2 \"integer ny\" 1 \"integer nz\" 2 \"float density\" [0.5 1 1.5 0.2] \"point p0\" [-3 -1 -3] \"point p1\" [3 3 3]\n\
+         LightSource \"infinite\" \"rgb L\" [0.1 0.1 0.1]\n\
+         AttributeBegin\nAreaLightSource \"diffuse\" \"rgb L\" [6 6 6]\nMediumInterface \"haze\"\nTranslate 0.8 2 0\nShape \"sphere\" \"float radius\" 0.5\nAttributeEnd\n\
+         AttributeBegin\nMediumInterface \"haze\" \"\"\nMaterial \"none\"\nTranslate 0 1 0\nShape \"sphere\" \"float radius\" 2.2\nAttributeEnd\n\
+         AttributeBegin\nMediumInterface \"smoke\" \"haze\"\nMaterial \"glass\" \"float index\" 1.33\nTranslate -0.3 0.5 0\nShape \"sphere\" \"float radius\" 0.7\nAttributeEnd\n\
+         AttributeBegin\nMediumInterface \"haze\"\nMaterial \"matte\" \"rgb Kd\" [0.6 0.5 0.4]\n\
+           Shape \"trianglemesh\" \"integer indices\" [0 1 2 0 2 3] \"point P\" [-1.2 -0.2 -1.2  1.2 -0.2 -1.2  1.2 -0.2 1.2  -1.2 -0.2 1.2]\nAttributeEnd\n\
+         WorldEnd\n",
+    );
+    assert!(scene.has_media());
+    let k = 6;
+    let nee: Vec<Image> = (0..k).map(|s| volpath_image(&scene, 64, 300 + s, 8, true)).collect();
+    let brute: Vec<Image> = (0..k).map(|s| volpath_image(&scene, 256, 400 + s, 8, false)).collect();
+    match agreement("light sampling vs brute force", &nee, &brute, 4) {
+        Ok(a) => eprintln!("{a}"),
+        Err(e) => panic!("{e}"),
+    }
+    let m = nee.iter().map(mean_lum).sum::<f64>() / k as f64;
+    assert!(m > 0.02, "the scene is lit: {m}");
+}
+
+/// A small render through a constant grid equals one through the homogeneous medium with the
+/// same coefficients (the grid's constant region, [-1, 1]³, holds the fog's sphere): the two
+/// share the integrator but not the medium's sampling (free-flight vs delta tracking).
+#[test]
+fn constant_grid_renders_as_homogeneous() {
+    let coeffs = "\"rgb sigma_a\" [0.3 0.2 0.1] \"rgb sigma_s\" [0.8 1.2 1.6] \"float g\" 0.5";
+    let homogeneous = format!("MakeNamedMedium \"fog\" \"string type\" \"homogeneous\" {coeffs}");
+    let grid = format!(
+        "MakeNamedMedium \"fog\" \"string type\" \"heterogeneous\" {coeffs} \"integer nx\" 2 \"integer ny\" 2 \
+         \"integer nz\" 2 \"point p0\" [-2 -2 -2] \"point p1\" [2 2 2] \"float density\" [1 1 1 1 1 1 1 1]"
+    );
+    let sphere = "AttributeBegin\nMediumInterface \"fog\" \"\"\nMaterial \"none\"\nShape \"sphere\" \"float radius\" 0.999\nAttributeEnd\n\
+                  AttributeBegin\nAreaLightSource \"diffuse\" \"rgb L\" [4 4 4]\nTranslate 0 2.5 0\nShape \"sphere\" \"float radius\" 0.5\nAttributeEnd";
+    let a = furnace_scene(&homogeneous, "", sphere);
+    let b = furnace_scene(&grid, "", sphere);
+    let k = 6;
+    let ia: Vec<Image> = (0..k).map(|s| volpath_image(&a, 32, 500 + s, 20, true)).collect();
+    let ib: Vec<Image> = (0..k).map(|s| volpath_image(&b, 32, 600 + s, 20, true)).collect();
+    match agreement("homogeneous vs constant grid", &ia, &ib, 4) {
+        Ok(a) => eprintln!("{a}"),
+        Err(e) => panic!("{e}"),
+    }
+}
+
+// ---------------------------------------------------------------- the scene format
+
+fn load_err(text: &str) -> String {
+    match render::scene::load_scene_str(text, std::path::Path::new("test.pbrt"), &Default::default()) {
+        Ok(_) => panic!("expected an error for {text:?}"),
+        Err(e) => e.to_string(),
+    }
+}
+
+#[test]
+fn medium_parameters_are_read_as_pbrt_v3_reads_them() {
+    let scene = scene_from_str(
+        "Camera \"perspective\"\nWorldBegin\n\
+         MakeNamedMedium \"d\" \"string type\" \"homogeneous\"\n\
+         MakeNamedMedium \"p\" \"string type\" \"homogeneous\" \"string preset\" \"Ketchup\" \"float scale\" 2\n\
+         MakeNamedMedium \"s\" \"string type\" \"homogeneous\" \"rgb sigma_a\" [1 2 3] \"spectrum sigma_s\" [400 1 700 1] \"float g\" -0.25\n\
+         WorldEnd\n",
+    );
+    let h = |i: usize| match &scene.media[i].kind {
+        MediumKind::Homogeneous(h) => h.clone(),
+        k => panic!("{k:?}"),
+    };
+    assert_eq!(h(0).sigma_a, Rgb::new(0.0011, 0.0024, 0.014), "pbrt-v3's default");
+    assert_eq!(h(0).sigma_s, Rgb::new(2.55, 3.21, 3.77));
+    assert_eq!(scene.media[0].phase.g, 0.0);
+    assert_eq!(h(1).sigma_a, Rgb::new(0.061, 0.97, 1.45) * 2.0, "Ketchup's σa, scaled");
+    assert_eq!(h(1).sigma_s, Rgb::new(0.18, 0.07, 0.03) * 2.0);
+    assert_eq!(h(2).sigma_a, Rgb::new(1.0, 2.0, 3.0));
+    // A sampled spectrum goes through the CIE matching functions (a flat one is not exactly
+    // grey in sRGB).
+    assert!(h(2).sigma_s.to_array().iter().all(|&c| c > 0.5), "{:?}", h(2).sigma_s);
+    assert_eq!(scene.media[2].phase.g, -0.25);
+    assert!(scene.warnings.iter().all(|w| !w.contains("unused")), "{:?}", scene.warnings);
+}
+
+#[test]
+fn medium_errors_name_file_line_and_column() {
+    let base = |m: &str| format!("Camera \"perspective\"\nWorldBegin\n  {m}\nWorldEnd\n");
+    let cases = [
+        ("MakeNamedMedium \"m\" \"string type\" \"smoke\"", "unknown medium type \"smoke\""),
+        ("MakeNamedMedium \"m\" \"string type\" \"homogeneous\" \"string preset\" \"Ketchupp\"", "unknown preset"),
+        ("MakeNamedMedium \"m\" \"string type\" \"homogeneous\" \"float g\" 1", "\"g\" is 1"),
+        ("MakeNamedMedium \"m\" \"string type\" \"homogeneous\" \"rgb sigma_a\" [-1 0 0]", "non-negative"),
+        ("MakeNamedMedium \"m\" \"string type\" \"heterogeneous\" \"integer nx\" 2", "needs \"float density\""),
+        (
+            "MakeNamedMedium \"m\" \"string type\" \"heterogeneous\" \"integer nx\" 2 \"float density\" [1 2 3]",
+            "\"density\" has 3 values",
+        ),
+        (
+            "MakeNamedMedium \"m\" \"string type\" \"heterogeneous\" \"float density\" [-1]",
+            "finite and non-negative",
+        ),
+        (
+            "MakeNamedMedium \"m\" \"string type\" \"heterogeneous\" \"float density\" [1] \"point p0\" [0 0 0] \"point p1\" [1 0 1]",
+            "is empty",
+        ),
+    ];
+    for (line, message) in cases {
+        let e = load_err(&base(line));
+        assert!(e.starts_with("test.pbrt:3:3: "), "{line}: {e}");
+        assert!(e.contains(message), "{line}: {e}");
+    }
+    // An unused parameter is a warning, not dropped silently.
+    let scene = scene_from_str(&base("MakeNamedMedium \"m\" \"string type\" \"homogeneous\" \"float density\" [1]"));
+    assert!(scene.warnings.iter().any(|w| w.contains("test.pbrt:3:3") && w.contains("density")), "{:?}", scene.warnings);
+}
+
+/// Only the path tracer renders media so far: the others refuse before rendering, naming the
+/// first MakeNamedMedium; "volpath" is the path tracer.
+#[test]
+fn integrators_without_media_support_refuse_media() {
+    let scene = furnace_scene(
+        FOG,
+        "",
+        "AttributeBegin\nMediumInterface \"fog\" \"\"\nMaterial \"none\"\nShape \"sphere\"\nAttributeEnd",
+    );
+    for integrator in ["bdpt", "mlt", "pssmlt", "mmlt"] {
+        let req = render::integrators::RenderRequest {
+            integrator: Some(integrator.parse().unwrap()),
+            spp: Some(1),
+            ..Default::default()
+        };
+        let e = match render::integrators::render(&scene, &req, &AtomicBool::new(false), &|_, _| {}) {
+            Ok(_) => panic!("{integrator} rendered a scene with media"),
+            Err(e) => e.to_string(),
+        };
+        assert!(e.starts_with("test.pbrt:8:1: "), "{integrator}: {e}");
+        assert!(e.contains("only the path tracer"), "{integrator}: {e}");
+    }
+    let img = render_image(&scene, "volpath", 4, 1, Some(50));
+    assert!(img.mean_luminance() > 0.5);
+}
