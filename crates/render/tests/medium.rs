@@ -424,7 +424,7 @@ fn light_sampling_agrees_with_brute_force_in_media() {
          Film \"image\" \"integer xresolution\" 16 \"integer yresolution\" 16\n\
          WorldBegin\n\
          MakeNamedMedium \"smoke\" \"string type\" \"homogeneous\" \"rgb sigma_a\" [0.4 0.2 0.1] \"rgb sigma_s\" [1 1.5 2] \"float g\" 0.4\n\
-         MakeNamedMedium \"haze\" \"string type\" \"heterogeneous\" \"rgb sigma_a\" [0.05 0.05 0.05] \"rgb sigma_s\" [0.2 0.25 0.3] \
+         MakeNamedMedium \"haze\" \"string type\" \"heterogeneous\" \"rgb sigma_a\" [0.1 0.1 0.1] \"rgb sigma_s\" [0.6 0.8 1.0] \
            \"integer nx\" 2 \"integer ny\" 1 \"integer nz\" 2 \"float density\" [0.5 1 1.5 0.2] \"point p0\" [-3 -1 -3] \"point p1\" [3 3 3]\n\
          LightSource \"infinite\" \"rgb L\" [0.1 0.1 0.1]\n\
          AttributeBegin\nAreaLightSource \"diffuse\" \"rgb L\" [6 6 6]\nMediumInterface \"haze\"\nTranslate 0.8 2 0\nShape \"sphere\" \"float radius\" 0.5\nAttributeEnd\n\
@@ -436,7 +436,7 @@ fn light_sampling_agrees_with_brute_force_in_media() {
     );
     assert!(scene.has_media());
     let k = 6;
-    let nee: Vec<Image> = (0..k).map(|s| volpath_image(&scene, 64, 300 + s, 8, true)).collect();
+    let nee: Vec<Image> = (0..k).map(|s| volpath_image(&scene, 128, 300 + s, 8, true)).collect();
     let brute: Vec<Image> = (0..k).map(|s| volpath_image(&scene, 256, 400 + s, 8, false)).collect();
     match agreement("light sampling vs brute force", &nee, &brute, 4) {
         Ok(a) => eprintln!("{a}"),
