@@ -198,6 +198,7 @@ pub fn build(desc: &SceneDesc, opts: &LoadOptions, name: String) -> Result<Scene
     let mut prims: Vec<Primitive> = Vec::new();
     let mut lights: Vec<Light> = Vec::new();
     let mut light_media: Vec<Option<u32>> = Vec::new();
+    let mut medium_interfaces: Vec<Option<crate::medium::MediumInterface>> = Vec::new();
     // --- Media.
     let media = desc
         .media
@@ -374,8 +375,8 @@ pub fn build(desc: &SceneDesc, opts: &LoadOptions, name: String) -> Result<Scene
                 shape: s,
                 material,
                 area_light,
-                medium_interface,
             });
+            medium_interfaces.push(medium_interface);
         }
         if unusable > 0 {
             warnings.push(format!(
@@ -560,6 +561,11 @@ pub fn build(desc: &SceneDesc, opts: &LoadOptions, name: String) -> Result<Scene
         warnings,
         name,
         media,
+        medium_interfaces: if medium_interfaces.iter().any(Option::is_some) {
+            medium_interfaces
+        } else {
+            Vec::new()
+        },
         camera_medium: desc.camera.as_ref().and_then(|c| c.medium).map(|i| i as u32),
         light_media,
         media_loc: desc.media.first().map(|m| m.loc.to_string()),

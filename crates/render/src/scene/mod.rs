@@ -34,9 +34,6 @@ pub struct Primitive {
     pub material: Option<u32>,
     /// Index into [`Scene::lights`] if the shape emits.
     pub area_light: Option<u32>,
-    /// The media on its two sides, if they differ (pbrt-v3: a surface whose sides are in the
-    /// same medium leaves a ray's medium as it is, so `None` means "the ray's medium").
-    pub medium_interface: Option<MediumInterface>,
 }
 
 /// Settings the scene file gives (each overridable from the command line).
@@ -100,6 +97,11 @@ pub struct Scene {
     pub settings: SceneSettings,
     /// Participating media (indexed by [`MediumInterface`]s), in `MakeNamedMedium` order.
     pub media: Vec<Medium>,
+    /// The media on the two sides of each primitive, indexed as [`Scene::prims`], `None` where
+    /// they are the same (pbrt-v3: such a surface leaves a ray's medium as it is). Empty when no
+    /// primitive separates media, so that scenes without media carry nothing more per
+    /// primitive.
+    pub medium_interfaces: Vec<Option<MediumInterface>>,
     /// The medium the camera is in (`None`: vacuum).
     pub camera_medium: Option<u32>,
     /// The medium each light is in, indexed as [`Scene::lights`] (`None`: vacuum).
@@ -165,9 +167,9 @@ impl Scene {
     /// of the ray that reached `si` (unchanged unless the surface separates two media).
     #[inline]
     pub fn medium_after(&self, si: &SurfaceInteraction, w: Vec3, current: Option<u32>) -> Option<u32> {
-        match &self.prims[si.prim as usize].medium_interface {
-            Some(mi) => mi.towards(si.n, w),
-            None => current,
+        match self.medium_interfaces.get(si.prim as usize) {
+            Some(Some(mi)) => mi.towards(si.n, w),
+            _ => current,
         }
     }
     /// The transmittance between `p0` (normal `n0`; zero for a point in a medium) and `p1`
