@@ -764,8 +764,15 @@ fn named_media_and_medium_interfaces_follow_the_graphics_state() {
          Shape \"sphere\"\nMediumInterface \"fog\"\nShape \"sphere\"\nLightSource \"point\"\nWorldEnd\n",
     );
     assert_eq!(s.media.len(), 2);
-    assert_eq!((s.media[0].name.as_str(), s.media[0].ty.as_str()), ("fog", "homogeneous"));
-    assert_eq!(s.media[0].medium_to_world, math::translate([1.0, 2.0, 3.0]), "the CTM at MakeNamedMedium");
+    assert_eq!(
+        (s.media[0].name.as_str(), s.media[0].ty.as_str()),
+        ("fog", "homogeneous")
+    );
+    assert_eq!(
+        s.media[0].medium_to_world,
+        math::translate([1.0, 2.0, 3.0]),
+        "the CTM at MakeNamedMedium"
+    );
     assert_eq!((s.media[0].loc.line, s.media[0].loc.col), (4, 1));
     assert_eq!(s.media[1].ty, "heterogeneous");
     assert_eq!(s.named_media["air"], 1);
@@ -778,7 +785,10 @@ fn named_media_and_medium_interfaces_follow_the_graphics_state() {
         .collect();
     // Before WorldBegin's MediumInterface "" "air" is still in effect (graphics state is not
     // reset by WorldBegin); AttributeEnd restores it; one name means both sides.
-    assert_eq!(mi, [(None, Some(1)), (Some(0), None), (None, Some(1)), (Some(0), Some(0))]);
+    assert_eq!(
+        mi,
+        [(None, Some(1)), (Some(0), None), (None, Some(1)), (Some(0), Some(0))]
+    );
     assert!(!s.shapes[3].medium_interface.is_transition());
     assert!(s.shapes[1].medium_interface.is_transition());
     let lights: Vec<Option<usize>> = s.lights.iter().map(|l| l.medium).collect();
@@ -807,5 +817,9 @@ fn medium_errors_name_their_location() {
         "MakeNamedMedium \"m\" \"string type\" \"homogeneous\"\nMakeNamedMedium \"m\" \"string type\" \"homogeneous\"",
     );
     assert_eq!(s.named_media["m"], 1);
-    assert!(s.warnings.iter().any(|w| w.message.contains("redefined")), "{:?}", s.warnings);
+    assert!(
+        s.warnings.iter().any(|w| w.message.contains("redefined")),
+        "{:?}",
+        s.warnings
+    );
 }

@@ -67,7 +67,10 @@ fn homogeneous_transmittance_is_beer_lambert() {
         let st = sa + ss;
         for c in 0..3 {
             let exact = (-(st[c] as f64) * d as f64).exp();
-            assert!((tr[c] as f64 - exact).abs() <= 1e-6 * exact.max(1e-30) + 1e-7, "d {d}: {tr:?}");
+            assert!(
+                (tr[c] as f64 - exact).abs() <= 1e-6 * exact.max(1e-30) + 1e-7,
+                "d {d}: {tr:?}"
+            );
         }
     }
     // A channel without extinction transmits fully even along an infinite ray.
@@ -145,16 +148,25 @@ fn grid_ratio_tracking_matches_quadrature() {
     };
     let rays = [
         (Ray::new(Vec3::new(-2.0, 0.1, 0.2), Vec3::X), 4.0f32),
-        (Ray::new(Vec3::new(0.3, -1.0, -2.0), Vec3::new(0.1, 0.4, 1.0).normalize()), 5.0),
+        (
+            Ray::new(Vec3::new(0.3, -1.0, -2.0), Vec3::new(0.1, 0.4, 1.0).normalize()),
+            5.0,
+        ),
         // Starting inside the grid and ending inside it.
-        (Ray::new(Vec3::new(0.2, 0.1, 0.0), Vec3::new(-1.0, 0.2, 0.3).normalize()), 0.8),
+        (
+            Ray::new(Vec3::new(0.2, 0.1, 0.0), Vec3::new(-1.0, 0.2, 0.3).normalize()),
+            0.8,
+        ),
     ];
     let mut rng = Rng::new(11, 0);
     for (ray, t_max) in rays {
         let exact = quadrature_tr(&g, &ray, t_max);
         let (m, se) = mean_se_rgb(40_000, |_| medium.tr(&ray, t_max, &mut || rng.uniform_f32()));
         assert_within("ratio tracking", m, se, exact, 1e-5);
-        assert!(exact.iter().all(|&t| t < 0.99), "the ray crosses some density: {exact:?}");
+        assert!(
+            exact.iter().all(|&t| t < 0.99),
+            "the ray crosses some density: {exact:?}"
+        );
     }
 }
 
@@ -215,19 +227,19 @@ fn transmittance_crosses_every_boundary() {
     let mut rays = LocalRayCount::default();
     let mut u = || 0.5f32;
     let (p0, p1) = (Vec3::ZERO, Vec3::new(0.0, 3.0, 0.0));
-    let tr = scene.tr(p0, Vec3::ZERO, p1, Vec3::ZERO, Some(0), &mut u, &mut rays);
+    let tr = scene.tr((p0, Vec3::ZERO), (p1, Vec3::ZERO), Some(0), &mut u, &mut rays);
     let exact = [0.6f64 + 0.05, 0.3 + 0.3, 0.2 + 0.6].map(|tau| (-tau).exp());
     for c in 0..3 {
         assert!((tr[c] as f64 - exact[c]).abs() < 2e-4, "{tr:?} vs {exact:?}");
     }
     assert_eq!(rays.intersect, 3, "two boundaries, three segments");
     // From outside, the other way (starting in vacuum).
-    let back = scene.tr(p1, Vec3::ZERO, p0, Vec3::ZERO, None, &mut u, &mut rays);
+    let back = scene.tr((p1, Vec3::ZERO), (p0, Vec3::ZERO), None, &mut u, &mut rays);
     for c in 0..3 {
         assert!((back[c] - tr[c]).abs() < 2e-4, "{back:?} vs {tr:?}");
     }
     let blocked = scene_from_str(&text("Material \"matte\"\nShape \"sphere\" \"float radius\" 2.5"));
-    let tr = blocked.tr(p0, Vec3::ZERO, p1, Vec3::ZERO, Some(0), &mut u, &mut rays);
+    let tr = blocked.tr((p0, Vec3::ZERO), (p1, Vec3::ZERO), Some(0), &mut u, &mut rays);
     assert_eq!(tr, Rgb::BLACK, "an opaque surface blocks");
 }
 
@@ -254,12 +266,21 @@ fn hg_chi2(g: f32, density: impl Fn(f32) -> f64, seed: u64) -> (f64, f64) {
     let mut probs = Vec::with_capacity(nc * nphi);
     let mut total = 0.0;
     for ci in 0..nc {
-        let (a, b) = (-1.0 + 2.0 * ci as f64 / nc as f64, -1.0 + 2.0 * (ci + 1) as f64 / nc as f64);
+        let (a, b) = (
+            -1.0 + 2.0 * ci as f64 / nc as f64,
+            -1.0 + 2.0 * (ci + 1) as f64 / nc as f64,
+        );
         let k = 1024;
         let h = (b - a) / k as f64;
         let mut s = 0.0;
         for j in 0..=k {
-            let w = if j == 0 || j == k { 1.0 } else if j % 2 == 1 { 4.0 } else { 2.0 };
+            let w = if j == 0 || j == k {
+                1.0
+            } else if j % 2 == 1 {
+                4.0
+            } else {
+                2.0
+            };
             s += w * density((a + j as f64 * h) as f32);
         }
         // ∫ p dω over the band = 2π ∫ p(μ) dμ, shared equally by the azimuth bins.
@@ -292,7 +313,10 @@ fn henyey_greenstein_chi_square_rejects_a_wrong_density() {
     for (i, g) in [-0.7f32, 0.0, 0.3, 0.9].into_iter().enumerate() {
         let wrong = if g == 0.0 { 0.1 } else { -g };
         let (p, _) = hg_chi2(g, |mu| phase_hg(mu, wrong) as f64, 200 + i as u64);
-        assert!(p < 1e-12, "g = {g}: χ² against the density of g = {wrong} gives p = {p}");
+        assert!(
+            p < 1e-12,
+            "g = {g}: χ² against the density of g = {wrong} gives p = {p}"
+        );
     }
 }
 
@@ -344,13 +368,18 @@ fn white_furnace_in_a_homogeneous_medium() {
     let scene = furnace_scene(FOG, "", sphere);
     assert!(scene.has_media());
     assert_furnace("homogeneous", &volpath_image(&scene, 32, 1, 10_000, true));
-    assert_furnace("homogeneous, no light sampling", &volpath_image(&scene, 32, 2, 10_000, false));
+    assert_furnace(
+        "homogeneous, no light sampling",
+        &volpath_image(&scene, 32, 2, 10_000, false),
+    );
 }
 
 #[test]
 fn white_furnace_in_a_grid_medium() {
     let mut rng = Rng::new(21, 0);
-    let density: Vec<String> = (0..27).map(|_| format!("{:.3}", 0.2 + 3.0 * rng.uniform_f64())).collect();
+    let density: Vec<String> = (0..27)
+        .map(|_| format!("{:.3}", 0.2 + 3.0 * rng.uniform_f64()))
+        .collect();
     let media = format!(
         "MakeNamedMedium \"fog\" \"string type\" \"heterogeneous\" \"rgb sigma_a\" [0 0 0] \
          \"rgb sigma_s\" [1 2 0.5] \"float g\" -0.3 \"integer nx\" 3 \"integer ny\" 3 \"integer nz\" 3 \
@@ -375,12 +404,20 @@ fn white_furnace_with_the_camera_inside_the_medium() {
 /// (σt > 0 out to infinity), so the image is black although the environment shines.
 #[test]
 fn camera_in_an_unbounded_absorbing_medium_sees_nothing() {
-    let absorbing = "MakeNamedMedium \"fog\" \"string type\" \"homogeneous\" \"rgb sigma_a\" [1 1 1] \"rgb sigma_s\" [0 0 0]";
-    let scene = furnace_scene(absorbing, "MediumInterface \"fog\"", "Shape \"sphere\" \"float radius\" 0.1");
+    let absorbing =
+        "MakeNamedMedium \"fog\" \"string type\" \"homogeneous\" \"rgb sigma_a\" [1 1 1] \"rgb sigma_s\" [0 0 0]";
+    let scene = furnace_scene(
+        absorbing,
+        "MediumInterface \"fog\"",
+        "Shape \"sphere\" \"float radius\" 0.1",
+    );
     let img = volpath_image(&scene, 4, 5, 100, true);
     assert!(img.pixels.iter().all(|p| p.is_black()), "absorbed");
     let vacuum = furnace_scene(absorbing, "", "Shape \"sphere\" \"float radius\" 0.1");
-    assert!(volpath_image(&vacuum, 4, 5, 100, true).mean_luminance() > 0.5, "the medium is unused");
+    assert!(
+        volpath_image(&vacuum, 4, 5, 100, true).mean_luminance() > 0.5,
+        "the medium is unused"
+    );
 }
 
 /// A non-absorbing medium inside a clear glass sphere (Kr = Kt = 1 conserves energy): still a
@@ -398,7 +435,8 @@ fn white_furnace_in_a_medium_inside_glass() {
 /// of 256 samples give the mean and its standard error.
 #[test]
 fn absorbing_sphere_is_beer_lambert_through_its_centre() {
-    let media = "MakeNamedMedium \"ink\" \"string type\" \"homogeneous\" \"rgb sigma_a\" [0.2 0.5 0.9] \"rgb sigma_s\" [0 0 0]";
+    let media =
+        "MakeNamedMedium \"ink\" \"string type\" \"homogeneous\" \"rgb sigma_a\" [0.2 0.5 0.9] \"rgb sigma_s\" [0 0 0]";
     let sphere = "AttributeBegin\nMediumInterface \"ink\" \"\"\nMaterial \"\"\nShape \"sphere\" \"float radius\" 3\nAttributeEnd";
     let scene = scene_from_str(&format!(
         "LookAt 0 0 -10 0 0 0 0 1 0\nCamera \"perspective\" \"float fov\" 0.2\nSampler \"random\"\n\
@@ -502,7 +540,11 @@ fn medium_parameters_are_read_as_pbrt_v3_reads_them() {
     // grey in sRGB).
     assert!(h(2).sigma_s.to_array().iter().all(|&c| c > 0.5), "{:?}", h(2).sigma_s);
     assert_eq!(scene.media[2].phase.g, -0.25);
-    assert!(scene.warnings.iter().all(|w| !w.contains("unused")), "{:?}", scene.warnings);
+    assert!(
+        scene.warnings.iter().all(|w| !w.contains("unused")),
+        "{:?}",
+        scene.warnings
+    );
 }
 
 #[test]
@@ -533,8 +575,17 @@ fn medium_errors_name_file_line_and_column() {
         assert!(e.contains(message), "{line}: {e}");
     }
     // An unused parameter is a warning, not dropped silently.
-    let scene = scene_from_str(&base("MakeNamedMedium \"m\" \"string type\" \"homogeneous\" \"float density\" [1]"));
-    assert!(scene.warnings.iter().any(|w| w.contains("test.pbrt:3:3") && w.contains("density")), "{:?}", scene.warnings);
+    let scene = scene_from_str(&base(
+        "MakeNamedMedium \"m\" \"string type\" \"homogeneous\" \"float density\" [1]",
+    ));
+    assert!(
+        scene
+            .warnings
+            .iter()
+            .any(|w| w.contains("test.pbrt:3:3") && w.contains("density")),
+        "{:?}",
+        scene.warnings
+    );
 }
 
 /// Only the path tracer renders media so far: the others refuse before rendering, naming the

@@ -248,7 +248,10 @@ impl Probe {
                 } else {
                     ""
                 };
-                self.load(9, &[(9, format!("MakeNamedMedium \"m\" \"string type\" {}{grid}", q(name)))])
+                self.load(
+                    9,
+                    &[(9, format!("MakeNamedMedium \"m\" \"string type\" {}{grid}", q(name)))],
+                )
             }
             "render::scene::names::PBRT_CAMERAS" => self.load(2, &[(2, format!("Camera {}", q(name)))]),
             "render::scene::names::PBRT_SAMPLERS" => self.load(4, &[(4, format!("Sampler {}", q(name)))]),

@@ -952,23 +952,39 @@ pub fn render_full(
             let st = if volumetric {
                 let pt = volpath::VolPathIntegrator::new(max_depth);
                 run_samples(
-                    scene, &pt, &sampler, &film, &opts, req, nothing_to_do, stop, progress, preview, &mut hook,
+                    scene,
+                    &pt,
+                    &sampler,
+                    &film,
+                    &opts,
+                    req,
+                    nothing_to_do,
+                    stop,
+                    progress,
+                    preview,
+                    &mut hook,
                 )
             } else {
                 let pt = path::PathIntegrator::new(max_depth);
                 run_samples(
-                    scene, &pt, &sampler, &film, &opts, req, nothing_to_do, stop, progress, preview, &mut hook,
+                    scene,
+                    &pt,
+                    &sampler,
+                    &film,
+                    &opts,
+                    req,
+                    nothing_to_do,
+                    stop,
+                    progress,
+                    preview,
+                    &mut hook,
                 )
             };
             let mut stats = serde_json::json!({ "max_depth": max_depth, "sampler": sampler.kind().name() });
             if volumetric {
                 stats["volumetric"] = serde_json::Value::Bool(true);
             }
-            (
-                st,
-                stats,
-                None,
-            )
+            (st, stats, None)
         }
         IntegratorKind::Bdpt => {
             let mut bd = bdpt::BdptIntegrator::new(max_depth);

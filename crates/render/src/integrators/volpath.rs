@@ -70,7 +70,13 @@ fn sample_light(
     if f.is_black() {
         return Rgb::BLACK;
     }
-    let tr = scene.tr(p, n, ls.p, ls.n, medium_of(ls.wi), &mut || sampler.get_1d(), &mut ctx.rays);
+    let tr = scene.tr(
+        (p, n),
+        (ls.p, ls.n),
+        medium_of(ls.wi),
+        &mut || sampler.get_1d(),
+        &mut ctx.rays,
+    );
     if tr.is_black() {
         return Rgb::BLACK;
     }
@@ -189,7 +195,9 @@ impl SampleIntegrator for VolPathIntegrator {
                 }
             }
             let bsdf = match prim.material {
-                Some(mat) if bounces < self.max_depth => scene.materials[mat as usize].bsdf(&si, TransportMode::Radiance),
+                Some(mat) if bounces < self.max_depth => {
+                    scene.materials[mat as usize].bsdf(&si, TransportMode::Radiance)
+                }
                 Some(_) => break,
                 None => None,
             };

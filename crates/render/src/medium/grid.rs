@@ -128,7 +128,7 @@ impl GridDensityMedium {
                 return tr;
             }
             let rho = self.density_at(o + d * t);
-            tr = tr * (Rgb::WHITE - self.sigma_t * (rho * inv_mu));
+            tr *= Rgb::WHITE - self.sigma_t * (rho * inv_mu);
             if tr.is_black() {
                 return tr;
             }

@@ -46,7 +46,11 @@ impl HomogeneousMedium {
         let channel = ((u() * 3.0) as usize).min(2);
         let s = self.sigma_t[channel];
         let u_dist = u();
-        let dist = if s > 0.0 { -(1.0 - u_dist).ln() / s } else { f32::INFINITY };
+        let dist = if s > 0.0 {
+            -(1.0 - u_dist).ln() / s
+        } else {
+            f32::INFINITY
+        };
         let scattered = dist < t_max;
         let t = if scattered { dist } else { t_max };
         let tr = self.tr(t);

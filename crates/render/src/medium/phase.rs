@@ -83,7 +83,10 @@ mod tests {
         }
         let hg = HenyeyGreenstein::new(0.5);
         let wo = Vec3::Z;
-        assert!(hg.p(wo, -Vec3::Z) > hg.p(wo, Vec3::Z), "g > 0 scatters forward (wi ≈ −wo)");
+        assert!(
+            hg.p(wo, -Vec3::Z) > hg.p(wo, Vec3::Z),
+            "g > 0 scatters forward (wi ≈ −wo)"
+        );
     }
 
     #[test]
@@ -94,7 +97,12 @@ mod tests {
             let u = Vec2::new((i as f32 + 0.5) / 50.0, (i as f32 * 0.37) % 1.0);
             let s = hg.sample_p(wo, u);
             assert!((s.wi.length() - 1.0).abs() < 1e-4);
-            assert!((s.p - hg.p(wo, s.wi)).abs() <= 1e-3 * s.p, "{} vs {}", s.p, hg.p(wo, s.wi));
+            assert!(
+                (s.p - hg.p(wo, s.wi)).abs() <= 1e-3 * s.p,
+                "{} vs {}",
+                s.p,
+                hg.p(wo, s.wi)
+            );
         }
     }
 }

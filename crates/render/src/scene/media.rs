@@ -52,7 +52,10 @@ pub fn build_medium(d: &MediumDesc, warnings: &mut Vec<String>) -> Result<Medium
                         "MakeNamedMedium \"{}\": unknown preset \"{name}\"{}",
                         d.name,
                         if close.is_empty() {
-                            format!(" (presets: {}, ...)", MEASURED_MEDIA[..6].iter().map(|m| m.0).collect::<Vec<_>>().join(", "))
+                            format!(
+                                " (presets: {}, ...)",
+                                MEASURED_MEDIA[..6].iter().map(|m| m.0).collect::<Vec<_>>().join(", ")
+                            )
                         } else {
                             format!(" (did you mean {}?)", close.join(", "))
                         }
@@ -67,7 +70,10 @@ pub fn build_medium(d: &MediumDesc, warnings: &mut Vec<String>) -> Result<Medium
         if p.has(name) && p.rgb(name)?.is_none() {
             return Err(Error::at(
                 loc,
-                format!("MakeNamedMedium \"{}\": \"{name}\" must be an rgb, xyz, blackbody or sampled spectrum", d.name),
+                format!(
+                    "MakeNamedMedium \"{}\": \"{name}\" must be an rgb, xyz, blackbody or sampled spectrum",
+                    d.name
+                ),
             ));
         }
         if let Some(v) = p.rgb(name)? {
@@ -89,7 +95,10 @@ pub fn build_medium(d: &MediumDesc, warnings: &mut Vec<String>) -> Result<Medium
     if !(g > -1.0 && g < 1.0) {
         return Err(Error::at(
             loc,
-            format!("MakeNamedMedium \"{}\": \"g\" is {g}: the Henyey–Greenstein asymmetry must be in (-1, 1)", d.name),
+            format!(
+                "MakeNamedMedium \"{}\": \"g\" is {g}: the Henyey–Greenstein asymmetry must be in (-1, 1)",
+                d.name
+            ),
         ));
     }
     let kind = if d.ty == "homogeneous" {
@@ -101,7 +110,10 @@ pub fn build_medium(d: &MediumDesc, warnings: &mut Vec<String>) -> Result<Medium
             if !(1..=1 << 12).contains(&v) {
                 return Err(Error::at(
                     loc,
-                    format!("MakeNamedMedium \"{}\": \"{k}\" is {v} (at least 1, at most 4096)", d.name),
+                    format!(
+                        "MakeNamedMedium \"{}\": \"{k}\" is {v} (at least 1, at most 4096)",
+                        d.name
+                    ),
                 ));
             }
             dims[i] = v as usize;
@@ -110,7 +122,10 @@ pub fn build_medium(d: &MediumDesc, warnings: &mut Vec<String>) -> Result<Medium
         let density = p.floats("density")?.ok_or_else(|| {
             Error::at(
                 loc,
-                format!("MakeNamedMedium \"{}\": a heterogeneous medium needs \"float density\" ({count} values)", d.name),
+                format!(
+                    "MakeNamedMedium \"{}\": a heterogeneous medium needs \"float density\" ({count} values)",
+                    d.name
+                ),
             )
         })?;
         if density.len() != count {
@@ -126,23 +141,36 @@ pub fn build_medium(d: &MediumDesc, warnings: &mut Vec<String>) -> Result<Medium
                 ),
             ));
         }
-        if let Some(i) = density.iter().position(|v| !(v.is_finite() && *v >= 0.0 && *v <= f32::MAX as f64)) {
+        if let Some(i) = density
+            .iter()
+            .position(|v| !(v.is_finite() && *v >= 0.0 && *v <= f32::MAX as f64))
+        {
             return Err(Error::at(
                 loc,
-                format!("MakeNamedMedium \"{}\": density value {i} is {}: densities must be finite and non-negative", d.name, density[i]),
+                format!(
+                    "MakeNamedMedium \"{}\": density value {i} is {}: densities must be finite and non-negative",
+                    d.name, density[i]
+                ),
             ));
         }
         let p0 = p.point3("p0")?.unwrap_or([0.0; 3]);
         let p1 = p.point3("p1")?.unwrap_or([1.0; 3]);
-        let (p0, p1) = (Vec3::new(p0[0] as f32, p0[1] as f32, p0[2] as f32), Vec3::new(p1[0] as f32, p1[1] as f32, p1[2] as f32));
+        let (p0, p1) = (
+            Vec3::new(p0[0] as f32, p0[1] as f32, p0[2] as f32),
+            Vec3::new(p1[0] as f32, p1[1] as f32, p1[2] as f32),
+        );
         let medium_to_world = Transform::from_rows_f64(&d.medium_to_world)
             .ok_or_else(|| Error::at(loc, "MakeNamedMedium: singular or non-finite transform"))?;
-        let grid_to_medium = Transform::new(Mat4::from_translation(p0) * Mat4::from_scale(p1 - p0)).ok_or_else(|| {
-            Error::at(
-                loc,
-                format!("MakeNamedMedium \"{}\": the grid's box p0 = {p0} to p1 = {p1} is empty", d.name),
-            )
-        })?;
+        let grid_to_medium =
+            Transform::new(Mat4::from_translation(p0) * Mat4::from_scale(p1 - p0)).ok_or_else(|| {
+                Error::at(
+                    loc,
+                    format!(
+                        "MakeNamedMedium \"{}\": the grid's box p0 = {p0} to p1 = {p1} is empty",
+                        d.name
+                    ),
+                )
+            })?;
         let values = density.iter().map(|&v| v as f32).collect();
         let grid = GridDensityMedium::new(sigma_a, sigma_s, dims, values, medium_to_world.compose(&grid_to_medium))
             .ok_or_else(|| Error::at(loc, format!("MakeNamedMedium \"{}\": invalid density grid", d.name)))?;
@@ -152,7 +180,11 @@ pub fn build_medium(d: &MediumDesc, warnings: &mut Vec<String>) -> Result<Medium
         if q.name == "type" {
             continue;
         }
-        warnings.push(format!("{loc}: MakeNamedMedium \"{}\": parameter \"{}\" unused (ignored)", d.name, q.decl()));
+        warnings.push(format!(
+            "{loc}: MakeNamedMedium \"{}\": parameter \"{}\" unused (ignored)",
+            d.name,
+            q.decl()
+        ));
     }
     Ok(Medium {
         kind,

@@ -172,17 +172,15 @@ impl Scene {
             _ => current,
         }
     }
-    /// The transmittance between `p0` (normal `n0`; zero for a point in a medium) and `p1`
-    /// (normal `n1`), leaving `p0` in `medium`: the product over the segments between
+    /// The transmittance between `from = (p0, n0)` (a point and its geometric normal; zero
+    /// for a point in a medium) and `to = (p1, n1)`, leaving `p0` in `medium`: the product over the segments between
     /// boundaries of each medium's [`Medium::tr`], crossing any number of surfaces without
     /// material (each may change the medium); black if a surface with a material is in the way.
     /// `u` gives the random numbers of ratio tracking; `rays` counts the rays traced.
     pub fn tr(
         &self,
-        p0: Vec3,
-        n0: Vec3,
-        p1: Vec3,
-        n1: Vec3,
+        (p0, n0): (Vec3, Vec3),
+        (p1, n1): (Vec3, Vec3),
         mut medium: Option<u32>,
         u: &mut impl FnMut() -> f32,
         rays: &mut LocalRayCount,
