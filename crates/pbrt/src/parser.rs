@@ -681,6 +681,17 @@ impl<'a> Parser<'a> {
         }
     }
 
+    /// The `string type` of a `MakeNamed…` directive (an error at it if there is none).
+    fn type_param(d: &Directive, keyword: &str) -> Result<String, Error> {
+        match d.params.find_string("type")? {
+            Some(t) => Ok(t.to_string()),
+            None => Err(Error::at(
+                &d.loc,
+                format!("{keyword} \"{}\" has no \"string type\" parameter", d.name),
+            )),
+        }
+    }
+
     fn named_directive(&mut self, keyword: &str, what: &str, loc: &Loc) -> Result<Directive, Error> {
         let (name, _) = self.expect_string(what, keyword)?;
         let params = self.param_list()?;
@@ -945,15 +956,7 @@ impl<'a> Parser<'a> {
             "MakeNamedMaterial" => {
                 let d = directive!("the material name");
                 self.require_world(word, &loc)?;
-                let ty = match d.params.find_string("type")? {
-                    Some(t) => t.to_string(),
-                    None => {
-                        return Err(Error::at(
-                            &loc,
-                            format!("MakeNamedMaterial \"{}\" has no \"string type\" parameter", d.name),
-                        ))
-                    }
-                };
+                let ty = Self::type_param(&d, word)?;
                 if self.gs.named_materials.contains_key(&d.name) {
                     self.warn(&loc, format!("named material \"{}\" redefined", d.name));
                 }
@@ -1097,15 +1100,7 @@ impl<'a> Parser<'a> {
             }
             "MakeNamedMedium" => {
                 let d = directive!("the medium name");
-                let ty = match d.params.find_string("type")? {
-                    Some(t) => t.to_string(),
-                    None => {
-                        return Err(Error::at(
-                            &loc,
-                            format!("MakeNamedMedium \"{}\" has no \"string type\" parameter", d.name),
-                        ))
-                    }
-                };
+                let ty = Self::type_param(&d, word)?;
                 if self.scene.named_media.contains_key(&d.name) {
                     self.warn(&loc, format!("named medium \"{}\" redefined", d.name));
                 }

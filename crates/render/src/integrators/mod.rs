@@ -949,36 +949,27 @@ pub fn render_full(
             // Media, or surfaces that only delimit them, need the volumetric path tracer; the
             // plain one keeps its speed on every other scene.
             let volumetric = scene.needs_volumetric_path();
+            macro_rules! run {
+                ($pt:expr) => {
+                    run_samples(
+                        scene,
+                        &$pt,
+                        &sampler,
+                        &film,
+                        &opts,
+                        req,
+                        nothing_to_do,
+                        stop,
+                        progress,
+                        preview,
+                        &mut hook,
+                    )
+                };
+            }
             let st = if volumetric {
-                let pt = volpath::VolPathIntegrator::new(max_depth);
-                run_samples(
-                    scene,
-                    &pt,
-                    &sampler,
-                    &film,
-                    &opts,
-                    req,
-                    nothing_to_do,
-                    stop,
-                    progress,
-                    preview,
-                    &mut hook,
-                )
+                run!(volpath::VolPathIntegrator::new(max_depth))
             } else {
-                let pt = path::PathIntegrator::new(max_depth);
-                run_samples(
-                    scene,
-                    &pt,
-                    &sampler,
-                    &film,
-                    &opts,
-                    req,
-                    nothing_to_do,
-                    stop,
-                    progress,
-                    preview,
-                    &mut hook,
-                )
+                run!(path::PathIntegrator::new(max_depth))
             };
             let mut stats = serde_json::json!({ "max_depth": max_depth, "sampler": sampler.kind().name() });
             if volumetric {

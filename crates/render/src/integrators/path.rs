@@ -9,8 +9,8 @@
 //! fewer per bounce. Max depth counts scattering events as pbrt-v3 does.
 
 use super::{SampleIntegrator, TileContext};
-use crate::bsdf::TransportMode;
-use crate::geometry::{Ray, Vec2};
+use crate::bsdf::{Bsdf, TransportMode};
+use crate::geometry::{Ray, Vec2, Vec3};
 use crate::sampler::Sampler;
 use crate::sampling::power_heuristic;
 use crate::scene::Scene;
@@ -30,6 +30,50 @@ impl PathIntegrator {
     pub fn new(max_depth: u32) -> PathIntegrator {
         PathIntegrator { max_depth, rr_depth: 3 }
     }
+}
+
+/// Samples the BSDF to continue a path from `wo` (shading normal `ns`): multiplies `beta` by
+/// `f |cos θ| / pdf` and `eta_scale` by the η² of a specular transmission (pbrt-v3's), and
+/// returns the direction, its density and whether it is specular; `None` ends the path.
+#[inline(always)]
+pub(super) fn continue_with_bsdf(
+    bsdf: &Bsdf,
+    wo: Vec3,
+    ns: Vec3,
+    u: Vec2,
+    beta: &mut Rgb,
+    eta_scale: &mut f32,
+) -> Option<(Vec3, f32, bool)> {
+    let bs = bsdf.sample_f(wo, u, TransportMode::Radiance)?;
+    if bs.f.is_black() || !(bs.pdf > 0.0) {
+        return None;
+    }
+    *beta *= bs.f * (bs.wi.dot(ns).abs() / bs.pdf);
+    let specular = bs.flags.is_specular();
+    if specular && bs.flags.is_transmission() {
+        // bs.eta is the relative index crossed (η_t/η_i): this is pbrt-v3's η² or 1/η².
+        *eta_scale *= bs.eta * bs.eta;
+    }
+    Some((bs.wi, bs.pdf, specular))
+}
+
+/// Russian roulette after `rr_depth` bounces, on the throughput times `eta_scale` (pbrt-v3's
+/// rule, with a survival probability of at least 5%): false if the path ends, or if its
+/// throughput is no longer finite.
+#[inline(always)]
+pub(super) fn russian_roulette(beta: &mut Rgb, eta_scale: f32, bounces: u32, rr_depth: u32, u_rr: f32) -> bool {
+    if !beta.is_finite() {
+        return false;
+    }
+    let rr_beta = (*beta * eta_scale).max_component();
+    if rr_beta < 1.0 && bounces > rr_depth {
+        let q = (1.0 - rr_beta).max(0.05);
+        if u_rr < q {
+            return false;
+        }
+        *beta /= 1.0 - q;
+    }
+    true
 }
 
 impl SampleIntegrator for PathIntegrator {
@@ -121,33 +165,18 @@ impl SampleIntegrator for PathIntegrator {
             // Continue the path by sampling the BSDF.
             let u_bsdf = sampler.get_2d();
             let u_rr = sampler.get_1d();
-            let Some(bs) = bsdf.sample_f(wo, u_bsdf, TransportMode::Radiance) else {
+            let Some((wi, pdf, specular)) =
+                continue_with_bsdf(&bsdf, wo, si.shading.n, u_bsdf, &mut beta, &mut eta_scale)
+            else {
                 break;
             };
-            if bs.f.is_black() || !(bs.pdf > 0.0) {
-                break;
-            }
-            beta *= bs.f * (bs.wi.dot(si.shading.n).abs() / bs.pdf);
-            let specular = bs.flags.is_specular();
-            if specular && bs.flags.is_transmission() {
-                // bs.eta is the relative index crossed (η_t/η_i): this is pbrt-v3's η² or 1/η².
-                eta_scale *= bs.eta * bs.eta;
-            }
-            ray = Scene::spawn_ray(si.p, si.n, bs.wi);
+            ray = Scene::spawn_ray(si.p, si.n, wi);
             // The light density of the BSDF-sampled direction is evaluated from the ray's actual
             // origin, so that it describes the very ray that found the emitter.
-            prev = if specular { None } else { Some((ray.o, bs.pdf)) };
+            prev = if specular { None } else { Some((ray.o, pdf)) };
             bounces += 1;
-            if !beta.is_finite() {
+            if !russian_roulette(&mut beta, eta_scale, bounces, self.rr_depth, u_rr) {
                 break;
-            }
-            let rr_beta = (beta * eta_scale).max_component();
-            if rr_beta < 1.0 && bounces > self.rr_depth {
-                let q = (1.0 - rr_beta).max(0.05);
-                if u_rr < q {
-                    break;
-                }
-                beta /= 1.0 - q;
             }
         }
         if !l.is_finite() || l.has_negative() {

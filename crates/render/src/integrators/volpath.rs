@@ -12,6 +12,7 @@
 //! of both weights keeps them summing to one for every path (so the estimate is unbiased), at a
 //! small cost in variance. Medium vertices count as bounces, as in pbrt-v3.
 
+use super::path::{continue_with_bsdf, russian_roulette};
 use super::{SampleIntegrator, TileContext};
 use crate::bsdf::TransportMode;
 use crate::geometry::{Ray, Vec2, Vec3};
@@ -167,7 +168,7 @@ impl SampleIntegrator for VolPathIntegrator {
                     ray = Ray::new(p, ps.wi);
                     prev = self.nee.then_some((p, ps.p));
                     bounces += 1;
-                    if !self.roulette(&mut beta, eta_scale, bounces, u_rr) {
+                    if !russian_roulette(&mut beta, eta_scale, bounces, self.rr_depth, u_rr) {
                         break;
                     }
                     continue;
@@ -230,23 +231,16 @@ impl SampleIntegrator for VolPathIntegrator {
             }
             let u_bsdf = sampler.get_2d();
             let u_rr = sampler.get_1d();
-            let Some(bs) = bsdf.sample_f(wo, u_bsdf, TransportMode::Radiance) else {
+            let Some((wi, pdf, specular)) =
+                continue_with_bsdf(&bsdf, wo, si.shading.n, u_bsdf, &mut beta, &mut eta_scale)
+            else {
                 break;
             };
-            if bs.f.is_black() || !(bs.pdf > 0.0) {
-                break;
-            }
-            beta *= bs.f * (bs.wi.dot(si.shading.n).abs() / bs.pdf);
-            let specular = bs.flags.is_specular();
-            if specular && bs.flags.is_transmission() {
-                // bs.eta is the relative index crossed (η_t/η_i): this is pbrt-v3's η² or 1/η².
-                eta_scale *= bs.eta * bs.eta;
-            }
-            medium = scene.medium_after(&si, bs.wi, medium);
-            ray = Scene::spawn_ray(si.p, si.n, bs.wi);
-            prev = (self.nee && !specular).then_some((ray.o, bs.pdf));
+            medium = scene.medium_after(&si, wi, medium);
+            ray = Scene::spawn_ray(si.p, si.n, wi);
+            prev = (self.nee && !specular).then_some((ray.o, pdf));
             bounces += 1;
-            if !self.roulette(&mut beta, eta_scale, bounces, u_rr) {
+            if !russian_roulette(&mut beta, eta_scale, bounces, self.rr_depth, u_rr) {
                 break;
             }
         }
@@ -255,25 +249,5 @@ impl SampleIntegrator for VolPathIntegrator {
             return Rgb::BLACK;
         }
         l
-    }
-}
-
-impl VolPathIntegrator {
-    /// Russian roulette after `rr_depth` bounces, as the path tracer plays it: false if the
-    /// path ends (or its throughput is no longer finite).
-    #[inline]
-    fn roulette(&self, beta: &mut Rgb, eta_scale: f32, bounces: u32, u_rr: f32) -> bool {
-        if !beta.is_finite() {
-            return false;
-        }
-        let rr_beta = (*beta * eta_scale).max_component();
-        if rr_beta < 1.0 && bounces > self.rr_depth {
-            let q = (1.0 - rr_beta).max(0.05);
-            if u_rr < q {
-                return false;
-            }
-            *beta /= 1.0 - q;
-        }
-        true
     }
 }
