@@ -3,6 +3,7 @@
 //! back-end, and the render settings the scene file asked for.
 
 mod load;
+pub mod media;
 pub mod names;
 
 pub use load::{
@@ -16,8 +17,10 @@ use crate::geometry::{offset_ray_origin, spawn_ray_to, Bounds3, Ray, Vec3};
 use crate::interaction::SurfaceInteraction;
 use crate::light::Light;
 use crate::material::Material;
+use crate::medium::{Medium, MediumInterface};
 use crate::sampling::Distribution1D;
 use crate::shape::{Shape, TriangleMesh};
+use crate::spectrum::Rgb;
 use std::sync::atomic::{AtomicU64, Ordering};
 use std::sync::Arc;
 
@@ -92,6 +95,19 @@ pub struct Scene {
     pub world_radius: f32,
     /// What the file asked for.
     pub settings: SceneSettings,
+    /// Participating media (indexed by [`MediumInterface`]s), in `MakeNamedMedium` order.
+    pub media: Vec<Medium>,
+    /// The media on the two sides of each primitive, indexed as [`Scene::prims`], `None` where
+    /// they are the same (pbrt-v3: such a surface leaves a ray's medium as it is). Empty when no
+    /// primitive separates media, so that scenes without media carry nothing more per
+    /// primitive.
+    pub medium_interfaces: Vec<Option<MediumInterface>>,
+    /// The medium the camera is in (`None`: vacuum).
+    pub camera_medium: Option<u32>,
+    /// The medium each light is in, indexed as [`Scene::lights`] (`None`: vacuum).
+    pub light_media: Vec<Option<u32>>,
+    /// Where the first `MakeNamedMedium` is (`file:line:column`), if the scene has media.
+    pub media_loc: Option<String>,
     /// Warnings from loading (unknown parameters, ignored directives, fallbacks).
     pub warnings: Vec<String>,
     /// Name used in stats (the scene file, or "built-in").
@@ -136,6 +152,60 @@ impl Scene {
     #[inline]
     pub fn light_pdf(&self, i: u32) -> f32 {
         self.light_distribution.discrete_pdf(i as usize)
+    }
+    /// True if the scene has participating media: only the path tracer renders those so far.
+    #[inline]
+    pub fn has_media(&self) -> bool {
+        !self.media.is_empty()
+    }
+    /// True if the path tracer must follow media and boundaries ([`crate::integrators::volpath`]):
+    /// the scene has media or surfaces without material (which do not block shadow rays there).
+    pub fn needs_volumetric_path(&self) -> bool {
+        self.has_media() || self.prims.iter().any(|p| p.material.is_none())
+    }
+    /// The medium a ray leaving surface `si` in direction `w` is in, given `current`, the medium
+    /// of the ray that reached `si` (unchanged unless the surface separates two media).
+    #[inline]
+    pub fn medium_after(&self, si: &SurfaceInteraction, w: Vec3, current: Option<u32>) -> Option<u32> {
+        match self.medium_interfaces.get(si.prim as usize) {
+            Some(Some(mi)) => mi.towards(si.n, w),
+            _ => current,
+        }
+    }
+    /// The transmittance between `from = (p0, n0)` (a point and its geometric normal; zero
+    /// for a point in a medium) and `to = (p1, n1)`, leaving `p0` in `medium`: the product over the segments between
+    /// boundaries of each medium's [`Medium::tr`], crossing any number of surfaces without
+    /// material (each may change the medium); black if a surface with a material is in the way.
+    /// `u` gives the random numbers of ratio tracking; `rays` counts the rays traced.
+    pub fn tr(
+        &self,
+        (p0, n0): (Vec3, Vec3),
+        (p1, n1): (Vec3, Vec3),
+        mut medium: Option<u32>,
+        u: &mut impl FnMut() -> f32,
+        rays: &mut LocalRayCount,
+    ) -> Rgb {
+        /// More boundaries than this between two points means a ray stuck on a surface.
+        const MAX_CROSSINGS: usize = 10_000;
+        let mut ray = spawn_ray_to(p0, n0, p1, n1);
+        let mut tr = Rgb::WHITE;
+        for _ in 0..MAX_CROSSINGS {
+            rays.intersect += 1;
+            let hit = self.intersect(&ray);
+            if let Some(m) = medium {
+                let t = hit.as_ref().map_or(ray.t_max, |si| si.t);
+                tr *= self.media[m as usize].tr(&ray, t, u);
+            }
+            let Some(si) = hit else {
+                return tr;
+            };
+            if self.prims[si.prim as usize].material.is_some() || tr.is_black() {
+                return Rgb::BLACK;
+            }
+            medium = self.medium_after(&si, ray.d, medium);
+            ray = spawn_ray_to(si.p, si.n, p1, n1);
+        }
+        Rgb::BLACK
     }
     /// Number of triangles.
     pub fn triangle_count(&self) -> usize {
