@@ -340,13 +340,15 @@ fn volpath_image(scene: &Scene, spp: u32, seed: u64, max_depth: u32, nee: bool) 
 }
 
 /// A 16×16 view of a unit sphere at the origin, from distance 4 (`camera_medium`: the
-/// `MediumInterface` line before `Camera`), lit by a constant infinite light of radiance 1.
+/// `MediumInterface` line before `Camera`), lit by a constant infinite light of radiance 1 in
+/// vacuum (the graphics state's medium carries over into the world block, as in pbrt-v3, and
+/// lights take it: without the reset the light would be in the camera's medium).
 fn furnace_scene(media: &str, camera_medium: &str, sphere: &str) -> Scene {
     scene_from_str(&format!(
         "{camera_medium}\nLookAt 0 0 -4 0 0 0 0 1 0\nCamera \"perspective\" \"float fov\" 40\n\
          Sampler \"random\"\nPixelFilter \"box\" \"float xwidth\" 0.5 \"float ywidth\" 0.5\n\
          Film \"image\" \"integer xresolution\" 16 \"integer yresolution\" 16\n\
-         WorldBegin\n{media}\nLightSource \"infinite\" \"rgb L\" [1 1 1]\n{sphere}\nWorldEnd\n"
+         WorldBegin\n{media}\nMediumInterface \"\" \"\"\nLightSource \"infinite\" \"rgb L\" [1 1 1]\n{sphere}\nWorldEnd\n"
     ))
 }
 
@@ -588,28 +590,186 @@ fn medium_errors_name_file_line_and_column() {
     );
 }
 
-/// Only the path tracer renders media so far: the others refuse before rendering, naming the
-/// first MakeNamedMedium; "volpath" is the path tracer.
+/// Veach's path-space MLT does not render media yet: it refuses before rendering, naming the
+/// first MakeNamedMedium; the other integrators render ("volpath" is the path tracer).
 #[test]
-fn integrators_without_media_support_refuse_media() {
+fn veach_mlt_refuses_media() {
     let scene = furnace_scene(
         FOG,
         "",
         "AttributeBegin\nMediumInterface \"fog\" \"\"\nMaterial \"none\"\nShape \"sphere\"\nAttributeEnd",
     );
-    for integrator in ["bdpt", "mlt", "pssmlt", "mmlt"] {
-        let req = render::integrators::RenderRequest {
-            integrator: Some(integrator.parse().unwrap()),
-            spp: Some(1),
-            ..Default::default()
-        };
-        let e = match render::integrators::render(&scene, &req, &AtomicBool::new(false), &|_, _| {}) {
-            Ok(_) => panic!("{integrator} rendered a scene with media"),
-            Err(e) => e.to_string(),
-        };
-        assert!(e.starts_with("test.pbrt:8:1: "), "{integrator}: {e}");
-        assert!(e.contains("only the path tracer"), "{integrator}: {e}");
+    let req = render::integrators::RenderRequest {
+        integrator: Some("mlt".parse().unwrap()),
+        spp: Some(1),
+        ..Default::default()
+    };
+    let e = match render::integrators::render(&scene, &req, &AtomicBool::new(false), &|_, _| {}) {
+        Ok(_) => panic!("mlt rendered a scene with media"),
+        Err(e) => e.to_string(),
+    };
+    assert!(e.starts_with("test.pbrt:8:1: "), "{e}");
+    assert!(e.contains("does not render yet"), "{e}");
+    for integrator in ["volpath", "bdpt"] {
+        let img = render_image(&scene, integrator, 4, 1, Some(50));
+        assert!(img.mean_luminance() > 0.5, "{integrator}");
     }
-    let img = render_image(&scene, "volpath", 4, 1, Some(50));
-    assert!(img.mean_luminance() > 0.5);
+}
+
+// ---------------------------------------------------------------- BDPT, PSSMLT, MMLT in media
+
+/// A white furnace seen by BDPT: a non-absorbing homogeneous medium in a unit sphere (no
+/// material) and, separately, inside clear glass, under a constant environment of radiance 1.
+/// Every (s, t) strategy with its transmittance and MIS weight must add up to exactly 1 per
+/// pixel (depth 64 leaves out a negligible share of paths: the optical radius is at most 2).
+#[test]
+fn bdpt_white_furnace_in_media() {
+    let boundary = "AttributeBegin\nMediumInterface \"fog\" \"\"\nMaterial \"none\"\nShape \"sphere\"\nAttributeEnd";
+    let scene = furnace_scene(FOG, "", boundary);
+    assert_furnace("bdpt, homogeneous", &render_image(&scene, "bdpt", 32, 11, Some(64)));
+    let glass = "AttributeBegin\nMediumInterface \"fog\" \"\"\nMaterial \"glass\" \"float index\" 1.5\nShape \"sphere\"\nAttributeEnd";
+    let scene = furnace_scene(FOG, "", glass);
+    assert_furnace("bdpt, medium in glass", &render_image(&scene, "bdpt", 64, 12, Some(64)));
+    // Thinner fog: from inside a sphere of radius 6, FOG would take more than 64 scatterings
+    // to leave for a noticeable share of paths.
+    let thin = "MakeNamedMedium \"fog\" \"string type\" \"homogeneous\" \"rgb sigma_a\" [0 0 0] \
+                \"rgb sigma_s\" [0.3 0.2 0.1] \"float g\" 0.6";
+    let camera_inside = "AttributeBegin\nMediumInterface \"fog\" \"\"\nMaterial \"none\"\nShape \"sphere\" \"float radius\" 6\nAttributeEnd";
+    let scene = furnace_scene(thin, "MediumInterface \"fog\"", camera_inside);
+    assert_furnace("bdpt, camera in the medium", &render_image(&scene, "bdpt", 32, 13, Some(64)));
+}
+
+/// The scene of [`light_sampling_agrees_with_brute_force_in_media`] at `res`²: a grid haze
+/// bounded by a material-less sphere, around an area light, a matte floor and a glass sphere
+/// filled with smoke (a medium inside glass); `smoke_scale` scales the smoke's σs.
+fn haze_scene(res: u32, smoke_scale: f32) -> Scene {
+    let ss = [1.0f32, 1.5, 2.0].map(|x| x * smoke_scale);
+    scene_from_str(&format!(
+        "LookAt 0 1.5 -5 0 0.5 0 0 1 0\nCamera \"perspective\" \"float fov\" 45\n\
+         Sampler \"random\"\nPixelFilter \"box\" \"float xwidth\" 0.5 \"float ywidth\" 0.5\n\
+         Film \"image\" \"integer xresolution\" {res} \"integer yresolution\" {res}\n\
+         WorldBegin\n\
+         MakeNamedMedium \"smoke\" \"string type\" \"homogeneous\" \"rgb sigma_a\" [0.4 0.2 0.1] \"rgb sigma_s\" [{} {} {}] \"float g\" 0.4\n\
+         MakeNamedMedium \"haze\" \"string type\" \"heterogeneous\" \"rgb sigma_a\" [0.1 0.1 0.1] \"rgb sigma_s\" [0.6 0.8 1.0] \
+           \"integer nx\" 2 \"integer ny\" 1 \"integer nz\" 2 \"float density\" [0.5 1 1.5 0.2] \"point p0\" [-3 -1 -3] \"point p1\" [3 3 3]\n\
+         LightSource \"infinite\" \"rgb L\" [0.1 0.1 0.1]\n\
+         AttributeBegin\nAreaLightSource \"diffuse\" \"rgb L\" [6 6 6]\nMediumInterface \"haze\"\nTranslate 0.8 2 0\nShape \"sphere\" \"float radius\" 0.5\nAttributeEnd\n\
+         AttributeBegin\nMediumInterface \"haze\" \"\"\nMaterial \"none\"\nTranslate 0 1 0\nShape \"sphere\" \"float radius\" 2.2\nAttributeEnd\n\
+         AttributeBegin\nMediumInterface \"smoke\" \"haze\"\nMaterial \"glass\" \"float index\" 1.33\nTranslate -0.3 0.5 0\nShape \"sphere\" \"float radius\" 0.7\nAttributeEnd\n\
+         AttributeBegin\nMediumInterface \"haze\"\nMaterial \"matte\" \"rgb Kd\" [0.6 0.5 0.4]\n\
+           Shape \"trianglemesh\" \"integer indices\" [0 1 2 0 2 3] \"point P\" [-1.2 -0.2 -1.2  1.2 -0.2 -1.2  1.2 -0.2 1.2  -1.2 -0.2 1.2]\nAttributeEnd\n\
+         WorldEnd\n",
+        ss[0], ss[1], ss[2]
+    ))
+}
+
+/// A closed matte box holding a ball of homogeneous forward-scattering fog (bounded by a
+/// material-less sphere) with the camera inside it, lit by a spot light outside the fog (in
+/// vacuum) shining down through it past a matte sphere: a light shaft, seen from inside the
+/// medium, where the spot (a delta light) is reached only by connections through the fog's
+/// boundary. (A point or spot light *inside* a medium gives the path tracer's light sampling
+/// infinite variance near the light, ∫ dV / d⁴: its images of such a scene cannot serve as a
+/// reference at a few runs.) `absorption` scales σa.
+fn fog_box_scene(res: u32, absorption: f32) -> Scene {
+    let quad = |p: [[f32; 3]; 4]| {
+        let pts: Vec<String> = p.iter().map(|v| format!("{} {} {}", v[0], v[1], v[2])).collect();
+        format!(
+            "Shape \"trianglemesh\" \"integer indices\" [0 1 2 0 2 3] \"point P\" [{}]\n",
+            pts.join("  ")
+        )
+    };
+    let walls = [
+        quad([[-1., -1., -1.], [1., -1., -1.], [1., -1., 1.], [-1., -1., 1.]]),
+        quad([[-1., 1., -1.], [-1., 1., 1.], [1., 1., 1.], [1., 1., -1.]]),
+        quad([[-1., -1., 1.], [1., -1., 1.], [1., 1., 1.], [-1., 1., 1.]]),
+        quad([[-1., -1., -1.], [-1., 1., -1.], [1., 1., -1.], [1., -1., -1.]]),
+        quad([[-1., -1., -1.], [-1., -1., 1.], [-1., 1., 1.], [-1., 1., -1.]]),
+        quad([[1., -1., -1.], [1., 1., -1.], [1., 1., 1.], [1., -1., 1.]]),
+    ]
+    .concat();
+    let sa = [0.1f32, 0.2, 0.3].map(|x| x * absorption);
+    scene_from_str(&format!(
+        "MediumInterface \"fog\"\nLookAt 0 0 -0.9 0 0 0 0 1 0\nCamera \"perspective\" \"float fov\" 70\n\
+         Sampler \"random\"\nPixelFilter \"box\" \"float xwidth\" 0.5 \"float ywidth\" 0.5\n\
+         Film \"image\" \"integer xresolution\" {res} \"integer yresolution\" {res}\n\
+         WorldBegin\n\
+         MakeNamedMedium \"fog\" \"string type\" \"homogeneous\" \"rgb sigma_a\" [{} {} {}] \"rgb sigma_s\" [0.8 0.8 0.8] \"float g\" 0.5\n\
+         MediumInterface \"\" \"\"\n\
+         LightSource \"spot\" \"point from\" [0.3 0.95 0.3] \"point to\" [0.3 -1 0.3] \"float coneangle\" 25 \"float conedeltaangle\" 5 \"rgb I\" [4 4 4]\n\
+         AttributeBegin\nMaterial \"matte\" \"rgb Kd\" [0.7 0.6 0.5]\n{walls}AttributeEnd\n\
+         AttributeBegin\nMediumInterface \"fog\" \"\"\nMaterial \"none\"\nTranslate 0 -0.2 -0.2\nShape \"sphere\" \"float radius\" 0.76\nAttributeEnd\n\
+         AttributeBegin\nMaterial \"matte\" \"rgb Kd\" [0.3 0.5 0.7]\nTranslate -0.3 -0.6 0.4\nShape \"sphere\" \"float radius\" 0.35\nAttributeEnd\n\
+         WorldEnd\n",
+        sa[0], sa[1], sa[2]
+    ))
+}
+
+/// `k` independent images of `scene` by `integrator` (seeds from `seed0`): spp per pixel for
+/// BDPT and the path tracer, mutations per pixel for the chains (each run its own bootstrap).
+fn runs(scene: &Scene, integrator: &str, k: u64, seed0: u64, spp: u32, depth: u32) -> Vec<Image> {
+    (0..k)
+        .map(|i| {
+            let chains = matches!(integrator, "pssmlt" | "mmlt");
+            let req = render::integrators::RenderRequest {
+                integrator: Some(integrator.parse().unwrap()),
+                seed: seed0 + i,
+                max_depth: Some(depth),
+                spp: (!chains).then_some(spp),
+                mpp: chains.then_some(spp as u64),
+                bootstrap: chains.then_some(20_000),
+                chains: chains.then_some(128),
+                ..Default::default()
+            };
+            render::integrators::render(scene, &req, &AtomicBool::new(false), &|_, _| {})
+                .expect("render")
+                .image
+        })
+        .collect()
+}
+
+fn assert_agree(name: &str, a: &[Image], b: &[Image], block: usize) {
+    match agreement(name, a, b, block) {
+        Ok(account) => eprintln!("{account}"),
+        Err(e) => panic!("{e}"),
+    }
+}
+
+/// BDPT (every strategy through media: medium vertices, connections with transmittance) and
+/// the volumetric path tracer agree on a grid haze with a smoke-filled glass sphere, and on a
+/// fog-filled box with the camera and a spot light inside the fog: 8 independent runs each,
+/// image means within 4σ and 8×8-pixel blocks within 5σ ([`agreement`]). Negative control: the
+/// same test fails against the path tracer's image of the fog box with 20% more absorption
+/// (6% darker; 15% more *scattering* barely changes this image, in-scattering making up for
+/// extinction).
+#[test]
+fn bdpt_agrees_with_the_volumetric_path_tracer() {
+    let k = 8;
+    let haze = haze_scene(16, 1.0);
+    let bd = runs(&haze, "bdpt", k, 700, 64, 8);
+    let pt = runs(&haze, "volpath", k, 800, 128, 8);
+    assert_agree("haze: bdpt vs volpath", &bd, &pt, 8);
+    let fog = fog_box_scene(16, 1.0);
+    let bd = runs(&fog, "bdpt", k, 900, 64, 6);
+    let pt = runs(&fog, "volpath", k, 1000, 128, 6);
+    assert_agree("fog box: bdpt vs volpath", &bd, &pt, 8);
+    let darker = runs(&fog_box_scene(16, 1.2), "volpath", k, 1100, 128, 6);
+    match agreement("fog box: bdpt vs volpath with 20% more absorption", &bd, &darker, 8) {
+        Err(e) => eprintln!("negative control, as it should: {e}"),
+        Ok(a) => panic!("the agreement test does not see 20% more absorption (6% darker): {a}"),
+    }
+}
+
+/// PSSMLT and MMLT, which run on BDPT's path core, agree with BDPT in media (the two scenes of
+/// [`bdpt_agrees_with_the_volumetric_path_tracer`]; 8 runs each, every run its own bootstrap
+/// and chains, so runs are independent).
+#[test]
+fn pssmlt_and_mmlt_agree_with_bdpt_in_media() {
+    let k = 8;
+    for (name, scene, depth) in [("haze", haze_scene(16, 1.0), 8), ("fog box", fog_box_scene(16, 1.0), 6)] {
+        let bd = runs(&scene, "bdpt", k, 1200, 64, depth);
+        for integrator in ["pssmlt", "mmlt"] {
+            let img = runs(&scene, integrator, k, 1300, 64, depth);
+            assert_agree(&format!("{name}: {integrator} vs bdpt"), &img, &bd, 8);
+        }
+    }
 }

@@ -711,15 +711,16 @@ fn resolve(scene: &Scene, req: &RenderRequest) -> crate::error::Result<Resolved>
     })
 }
 
-/// Only the path tracer renders participating media so far: any other integrator refuses a
-/// scene with media before rendering (never an image without its media).
+/// The path tracer, BDPT, PSSMLT and MMLT render participating media (the last two on BDPT's
+/// path core); Veach's path-space MLT does not yet (its mutations move surface vertices only),
+/// so it refuses a scene with media before rendering (never an image without its media).
 pub fn check_media_support(scene: &Scene, integrator: IntegratorKind) -> crate::error::Result<()> {
-    if !scene.has_media() || integrator == IntegratorKind::Path {
+    if !scene.has_media() || integrator != IntegratorKind::Mlt {
         return Ok(());
     }
     Err(crate::error::Error::msg(format!(
-        "{}: the scene has participating media (MakeNamedMedium), which only the path tracer \
-         supports so far: render it with --integrator path (or volpath), not {integrator}",
+        "{}: the scene has participating media (MakeNamedMedium), which Veach's path-space MLT \
+         does not render yet: use --integrator bdpt, pssmlt, mmlt or path (volpath)",
         scene.media_loc.as_deref().unwrap_or("the scene")
     )))
 }

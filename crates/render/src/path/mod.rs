@@ -16,6 +16,7 @@ pub mod full;
 use crate::bsdf::{Bsdf, TransportMode};
 use crate::geometry::{Ray, Vec2, Vec3};
 use crate::interaction::SurfaceInteraction;
+use crate::medium::HenyeyGreenstein;
 use crate::sampler::Sampler;
 use crate::scene::{LocalRayCount, Scene};
 use crate::spectrum::Rgb;
@@ -33,6 +34,9 @@ pub enum VertexKind {
     },
     /// A scattering point on a surface.
     Surface,
+    /// A scattering point inside a participating medium (its phase function scatters; no
+    /// normal, so no cosines in its densities or in G).
+    Medium,
 }
 
 /// A vertex of a subpath.
@@ -58,6 +62,15 @@ pub struct Vertex {
     pub pdf_fwd: f32,
     /// Area density of this vertex sampled from its successor (from the other end).
     pub pdf_rev: f32,
+    /// The medium the vertex is in: for a surface vertex, the medium of the ray that reached
+    /// it (the surface's medium interface decides the medium on each side of it); for the
+    /// camera and lights, theirs; `None` in vacuum and in scenes without media.
+    pub medium: Option<u32>,
+    /// For a medium vertex, its phase function.
+    pub phase: Option<HenyeyGreenstein>,
+    /// For a medium vertex, the unit direction towards its predecessor on its own subpath (a
+    /// surface vertex keeps it in its interaction).
+    pub wo: Vec3,
 }
 
 impl Vertex {
@@ -73,6 +86,9 @@ impl Vertex {
             delta: false,
             pdf_fwd,
             pdf_rev: 0.0,
+            medium: None,
+            phase: None,
+            wo: Vec3::ZERO,
         }
     }
     /// Writes into `slot` the vertex [`Vertex::new`] makes, field by field when `slot`
@@ -100,6 +116,8 @@ impl Vertex {
         self.delta = false;
         self.pdf_fwd = pdf_fwd;
         self.pdf_rev = 0.0;
+        self.medium = None;
+        self.phase = None;
     }
     /// Makes this vertex the one [`Vertex::surface_without_bsdf`] makes, except that its BSDF
     /// is left as it was, for [`crate::material::Material::bsdf_into`] to rewrite in place.
@@ -114,6 +132,8 @@ impl Vertex {
         self.delta = false;
         self.pdf_fwd = pdf_fwd;
         self.pdf_rev = 0.0;
+        self.medium = None;
+        self.phase = None;
     }
     /// The camera vertex at the lens point `p` (normal: the viewing direction for a thin lens,
     /// none for a pinhole, as in pbrt-v3 where the camera is not "on a surface").
@@ -144,6 +164,28 @@ impl Vertex {
             delta: false,
             pdf_fwd,
             pdf_rev: 0.0,
+            medium: None,
+            phase: None,
+            wo: Vec3::ZERO,
+        }
+    }
+    /// A vertex in medium `medium` with phase function `phase`, reached along a ray whose
+    /// direction points away from `wo`.
+    pub fn in_medium(p: Vec3, medium: u32, phase: HenyeyGreenstein, wo: Vec3, beta: Rgb) -> Vertex {
+        Vertex {
+            medium: Some(medium),
+            phase: Some(phase),
+            wo,
+            ..Vertex::new(VertexKind::Medium, p, Vec3::ZERO, beta, 0.0)
+        }
+    }
+    /// The medium a ray leaving this vertex in direction `w` travels in (through a surface
+    /// that separates media, the one on `w`'s side).
+    #[inline]
+    pub fn medium_towards(&self, scene: &Scene, w: Vec3) -> Option<u32> {
+        match (&self.kind, &self.si) {
+            (VertexKind::Surface, Some(si)) => scene.medium_after(si, w, self.medium),
+            _ => self.medium,
         }
     }
     /// True if the point lies on a surface (its density conversions include a cosine).
@@ -157,7 +199,7 @@ impl Vertex {
         match self.kind {
             VertexKind::Light { light } => light,
             VertexKind::Surface => self.si.as_ref().and_then(|si| scene.area_light(si)),
-            VertexKind::Camera => None,
+            VertexKind::Camera | VertexKind::Medium => None,
         }
     }
     /// True if the vertex emits light (light vertices and surfaces of area lights).
@@ -165,7 +207,7 @@ impl Vertex {
         match self.kind {
             VertexKind::Light { .. } => true,
             VertexKind::Surface => self.si.as_ref().is_some_and(|si| scene.area_light(si).is_some()),
-            VertexKind::Camera => false,
+            VertexKind::Camera | VertexKind::Medium => false,
         }
     }
     /// True for a light vertex whose position is a delta distribution (point, spot).
@@ -194,7 +236,7 @@ impl Vertex {
             VertexKind::Light { light: Some(l) } => !scene.lights[l as usize].is_delta(),
             VertexKind::Light { light: None } => true,
             VertexKind::Surface => self.is_light(scene),
-            VertexKind::Camera => false,
+            VertexKind::Camera | VertexKind::Medium => false,
         }
     }
     /// True if a connection can be made through this vertex (its scattering is not a delta).
@@ -202,7 +244,7 @@ impl Vertex {
         match self.kind {
             VertexKind::Light { light: Some(l) } => !scene.lights[l as usize].is_delta_direction(),
             VertexKind::Light { light: None } => false,
-            VertexKind::Camera => true,
+            VertexKind::Camera | VertexKind::Medium => true,
             // `as_ref`: a BSDF is large to copy.
             VertexKind::Surface => self.bsdf.as_ref().is_some_and(|b| b.has_non_specular()),
         }
@@ -213,13 +255,26 @@ impl Vertex {
     #[inline]
     pub fn f(&self, next: &Vertex, mode: TransportMode) -> Rgb {
         let (Some(si), Some(bsdf)) = (&self.si, &self.bsdf) else {
-            return Rgb::BLACK;
+            return self.phase_f(next);
         };
         let wi = (next.p - self.p).normalize_or_zero();
         if wi == Vec3::ZERO {
             return Rgb::BLACK;
         }
         bsdf.f(si.wo, wi, mode)
+    }
+
+    /// The phase function's value towards `next` for a medium vertex (black otherwise).
+    #[cold]
+    fn phase_f(&self, next: &Vertex) -> Rgb {
+        let Some(phase) = &self.phase else {
+            return Rgb::BLACK;
+        };
+        let wi = (next.p - self.p).normalize_or_zero();
+        if wi == Vec3::ZERO {
+            return Rgb::BLACK;
+        }
+        Rgb::splat(phase.p(self.wo, wi))
     }
 
     /// Converts a solid-angle density at this vertex towards `next` into an area density at
@@ -265,6 +320,14 @@ impl Vertex {
                     Some(b) => b.pdf_unit(wp, wn),
                     None => 0.0,
                 }
+            }
+            VertexKind::Medium => {
+                let (Some(prev), Some(phase)) = (prev, &self.phase) else { return 0.0 };
+                let wp = (prev.p - self.p).normalize_or_zero();
+                if wp == Vec3::ZERO {
+                    return 0.0;
+                }
+                phase.p(wp, wn)
             }
             VertexKind::Light { .. } => unreachable!(),
         };
@@ -512,6 +575,9 @@ fn random_walk_in(
     len: &mut usize,
     rays: &mut LocalRayCount,
 ) {
+    if scene.has_media() {
+        return random_walk_in_media(scene, ray, sampler, beta, max_vertices, mode, buf, len, rays);
+    }
     let mut added = 0usize;
     while added < max_vertices {
         let i = *len;
@@ -562,6 +628,150 @@ fn random_walk_in(
         }
         ray = Scene::spawn_ray(p, n, bs.wi);
     }
+}
+
+/// What [`random_walk_in_media`] found along a ray.
+enum Found {
+    /// A surface with a material, or a scattering point in a medium: a vertex that scatters.
+    Scatterer,
+    /// The ray escaped the scene (radiance mode): an escaped-ray light vertex.
+    Escaped,
+}
+
+/// [`random_walk_in`] in a scene with participating media (PBRT 3rd ed. §16.3.2): along each
+/// ray the medium it travels in (starting from the subpath's origin vertex's) samples a
+/// scattering point by free-flight or delta tracking, which becomes a medium vertex whose
+/// phase function continues the walk; the throughput takes the medium's weight
+/// ([`crate::medium::MediumSample::beta`]: σs·Tr / density at a scattering point, Tr / its
+/// probability past the segment). Surfaces without material are passed through and may change
+/// the medium. Medium vertices count as vertices of the walk (pbrt-v3's bounces). The stored
+/// densities are those of [`random_walk_in`] (positions only: the distance sampling's density
+/// cancels in the ratios of the MIS weights as in pbrt-v3, whose weights leave it out).
+#[allow(clippy::too_many_arguments)]
+fn random_walk_in_media(
+    scene: &Scene,
+    mut ray: Ray,
+    sampler: &mut Sampler,
+    mut beta: Rgb,
+    max_vertices: usize,
+    mode: TransportMode,
+    buf: &mut Vec<Vertex>,
+    len: &mut usize,
+    rays: &mut LocalRayCount,
+) {
+    let Some(origin) = len.checked_sub(1).map(|i| &buf[i]) else {
+        return;
+    };
+    let mut medium = origin.medium_towards(scene, ray.d);
+    let mut added = 0usize;
+    while added < max_vertices {
+        let i = *len;
+        let found = loop {
+            rays.intersect += 1;
+            let hit = scene.intersect(&ray);
+            if let Some(m) = medium {
+                let t_hit = hit.as_ref().map_or(f32::INFINITY, |si| si.t);
+                let ms = scene.media[m as usize].sample(&ray, t_hit, &mut || sampler.get_1d());
+                beta *= ms.beta;
+                if beta.is_black() || !beta.is_finite() {
+                    return;
+                }
+                if ms.scattered {
+                    let v = Vertex::in_medium(ray.at(ms.t), m, scene.media[m as usize].phase, -ray.d, beta);
+                    if i < buf.len() {
+                        buf[i] = v;
+                    } else {
+                        buf.push(v);
+                    }
+                    break Found::Scatterer;
+                }
+            }
+            match hit {
+                None if mode == TransportMode::Radiance => {
+                    let (p, n) = (ray.o + ray.d, -ray.d);
+                    if i < buf.len() {
+                        buf[i].reset(VertexKind::Light { light: None }, p, n, beta, 0.0);
+                    } else {
+                        buf.push(Vertex::light(None, p, n, beta, 0.0));
+                    }
+                    break Found::Escaped;
+                }
+                None => return,
+                Some(si) => match scene.primitive(&si).material {
+                    Some(m) if scene.materials[m as usize].has_surface() => {
+                        if i < buf.len() {
+                            buf[i].reset_surface(si, beta, 0.0);
+                        } else {
+                            buf.push(Vertex::surface_without_bsdf(si, beta, 0.0));
+                        }
+                        buf[i].medium = medium;
+                        scene.materials[m as usize].bsdf_into(&si, mode, &mut buf[i].bsdf);
+                        break Found::Scatterer;
+                    }
+                    _ => {
+                        medium = scene.medium_after(&si, ray.d, medium);
+                        ray = Scene::spawn_ray(si.p, si.n, ray.d);
+                    }
+                },
+            }
+        };
+        *len = i + 1;
+        let path = &mut buf[..i + 1];
+        set_last_densities(scene, path);
+        added += 1;
+        if matches!(found, Found::Escaped) || added >= max_vertices {
+            break;
+        }
+        let v = &mut path[i];
+        if let Some(phase) = &v.phase {
+            // The phase function is sampled exactly: p / pdf = 1, the throughput is unchanged.
+            let ps = phase.sample_p(v.wo, sampler.get_2d());
+            ray = Ray::new(v.p, ps.wi);
+            continue;
+        }
+        let (Some(si), Some(bsdf)) = (&v.si, &v.bsdf) else {
+            break;
+        };
+        let Some(bs) = bsdf.sample_f(si.wo, sampler.get_2d(), mode) else {
+            break;
+        };
+        if bs.f.is_black() || !(bs.pdf > 0.0) {
+            break;
+        }
+        beta *= bs.f * (bs.wi.dot(si.shading.n).abs() / bs.pdf);
+        if !beta.is_finite() || beta.is_black() {
+            break;
+        }
+        v.delta = bs.is_specular();
+        medium = scene.medium_after(si, bs.wi, medium);
+        ray = Scene::spawn_ray(si.p, si.n, bs.wi);
+    }
+}
+
+/// The transmittance between two vertices of a connection (black if a surface with a material
+/// is in the way), leaving `a` in the medium on the side of `b`: [`Scene::tr`]. A light vertex
+/// at infinity stands for the direction towards it, followed past the scene's bounds.
+pub fn connection_tr(
+    scene: &Scene,
+    a: &Vertex,
+    b: &Vertex,
+    sampler: &mut Sampler,
+    rays: &mut LocalRayCount,
+) -> Rgb {
+    let far = |from: &Vertex, to: &Vertex| {
+        let d = (to.p - from.p).normalize_or_zero();
+        from.p + d * (2.0 * scene.world_radius + (from.p - scene.bounds.center()).length())
+    };
+    let (pa, pb) = if b.is_infinite_light(scene) {
+        ((a.p, a.ng), (far(a, b), Vec3::ZERO))
+    } else if a.is_infinite_light(scene) {
+        ((b.p, b.ng), (far(b, a), Vec3::ZERO))
+    } else {
+        ((a.p, a.ng), (b.p, b.ng))
+    };
+    let (from, to) = if a.is_infinite_light(scene) { (b, a) } else { (a, b) };
+    let medium = from.medium_towards(scene, (to.p - from.p).normalize_or_zero());
+    scene.tr(pa, pb, medium, &mut || sampler.get_1d(), rays)
 }
 
 /// The vertex a ray finds: the first surface with a material (surfaces without one are passed
@@ -663,6 +873,7 @@ pub(crate) fn camera_subpath_in(
         Some(v) => v.reset(VertexKind::Camera, ray.o, Vec3::ZERO, Rgb::WHITE, 0.0),
         None => buf.push(Vertex::camera(ray.o, Rgb::WHITE)),
     }
+    buf[0].medium = scene.camera_medium;
     let mut len = 1;
     random_walk_in(
         scene,
@@ -713,6 +924,7 @@ pub(crate) fn light_subpath_in(
         Some(v) => v.reset(kind, o.p, o.n, o.le, o.pdf),
         None => buf.push(Vertex::new(kind, o.p, o.n, o.le, o.pdf)),
     }
+    buf[0].medium = scene.light_medium(o.light);
     let le_dir = ray.d;
     let mut len = 1;
     random_walk_in(
@@ -749,7 +961,9 @@ struct LightOrigin {
 /// emission, Le·cos / (p_light · p_pos · p_dir). `None` if the light emits nothing there.
 pub fn sample_light_origin(scene: &Scene, u: f32, u1: Vec2, u2: Vec2) -> Option<(Vertex, Ray, Rgb)> {
     let (o, ray, beta) = sample_light_emission(scene, u, u1, u2)?;
-    Some((Vertex::light(Some(o.light), o.p, o.n, o.le, o.pdf), ray, beta))
+    let mut v = Vertex::light(Some(o.light), o.p, o.n, o.le, o.pdf);
+    v.medium = scene.light_medium(o.light);
+    Some((v, ray, beta))
 }
 
 /// [`sample_light_origin`] with the vertex as its fields (a vertex is large to move).
@@ -1012,12 +1226,18 @@ pub(crate) fn connect_value(
         // Built in place (a vertex is large to move); `sampled` means something only when a
         // connection is returned.
         let cam = Vertex::emplace(sampled, VertexKind::Camera, cs.p_lens, Vec3::ZERO, cs.we / cs.pdf, 0.0);
+        cam.medium = scene.camera_medium;
         used = true;
         let mut l = qs.beta * qs.f(cam, TransportMode::Importance) * cam.beta;
         if qs.on_surface() {
             l *= cs.wi.dot(qs.ns).abs();
         }
-        if l.is_black() || !visible(scene, qs, cam, rays) {
+        if l.is_black() {
+            return None;
+        }
+        if scene.has_media() {
+            l *= connection_tr(scene, qs, cam, sampler, rays);
+        } else if !visible(scene, qs, cam, rays) {
             return None;
         }
         p_raster = Some(cs.p_raster);
@@ -1034,6 +1254,7 @@ pub(crate) fn connect_value(
         }
         let kind = VertexKind::Light { light: Some(li as u32) };
         let v = Vertex::emplace(sampled, kind, ls.p, ls.n, ls.li / (ls.pdf * light_pdf), 0.0);
+        v.medium = scene.light_medium(li as u32);
         used = true;
         if scene.lights[li].is_infinite() || scene.lights[li].is_delta_direction() {
             // Store the direction's far point so that `p − pt.p` points at the light.
@@ -1047,6 +1268,13 @@ pub(crate) fn connect_value(
         }
         if l.is_black() {
             return None;
+        }
+        if scene.has_media() {
+            l *= connection_tr(scene, pt, v, sampler, rays);
+            if l.is_black() {
+                return None;
+            }
+            return finish_connection(scene, light, camera, sampled, used, s, t, heuristic, l, p_raster);
         }
         rays.occluded += 1;
         let vis = if v.is_infinite_light(scene) {
@@ -1068,11 +1296,34 @@ pub(crate) fn connect_value(
             return None;
         }
         l *= geometry_term(qs, pt);
-        if l.is_black() || !visible(scene, qs, pt, rays) {
+        if l.is_black() {
+            return None;
+        }
+        if scene.has_media() {
+            l *= connection_tr(scene, qs, pt, sampler, rays);
+        } else if !visible(scene, qs, pt, rays) {
             return None;
         }
         l
     };
+    finish_connection(scene, light, camera, sampled, used, s, t, heuristic, l, p_raster)
+}
+
+/// The end of [`connect_value`]: the contribution `l`, if it is one, with its MIS weight.
+#[allow(clippy::too_many_arguments)]
+#[inline]
+fn finish_connection(
+    scene: &Scene,
+    light: &[Vertex],
+    camera: &[Vertex],
+    sampled: &Option<Vertex>,
+    used: bool,
+    s: usize,
+    t: usize,
+    heuristic: MisHeuristic,
+    l: Rgb,
+    p_raster: Option<Vec2>,
+) -> Option<ConnectionValue> {
     if l.is_black() || !l.is_finite() {
         return None;
     }

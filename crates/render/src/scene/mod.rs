@@ -158,6 +158,11 @@ impl Scene {
     pub fn has_media(&self) -> bool {
         !self.media.is_empty()
     }
+    /// The medium light `i` is in (`None`: vacuum).
+    #[inline]
+    pub fn light_medium(&self, i: u32) -> Option<u32> {
+        self.light_media.get(i as usize).copied().flatten()
+    }
     /// True if the path tracer must follow media and boundaries ([`crate::integrators::volpath`]):
     /// the scene has media or surfaces without material (which do not block shadow rays there).
     pub fn needs_volumetric_path(&self) -> bool {

@@ -54,6 +54,8 @@ fn write_vertex(v: &Vertex, w: &mut StateWriter) {
         }
         VertexKind::Light { light: None } => w.u8(2),
         VertexKind::Surface => w.u8(3),
+        // Veach MLT refuses scenes with media (`check_media_support`): no state holds one.
+        VertexKind::Medium => w.u8(4),
     }
     w.vec3(v.p);
     w.vec3(v.ng);
@@ -91,6 +93,7 @@ fn read_vertex(scene: &Scene, r: &mut StateReader) -> Result<Vertex, StateError>
         }
         2 => VertexKind::Light { light: None },
         3 => VertexKind::Surface,
+        4 => return Err(bad("a medium vertex (Veach MLT does not render media)".into())),
         k => return Err(bad(format!("unknown vertex kind {k}"))),
     };
     let (p, ng, ns) = (r.vec3()?, r.vec3()?, r.vec3()?);
@@ -141,6 +144,9 @@ fn read_vertex(scene: &Scene, r: &mut StateReader) -> Result<Vertex, StateError>
         delta,
         pdf_fwd,
         pdf_rev,
+        medium: None,
+        phase: None,
+        wo: crate::geometry::Vec3::ZERO,
     })
 }
 
