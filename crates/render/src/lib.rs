@@ -20,6 +20,7 @@ pub mod light;
 pub mod material;
 pub mod medium;
 pub mod path;
+pub mod run;
 pub mod sampler;
 pub mod sampling;
 pub mod scene;
