@@ -11,6 +11,7 @@
 pub mod accel;
 pub mod bsdf;
 pub mod camera;
+pub mod chain;
 pub mod error;
 pub mod film;
 pub mod geometry;

@@ -40,7 +40,7 @@ impl IntegratorKind {
         }
     }
 
-    /// True for the integrators driven by Markov chains ([`super::chains`]): a bootstrap, chains,
+    /// True for the integrators driven by Markov chains ([`crate::chain::driver`]): a bootstrap, chains,
     /// mutations per pixel.
     pub fn is_chain(self) -> bool {
         matches!(

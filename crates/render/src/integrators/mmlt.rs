@@ -14,7 +14,7 @@
 //! by the candidates per depth, pbrt-v3's normalisation). Mutations and the estimator are
 //! PSSMLT's ([`super::pssmlt`]).
 
-use super::chain_checkpoint::{ChainJob, StateError};
+use crate::chain::checkpoint::{ChainJob, StateError};
 use super::pssmlt::{run_primary, Contribution, FilmArea, PrimaryEvaluator, PrimaryKind, PrimaryRun, PrimarySettings};
 use super::TileContext;
 use crate::film::image::Image;

@@ -8,9 +8,6 @@
 //! gives the same image bit for bit whatever the thread count.
 
 pub mod bdpt;
-pub mod budget;
-pub mod chain_checkpoint;
-pub mod chains;
 pub mod kind;
 pub mod mlt;
 pub mod mmlt;
@@ -24,7 +21,7 @@ use crate::geometry::Vec2;
 use crate::sampler::Sampler;
 use crate::scene::{LocalRayCount, RayCounter, Scene, MAX_PIXEL_SAMPLES};
 use crate::spectrum::Rgb;
-use chain_checkpoint::{ChainJob, ChainResume, ChainSnapshot};
+use crate::chain::checkpoint::{ChainJob, ChainResume, ChainSnapshot};
 pub use kind::IntegratorKind;
 use rayon::prelude::*;
 use std::sync::atomic::{AtomicBool, Ordering};
@@ -1060,7 +1057,7 @@ impl ChainPlumbing<'_> {
     }
 
     /// A resumed chain state that does not decode, as an error naming the checkpoint.
-    fn resume_error(&self, e: chain_checkpoint::StateError) -> crate::error::Error {
+    fn resume_error(&self, e: crate::chain::checkpoint::StateError) -> crate::error::Error {
         let from = self.resume.map_or("a checkpoint".to_string(), |cp| cp.label());
         crate::error::Error::msg(format!("cannot resume from {from}: {e}"))
     }

@@ -18,13 +18,13 @@
 //! `--bootstrap` independent vectors, refined at the end with the large steps' f* values (large
 //! steps are independent uniform vectors too, so their mean f* is another unbiased estimate of
 //! b). The `--chains` chains start from bootstrap candidates resampled ∝ f* (no start-up bias,
-//! no burn-in) and run in parallel through [`super::chains::run_chains`].
+//! no burn-in) and run in parallel through [`crate::chain::driver::run_chains`].
 
 use super::bdpt::BdptIntegrator;
-use super::budget::{PhaseEnd, PhaseLimit, CHUNK, START_UP_SHARE};
-use super::chain_checkpoint::{decode, encode, shard_chains, ChainJob, ChainSnapshot, StateError, StateHeader};
-use super::chain_checkpoint::{StateReader, StateWriter};
-use super::chains::{run_chains_from, Bootstrap, ChainBudget, ChainRun, MarkovChain, Splats};
+use crate::chain::budget::{PhaseEnd, PhaseLimit, CHUNK, START_UP_SHARE};
+use crate::chain::checkpoint::{decode, encode, shard_chains, ChainJob, ChainSnapshot, StateError, StateHeader};
+use crate::chain::checkpoint::{StateReader, StateWriter};
+use crate::chain::driver::{run_chains_from, Bootstrap, ChainBudget, ChainRun, MarkovChain, Splats};
 use super::{SampleIntegrator, TileContext};
 use crate::film::image::Image;
 use crate::film::partial::{ChainsInfo, LargeStepSums};

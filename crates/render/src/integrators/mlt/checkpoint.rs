@@ -1,5 +1,5 @@
 //! The state of a path-space MLT chain in a checkpoint (see
-//! [`crate::integrators::chain_checkpoint`] for the container): its random stream, its
+//! [`crate::chain::checkpoint`] for the container): its random stream, its
 //! statistics and its current path x̄.
 //!
 //! A path is stored vertex by vertex with everything a [`Vertex`] holds except its BSDF: kind
@@ -17,7 +17,7 @@
 use super::state::{MltPath, PathDomain};
 use super::{MltChain, MutationCounts};
 use crate::bsdf::TransportMode;
-use crate::integrators::chain_checkpoint::{StateError, StateReader, StateWriter};
+use crate::chain::checkpoint::{StateError, StateReader, StateWriter};
 use crate::interaction::{Shading, SurfaceInteraction};
 use crate::path::full::FullPath;
 use crate::path::{Vertex, VertexKind};

@@ -24,10 +24,10 @@ pub mod state;
 
 use self::lens::LensPerturbation;
 use self::state::{MltPath, PathDomain, Pilot};
-use super::budget::{run_chunks, PhaseEnd, PhaseLimit, CHUNK, START_UP_SHARE};
-use super::chain_checkpoint::StateReader;
-use super::chain_checkpoint::{decode, encode, shard_chains, ChainJob, ChainSnapshot, StateError, StateHeader};
-use super::chains::{run_chains_from, Bootstrap, ChainBudget, ChainRun, MarkovChain, Splats};
+use crate::chain::budget::{run_chunks, PhaseEnd, PhaseLimit, CHUNK, START_UP_SHARE};
+use crate::chain::checkpoint::StateReader;
+use crate::chain::checkpoint::{decode, encode, shard_chains, ChainJob, ChainSnapshot, StateError, StateHeader};
+use crate::chain::driver::{run_chains_from, Bootstrap, ChainBudget, ChainRun, MarkovChain, Splats};
 use super::path::PathIntegrator;
 use super::{render_samples_with, PassPlan, RenderOptions, RenderStats};
 use crate::bsdf::{BsdfSample, BxdfFlags, TransportMode};
