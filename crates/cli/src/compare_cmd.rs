@@ -17,7 +17,7 @@ use clap::Args;
 use plotters::prelude::*;
 use render::film::compare::{compare, CompareOptions, RELMSE_EPSILON};
 use render::film::image::Image;
-use render::integrators::{render_with_preview, IntegratorKind, RenderOutput, RenderRequest};
+use render::run::{render_with_preview, IntegratorKind, RenderOutput, RenderRequest};
 use render::scene::LoadOptions;
 use std::path::{Path, PathBuf};
 use std::sync::atomic::AtomicBool;

@@ -5,7 +5,7 @@
 use anyhow::{bail, Result};
 use clap::Args;
 use render::film::partial::{read_partial, scene_hash, write_partial, SceneId, Shard};
-use render::integrators::{PassReport, RenderRequest};
+use render::run::{PassReport, RenderRequest};
 use render::scene::Scene;
 use std::path::PathBuf;
 use std::time::Instant;

@@ -6,7 +6,7 @@ use crate::warnings::Warnings;
 use anyhow::{anyhow, bail, Context, Result};
 use clap::Args;
 use indicatif::{ProgressBar, ProgressDrawTarget, ProgressStyle};
-use render::integrators::{self, RenderRequest};
+use render::run::{IntegratorKind, PassReport, RenderRequest};
 use render::scene::{load_scene, load_scene_str, AccelKind, LoadOptions, Scene};
 use std::io::IsTerminal;
 use std::path::{Path, PathBuf};
@@ -291,11 +291,11 @@ pub fn run(args: &RenderArgs) -> Result<()> {
         }
     }
     // The integrator, parsed once.
-    let requested: Option<integrators::IntegratorKind> = match &args.integrator {
+    let requested: Option<IntegratorKind> = match &args.integrator {
         Some(name) => Some(name.parse().map_err(|_| {
             anyhow!(
                 "--integrator {name}: unknown integrator (known: {})",
-                integrators::IntegratorKind::known()
+                IntegratorKind::known()
             )
         })?),
         None => None,
@@ -368,7 +368,7 @@ pub fn run(args: &RenderArgs) -> Result<()> {
     }
     // The mutation weights in effect, for the summary (and a bad --mutations before the render).
     let weights = match kind {
-        Some(integrators::IntegratorKind::Mlt) => Some(mlt_weights(
+        Some(IntegratorKind::Mlt) => Some(mlt_weights(
             &scene,
             args.max_depth.unwrap_or(scene.settings.max_depth),
             args.chain.mutations.as_deref(),
@@ -441,7 +441,7 @@ pub fn run(args: &RenderArgs) -> Result<()> {
         }
         bar.set_position(done);
     };
-    let mut on_pass = |pass: &integrators::PassReport| {
+    let mut on_pass = |pass: &PassReport| {
         partial.on_pass(pass);
         if let Some(d) = &display {
             d.show(
@@ -452,7 +452,7 @@ pub fn run(args: &RenderArgs) -> Result<()> {
         }
     };
     let mut preview = |img: &render::film::image::Image, _: u64| display.iter().for_each(|d| d.show(img));
-    let out = pool.install(|| integrators::render_full(&scene, &req, stop, &progress, &mut on_pass, &mut preview))?;
+    let out = pool.install(|| render::run::render_full(&scene, &req, stop, &progress, &mut on_pass, &mut preview))?;
     if let Some(d) = display {
         d.finish(&out.image);
     }

@@ -762,7 +762,7 @@ fn execute(kind: Kind, data: &[u8], dir: &Path) -> Result<Reached, String> {
         };
         let stop = AtomicBool::new(false);
         for integrator in integrators() {
-            let req = render::integrators::RenderRequest {
+            let req = render::run::RenderRequest {
                 integrator: Some(integrator.parse().unwrap()),
                 spp: Some(1),
                 max_depth: Some(4),
@@ -772,7 +772,7 @@ fn execute(kind: Kind, data: &[u8], dir: &Path) -> Result<Reached, String> {
                 direct_spp: Some(1),
                 ..Default::default()
             };
-            if let Ok(out) = render::integrators::render(&scene, &req, &stop, &|_, _| {}) {
+            if let Ok(out) = render::run::render(&scene, &req, &stop, &|_, _| {}) {
                 let bad = out.image.count_nonfinite();
                 if bad > 0 {
                     return Err(format!("{bad} non-finite pixels ({integrator})"));

@@ -13,7 +13,7 @@
 //! ```
 
 use criterion::{criterion_group, criterion_main, Criterion, Throughput};
-use render::integrators::{render, RenderRequest};
+use render::run::{render, RenderRequest};
 use render::scene::{load_scene, load_scene_str, LoadOptions, Scene};
 use std::path::{Path, PathBuf};
 use std::sync::atomic::AtomicBool;

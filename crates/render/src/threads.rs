@@ -4,7 +4,7 @@
 //! thousands of them (`--threads 10000`) spend longer being created, scheduled and joined
 //! than a small render takes, and look like a hang. [`check_threads`] refuses more than
 //! [`MAX_THREADS_PER_CORE`] per core, [`thread_pool`] builds a pool only within that bound,
-//! and [`crate::integrators::render`] refuses to run on a larger pool.
+//! and [`crate::run::render`] refuses to run on a larger pool.
 
 use crate::error::{Error, Result};
 

@@ -18,7 +18,7 @@ use crate::common;
 use common::{cornell, cornell_glass};
 use render::film::image::Image;
 use render::film::partial::{merge, read_partial, scene_hash, write_partial, PartialFilm, SceneId};
-use render::integrators::{render, render_with, RenderOutput, RenderRequest};
+use render::run::{render, render_with, RenderOutput, RenderRequest};
 use render::scene::Scene;
 use std::path::PathBuf;
 use std::sync::atomic::{AtomicBool, Ordering};
@@ -111,7 +111,7 @@ fn four_shards_merged_equal_the_unsharded_render() {
 fn interrupted(
     scene: &Scene,
     req: &RenderRequest,
-    when: impl Fn(&render::integrators::PassReport) -> bool,
+    when: impl Fn(&render::run::PassReport) -> bool,
 ) -> PartialFilm {
     let mut req = req.clone();
     req.checkpoints = true;

@@ -14,7 +14,8 @@ use render::film::partial::{
     merge, read_partial, scene_hash, write_partial, ChainsInfo, PartialFilm, PartialHeader, SampleRange, SceneId, Shard,
 };
 use render::film::PixelAccumulator;
-use render::integrators::{render, render_with, RenderRequest, RenderStats};
+use render::run::{render, render_with, RenderRequest};
+use render::stats::RenderStats;
 use render::scene::{load_scene_str, LoadOptions, Scene};
 use std::path::{Path, PathBuf};
 use std::sync::atomic::{AtomicBool, AtomicU64, Ordering};

@@ -12,7 +12,8 @@ use common::*;
 use render::film::image::Image;
 use render::film::Film;
 use render::integrators::bdpt::{BdptIntegrator, LightSplats, Strategies};
-use render::integrators::{make_sampler, render_samples, RenderOptions};
+use render::integrators::{render_samples, RenderOptions};
+use render::run::make_sampler;
 use render::scene::Scene;
 use std::sync::atomic::AtomicBool;
 

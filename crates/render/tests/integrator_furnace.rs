@@ -80,7 +80,7 @@ fn white_furnace_bdpt() {
 /// (64 chains, 4096 mutations per pixel), each run with its own bootstrap.
 #[test]
 fn white_furnace_mlt() {
-    use render::integrators::{render, RenderRequest};
+    use render::run::{render, RenderRequest};
     furnace_with("mlt", |scene, seed| {
         let req = RenderRequest {
             integrator: Some("mlt".parse().unwrap()),

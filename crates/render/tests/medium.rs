@@ -17,7 +17,8 @@ use render::film::image::Image;
 use render::film::Film;
 use render::geometry::{spherical_phi, Frame, Mat4, Ray, Transform, Vec2, Vec3};
 use render::integrators::volpath::VolPathIntegrator;
-use render::integrators::{make_sampler, render_samples, RenderOptions};
+use render::integrators::{render_samples, RenderOptions};
+use render::run::make_sampler;
 use render::medium::{phase_hg, GridDensityMedium, HenyeyGreenstein, Medium, MediumKind};
 use render::scene::{LocalRayCount, Scene};
 use render::Rgb;
@@ -598,12 +599,12 @@ fn integrators_without_media_support_refuse_media() {
         "AttributeBegin\nMediumInterface \"fog\" \"\"\nMaterial \"none\"\nShape \"sphere\"\nAttributeEnd",
     );
     for integrator in ["bdpt", "mlt", "pssmlt", "mmlt"] {
-        let req = render::integrators::RenderRequest {
+        let req = render::run::RenderRequest {
             integrator: Some(integrator.parse().unwrap()),
             spp: Some(1),
             ..Default::default()
         };
-        let e = match render::integrators::render(&scene, &req, &AtomicBool::new(false), &|_, _| {}) {
+        let e = match render::run::render(&scene, &req, &AtomicBool::new(false), &|_, _| {}) {
             Ok(_) => panic!("{integrator} rendered a scene with media"),
             Err(e) => e.to_string(),
         };

@@ -31,7 +31,7 @@ use common::*;
 use render::film::filter::Filter;
 use render::film::image::Image;
 use render::geometry::Vec2;
-use render::integrators::{render, RenderOutput, RenderRequest};
+use render::run::{render, RenderOutput, RenderRequest};
 use render::scene::Scene;
 use std::sync::atomic::AtomicBool;
 

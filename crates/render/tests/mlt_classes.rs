@@ -25,7 +25,7 @@
 use crate::common;
 use common::*;
 use render::film::image::Image;
-use render::integrators::{render, RenderOutput, RenderRequest};
+use render::run::{render, RenderOutput, RenderRequest};
 use render::scene::Scene;
 
 use std::sync::atomic::AtomicBool;

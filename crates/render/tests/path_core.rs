@@ -14,7 +14,7 @@
 use crate::common;
 use common::*;
 use render::geometry::Vec2;
-use render::integrators::make_sampler;
+use render::run::make_sampler;
 use render::path::full::FullPath;
 use render::path::{camera_subpath, connect, light_subpath, MisHeuristic, VertexKind};
 use render::scene::{LocalRayCount, Scene};

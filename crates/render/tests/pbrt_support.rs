@@ -1,9 +1,9 @@
 //! `docs/pbrt-v3-support.md` against the loader, so that the two cannot drift apart: each table
 //! of the page names exactly the list of names the loader knows (`render::scene::names`,
-//! `pbrt::DIRECTIVES`, `render::integrators::INTEGRATORS`), and a small scene using each name
+//! `pbrt::DIRECTIVES`, `render::run::INTEGRATORS`), and a small scene using each name
 //! loads (integrators: renders) as the table's status says.
 
-use render::integrators::{render, RenderRequest, INTEGRATORS};
+use render::run::{render, RenderRequest, INTEGRATORS};
 use render::scene::names::*;
 use render::scene::{load_scene_str, LoadOptions, Scene};
 use std::collections::BTreeSet;
@@ -80,7 +80,7 @@ fn list(marker: &str) -> Vec<&'static str> {
         "render::scene::names::PBRT_SAMPLERS" => PBRT_SAMPLERS.to_vec(),
         "render::scene::names::PBRT_FILTERS" => PBRT_FILTERS.to_vec(),
         "render::scene::names::PBRT_FILMS" => PBRT_FILMS.to_vec(),
-        "render::scene::names::PBRT_INTEGRATORS + render::integrators::INTEGRATORS" => {
+        "render::scene::names::PBRT_INTEGRATORS + render::run::INTEGRATORS" => {
             let mut v = PBRT_INTEGRATORS.to_vec();
             v.extend(INTEGRATORS.iter().filter(|n| !PBRT_INTEGRATORS.contains(n)));
             v
@@ -102,7 +102,7 @@ const ALL_LISTS: &[&str] = &[
     "render::scene::names::PBRT_SAMPLERS",
     "render::scene::names::PBRT_FILTERS",
     "render::scene::names::PBRT_FILMS",
-    "render::scene::names::PBRT_INTEGRATORS + render::integrators::INTEGRATORS",
+    "render::scene::names::PBRT_INTEGRATORS + render::run::INTEGRATORS",
     "render::scene::names::PBRT_ACCELERATORS",
 ];
 
@@ -264,7 +264,7 @@ impl Probe {
                 )],
             ),
             "render::scene::names::PBRT_ACCELERATORS" => self.load(6, &[(6, format!("Accelerator {}", q(name)))]),
-            "render::scene::names::PBRT_INTEGRATORS + render::integrators::INTEGRATORS" => {
+            "render::scene::names::PBRT_INTEGRATORS + render::run::INTEGRATORS" => {
                 let line = (6, format!("Integrator {} \"integer maxdepth\" 3", q(name)));
                 let (_, scene) = self.scene(std::slice::from_ref(&line));
                 let scene = scene?;

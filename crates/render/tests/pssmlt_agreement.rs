@@ -12,7 +12,7 @@
 use crate::common;
 use common::*;
 use render::film::image::Image;
-use render::integrators::{render, RenderRequest};
+use render::run::{render, RenderRequest};
 use render::scene::Scene;
 use std::sync::atomic::AtomicBool;
 

@@ -9,7 +9,7 @@ pub use gen::Gen;
 
 use render::film::compare::block_means;
 use render::film::image::Image;
-use render::integrators::{render, RenderRequest};
+use render::run::{render, RenderRequest};
 use render::scene::{load_scene, load_scene_str, LoadOptions, Scene};
 use std::path::{Path, PathBuf};
 use std::sync::atomic::AtomicBool;

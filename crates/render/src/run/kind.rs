@@ -7,15 +7,15 @@ use std::str::FromStr;
 /// The integrators [`super::render`] knows.
 #[derive(Clone, Copy, Debug, PartialEq, Eq, Hash)]
 pub enum IntegratorKind {
-    /// Path tracing ([`super::path`]).
+    /// Path tracing ([`crate::integrators::path`]).
     Path,
-    /// Bidirectional path tracing ([`super::bdpt`]).
+    /// Bidirectional path tracing ([`crate::integrators::bdpt`]).
     Bdpt,
-    /// Veach's path-space Metropolis light transport ([`super::mlt`]).
+    /// Veach's path-space Metropolis light transport ([`crate::integrators::mlt`]).
     Mlt,
-    /// Kelemen's primary-sample-space MLT ([`super::pssmlt`]).
+    /// Kelemen's primary-sample-space MLT ([`crate::integrators::pssmlt`]).
     Pssmlt,
-    /// Hachisuka's multiplexed MLT ([`super::mmlt`]).
+    /// Hachisuka's multiplexed MLT ([`crate::integrators::mmlt`]).
     Mmlt,
 }
 

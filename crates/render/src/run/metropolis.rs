@@ -1,0 +1,497 @@
+//! How [`super::render_full`] runs a Metropolis integrator (MLT, PSSMLT, MMLT): checks the
+//! shard and the checkpoint to continue, sets the integrator up from the request, hands its
+//! chains' snapshots to the checkpoint writer, and forms the output and its statistics.
+
+use super::{
+    ChainOutput, IntegratorKind, PassReport, RenderOutput, RenderRequest, DEFAULT_BOOTSTRAP, DEFAULT_CHAINS,
+    DEFAULT_LARGE_STEP,
+};
+use crate::chain::checkpoint::{ChainJob, ChainResume, ChainSnapshot};
+use crate::film::partial::{PartialFilm, RenderIdentity, Shard};
+use crate::film::{Film, PixelAccumulator};
+use crate::integrators::{bdpt, mlt, mmlt, pssmlt};
+use crate::scene::Scene;
+use crate::stats::RenderStats;
+use std::sync::atomic::AtomicBool;
+use std::time::Instant;
+
+/// [`RenderStats::chains_not_started`] of a chain render that made `mutations` mutations
+/// (resumed ones included) with normalisation `b`.
+fn chains_not_started(mutations: u64, from_bootstrap: bool, b: f64, interrupted: bool) -> Option<String> {
+    if mutations > 0 || !(b > 0.0) && !interrupted {
+        return None;
+    }
+    let why = if interrupted {
+        "the render was interrupted before the chains started"
+    } else {
+        "the time budget ended before the chains could run"
+    };
+    Some(if from_bootstrap {
+        format!("{why}: the image is the bootstrap's unbiased estimate (noisy)")
+    } else {
+        format!("{why}: the image holds what was rendered before them")
+    })
+}
+
+/// What [`super::render_full`] resolved for a Metropolis render.
+pub(super) struct ChainRequest {
+    pub(super) integrator: IntegratorKind,
+    pub(super) max_depth: u32,
+    pub(super) film: Film,
+    pub(super) spp: u32,
+    pub(super) identity: RenderIdentity,
+    pub(super) shard: Shard,
+}
+
+/// The partial-film side of a Metropolis render: its shard, the checkpoint it continues (with
+/// that checkpoint's statistics) and where checkpoints go.
+struct ChainPlumbing<'a> {
+    shard: Shard,
+    identity: &'a RenderIdentity,
+    resume: Option<&'a PartialFilm>,
+    prior: RenderStats,
+    start: Instant,
+    on_pass: &'a mut dyn FnMut(&PassReport),
+}
+
+impl ChainPlumbing<'_> {
+    /// Mutations a resumed checkpoint had made.
+    fn prior_mutations(&self) -> u64 {
+        self.resume
+            .and_then(|cp| cp.header.chains.as_ref())
+            .map_or(0, |c| c.mutations)
+    }
+
+    /// A resumed chain state that does not decode, as an error naming the checkpoint.
+    fn resume_error(&self, e: crate::chain::checkpoint::StateError) -> crate::error::Error {
+        let from = self.resume.map_or("a checkpoint".to_string(), |cp| cp.label());
+        crate::error::Error::msg(format!("cannot resume from {from}: {e}"))
+    }
+
+    /// This run's statistics with the resumed checkpoint's: `new` counts this run's work
+    /// (its samples the Monte Carlo pass's and the new mutations).
+    fn total_stats(&self, new: &RenderStats) -> RenderStats {
+        let mut total = crate::film::partial::merge_stats(&[self.prior.clone(), new.clone()]);
+        total.interrupted = new.interrupted;
+        total.chains_not_started.clone_from(&new.chains_not_started);
+        total
+    }
+
+    /// Reports a snapshot to the checkpoint writer (`sample_film`: the Monte Carlo pass's film
+    /// for MLT, else the chains').
+    fn report(&mut self, sample_film: &Film, snap: &ChainSnapshot) {
+        let mutations = snap.info.as_ref().map_or(0, |c| c.mutations);
+        let mut new = snap.sample_stats.cloned().unwrap_or_default();
+        new.samples += mutations.saturating_sub(self.prior_mutations());
+        new.elapsed_seconds = self.start.elapsed().as_secs_f64();
+        let st = self.total_stats(&new);
+        (self.on_pass)(&PassReport {
+            film: sample_film,
+            shard: self.shard,
+            samples: snap.samples,
+            stats: &st,
+            identity: self.identity,
+            chains: Some(snap),
+        });
+    }
+}
+
+/// What a Metropolis integrator continues from a checkpoint.
+fn chain_resume(resume: Option<&PartialFilm>) -> Option<ChainResume<'_>> {
+    resume.map(|cp| ChainResume {
+        info: cp.header.chains.as_ref(),
+        state: cp.chain_state.as_deref(),
+        samples: cp.header.samples,
+    })
+}
+
+/// The chains' splat sums of `film`.
+fn chain_splats(film: &Film) -> Vec<[f64; 3]> {
+    film.accumulators().iter().map(|a| a.splat).collect()
+}
+
+/// [`super::render_full`] for the Metropolis integrators: checks the shard and the checkpoint to
+/// continue, puts the checkpoint's chain splats in the film, and runs the integrator.
+pub(super) fn render_chains(
+    scene: &Scene,
+    req: &RenderRequest,
+    r: ChainRequest,
+    stop: &AtomicBool,
+    progress: &(dyn Fn(u64, u64) + Sync),
+    on_pass: &mut dyn FnMut(&PassReport),
+    preview: &mut dyn FnMut(&crate::film::image::Image, u64),
+) -> crate::error::Result<RenderOutput> {
+    use crate::error::Error;
+    let ChainRequest {
+        integrator,
+        max_depth,
+        film,
+        spp,
+        mut identity,
+        shard,
+    } = r;
+    let is_mlt = integrator == IntegratorKind::Mlt;
+    let mlt_defaults = mlt::MltSettings::new(max_depth, scene.settings.resolution);
+    let chains = match (req.chains, is_mlt) {
+        (Some(c), _) => c.max(1),
+        (None, true) => mlt_defaults.chains,
+        (None, false) => DEFAULT_CHAINS,
+    };
+    // MLT's Monte Carlo pass is sharded like a sample integrator: its samples per pixel are
+    // what the shards' sample ranges must cover.
+    if is_mlt {
+        identity.spp = req.direct_spp.unwrap_or(mlt_defaults.direct_spp) as u64;
+    }
+    // What must agree between shards and with a checkpoint, beyond the common identity.
+    identity.extra = serde_json::json!({
+        "mpp": req.mpp,
+        "bootstrap": req.bootstrap,
+        "chains": chains,
+        "large_step": req.large_step,
+        "sigma": req.sigma,
+        "direct_spp": req.direct_spp,
+        "mutations": req.mutations,
+        "two_stage": is_mlt && req.two_stage.unwrap_or(mlt_defaults.two_stage.is_some()),
+    });
+    if shard.count > 1 && req.time.is_some() {
+        return Err(Error::msg(
+            "--shard splits a mutation budget (--mpp) and cannot be combined with --time",
+        ));
+    }
+    if shard.count as usize > chains {
+        return Err(Error::msg(format!(
+            "shard {shard} gets no chains: {} shards for {chains} chains (use at most {chains} shards, or more --chains)",
+            shard.count
+        )));
+    }
+    let resume = req.resume.as_deref();
+    if let Some(cp) = resume {
+        cp.check_resumable(&identity, shard)
+            .map_err(|e| Error::msg(e.to_string()))?;
+        if cp.header.chains.is_none() && !(is_mlt && cp.header.samples.is_some()) {
+            return Err(Error::msg(format!(
+                "{} holds no chains: not a checkpoint of the {integrator} integrator",
+                cp.label()
+            )));
+        }
+        let timed = cp
+            .header
+            .chains
+            .as_ref()
+            .is_some_and(|c| c.mutations_requested.is_none());
+        if timed && req.time.is_none() {
+            return Err(Error::msg(format!(
+                "{} holds a render with a time budget: resume it with --time",
+                cp.label()
+            )));
+        }
+        let splats: Vec<PixelAccumulator> = cp
+            .chain_splats
+            .iter()
+            .flatten()
+            .map(|&splat| PixelAccumulator {
+                splat,
+                ..Default::default()
+            })
+            .collect();
+        if !splats.is_empty() {
+            film.add_accumulators(&splats)
+                .map_err(|e| Error::msg(format!("{}: {e}", cp.label())))?;
+        }
+    }
+    let mut plumbing = ChainPlumbing {
+        shard,
+        identity: &identity,
+        resume,
+        prior: resume.map(|cp| cp.header.stats.clone()).unwrap_or_default(),
+        start: Instant::now(),
+        on_pass,
+    };
+    if is_mlt {
+        return render_mlt_request(scene, req, max_depth, film, &mut plumbing, stop, progress, preview);
+    }
+    let settings = pssmlt::PrimarySettings {
+        // `--mpp`, else `--spp`; with `--time`, whichever ends first (the time alone when
+        // neither is given: the scene's pixelsamples do not bound a timed render).
+        mpp: match (req.mpp, req.spp, req.time) {
+            (Some(m), _, _) => m,
+            (None, Some(s), _) => s as u64,
+            (None, None, Some(_)) => u64::MAX,
+            (None, None, None) => spp as u64,
+        },
+        time: req.time.map(|t| t - plumbing.prior.elapsed_seconds),
+        bootstrap: req.bootstrap.unwrap_or(DEFAULT_BOOTSTRAP),
+        chains,
+        large_step: req.large_step.unwrap_or(DEFAULT_LARGE_STEP),
+        sigma: req.sigma.unwrap_or(crate::sampler::primary::DEFAULT_SIGMA),
+        seed: req.seed,
+        preview_every: req.preview_every,
+    };
+    settings.validate()?;
+    let mut preview_to_path = |img: &crate::film::image::Image, work: u64| {
+        if let Some(path) = &req.preview_path {
+            let _ = crate::film::io::write_image(path, img);
+        }
+        preview(img, work);
+    };
+    let resumed = chain_resume(resume);
+    let mut report = |snap: &ChainSnapshot| plumbing.report(snap.film, snap);
+    let mut job = ChainJob {
+        shard,
+        resume: resumed,
+        on_round: req.checkpoints.then_some(&mut report as &mut dyn FnMut(&ChainSnapshot)),
+        keep_state: req.checkpoints,
+    };
+    let mut bd = bdpt::BdptIntegrator::new(max_depth);
+    bd.light = bdpt::LightSplats::of(&film);
+    let pssmlt = integrator == IntegratorKind::Pssmlt;
+    let result = if pssmlt {
+        pssmlt::render_pssmlt(
+            scene,
+            &bd,
+            &film,
+            &settings,
+            &mut job,
+            stop,
+            progress,
+            &mut preview_to_path,
+        )
+    } else {
+        mmlt::render_mmlt(
+            scene,
+            max_depth,
+            &film,
+            &settings,
+            &mut job,
+            stop,
+            progress,
+            &mut preview_to_path,
+        )
+    };
+    let run = result.map_err(|e| plumbing.resume_error(e))?;
+    let integrator_stats = if pssmlt {
+        pssmlt::stats_json(&run, &settings, max_depth)
+    } else {
+        mmlt::stats_json(&run, &settings, max_depth)
+    };
+    let pixels = film.pixel_bounds().area() as u64;
+    let new = RenderStats {
+        samples: run.run.mutations.saturating_sub(plumbing.prior_mutations()),
+        rays: run.rays.0 + run.rays.1,
+        intersect_rays: run.rays.0,
+        shadow_rays: run.rays.1,
+        elapsed_seconds: run.elapsed_seconds,
+        nan_or_inf_samples: run.run.bad_samples + run.bad_samples + film.nan_or_inf_samples(),
+        interrupted: run.run.interrupted,
+        chains_not_started: chains_not_started(
+            run.run.mutations,
+            run.bootstrap_image.is_some(),
+            run.b,
+            run.run.interrupted,
+        ),
+        ..Default::default()
+    };
+    let mut stats = plumbing.total_stats(&new);
+    stats.spp = run.run.mutations / pixels.max(1);
+    let image = run.image(&film);
+    Ok(RenderOutput {
+        chains: Some(ChainOutput {
+            splats: chain_splats(&film),
+            info: run.info,
+            state: run.chain_state,
+        }),
+        film,
+        image,
+        stats,
+        integrator,
+        max_depth,
+        integrator_stats,
+        shard,
+        samples: None,
+        identity,
+    })
+}
+
+/// [`render_chains`] for `mlt`: the Monte Carlo pass and the chains (into `film`), their
+/// images summed.
+#[allow(clippy::too_many_arguments)]
+fn render_mlt_request(
+    scene: &Scene,
+    req: &RenderRequest,
+    max_depth: u32,
+    film: Film,
+    plumbing: &mut ChainPlumbing,
+    stop: &AtomicBool,
+    progress: &(dyn Fn(u64, u64) + Sync),
+    image_preview: &mut dyn FnMut(&crate::film::image::Image, u64),
+) -> crate::error::Result<RenderOutput> {
+    let s = &scene.settings;
+    let direct_film = Film::new(s.resolution, s.crop_window, s.filter, s.film_scale);
+    let mut settings = mlt::MltSettings::new(max_depth, s.resolution);
+    settings.seed = req.seed;
+    match (req.mpp, req.time) {
+        (Some(m), _) => settings.mpp = m as f64,
+        // A time budget alone: the time decides (no mutation count bounds the chains).
+        (None, Some(_)) => settings.mpp = f64::INFINITY,
+        (None, None) => {}
+    }
+    if let Some(b) = req.bootstrap {
+        settings.bootstrap = b.max(1);
+    }
+    if let Some(c) = req.chains {
+        settings.chains = c.max(1);
+    }
+    if let Some(d) = req.direct_spp {
+        settings.direct_spp = d;
+    }
+    if let Some(spec) = &req.mutations {
+        settings.set_weights(spec).map_err(crate::error::Error::msg)?;
+    }
+    if let Some(l) = scene.lights.iter().position(|l| l.is_delta_direction()) {
+        // Paths from a distant light are not chain states yet (their x₀ is a direction that a
+        // mutation would have to re-derive from x₁): the bootstrap's b would count them and
+        // the chains could not hold them, so their share of the image would go elsewhere.
+        return Err(crate::error::Error::msg(format!(
+            "--integrator mlt does not support distant lights yet (light {l} of the scene is one): use bdpt, pssmlt or mmlt"
+        )));
+    }
+    // Two-stage as the request says, else as the defaults do; its pilot pass has as many
+    // samples as the bootstrap.
+    settings.two_stage = match req.two_stage.unwrap_or(settings.two_stage.is_some()) {
+        true => Some(mlt::TwoStage {
+            samples: settings.bootstrap,
+            ..Default::default()
+        }),
+        false => None,
+    };
+    if let Some(cp) = plumbing.resume {
+        // The Monte Carlo pass's sums; its sample range must be this shard's.
+        let (begin, end) = plumbing.shard.range(settings.direct_spp as u64);
+        if let Some(r) = cp.header.samples {
+            if (r.begin, r.end) != (begin, Some(end)) {
+                return Err(crate::error::Error::msg(format!(
+                    "{} holds Monte Carlo samples [{}, {:?}), this render asks for [{begin}, {end})",
+                    cp.label(),
+                    r.begin,
+                    r.end
+                )));
+            }
+        }
+        direct_film
+            .add_accumulators(&cp.pixels)
+            .map_err(|e| crate::error::Error::msg(format!("{}: {e}", cp.label())))?;
+    }
+    let start = std::time::Instant::now();
+    // The preview is the Monte Carlo pass's image plus the chains' so far.
+    let mut direct_image: Option<crate::film::image::Image> = None;
+    let mut preview = |f: &Film, scale: f64| {
+        let d = direct_image.get_or_insert_with(|| direct_film.image(1.0 / settings.direct_spp.max(1) as f64));
+        let img = add_images(d, &f.image(scale));
+        if let Some(path) = &req.preview_path {
+            let _ = crate::film::io::write_image(path, &img);
+        }
+        image_preview(&img, 0);
+    };
+    let time = req
+        .time
+        .map(|t| (t - plumbing.prior.elapsed_seconds - start.elapsed().as_secs_f64()).max(0.0));
+    let resumed = chain_resume(plumbing.resume);
+    let prior_mutations = plumbing.prior_mutations();
+    let shard = plumbing.shard;
+    let result = {
+        let mut report = |snap: &ChainSnapshot| plumbing.report(&direct_film, snap);
+        let mut job = ChainJob {
+            shard,
+            resume: resumed,
+            on_round: req.checkpoints.then_some(&mut report as &mut dyn FnMut(&ChainSnapshot)),
+            keep_state: req.checkpoints,
+        };
+        mlt::render_mlt_job(
+            scene,
+            &settings,
+            &film,
+            &direct_film,
+            time,
+            req.preview_every,
+            &mut job,
+            stop,
+            progress,
+            &mut preview,
+        )
+    };
+    let run = result.map_err(|e| plumbing.resume_error(e))?;
+    let stats = &run.stats;
+    let direct_spp = run.samples.done;
+    // The Monte Carlo pass's splats over the samples it took (none: a path tracer).
+    let direct_scale = if direct_spp > 0 { 1.0 / direct_spp as f64 } else { 0.0 };
+    let direct = direct_film.image(direct_scale);
+    // Chains that could not start leave their part to the bootstrap's estimate of it.
+    let image = add_images(&direct, run.bootstrap_image.as_ref().unwrap_or(&film.image(run.scale)));
+    let d = stats.direct.clone().unwrap_or_default();
+    let new = RenderStats {
+        samples: d.samples + stats.mutations.saturating_sub(prior_mutations),
+        spp: d.spp,
+        rays: d.rays,
+        intersect_rays: d.intersect_rays,
+        shadow_rays: d.shadow_rays,
+        elapsed_seconds: start.elapsed().as_secs_f64(),
+        nan_or_inf_samples: d.nan_or_inf_samples + stats.nan_or_inf_samples,
+        interrupted: stats.interrupted || d.interrupted,
+        nan_or_inf_examples: d.nan_or_inf_examples.clone(),
+        depth_share: Vec::new(),
+        chains_not_started: chains_not_started(stats.mutations, stats.image_from_bootstrap, stats.b, stats.interrupted),
+    };
+    let render_stats = plumbing.total_stats(&new);
+    let integrator_stats = serde_json::json!({
+        "max_depth": max_depth,
+        "b": stats.b,
+        "b_std_error": stats.b_std_error,
+        "bootstrap_samples": stats.bootstrap_samples,
+        "bootstrap_requested": stats.bootstrap_requested,
+        "bootstrap_truncated": stats.bootstrap_truncated,
+        "pilot_samples": stats.pilot_samples,
+        "chains_started": stats.mutations > 0,
+        "image_from_bootstrap": stats.image_from_bootstrap,
+        "chains": stats.chains,
+        "chain_range": run.info.as_ref().map(|c| [c.first, c.end]),
+        "mutations": stats.mutation_counts.iter().map(|(n, c)| (n.clone(), serde_json::json!({
+            "proposed": c.proposed, "accepted": c.accepted,
+            "acceptance_rate": if c.proposed > 0 { c.accepted as f64 / c.proposed as f64 } else { 0.0 },
+        }))).collect::<serde_json::Map<_, _>>(),
+        "total_mutations": stats.mutations,
+        "mutations_per_pixel": stats.mutations as f64 / film.pixel_bounds().area().max(1) as f64,
+        "path_lengths": stats.path_lengths,
+        "seed_failures": stats.seed_failures,
+        "resume_reseeded": stats.resume_reseeded,
+        "nan_or_inf_samples": stats.nan_or_inf_samples,
+        "chain_seconds": stats.chain_seconds,
+        "direct_spp": direct_spp,
+        "two_stage_pilot_tiles": stats.pilot_tiles,
+        "message": stats.message,
+        "path_classes": stats.path_classes,
+        "stuck": stats.stuck,
+    });
+    let chains = run.info.clone().map(|info| ChainOutput {
+        splats: chain_splats(&film),
+        info,
+        state: run.chain_state.clone(),
+    });
+    Ok(RenderOutput {
+        film: direct_film,
+        image,
+        stats: render_stats,
+        integrator: IntegratorKind::Mlt,
+        max_depth,
+        integrator_stats,
+        shard: plumbing.shard,
+        samples: Some(run.samples),
+        identity: plumbing.identity.clone(),
+        chains,
+    })
+}
+
+/// The pixelwise sum of two images of the same size.
+fn add_images(a: &crate::film::image::Image, b: &crate::film::image::Image) -> crate::film::image::Image {
+    let pixels = a.pixels.iter().zip(&b.pixels).map(|(x, y)| *x + *y).collect();
+    crate::film::image::Image::from_pixels(a.width, a.height, pixels)
+}
