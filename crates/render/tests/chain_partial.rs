@@ -108,11 +108,7 @@ fn four_shards_merged_equal_the_unsharded_render() {
 
 /// Renders `req` with checkpoints, stopping it at the first report `when` accepts; returns its
 /// final checkpoint (through the file format).
-fn interrupted(
-    scene: &Scene,
-    req: &RenderRequest,
-    when: impl Fn(&render::run::PassReport) -> bool,
-) -> PartialFilm {
+fn interrupted(scene: &Scene, req: &RenderRequest, when: impl Fn(&render::run::PassReport) -> bool) -> PartialFilm {
     let mut req = req.clone();
     req.checkpoints = true;
     let stop = AtomicBool::new(false);

@@ -15,8 +15,8 @@ use render::film::partial::{
 };
 use render::film::PixelAccumulator;
 use render::run::{render, render_with, RenderRequest};
-use render::stats::RenderStats;
 use render::scene::{load_scene_str, LoadOptions, Scene};
+use render::stats::RenderStats;
 use std::path::{Path, PathBuf};
 use std::sync::atomic::{AtomicBool, AtomicU64, Ordering};
 

@@ -14,9 +14,9 @@
 use crate::common;
 use common::*;
 use render::geometry::Vec2;
-use render::run::make_sampler;
 use render::path::full::FullPath;
 use render::path::{camera_subpath, connect, light_subpath, MisHeuristic, VertexKind};
+use render::run::make_sampler;
 use render::scene::{LocalRayCount, Scene};
 use render::shape::Shape;
 

@@ -14,9 +14,9 @@
 //! by the candidates per depth, pbrt-v3's normalisation). Mutations and the estimator are
 //! PSSMLT's ([`super::pssmlt`]).
 
-use crate::chain::checkpoint::{ChainJob, StateError};
 use super::pssmlt::{run_primary, Contribution, FilmArea, PrimaryEvaluator, PrimaryKind, PrimaryRun, PrimarySettings};
 use super::TileContext;
+use crate::chain::checkpoint::{ChainJob, StateError};
 use crate::film::image::Image;
 use crate::film::Film;
 use crate::path::{camera_subpath, connect, light_subpath, MisHeuristic};

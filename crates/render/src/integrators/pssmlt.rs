@@ -21,11 +21,11 @@
 //! no burn-in) and run in parallel through [`crate::chain::driver::run_chains`].
 
 use super::bdpt::BdptIntegrator;
+use super::{SampleIntegrator, TileContext};
 use crate::chain::budget::{PhaseEnd, PhaseLimit, CHUNK, START_UP_SHARE};
 use crate::chain::checkpoint::{decode, encode, shard_chains, ChainJob, ChainSnapshot, StateError, StateHeader};
 use crate::chain::checkpoint::{StateReader, StateWriter};
 use crate::chain::driver::{run_chains_from, Bootstrap, ChainBudget, ChainRun, MarkovChain, Splats};
-use super::{SampleIntegrator, TileContext};
 use crate::film::image::Image;
 use crate::film::partial::{ChainsInfo, LargeStepSums};
 use crate::film::Film;

@@ -24,6 +24,7 @@ mod metropolis;
 
 pub use kind::IntegratorKind;
 
+use crate::chain::checkpoint::ChainSnapshot;
 use crate::film::partial::{ChainsInfo, PartialFilm, PartialHeader, RenderIdentity, SampleRange, SceneId, Shard};
 use crate::film::{Film, PixelAccumulator};
 use crate::integrators::{
@@ -31,7 +32,6 @@ use crate::integrators::{
 };
 use crate::sampler::Sampler;
 use crate::scene::{Scene, MAX_PIXEL_SAMPLES};
-use crate::chain::checkpoint::ChainSnapshot;
 use crate::stats::{RenderStats, MAX_BAD_SAMPLE_NOTES};
 use metropolis::{render_chains, ChainRequest};
 use std::sync::atomic::AtomicBool;

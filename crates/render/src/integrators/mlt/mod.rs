@@ -24,14 +24,13 @@ pub mod state;
 
 use self::lens::LensPerturbation;
 use self::state::{MltPath, PathDomain, Pilot};
+use super::path::PathIntegrator;
+use super::{render_samples_with, PassPlan, RenderOptions};
+use crate::bsdf::{BsdfSample, BxdfFlags, TransportMode};
 use crate::chain::budget::{run_chunks, PhaseEnd, PhaseLimit, CHUNK, START_UP_SHARE};
 use crate::chain::checkpoint::StateReader;
 use crate::chain::checkpoint::{decode, encode, shard_chains, ChainJob, ChainSnapshot, StateError, StateHeader};
 use crate::chain::driver::{run_chains_from, Bootstrap, ChainBudget, ChainRun, MarkovChain, Splats};
-use super::path::PathIntegrator;
-use super::{render_samples_with, PassPlan, RenderOptions};
-use crate::stats::RenderStats;
-use crate::bsdf::{BsdfSample, BxdfFlags, TransportMode};
 use crate::film::partial::{ChainsInfo, SampleRange};
 use crate::film::Film;
 use crate::geometry::{Ray, Vec2, Vec3};
@@ -40,6 +39,7 @@ use crate::path::{camera_subpath, connect, light_subpath, strategies, trace_vert
 use crate::sampler::{Sampler, SamplerConfig};
 use crate::scene::{LocalRayCount, Scene};
 use crate::spectrum::Rgb;
+use crate::stats::RenderStats;
 use glam::IVec2;
 use mcmc::metropolis::{acceptance_probability, Acceptance, Tentative};
 use mcmc::Rng;
