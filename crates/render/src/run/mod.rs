@@ -37,80 +37,6 @@ use metropolis::{render_chains, ChainRequest};
 use std::sync::atomic::AtomicBool;
 use std::time::Instant;
 
-/// [`render_samples`] in time slices of `every` seconds when both a time budget and `every` are
-/// given, calling `preview(image, samples_done)` after each slice; otherwise one call.
-#[allow(clippy::too_many_arguments)]
-fn render_sliced<I: SampleIntegrator>(
-    scene: &Scene,
-    integrator: &I,
-    sampler: &Sampler,
-    film: &Film,
-    opts: &RenderOptions,
-    every: Option<f64>,
-    stop: &AtomicBool,
-    progress: &(dyn Fn(u64, u64) + Sync),
-    preview: &mut dyn FnMut(&crate::film::image::Image, u64),
-) -> RenderStats {
-    let (Some(budget), Some(every)) = (opts.time, every) else {
-        return render_samples(scene, integrator, sampler, film, opts, stop, progress);
-    };
-    let start = Instant::now();
-    let mut total = RenderStats::default();
-    let mut depth_total: Vec<f64> = Vec::new();
-    let mut tile_bad = 0;
-    loop {
-        let elapsed = start.elapsed().as_secs_f64();
-        let remaining = budget - elapsed;
-        // A slice renders at least one whole pass: stop when less than half a pass's time is
-        // left, so that the budget is kept to within half a pass as one call would keep it.
-        let pass_time = if total.spp > 0 { elapsed / total.spp as f64 } else { 0.0 };
-        if remaining <= 0.5 * pass_time || remaining <= 0.0 {
-            break;
-        }
-        if opts.max_spp.is_some_and(|m| total.spp >= m) {
-            break;
-        }
-        let slice = RenderOptions {
-            time: Some(every.min(remaining)),
-            first_sample: opts.first_sample + total.spp,
-            max_spp: opts.max_spp.map(|m| m - total.spp),
-            ..opts.clone()
-        };
-        let st = render_samples(scene, integrator, sampler, film, &slice, stop, progress);
-        total.spp += st.spp;
-        total.samples += st.samples;
-        total.rays += st.rays;
-        total.intersect_rays += st.intersect_rays;
-        total.shadow_rays += st.shadow_rays;
-        total.interrupted |= st.interrupted;
-        let room = MAX_BAD_SAMPLE_NOTES - total.nan_or_inf_examples.len().min(MAX_BAD_SAMPLE_NOTES);
-        total
-            .nan_or_inf_examples
-            .extend(st.nan_or_inf_examples.into_iter().take(room));
-        tile_bad += st.nan_or_inf_samples - film.nan_or_inf_samples();
-        if depth_total.len() < st.depth_share.len() {
-            depth_total.resize(st.depth_share.len(), 0.0);
-        }
-        for (t, d) in depth_total.iter_mut().zip(&st.depth_share) {
-            *t += d * st.samples as f64;
-        }
-        if st.interrupted || st.spp == 0 {
-            break;
-        }
-        if start.elapsed().as_secs_f64() < budget {
-            preview(&film.image(1.0 / total.spp as f64), total.samples);
-        }
-    }
-    let sum: f64 = depth_total.iter().sum();
-    total.depth_share = depth_total
-        .iter()
-        .map(|d| if sum > 0.0 { d / sum } else { 0.0 })
-        .collect();
-    total.nan_or_inf_samples = tile_bad + film.nan_or_inf_samples();
-    total.elapsed_seconds = start.elapsed().as_secs_f64();
-    total
-}
-
 /// What the user asked of one render (each `None` takes the scene's setting).
 #[derive(Clone, Debug, Default)]
 pub struct RenderRequest {
@@ -638,6 +564,80 @@ fn run_samples<I: SampleIntegrator>(
             scene, integrator, sampler, film, opts, req.passes, stop, progress, on_pass,
         )
     }
+}
+
+/// [`render_samples`] in time slices of `every` seconds when both a time budget and `every` are
+/// given, calling `preview(image, samples_done)` after each slice; otherwise one call.
+#[allow(clippy::too_many_arguments)]
+fn render_sliced<I: SampleIntegrator>(
+    scene: &Scene,
+    integrator: &I,
+    sampler: &Sampler,
+    film: &Film,
+    opts: &RenderOptions,
+    every: Option<f64>,
+    stop: &AtomicBool,
+    progress: &(dyn Fn(u64, u64) + Sync),
+    preview: &mut dyn FnMut(&crate::film::image::Image, u64),
+) -> RenderStats {
+    let (Some(budget), Some(every)) = (opts.time, every) else {
+        return render_samples(scene, integrator, sampler, film, opts, stop, progress);
+    };
+    let start = Instant::now();
+    let mut total = RenderStats::default();
+    let mut depth_total: Vec<f64> = Vec::new();
+    let mut tile_bad = 0;
+    loop {
+        let elapsed = start.elapsed().as_secs_f64();
+        let remaining = budget - elapsed;
+        // A slice renders at least one whole pass: stop when less than half a pass's time is
+        // left, so that the budget is kept to within half a pass as one call would keep it.
+        let pass_time = if total.spp > 0 { elapsed / total.spp as f64 } else { 0.0 };
+        if remaining <= 0.5 * pass_time || remaining <= 0.0 {
+            break;
+        }
+        if opts.max_spp.is_some_and(|m| total.spp >= m) {
+            break;
+        }
+        let slice = RenderOptions {
+            time: Some(every.min(remaining)),
+            first_sample: opts.first_sample + total.spp,
+            max_spp: opts.max_spp.map(|m| m - total.spp),
+            ..opts.clone()
+        };
+        let st = render_samples(scene, integrator, sampler, film, &slice, stop, progress);
+        total.spp += st.spp;
+        total.samples += st.samples;
+        total.rays += st.rays;
+        total.intersect_rays += st.intersect_rays;
+        total.shadow_rays += st.shadow_rays;
+        total.interrupted |= st.interrupted;
+        let room = MAX_BAD_SAMPLE_NOTES - total.nan_or_inf_examples.len().min(MAX_BAD_SAMPLE_NOTES);
+        total
+            .nan_or_inf_examples
+            .extend(st.nan_or_inf_examples.into_iter().take(room));
+        tile_bad += st.nan_or_inf_samples - film.nan_or_inf_samples();
+        if depth_total.len() < st.depth_share.len() {
+            depth_total.resize(st.depth_share.len(), 0.0);
+        }
+        for (t, d) in depth_total.iter_mut().zip(&st.depth_share) {
+            *t += d * st.samples as f64;
+        }
+        if st.interrupted || st.spp == 0 {
+            break;
+        }
+        if start.elapsed().as_secs_f64() < budget {
+            preview(&film.image(1.0 / total.spp as f64), total.samples);
+        }
+    }
+    let sum: f64 = depth_total.iter().sum();
+    total.depth_share = depth_total
+        .iter()
+        .map(|d| if sum > 0.0 { d / sum } else { 0.0 })
+        .collect();
+    total.nan_or_inf_samples = tile_bad + film.nan_or_inf_samples();
+    total.elapsed_seconds = start.elapsed().as_secs_f64();
+    total
 }
 
 /// The scene's sampler, with `spp` samples per pixel when the user overrides the count (for
