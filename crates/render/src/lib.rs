@@ -11,6 +11,7 @@
 pub mod accel;
 pub mod bsdf;
 pub mod camera;
+pub mod chain;
 pub mod error;
 pub mod film;
 pub mod geometry;
@@ -20,6 +21,7 @@ pub mod light;
 pub mod material;
 pub mod medium;
 pub mod path;
+pub mod run;
 pub mod sampler;
 pub mod sampling;
 pub mod scene;

@@ -17,8 +17,9 @@ use render::film::image::Image;
 use render::film::Film;
 use render::geometry::{spherical_phi, Frame, Mat4, Ray, Transform, Vec2, Vec3};
 use render::integrators::volpath::VolPathIntegrator;
-use render::integrators::{make_sampler, render_samples, RenderOptions};
+use render::integrators::{render_samples, RenderOptions};
 use render::medium::{phase_hg, GridDensityMedium, HenyeyGreenstein, Medium, MediumKind};
+use render::run::make_sampler;
 use render::scene::{LocalRayCount, Scene};
 use render::Rgb;
 use std::sync::atomic::AtomicBool;
@@ -599,12 +600,12 @@ fn veach_mlt_refuses_media() {
         "",
         "AttributeBegin\nMediumInterface \"fog\" \"\"\nMaterial \"none\"\nShape \"sphere\"\nAttributeEnd",
     );
-    let req = render::integrators::RenderRequest {
+    let req = render::run::RenderRequest {
         integrator: Some("mlt".parse().unwrap()),
         spp: Some(1),
         ..Default::default()
     };
-    let e = match render::integrators::render(&scene, &req, &AtomicBool::new(false), &|_, _| {}) {
+    let e = match render::run::render(&scene, &req, &AtomicBool::new(false), &|_, _| {}) {
         Ok(_) => panic!("mlt rendered a scene with media"),
         Err(e) => e.to_string(),
     };
@@ -710,7 +711,7 @@ fn runs(scene: &Scene, integrator: &str, k: u64, seed0: u64, spp: u32, depth: u3
     (0..k)
         .map(|i| {
             let chains = matches!(integrator, "pssmlt" | "mmlt");
-            let req = render::integrators::RenderRequest {
+            let req = render::run::RenderRequest {
                 integrator: Some(integrator.parse().unwrap()),
                 seed: seed0 + i,
                 max_depth: Some(depth),
@@ -720,7 +721,7 @@ fn runs(scene: &Scene, integrator: &str, k: u64, seed0: u64, spp: u32, depth: u3
                 chains: chains.then_some(128),
                 ..Default::default()
             };
-            render::integrators::render(scene, &req, &AtomicBool::new(false), &|_, _| {})
+            render::run::render(scene, &req, &AtomicBool::new(false), &|_, _| {})
                 .expect("render")
                 .image
         })

@@ -95,7 +95,7 @@ pub const PBRT_FILTERS: &[&str] = &["box", "gaussian", "mitchell", "sinc", "tria
 pub const PBRT_FILMS: &[&str] = &["image"];
 
 /// `Integrator` types of pbrt-v3 (the renderer's own are
-/// [`crate::integrators::INTEGRATORS`]; the scene's name is resolved when rendering).
+/// [`crate::run::INTEGRATORS`]; the scene's name is resolved when rendering).
 pub const PBRT_INTEGRATORS: &[&str] = &[
     "whitted",
     "directlighting",
