@@ -672,6 +672,11 @@ fn haze_scene(res: u32, smoke_scale: f32) -> Scene {
 /// infinite variance near the light, ∫ dV / d⁴: its images of such a scene cannot serve as a
 /// reference at a few runs.) `absorption` scales σa.
 fn fog_box_scene(res: u32, absorption: f32) -> Scene {
+    scene_from_str(&fog_box_scene_text(res, absorption))
+}
+
+/// The text of [`fog_box_scene`].
+fn fog_box_scene_text(res: u32, absorption: f32) -> String {
     let quad = |p: [[f32; 3]; 4]| {
         let pts: Vec<String> = p.iter().map(|v| format!("{} {} {}", v[0], v[1], v[2])).collect();
         format!(
@@ -689,7 +694,7 @@ fn fog_box_scene(res: u32, absorption: f32) -> Scene {
     ]
     .concat();
     let sa = [0.1f32, 0.2, 0.3].map(|x| x * absorption);
-    scene_from_str(&format!(
+    format!(
         "MediumInterface \"fog\"\nLookAt 0 0 -0.9 0 0 0 0 1 0\nCamera \"perspective\" \"float fov\" 70\n\
          Sampler \"random\"\nPixelFilter \"box\" \"float xwidth\" 0.5 \"float ywidth\" 0.5\n\
          Film \"image\" \"integer xresolution\" {res} \"integer yresolution\" {res}\n\
@@ -702,7 +707,25 @@ fn fog_box_scene(res: u32, absorption: f32) -> Scene {
          AttributeBegin\nMaterial \"matte\" \"rgb Kd\" [0.3 0.5 0.7]\nTranslate -0.3 -0.6 0.4\nShape \"sphere\" \"float radius\" 0.35\nAttributeEnd\n\
          WorldEnd\n",
         sa[0], sa[1], sa[2]
-    ))
+    )
+}
+
+/// The fog box's walls, sphere and spot light without any medium, with a pane of no material
+/// (pbrt-v3's `"none"`) across the box between the camera and the rest: every connection to the
+/// camera crosses it. (Before the path core let connections pass through such surfaces, BDPT
+/// lost every strategy that connects across the pane: the volumetric-caustic scene's open front
+/// wall is one, and BDPT's image of it without its gas came out a third too dark.)
+fn pane_scene(res: u32) -> Scene {
+    let text = fog_box_scene_text(res, 1.0)
+        .replace("MediumInterface \"fog\"\n", "")
+        .replace(
+            "AttributeBegin\nMediumInterface \"fog\" \"\"\nMaterial \"none\"\nTranslate 0 -0.2 -0.2\nShape \"sphere\" \"float radius\" 0.76\nAttributeEnd\n",
+            "AttributeBegin\nMaterial \"none\"\nShape \"trianglemesh\" \"integer indices\" [0 1 2 0 2 3] \"point P\" [-1 -1 -0.6  1 -1 -0.6  1 1 -0.6  -1 1 -0.6]\nAttributeEnd\n",
+        );
+    let text: String = text.lines().filter(|l| !l.starts_with("MakeNamedMedium")).map(|l| format!("{l}\n")).collect();
+    let scene = scene_from_str(&text);
+    assert!(!scene.has_media() && scene.pass_through && text.contains("-1 -1 -0.6"), "{text}");
+    scene
 }
 
 /// `k` independent images of `scene` by `integrator` (seeds from `seed0`): spp per pixel for
@@ -737,7 +760,8 @@ fn assert_agree(name: &str, a: &[Image], b: &[Image], block: usize) {
 
 /// BDPT (every strategy through media: medium vertices, connections with transmittance) and
 /// the volumetric path tracer agree on a grid haze with a smoke-filled glass sphere, and on a
-/// fog-filled box with the camera and a spot light inside the fog: 8 independent runs each,
+/// fog ball with the camera inside it, lit by a spot light, and on that scene without media but
+/// with a pane without material in front of the camera ([`pane_scene`]): 8 independent runs each,
 /// image means within 4σ and 8×8-pixel blocks within 5σ ([`agreement`]). Negative control: the
 /// same test fails against the path tracer's image of the fog box with 20% more absorption
 /// (6% darker; 15% more *scattering* barely changes this image, in-scattering making up for
@@ -753,6 +777,10 @@ fn bdpt_agrees_with_the_volumetric_path_tracer() {
     let bd = runs(&fog, "bdpt", k, 900, 64, 6);
     let pt = runs(&fog, "volpath", k, 1000, 128, 6);
     assert_agree("fog box: bdpt vs volpath", &bd, &pt, 8);
+    let pane = pane_scene(16);
+    let bd_pane = runs(&pane, "bdpt", k, 1400, 32, 6);
+    let pt_pane = runs(&pane, "volpath", k, 1500, 64, 6);
+    assert_agree("pane without material: bdpt vs volpath", &bd_pane, &pt_pane, 8);
     let darker = runs(&fog_box_scene(16, 1.2), "volpath", k, 1100, 128, 6);
     match agreement("fog box: bdpt vs volpath with 20% more absorption", &bd, &darker, 8) {
         Err(e) => eprintln!("negative control, as it should: {e}"),

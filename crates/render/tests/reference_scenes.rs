@@ -10,6 +10,13 @@
 //! fireflies in veach-bidir's caustic and veach-ajar's indirect light are not ours). A wrong
 //! material, light or camera convention moves most blocks by far more than the noise; a
 //! converged scene (cornell-box) leaves only the 1%.
+//!
+//! volumetric-caustic (a Cornell box full of gas, `bdpt` in BDPT's shared path core with medium
+//! vertices) is compared without the 7 pixels of its directly visible 5 × 4 mm light (reference
+//! luminance above 50, up to 3308): they hold ~17% of the image's total, and no estimate at a
+//! few hundred samples per pixel knows them to 2% (the reference's 512 sobol samples give them
+//! 4798 in all; pbrt-v3's volpath at 4096 samples 6225; ours at 8192, 6058). They are zeroed
+//! in the three images, as the rest of the test's logic asks nothing else of them.
 //! Skipped when ../shared is absent.
 
 use crate::common;
@@ -18,18 +25,31 @@ use render::film::compare::block_means;
 use render::film::io::read_image;
 
 fn check(name: &str, res: (u32, u32), integrator: &str, spp: u32) {
+    check_masked(name, res, integrator, spp, f64::INFINITY);
+}
+
+/// [`check`] on the pixels whose reference luminance is at most `mask_above` (the others are
+/// set to black in all three images).
+fn check_masked(name: &str, res: (u32, u32), integrator: &str, spp: u32, mask_above: f64) {
     let Some(shared) = shared_dir(&format!("reference {name} {integrator}")) else {
         return;
     };
     let scene = shared_scene(&shared, name, Some(res));
-    let img = render_image(&scene, integrator, spp, 1, None);
-    let img2 = render_image(&scene, integrator, spp, 2, None);
-    let reference = read_image(
+    let mut img = render_image(&scene, integrator, spp, 1, None);
+    let mut img2 = render_image(&scene, integrator, spp, 2, None);
+    let mut reference = read_image(
         shared
             .join("references")
             .join(format!("{name}-{}x{}.pfm", res.0, res.1)),
     )
     .unwrap();
+    for i in 0..reference.pixels.len() {
+        if reference.pixels[i].luminance() as f64 > mask_above {
+            for image in [&mut img, &mut img2, &mut reference] {
+                image.pixels[i] = render::Rgb::BLACK;
+            }
+        }
+    }
     let (m, r) = (img.mean_luminance(), reference.mean_luminance());
     let ratio = m / r;
     let (a, a2, b) = (
@@ -102,4 +122,8 @@ fn veach_bidir_path() {
 #[test]
 fn veach_bidir_bdpt() {
     check("veach-bidir", (256, 256), "bdpt", 16);
+}
+#[test]
+fn volumetric_caustic_bdpt() {
+    check_masked("volumetric-caustic", (256, 256), "bdpt", 8, 50.0);
 }

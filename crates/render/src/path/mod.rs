@@ -519,9 +519,14 @@ pub fn geometry_term(v0: &Vertex, v1: &Vertex) -> f32 {
     g
 }
 
-/// True if the segment between two vertices is unblocked.
+/// True if the segment between two vertices is unblocked (surfaces without material do not
+/// block it; media are not looked at: see [`connection_tr`]).
 #[inline]
 pub fn visible(scene: &Scene, a: &Vertex, b: &Vertex, rays: &mut LocalRayCount) -> bool {
+    if scene.pass_through {
+        let (pa, pb) = connection_ends(scene, a, b);
+        return !scene.tr(pa, pb, None, &mut || 0.5, rays).is_black();
+    }
     rays.occluded += 1;
     if b.is_infinite_light(scene) {
         let d = (b.p - a.p).normalize_or_zero();
@@ -758,20 +763,27 @@ pub fn connection_tr(
     sampler: &mut Sampler,
     rays: &mut LocalRayCount,
 ) -> Rgb {
+    let (pa, pb) = connection_ends(scene, a, b);
+    let (from, to) = if a.is_infinite_light(scene) { (b, a) } else { (a, b) };
+    let medium = from.medium_towards(scene, (to.p - from.p).normalize_or_zero());
+    scene.tr(pa, pb, medium, &mut || sampler.get_1d(), rays)
+}
+
+/// The two ends (point, geometric normal) of the segment between `a` and `b` as [`Scene::tr`]
+/// takes them, from the finite end first: a light vertex at infinity stands for the direction
+/// towards it, followed past the scene's bounds.
+fn connection_ends(scene: &Scene, a: &Vertex, b: &Vertex) -> ((Vec3, Vec3), (Vec3, Vec3)) {
     let far = |from: &Vertex, to: &Vertex| {
         let d = (to.p - from.p).normalize_or_zero();
         from.p + d * (2.0 * scene.world_radius + (from.p - scene.bounds.center()).length())
     };
-    let (pa, pb) = if b.is_infinite_light(scene) {
+    if b.is_infinite_light(scene) {
         ((a.p, a.ng), (far(a, b), Vec3::ZERO))
     } else if a.is_infinite_light(scene) {
         ((b.p, b.ng), (far(b, a), Vec3::ZERO))
     } else {
         ((a.p, a.ng), (b.p, b.ng))
-    };
-    let (from, to) = if a.is_infinite_light(scene) { (b, a) } else { (a, b) };
-    let medium = from.medium_towards(scene, (to.p - from.p).normalize_or_zero());
-    scene.tr(pa, pb, medium, &mut || sampler.get_1d(), rays)
+    }
 }
 
 /// The vertex a ray finds: the first surface with a material (surfaces without one are passed
@@ -1235,7 +1247,7 @@ pub(crate) fn connect_value(
         if l.is_black() {
             return None;
         }
-        if scene.has_media() {
+        if scene.needs_volumetric_path() {
             l *= connection_tr(scene, qs, cam, sampler, rays);
         } else if !visible(scene, qs, cam, rays) {
             return None;
@@ -1269,7 +1281,7 @@ pub(crate) fn connect_value(
         if l.is_black() {
             return None;
         }
-        if scene.has_media() {
+        if scene.needs_volumetric_path() {
             l *= connection_tr(scene, pt, v, sampler, rays);
             if l.is_black() {
                 return None;
@@ -1299,7 +1311,7 @@ pub(crate) fn connect_value(
         if l.is_black() {
             return None;
         }
-        if scene.has_media() {
+        if scene.needs_volumetric_path() {
             l *= connection_tr(scene, qs, pt, sampler, rays);
         } else if !visible(scene, qs, pt, rays) {
             return None;

@@ -535,8 +535,10 @@ pub fn build(desc: &SceneDesc, opts: &LoadOptions, name: String) -> Result<Scene
         )?),
     };
 
+    let pass_through = prims.iter().any(|p| p.material.is_none());
     Ok(Scene {
         meshes,
+        pass_through,
         prims,
         materials,
         lights,

@@ -102,6 +102,10 @@ pub struct Scene {
     /// primitive separates media, so that scenes without media carry nothing more per
     /// primitive.
     pub medium_interfaces: Vec<Option<MediumInterface>>,
+    /// True if some primitive has no material (pbrt-v3's `""`/`"none"`): rays, shadow rays and
+    /// connections pass through it, so visibility is [`Scene::tr`]'s, not a plain occlusion
+    /// query's.
+    pub pass_through: bool,
     /// The medium the camera is in (`None`: vacuum).
     pub camera_medium: Option<u32>,
     /// The medium each light is in, indexed as [`Scene::lights`] (`None`: vacuum).
@@ -165,8 +169,9 @@ impl Scene {
     }
     /// True if the path tracer must follow media and boundaries ([`crate::integrators::volpath`]):
     /// the scene has media or surfaces without material (which do not block shadow rays there).
+    #[inline]
     pub fn needs_volumetric_path(&self) -> bool {
-        self.has_media() || self.prims.iter().any(|p| p.material.is_none())
+        self.has_media() || self.pass_through
     }
     /// The medium a ray leaving surface `si` in direction `w` is in, given `current`, the medium
     /// of the ray that reached `si` (unchanged unless the surface separates two media).
