@@ -26,7 +26,7 @@ use std::time::Instant;
 /// Arguments of `mlt compare`.
 #[derive(Args, Debug)]
 pub struct CompareArgs {
-    /// A pbrt-v3 scene file; without it, the built-in Cornell box.
+    /// A pbrt-v3 scene file; without it, the built-in scene (a room lit through a door ajar).
     pub scene: Option<PathBuf>,
     /// Reference image (.pfm, .exr); without it a long BDPT render is made first.
     #[arg(long)]

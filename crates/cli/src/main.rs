@@ -28,7 +28,8 @@ struct Cli {
 #[allow(clippy::large_enum_variant)]
 #[derive(Subcommand)]
 enum Command {
-    /// Render a pbrt-v3 scene (or the built-in Cornell box).
+    /// Render a pbrt-v3 scene; without one, the built-in scene (a room lit only through a door
+    /// left ajar) with Veach MLT for 10 s into mlt.png.
     ///
     /// Ctrl-C (SIGINT), SIGTERM or SIGHUP during the render stops it: the image of the samples
     /// taken so far is written, normalised for them, with "interrupted": true in the stats, and

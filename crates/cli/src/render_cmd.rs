@@ -12,17 +12,23 @@ use std::io::IsTerminal;
 use std::path::{Path, PathBuf};
 use std::time::Instant;
 
-/// The built-in scene: Bitterli's Cornell box (CC0; see scenes/cornell-box/ATTRIBUTION.md).
-const BUILTIN_SCENE: &str = include_str!("../scenes/cornell-box/scene.pbrt");
-/// Built-in defaults that keep `mlt render` well under a minute on 2 cores.
-const BUILTIN_RESOLUTION: (u32, u32) = (512, 512);
-const BUILTIN_SPP: u32 = 16;
+/// The built-in scene, the project's own (scenes/builtin/scene.pbrt): a room lit only through
+/// a door left ajar, where Veach MLT beats BDPT at equal time. Its file names the integrator
+/// (`mlt`), the resolution (320x240) and the output (mlt.png).
+const BUILTIN_SCENE: &str = include_str!("../../../scenes/builtin/scene.pbrt");
+/// The built-in scene's name in messages and stats.
+const BUILTIN_NAME: &str = "built-in door-ajar";
+/// The wall-clock budget of `mlt render` without a scene, the whole render (unless --time,
+/// --spp, --mpp or --shard says how long it is).
+const BUILTIN_SECONDS: f64 = 10.0;
 const BUILTIN_OUTPUT: &str = "mlt.png";
 
 /// Arguments of `mlt render`.
 #[derive(Args, Debug)]
 pub struct RenderArgs {
-    /// A pbrt-v3 scene file; without it, the built-in Cornell box.
+    /// A pbrt-v3 scene file. Without it, the built-in scene (a room lit only through a door
+    /// left ajar) with Veach MLT for 10 s of wall-clock time into mlt.png; --integrator, --time,
+    /// --spp, --mpp, --resolution and -o change that.
     pub scene: Option<PathBuf>,
     /// Output image (.exr, .pfm or .png); default: the scene's Film filename, or mlt.png.
     /// Every output (-o, --stats, --checkpoint) is checked before the render starts; if a
@@ -198,13 +204,18 @@ pub fn load(scene: Option<&Path>, opts: &LoadOptions) -> Result<Scene> {
             load_scene(p, opts)?
         }
         None => {
-            let mut opts = opts.clone();
-            opts.resolution = opts.resolution.or(Some(BUILTIN_RESOLUTION));
-            let mut s = load_scene_str(BUILTIN_SCENE, Path::new("built-in/cornell-box.pbrt"), &opts)?;
-            s.name = "built-in cornell-box".to_string();
+            let mut s = load_scene_str(BUILTIN_SCENE, Path::new("built-in/scene.pbrt"), opts)?;
+            s.name = BUILTIN_NAME.to_string();
             s
         }
     })
+}
+
+/// The time budget of `mlt render` without a scene: [`BUILTIN_SECONDS`], unless --time, --spp,
+/// --mpp or --shard (which splits a sample budget) says how long the render is.
+fn builtin_seconds(args: &RenderArgs) -> Option<f64> {
+    let told = args.time.is_some() || args.spp.is_some() || args.mpp.is_some() || args.partial.shard.is_some();
+    (args.scene.is_none() && !told).then_some(BUILTIN_SECONDS)
 }
 
 /// The pool of `--threads` workers (at most [`render::threads::max_threads`]).
@@ -361,7 +372,9 @@ pub fn run(args: &RenderArgs) -> Result<()> {
             "--mpp is for the Metropolis integrators (mlt, pssmlt, mmlt); the {integrator} integrator ignores it"
         ));
     }
-    if args.preview_every.is_some() && !metropolis && args.time.is_none() {
+    // The built-in scene's budget, unless the flags say how long the render is.
+    let budget = args.time.or(builtin_seconds(args));
+    if args.preview_every.is_some() && !metropolis && budget.is_none() {
         warnings.warn(format!(
             "--preview-every needs --time with the {integrator} integrator (or a Metropolis integrator); ignored"
         ));
@@ -380,14 +393,11 @@ pub fn run(args: &RenderArgs) -> Result<()> {
             "--mutations is for --integrator mlt; the {integrator} integrator ignores it"
         ));
     }
-    // The built-in scene's samples per pixel, unless a time budget decides.
-    let builtin = args.scene.is_none() && args.time.is_none();
-    let spp = args.spp.or(if builtin { Some(BUILTIN_SPP) } else { None });
     // The budget is the whole render's: what loading took is spent.
-    let time = args.time.map(|t| (t - load_seconds).max(1e-3));
+    let time = budget.map(|t| (t - load_seconds).max(1e-3));
     let mut req = args.chain.apply(RenderRequest {
         integrator: requested,
-        spp,
+        spp: args.spp,
         time,
         seed: args.seed,
         max_depth: args.max_depth,
@@ -421,7 +431,7 @@ pub fn run(args: &RenderArgs) -> Result<()> {
     };
     if show {
         bar.set_draw_target(ProgressDrawTarget::stderr());
-        let template = if args.time.is_some() {
+        let template = if budget.is_some() {
             "{spinner} [{elapsed_precise}] {human_pos} samples, {rate}"
         } else {
             "[{elapsed_precise}] {wide_bar} {percent}%  ETA {eta}  {human_pos}/{human_len} samples, {rate}"
@@ -669,4 +679,49 @@ pub fn info(args: &InfoArgs) -> Result<()> {
         println!("  {w}");
     }
     Ok(())
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use clap::Parser;
+
+    #[derive(Parser)]
+    struct Cli {
+        #[command(flatten)]
+        args: RenderArgs,
+    }
+
+    /// The default budget of `mlt render ARGV`.
+    fn budget(argv: &[&str]) -> Option<f64> {
+        let cli = Cli::try_parse_from(std::iter::once("render").chain(argv.iter().copied())).unwrap();
+        builtin_seconds(&cli.args)
+    }
+
+    #[test]
+    fn the_builtin_job_has_a_budget_unless_the_flags_say_how_long_it_is() {
+        assert_eq!(budget(&[]), Some(BUILTIN_SECONDS));
+        assert_eq!(
+            budget(&["--integrator", "bdpt", "--resolution", "64x48", "-o", "x.pfm"]),
+            Some(BUILTIN_SECONDS)
+        );
+        for argv in [
+            &["--time", "3"][..],
+            &["--spp", "4"],
+            &["--mpp", "2"],
+            &["--shard", "0/2"],
+            &["scene.pbrt"],
+        ] {
+            assert_eq!(budget(argv), None, "{argv:?}");
+        }
+    }
+
+    #[test]
+    fn the_builtin_scene_loads_without_warnings_as_an_mlt_job() {
+        let scene = load(None, &LoadOptions::default()).unwrap();
+        assert!(scene.warnings.is_empty(), "{:?}", scene.warnings);
+        assert_eq!(scene.settings.resolution, (320, 240));
+        assert_eq!(scene.settings.integrator, "mlt");
+        assert!(scene.infinite_lights.is_empty());
+    }
 }

@@ -1,13 +1,16 @@
-//! The `mlt` binary end to end: the built-in scene renders, output formats by extension, the
-//! stats JSON, bit-for-bit determinism, and bad input giving exit status 1 with a located
-//! message (never a panic, which would be status 101).
+//! The `mlt` binary end to end: the built-in job (`mlt render` without a scene) and the
+//! built-in scene, output formats by extension, the stats JSON, bit-for-bit determinism, and
+//! bad input giving exit status 1 with a located message (never a panic, which would be status
+//! 101). Most renders here are of the Cornell box (the scene the built-in one was before).
 
 use std::path::{Path, PathBuf};
+use crate::CORNELL;
 use std::process::Command;
 
 fn mlt() -> Command {
     Command::new(env!("CARGO_BIN_EXE_mlt"))
 }
+
 
 fn tmp(name: &str) -> PathBuf {
     let d = std::env::temp_dir().join(format!("mlt-cli-test-{}", std::process::id()));
@@ -26,11 +29,12 @@ fn run_ok(args: &[&str]) -> String {
 }
 
 #[test]
-fn builtin_scene_renders_with_stats() {
+fn a_scene_renders_with_stats() {
     let png = tmp("builtin.png");
     let stats = tmp("builtin.json");
     run_ok(&[
         "render",
+        CORNELL,
         "--spp",
         "2",
         "--resolution",
@@ -61,12 +65,60 @@ fn builtin_scene_renders_with_stats() {
     assert!(json["path"].is_object(), "integrator-specific object missing: {json}");
 }
 
+/// `mlt render` without a scene: the built-in scene with Veach MLT into mlt.png in the working
+/// directory (here for 1 s at 64×48 instead of the default 10 s at 320×240).
+#[test]
+fn no_scene_renders_the_builtin_scene_with_mlt_into_mlt_png() {
+    let work = fresh_dir("builtin-job");
+    let out = mlt()
+        .current_dir(&work)
+        .args(["render", "--time", "1", "--resolution", "64x48", "--stats", "s.json"])
+        .output()
+        .unwrap();
+    let err = String::from_utf8_lossy(&out.stderr);
+    assert!(out.status.success(), "{err}");
+    assert!(!err.contains("warning"), "{err}");
+    let img = render::film::io::read_image(work.join("mlt.png")).unwrap();
+    assert_eq!((img.width, img.height), (64, 48));
+    assert_eq!(img.count_nonfinite(), 0);
+    assert!(img.mean_luminance() > 0.01, "mean {}", img.mean_luminance());
+    let json: serde_json::Value = serde_json::from_str(&std::fs::read_to_string(work.join("s.json")).unwrap()).unwrap();
+    assert_eq!(json["integrator"], "mlt", "{json}");
+    assert_eq!(json["scene"], "built-in door-ajar", "{json}");
+    assert!(json["mlt"]["total_mutations"].as_u64().unwrap() > 0, "{json}");
+    let _ = std::fs::remove_dir_all(&work);
+}
+
+/// The built-in scene is scenes/builtin/scene.pbrt, loads without warnings, and names the
+/// built-in job's integrator and film.
+#[test]
+fn the_builtin_scene_parses() {
+    let file = concat!(env!("CARGO_MANIFEST_DIR"), "/../../scenes/builtin/scene.pbrt");
+    let builtin = run_ok(&["info"]);
+    let from_file = run_ok(&["info", file]);
+    for info in [&builtin, &from_file] {
+        for line in ["integrator:   mlt", "camera:       320x240", "warnings:     0", "0 infinite"] {
+            assert!(info.contains(line), "mlt info lacks \"{line}\": {info}");
+        }
+    }
+    assert!(builtin.contains("scene:        built-in door-ajar"), "{builtin}");
+    // The same scene: every line but its name and the load time.
+    let rest = |s: &str| -> Vec<String> {
+        s.lines()
+            .filter(|l| !l.starts_with("scene:") && !l.starts_with("loaded in:"))
+            .map(str::to_string)
+            .collect()
+    };
+    assert_eq!(rest(&builtin), rest(&from_file));
+}
+
 #[test]
 fn mlt_renders_with_its_stats_and_previews() {
     let out = tmp("mlt.pfm");
     let stats = tmp("mlt.json");
     run_ok(&[
         "render",
+        CORNELL,
         "--integrator",
         "mlt",
         "--resolution",
@@ -132,6 +184,7 @@ fn same_seed_same_image_bit_for_bit() {
             let f = tmp(&format!("det-{integrator}-{k}.pfm"));
             run_ok(&[
                 "render",
+        CORNELL,
                 "--integrator",
                 integrator,
                 "--spp",
@@ -156,6 +209,7 @@ fn same_seed_same_image_bit_for_bit() {
         let other = tmp(&format!("det-{integrator}-seed.pfm"));
         run_ok(&[
             "render",
+        CORNELL,
             "--integrator",
             integrator,
             "--spp",
@@ -176,10 +230,11 @@ fn same_seed_same_image_bit_for_bit() {
     }
 }
 
-/// The built-in scene at 16×16, 1 spp, into `f`.
+/// The Cornell box at 16×16, 1 spp, into `f`.
 fn render_16x16(f: &Path) {
     run_ok(&[
         "render",
+        CORNELL,
         "--spp",
         "1",
         "--resolution",
@@ -299,7 +354,7 @@ fn fresh_dir(name: &str) -> PathBuf {
 }
 
 /// A render that would take many minutes: an output error must come before it starts.
-const LONG: [&str; 5] = ["render", "--spp", "100000", "--resolution", "256x256"];
+const LONG: [&str; 6] = ["render", CORNELL, "--spp", "100000", "--resolution", "256x256"];
 
 /// [`expect_error`] for a [`LONG`] render: the error must come within a minute (the render
 /// would take far longer), or the render has started and the check came too late.
@@ -418,6 +473,7 @@ fn previewing_render(work: &Path) -> Command {
     let mut c = mlt();
     c.current_dir(work).args([
         "render",
+        CORNELL,
         "--resolution",
         "24x24",
         "--time",
@@ -534,7 +590,7 @@ fn help_describes_every_command_and_lists_the_integrators() {
     let about = top.lines().next().unwrap();
     assert!(about.contains("compare") && about.contains("merge"), "{about}");
     let render = run_ok(&["render", "-h"]);
-    for name in ["path", "bdpt", "mlt", "pssmlt", "mmlt", "--no-warnings"] {
+    for name in ["path", "bdpt", "mlt", "pssmlt", "mmlt", "--no-warnings", "built-in scene", "10 s"] {
         assert!(render.contains(name), "mlt render -h lacks {name}: {render}");
     }
 }
@@ -546,6 +602,7 @@ fn time_with_spp_ends_at_whichever_comes_first_and_mutations_name_the_only_ones_
     let out = mlt()
         .args([
             "render",
+        CORNELL,
             "--resolution",
             "8x8",
             "--time",
@@ -568,7 +625,7 @@ fn time_with_spp_ends_at_whichever_comes_first_and_mutations_name_the_only_ones_
     // Naming one mutation runs only that one, and the summary says so.
     let stats = tmp("only-bidir.json");
     let out = mlt()
-        .args(["render", "--integrator", "mlt", "--resolution", "16x16", "--mpp", "4"])
+        .args(["render", CORNELL, "--integrator", "mlt", "--resolution", "16x16", "--mpp", "4"])
         .args([
             "--bootstrap",
             "1000",

@@ -1,14 +1,16 @@
-//! `mlt compare` end to end on the built-in Cornell box at 24×24 with a tiny budget: every
+//! `mlt compare` end to end on the Cornell box at 24×24 with a tiny budget: every
 //! output file is written, its relMSE/RMSE figures are exactly those `mlt diff --json` reports
 //! for the same images, `report.html` names only files that exist, and an unknown integrator is
 //! a clear error (status 1, not a panic).
 
 use std::path::PathBuf;
+use crate::CORNELL;
 use std::process::Command;
 
 fn mlt() -> Command {
     Command::new(env!("CARGO_BIN_EXE_mlt"))
 }
+
 
 fn tmp(name: &str) -> PathBuf {
     let d = std::env::temp_dir().join(format!("mlt-compare-test-{}", std::process::id()));
@@ -22,6 +24,7 @@ fn compare_writes_every_output_and_matches_mlt_diff() {
     let out = mlt()
         .args([
             "compare",
+            CORNELL,
             "--integrators",
             "path,bdpt,pssmlt,mmlt",
             "--time",
@@ -178,6 +181,7 @@ fn pssmlt_and_mmlt_stats_report_steps_b_and_bootstrap() {
         let out = mlt()
             .args([
                 "render",
+                CORNELL,
                 "--integrator",
                 integrator,
                 "--resolution",

@@ -3,8 +3,8 @@
 //! toolchain; this is a plain-Rust fuzzer that runs on stable and in CI).
 //!
 //! Inputs are byte mutations (flips, inserted dictionary tokens, deleted / duplicated ranges,
-//! numbers swapped for boundary values, splices, truncation) of real scene files (the built-in
-//! Cornell box, the shared scenes when present) and of generated ASCII and binary PLY meshes.
+//! numbers swapped for boundary values, splices, truncation) of real scene files (the Cornell
+//! box in the repository, the shared scenes when present) and of generated ASCII and binary PLY meshes.
 //! A *finding* is a panic anywhere, a non-finite pixel in the rendered image, or an input that
 //! takes longer than [`HANG_SECONDS`] (the watchdog saves it and aborts).
 //!
@@ -309,11 +309,12 @@ const PLY_DICT: &[&str] = &[
     "0.5 ",
 ];
 
-/// The built-in Cornell box (in the repository) and the shared scenes when they are present.
+/// The Cornell box in the repository (the built-in scene until issue 18) and the shared scenes
+/// when they are present.
 fn scene_seeds() -> Vec<(String, Vec<u8>)> {
     let manifest = Path::new(env!("CARGO_MANIFEST_DIR"));
     let mut out = vec![(
-        "cornell-box (built-in)".to_string(),
+        "cornell-box (repository)".to_string(),
         std::fs::read(manifest.join("scenes/cornell-box/scene.pbrt")).unwrap(),
     )];
     let shared = std::env::var_os("MLT_SHARED_DIR")

@@ -3,6 +3,7 @@
 //! normalised, with `"interrupted": true` in the stats; a second SIGINT aborts with status 130.
 #![cfg(unix)]
 
+use crate::CORNELL;
 use std::path::{Path, PathBuf};
 use std::process::{Child, Command, Stdio};
 use std::time::{Duration, Instant};
@@ -13,12 +14,13 @@ fn tmp(name: &str) -> PathBuf {
     d.join(name)
 }
 
-/// A BDPT render of the built-in Cornell box at 48×48: BDPT so that the light-tracing splats
+/// A BDPT render of the Cornell box at 48×48: BDPT so that the light-tracing splats
 /// (normalised by the samples taken, not the samples asked for) carry part of the image.
 fn render_cmd(spp: u32, seed: u64, out: &Path, stats: &Path) -> Command {
     let mut c = Command::new(env!("CARGO_BIN_EXE_mlt"));
     c.args([
         "render",
+        CORNELL,
         "--integrator",
         "bdpt",
         "--resolution",

@@ -188,7 +188,7 @@ fn checkpoint_and_resume() {
     let err = String::from_utf8_lossy(&out.stderr);
     assert_eq!(out.status.code(), Some(1), "{err}");
     assert!(
-        err.contains("checkpoint of the scene built-in cornell-box")
+        err.contains("checkpoint of the scene built-in door-ajar")
             && err.contains("resume-other-scene.pbrt")
             && !err.contains("max_depth"),
         "{err}"

@@ -5,6 +5,7 @@
 //! image written to disk; a viewer that closes the connection or is not there does not stop
 //! the render, and costs one warning.
 
+use crate::CORNELL;
 use std::io::Read;
 use std::net::{TcpListener, TcpStream};
 use std::path::PathBuf;
@@ -116,6 +117,7 @@ fn render(address: &str, out: &PathBuf, extra: &[&str]) -> Output {
     let mut c = mlt();
     c.args([
         "render",
+        CORNELL,
         "--resolution",
         "20x12",
         "--max-depth",
