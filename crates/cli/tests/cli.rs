@@ -3,14 +3,13 @@
 //! bad input giving exit status 1 with a located message (never a panic, which would be status
 //! 101). Most renders here are of the Cornell box (the scene the built-in one was before).
 
-use std::path::{Path, PathBuf};
 use crate::CORNELL;
+use std::path::{Path, PathBuf};
 use std::process::Command;
 
 fn mlt() -> Command {
     Command::new(env!("CARGO_BIN_EXE_mlt"))
 }
-
 
 fn tmp(name: &str) -> PathBuf {
     let d = std::env::temp_dir().join(format!("mlt-cli-test-{}", std::process::id()));
@@ -97,7 +96,12 @@ fn the_builtin_scene_parses() {
     let builtin = run_ok(&["info"]);
     let from_file = run_ok(&["info", file]);
     for info in [&builtin, &from_file] {
-        for line in ["integrator:   mlt", "camera:       320x240", "warnings:     0", "0 infinite"] {
+        for line in [
+            "integrator:   mlt",
+            "camera:       320x240",
+            "warnings:     0",
+            "0 infinite",
+        ] {
             assert!(info.contains(line), "mlt info lacks \"{line}\": {info}");
         }
     }
@@ -184,7 +188,7 @@ fn same_seed_same_image_bit_for_bit() {
             let f = tmp(&format!("det-{integrator}-{k}.pfm"));
             run_ok(&[
                 "render",
-        CORNELL,
+                CORNELL,
                 "--integrator",
                 integrator,
                 "--spp",
@@ -209,7 +213,7 @@ fn same_seed_same_image_bit_for_bit() {
         let other = tmp(&format!("det-{integrator}-seed.pfm"));
         run_ok(&[
             "render",
-        CORNELL,
+            CORNELL,
             "--integrator",
             integrator,
             "--spp",
@@ -590,7 +594,16 @@ fn help_describes_every_command_and_lists_the_integrators() {
     let about = top.lines().next().unwrap();
     assert!(about.contains("compare") && about.contains("merge"), "{about}");
     let render = run_ok(&["render", "-h"]);
-    for name in ["path", "bdpt", "mlt", "pssmlt", "mmlt", "--no-warnings", "built-in scene", "10 s"] {
+    for name in [
+        "path",
+        "bdpt",
+        "mlt",
+        "pssmlt",
+        "mmlt",
+        "--no-warnings",
+        "built-in scene",
+        "10 s",
+    ] {
         assert!(render.contains(name), "mlt render -h lacks {name}: {render}");
     }
 }
@@ -602,7 +615,7 @@ fn time_with_spp_ends_at_whichever_comes_first_and_mutations_name_the_only_ones_
     let out = mlt()
         .args([
             "render",
-        CORNELL,
+            CORNELL,
             "--resolution",
             "8x8",
             "--time",
@@ -625,7 +638,16 @@ fn time_with_spp_ends_at_whichever_comes_first_and_mutations_name_the_only_ones_
     // Naming one mutation runs only that one, and the summary says so.
     let stats = tmp("only-bidir.json");
     let out = mlt()
-        .args(["render", CORNELL, "--integrator", "mlt", "--resolution", "16x16", "--mpp", "4"])
+        .args([
+            "render",
+            CORNELL,
+            "--integrator",
+            "mlt",
+            "--resolution",
+            "16x16",
+            "--mpp",
+            "4",
+        ])
         .args([
             "--bootstrap",
             "1000",

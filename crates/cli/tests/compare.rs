@@ -3,14 +3,13 @@
 //! for the same images, `report.html` names only files that exist, and an unknown integrator is
 //! a clear error (status 1, not a panic).
 
-use std::path::PathBuf;
 use crate::CORNELL;
+use std::path::PathBuf;
 use std::process::Command;
 
 fn mlt() -> Command {
     Command::new(env!("CARGO_BIN_EXE_mlt"))
 }
-
 
 fn tmp(name: &str) -> PathBuf {
     let d = std::env::temp_dir().join(format!("mlt-compare-test-{}", std::process::id()));
