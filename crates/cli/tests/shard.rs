@@ -8,7 +8,8 @@
 use std::path::{Path, PathBuf};
 use std::process::{Command, Output};
 
-const CORNELL: &str = include_str!("../scenes/cornell-box/scene.pbrt");
+/// The built-in scene's text: with a comment added, another scene of the same settings.
+const BUILTIN: &str = include_str!("../../../scenes/builtin/scene.pbrt");
 
 fn mlt() -> Command {
     let mut c = Command::new(env!("CARGO_BIN_EXE_mlt"));
@@ -140,7 +141,7 @@ fn four_concurrent_shard_processes_merge_to_the_unsharded_render() {
     render_shard(2, 4, "9", &seed9, None);
     run_err(&["merge", p[0], p[1], s(&seed9), p[3], "-o", out], "seed");
     let scene = tmp("other-scene.pbrt");
-    std::fs::write(&scene, format!("{CORNELL}\n# another scene\n")).unwrap();
+    std::fs::write(&scene, format!("{BUILTIN}\n# another scene\n")).unwrap();
     let other = tmp("other.exr");
     render_shard(2, 4, "4", &other, Some(&scene));
     run_err(&["merge", p[0], p[1], s(&other), p[3], "-o", out], "another scene");
@@ -181,7 +182,7 @@ fn checkpoint_and_resume() {
     run_err(&args, "seed");
     // Another scene is refused as another scene, naming both.
     let other_scene = tmp("resume-other-scene.pbrt");
-    std::fs::write(&other_scene, format!("{CORNELL}\n# another scene\n")).unwrap();
+    std::fs::write(&other_scene, format!("{BUILTIN}\n# another scene\n")).unwrap();
     let mut args: Vec<&str> = COMMON.to_vec();
     args.extend(["--seed", "2", "-q", "--resume", s(&cp), "-o", s(&b), s(&other_scene)]);
     let out = mlt().args(&args).output().unwrap();
