@@ -183,7 +183,7 @@ pub fn run(args: &CompareArgs) -> Result<()> {
             eprintln!("{m}");
         }
     };
-    let base_request = args.chain.apply(RenderRequest {
+    let base_request = args.chain.for_scene(args.scene.as_deref()).apply(RenderRequest {
         max_depth: args.max_depth,
         ..Default::default()
     });

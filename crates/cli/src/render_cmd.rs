@@ -22,6 +22,11 @@ const BUILTIN_NAME: &str = "built-in door-ajar";
 /// --spp, --mpp or --shard says how long it is).
 const BUILTIN_SECONDS: f64 = 10.0;
 const BUILTIN_OUTPUT: &str = "mlt.png";
+/// Veach MLT's two-stage mode on the built-in scene, unless --two-stage says otherwise: off.
+/// Measured there at 10 s on 2 threads (issue 18): two-stage images came out 2% dark on average
+/// (5 runs, each within 4%) with an RMSE of 0.8, plain f* 0.7% dark (3 runs) with an RMSE of
+/// 0.28, at the same relMSE.
+const BUILTIN_TWO_STAGE: bool = false;
 
 /// Arguments of `mlt render`.
 #[derive(Args, Debug)]
@@ -133,9 +138,10 @@ pub struct ChainArgs {
     /// effect.
     #[arg(long)]
     pub mutations: Option<String>,
-    /// MLT: two-stage mode (thesis §11.5), on unless `--two-stage=false`: a pilot pass of
-    /// --bootstrap BDPT samples estimates the image's brightness in tiles of 1/32 of the image,
-    /// and f* is divided by it, so dark regions get their share of mutations.
+    /// MLT: two-stage mode (thesis §11.5), on unless `--two-stage=false` (for the built-in
+    /// scene, off unless `--two-stage`): a pilot pass of --bootstrap BDPT samples estimates the
+    /// image's brightness in tiles of 1/32 of the image, and f* is divided by it, so dark
+    /// regions get their share of mutations.
     #[arg(
         long = "two-stage",
         value_name = "BOOL",
@@ -147,6 +153,15 @@ pub struct ChainArgs {
 }
 
 impl ChainArgs {
+    /// These settings for `scene` (`None`: the built-in scene, whose MLT renders default to
+    /// plain f*, see [`BUILTIN_TWO_STAGE`]).
+    pub fn for_scene(&self, scene: Option<&Path>) -> ChainArgs {
+        ChainArgs {
+            two_stage: self.two_stage.or(scene.is_none().then_some(BUILTIN_TWO_STAGE)),
+            ..self.clone()
+        }
+    }
+
     /// These settings in a render request.
     pub fn apply(&self, req: RenderRequest) -> RenderRequest {
         RenderRequest {
@@ -395,7 +410,7 @@ pub fn run(args: &RenderArgs) -> Result<()> {
     }
     // The budget is the whole render's: what loading took is spent.
     let time = budget.map(|t| (t - load_seconds).max(1e-3));
-    let mut req = args.chain.apply(RenderRequest {
+    let mut req = args.chain.for_scene(args.scene.as_deref()).apply(RenderRequest {
         integrator: requested,
         spp: args.spp,
         time,
