@@ -1,5 +1,5 @@
 #!/bin/bash
-# Renders the built-in Cornell box in 4 shards on Kubernetes and merges them:
+# Renders the built-in scene (scenes/builtin) in 4 shards on Kubernetes and merges them:
 #   ./run.sh PATH/TO/mlt [SCENE_FOLDER]
 # (a scene folder is copied to /work/scenes/; name its scene file in render-shards.yaml).
 set -euo pipefail

@@ -6,7 +6,7 @@
 # Every task needs, in the submission directory on a filesystem all nodes share:
 #   ./mlt            the binary (cargo build --release; target/release/mlt)
 #   the scene folder (scene.pbrt and every file it references), if SCENE is set;
-#                    without SCENE the built-in Cornell box is rendered.
+#                    without SCENE the built-in scene (scenes/builtin) is rendered.
 #
 # Faults. The render writes a checkpoint, parts/checkpoint-I.exr, every $CHECKPOINT_EVERY
 # seconds (default 300) and when it gets SIGTERM (pre-emption, scancel, the time limit: Slurm
