@@ -31,9 +31,10 @@ const BUILTIN_TWO_STAGE: bool = false;
 /// Arguments of `mlt render`.
 #[derive(Args, Debug)]
 pub struct RenderArgs {
-    /// A pbrt-v3 scene file. Without it, the built-in scene (a room lit only through a door
-    /// left ajar) with Veach MLT for 10 s of wall-clock time into mlt.png; --integrator, --time,
-    /// --spp, --mpp, --resolution and -o change that.
+    /// A pbrt-v3 scene file. Without it, the built-in scene (scenes/builtin/scene.pbrt, part of
+    /// the binary: a room lit only through a door left ajar) at 320x240 with Veach MLT (plain
+    /// f*) for 10 s of wall-clock time into mlt.png; --time, --spp or --mpp replace the 10 s,
+    /// and the other flags (--integrator, --resolution, -o, ...) apply as to any scene.
     pub scene: Option<PathBuf>,
     /// Output image (.exr, .pfm or .png); default: the scene's Film filename, or mlt.png.
     /// Every output (-o, --stats, --checkpoint) is checked before the render starts; if a
