@@ -23,9 +23,9 @@ const BUILTIN_NAME: &str = "built-in door-ajar";
 const BUILTIN_SECONDS: f64 = 10.0;
 const BUILTIN_OUTPUT: &str = "mlt.png";
 /// Veach MLT's two-stage mode on the built-in scene, unless --two-stage says otherwise: off.
-/// Measured there at 10 s on 2 threads (issue 18): two-stage images came out 2% dark on average
-/// (5 runs, each within 4%) with an RMSE of 0.8, plain f* 0.7% dark (3 runs) with an RMSE of
-/// 0.28, at the same relMSE.
+/// Measured there at 10 s on 2 threads against a long BDPT reference (issue 18): two-stage
+/// images came out 2% dark on average (5 runs) with an RMSE of 0.7-0.9, plain f* 0.4% dark
+/// (9 runs, each within 4%) with an RMSE of 0.25-0.42, at about the same relMSE.
 const BUILTIN_TWO_STAGE: bool = false;
 
 /// Arguments of `mlt render`.
