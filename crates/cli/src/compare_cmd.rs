@@ -26,7 +26,7 @@ use std::time::Instant;
 /// Arguments of `mlt compare`.
 #[derive(Args, Debug)]
 pub struct CompareArgs {
-    /// A pbrt-v3 scene file; without it, the built-in Cornell box.
+    /// A pbrt-v3 scene file; without it, the built-in scene (a room lit through a door ajar).
     pub scene: Option<PathBuf>,
     /// Reference image (.pfm, .exr); without it a long BDPT render is made first.
     #[arg(long)]
@@ -183,7 +183,7 @@ pub fn run(args: &CompareArgs) -> Result<()> {
             eprintln!("{m}");
         }
     };
-    let base_request = args.chain.apply(RenderRequest {
+    let base_request = args.chain.for_scene(args.scene.as_deref()).apply(RenderRequest {
         max_depth: args.max_depth,
         ..Default::default()
     });
