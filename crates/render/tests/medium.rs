@@ -637,7 +637,10 @@ fn bdpt_white_furnace_in_media() {
                 \"rgb sigma_s\" [0.3 0.2 0.1] \"float g\" 0.6";
     let camera_inside = "AttributeBegin\nMediumInterface \"fog\" \"\"\nMaterial \"none\"\nShape \"sphere\" \"float radius\" 6\nAttributeEnd";
     let scene = furnace_scene(thin, "MediumInterface \"fog\"", camera_inside);
-    assert_furnace("bdpt, camera in the medium", &render_image(&scene, "bdpt", 32, 13, Some(64)));
+    assert_furnace(
+        "bdpt, camera in the medium",
+        &render_image(&scene, "bdpt", 32, 13, Some(64)),
+    );
 }
 
 /// The scene of [`light_sampling_agrees_with_brute_force_in_media`] at `res`²: a grid haze
@@ -722,9 +725,16 @@ fn pane_scene(res: u32) -> Scene {
             "AttributeBegin\nMediumInterface \"fog\" \"\"\nMaterial \"none\"\nTranslate 0 -0.2 -0.2\nShape \"sphere\" \"float radius\" 0.76\nAttributeEnd\n",
             "AttributeBegin\nMaterial \"none\"\nShape \"trianglemesh\" \"integer indices\" [0 1 2 0 2 3] \"point P\" [-1 -1 -0.6  1 -1 -0.6  1 1 -0.6  -1 1 -0.6]\nAttributeEnd\n",
         );
-    let text: String = text.lines().filter(|l| !l.starts_with("MakeNamedMedium")).map(|l| format!("{l}\n")).collect();
+    let text: String = text
+        .lines()
+        .filter(|l| !l.starts_with("MakeNamedMedium"))
+        .map(|l| format!("{l}\n"))
+        .collect();
     let scene = scene_from_str(&text);
-    assert!(!scene.has_media() && scene.pass_through && text.contains("-1 -1 -0.6"), "{text}");
+    assert!(
+        !scene.has_media() && scene.pass_through && text.contains("-1 -1 -0.6"),
+        "{text}"
+    );
     scene
 }
 

@@ -44,8 +44,8 @@ use serde::{Deserialize, Serialize};
 use crate::film::image::Image;
 use crate::film::io::{write_atomic, ImageError};
 use crate::film::{Film, PixelAccumulator};
-use crate::stats::RenderStats;
 use crate::scene::Scene;
+use crate::stats::RenderStats;
 
 /// Version of the partial-film layout; files of another version are refused.
 pub const FORMAT_VERSION: u32 = 1;

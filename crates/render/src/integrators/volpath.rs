@@ -129,12 +129,9 @@ impl SampleIntegrator for VolPathIntegrator {
             ctx.rays.intersect += 1;
             let hit = scene.intersect(&ray);
             if let Some(m) = medium {
-                let t_hit = hit.as_ref().map_or(f32::INFINITY, |si| si.t);
-                let ms = scene.media[m as usize].sample(&ray, t_hit, &mut || sampler.get_1d());
-                beta *= ms.beta;
-                if beta.is_black() || !beta.is_finite() {
+                let Some(ms) = scene.sample_medium(m, &ray, hit.as_ref(), &mut beta, &mut || sampler.get_1d()) else {
                     break;
-                }
+                };
                 if ms.scattered {
                     // A medium vertex.
                     if bounces >= self.max_depth {

@@ -55,7 +55,11 @@ impl SpecularScatters {
         let mut out = Vec::with_capacity(n);
         out.push(None);
         for i in 1..n - 1 {
-            out.push(if x[i].delta { x[i].specular_scatter(&x[i + 1], &x[i - 1]) } else { None });
+            out.push(if x[i].delta {
+                x[i].specular_scatter(&x[i + 1], &x[i - 1])
+            } else {
+                None
+            });
         }
         SpecularScatters(out)
     }

@@ -322,7 +322,9 @@ impl Vertex {
                 }
             }
             VertexKind::Medium => {
-                let (Some(prev), Some(phase)) = (prev, &self.phase) else { return 0.0 };
+                let (Some(prev), Some(phase)) = (prev, &self.phase) else {
+                    return 0.0;
+                };
                 let wp = (prev.p - self.p).normalize_or_zero();
                 if wp == Vec3::ZERO {
                     return 0.0;
@@ -614,25 +616,34 @@ fn random_walk_in(
         if escaped || added >= max_vertices {
             break;
         }
-        let (Some(si), Some(bsdf)) = (&path[i].si, &path[i].bsdf) else {
+        let Some(next) = continue_from_surface(&mut path[i], sampler, mode, &mut beta) else {
             break;
         };
-        let Some(bs) = bsdf.sample_f(si.wo, sampler.get_2d(), mode) else {
-            break;
-        };
-        if bs.f.is_black() || !(bs.pdf > 0.0) {
-            break;
-        }
-        let (p, n) = (si.p, si.n);
-        beta *= bs.f * (bs.wi.dot(si.shading.n).abs() / bs.pdf);
-        if !beta.is_finite() || beta.is_black() {
-            break;
-        }
-        if bs.is_specular() {
-            path[i].delta = true;
-        }
-        ray = Scene::spawn_ray(p, n, bs.wi);
+        ray = next;
     }
+}
+
+/// Continues a random walk from surface vertex `v` by sampling its BSDF: multiplies `beta` by
+/// f·|cos θ| / pdf, marks `v` delta if the sampled lobe is, and returns the ray leaving it;
+/// `None` ends the walk (no BSDF, no sample, or a throughput that is black or not finite).
+#[inline]
+fn continue_from_surface(v: &mut Vertex, sampler: &mut Sampler, mode: TransportMode, beta: &mut Rgb) -> Option<Ray> {
+    let (Some(si), Some(bsdf)) = (&v.si, &v.bsdf) else {
+        return None;
+    };
+    let bs = bsdf.sample_f(si.wo, sampler.get_2d(), mode)?;
+    if bs.f.is_black() || !(bs.pdf > 0.0) {
+        return None;
+    }
+    *beta *= bs.f * (bs.wi.dot(si.shading.n).abs() / bs.pdf);
+    if !beta.is_finite() || beta.is_black() {
+        return None;
+    }
+    let ray = Scene::spawn_ray(si.p, si.n, bs.wi);
+    if bs.is_specular() {
+        v.delta = true;
+    }
+    Some(ray)
 }
 
 /// What [`random_walk_in_media`] found along a ray.
@@ -675,12 +686,9 @@ fn random_walk_in_media(
             rays.intersect += 1;
             let hit = scene.intersect(&ray);
             if let Some(m) = medium {
-                let t_hit = hit.as_ref().map_or(f32::INFINITY, |si| si.t);
-                let ms = scene.media[m as usize].sample(&ray, t_hit, &mut || sampler.get_1d());
-                beta *= ms.beta;
-                if beta.is_black() || !beta.is_finite() {
+                let Some(ms) = scene.sample_medium(m, &ray, hit.as_ref(), &mut beta, &mut || sampler.get_1d()) else {
                     return;
-                }
+                };
                 if ms.scattered {
                     let v = Vertex::in_medium(ray.at(ms.t), m, scene.media[m as usize].phase, -ray.d, beta);
                     if i < buf.len() {
@@ -734,35 +742,20 @@ fn random_walk_in_media(
             ray = Ray::new(v.p, ps.wi);
             continue;
         }
-        let (Some(si), Some(bsdf)) = (&v.si, &v.bsdf) else {
+        let Some(next) = continue_from_surface(v, sampler, mode, &mut beta) else {
             break;
         };
-        let Some(bs) = bsdf.sample_f(si.wo, sampler.get_2d(), mode) else {
-            break;
-        };
-        if bs.f.is_black() || !(bs.pdf > 0.0) {
-            break;
+        if let Some(si) = &v.si {
+            medium = scene.medium_after(si, next.d, medium);
         }
-        beta *= bs.f * (bs.wi.dot(si.shading.n).abs() / bs.pdf);
-        if !beta.is_finite() || beta.is_black() {
-            break;
-        }
-        v.delta = bs.is_specular();
-        medium = scene.medium_after(si, bs.wi, medium);
-        ray = Scene::spawn_ray(si.p, si.n, bs.wi);
+        ray = next;
     }
 }
 
 /// The transmittance between two vertices of a connection (black if a surface with a material
 /// is in the way), leaving `a` in the medium on the side of `b`: [`Scene::tr`]. A light vertex
 /// at infinity stands for the direction towards it, followed past the scene's bounds.
-pub fn connection_tr(
-    scene: &Scene,
-    a: &Vertex,
-    b: &Vertex,
-    sampler: &mut Sampler,
-    rays: &mut LocalRayCount,
-) -> Rgb {
+pub fn connection_tr(scene: &Scene, a: &Vertex, b: &Vertex, sampler: &mut Sampler, rays: &mut LocalRayCount) -> Rgb {
     let (pa, pb) = connection_ends(scene, a, b);
     let (from, to) = if a.is_infinite_light(scene) { (b, a) } else { (a, b) };
     let medium = from.medium_towards(scene, (to.p - from.p).normalize_or_zero());

@@ -182,6 +182,23 @@ impl Scene {
             _ => current,
         }
     }
+    /// Free-flight (or delta-tracking) sampling of medium `m` along `ray` up to the surface it
+    /// hits (`hit`; `None`: to infinity), with the sample's weight multiplied into `beta`;
+    /// `None` if the throughput is then black or not finite (the path ends).
+    #[inline]
+    pub fn sample_medium(
+        &self,
+        m: u32,
+        ray: &Ray,
+        hit: Option<&SurfaceInteraction>,
+        beta: &mut Rgb,
+        u: &mut impl FnMut() -> f32,
+    ) -> Option<crate::medium::MediumSample> {
+        let t_hit = hit.map_or(f32::INFINITY, |si| si.t);
+        let ms = self.media[m as usize].sample(ray, t_hit, u);
+        *beta *= ms.beta;
+        (!beta.is_black() && beta.is_finite()).then_some(ms)
+    }
     /// The transmittance between `from = (p0, n0)` (a point and its geometric normal; zero
     /// for a point in a medium) and `to = (p1, n1)`, leaving `p0` in `medium`: the product over the segments between
     /// boundaries of each medium's [`Medium::tr`], crossing any number of surfaces without
