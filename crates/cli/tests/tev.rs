@@ -169,7 +169,9 @@ fn check_stream(integrator_args: &[&str], name: &str) {
 
 #[test]
 fn path_tracer_streams_every_pass() {
-    check_stream(&["--integrator", "path", "--time", "1.5"], "path");
+    // Passes of about 1 s after a short first one: 4 s gives several even on a loaded machine
+    // (at 1.5 s, one pass now and then took it all).
+    check_stream(&["--integrator", "path", "--time", "4"], "path");
 }
 
 #[test]
