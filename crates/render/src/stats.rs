@@ -44,5 +44,39 @@ impl RenderStats {
     }
 }
 
+/// Adds another render's counts: samples, spp, rays, NaN/Inf samples and elapsed seconds
+/// (total compute time) add up; `interrupted` if either was; the first reason the chains did
+/// not start is kept; the depth shares are averaged weighted by samples.
+impl std::ops::AddAssign<&RenderStats> for RenderStats {
+    fn add_assign(&mut self, s: &RenderStats) {
+        let n = self.samples + s.samples;
+        if self.depth_share.len() < s.depth_share.len() {
+            self.depth_share.resize(s.depth_share.len(), 0.0);
+        }
+        for (i, d) in self.depth_share.iter_mut().enumerate() {
+            let theirs = s.depth_share.get(i).copied().unwrap_or(0.0);
+            *d = if n > 0 {
+                (*d * self.samples as f64 + theirs * s.samples as f64) / n as f64
+            } else {
+                0.0
+            };
+        }
+        self.samples = n;
+        self.spp += s.spp;
+        self.rays += s.rays;
+        self.intersect_rays += s.intersect_rays;
+        self.shadow_rays += s.shadow_rays;
+        self.elapsed_seconds += s.elapsed_seconds;
+        self.nan_or_inf_samples += s.nan_or_inf_samples;
+        let room = MAX_BAD_SAMPLE_NOTES.saturating_sub(self.nan_or_inf_examples.len());
+        self.nan_or_inf_examples
+            .extend(s.nan_or_inf_examples.iter().take(room).cloned());
+        self.interrupted |= s.interrupted;
+        if self.chains_not_started.is_none() {
+            self.chains_not_started.clone_from(&s.chains_not_started);
+        }
+    }
+}
+
 /// How many NaN/Inf/negative samples are described (per tile and per render).
 pub const MAX_BAD_SAMPLE_NOTES: usize = 8;

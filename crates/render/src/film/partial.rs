@@ -967,35 +967,11 @@ fn merged_header(parts: &[&PartialFilm]) -> Result<PartialHeader, PartialError> 
     })
 }
 
-/// Sums the counts of several renders' statistics: samples, spp, rays, NaN/Inf samples and
-/// elapsed seconds (total compute time) add up; `interrupted` if any was; the depth shares are
-/// averaged weighted by samples.
+/// The sum of several renders' statistics (`+=` on each: [`RenderStats`]).
 pub fn merge_stats(all: &[RenderStats]) -> RenderStats {
     let mut out = RenderStats::default();
     for s in all {
-        out.samples += s.samples;
-        out.spp += s.spp;
-        out.rays += s.rays;
-        out.intersect_rays += s.intersect_rays;
-        out.shadow_rays += s.shadow_rays;
-        out.elapsed_seconds += s.elapsed_seconds;
-        out.nan_or_inf_samples += s.nan_or_inf_samples;
-        let room = crate::stats::MAX_BAD_SAMPLE_NOTES.saturating_sub(out.nan_or_inf_examples.len());
-        out.nan_or_inf_examples
-            .extend(s.nan_or_inf_examples.iter().take(room).cloned());
-        out.interrupted |= s.interrupted;
-        if out.chains_not_started.is_none() {
-            out.chains_not_started.clone_from(&s.chains_not_started);
-        }
-        if out.depth_share.len() < s.depth_share.len() {
-            out.depth_share.resize(s.depth_share.len(), 0.0);
-        }
-        for (d, v) in out.depth_share.iter_mut().zip(&s.depth_share) {
-            *d += v * s.samples as f64;
-        }
-    }
-    if out.samples > 0 {
-        out.depth_share.iter_mut().for_each(|d| *d /= out.samples as f64);
+        out += s;
     }
     out
 }

@@ -71,7 +71,8 @@ impl ChainPlumbing<'_> {
     /// This run's statistics with the resumed checkpoint's: `new` counts this run's work
     /// (its samples the Monte Carlo pass's and the new mutations).
     fn total_stats(&self, new: &RenderStats) -> RenderStats {
-        let mut total = crate::film::partial::merge_stats(&[self.prior.clone(), new.clone()]);
+        let mut total = self.prior.clone();
+        total += new;
         total.interrupted = new.interrupted;
         total.chains_not_started.clone_from(&new.chains_not_started);
         total

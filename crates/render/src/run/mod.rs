@@ -412,7 +412,8 @@ pub fn render_full(
     };
     let samples_end = if req.time.is_some() { None } else { Some(end) };
     let combine = |st: &RenderStats| {
-        let mut total = crate::film::partial::merge_stats(&[prior.clone(), st.clone()]);
+        let mut total = prior.clone();
+        total += st;
         total.interrupted = st.interrupted;
         total
     };
