@@ -96,8 +96,9 @@ pub struct RenderArgs {
     /// scene's pixelsamples; with --time, the time decides).
     #[arg(long)]
     pub mpp: Option<u64>,
-    /// MLT: samples per pixel of the Monte Carlo pass for direct lighting (default 16; 0 hands
-    /// direct lighting to the chains). With --time the pass gets a quarter of the budget instead
+    /// MLT: samples per pixel of the Monte Carlo pass for direct lighting and for lights seen
+    /// through glass or in mirrors that are not far brighter than the image (default 16; 0
+    /// hands all of it to the chains). With --time the pass gets a quarter of the budget instead
     /// (as many samples as fit); `--direct-spp 0` still hands it to the chains.
     #[arg(long = "direct-spp")]
     pub direct_spp: Option<u32>,

@@ -175,6 +175,22 @@ impl Light {
         matches!(self, Light::Infinite { .. })
     }
 
+    /// The largest luminance of the radiance this light sends along a ray (an area light's
+    /// emitted radiance, an infinite light's brightest texel; 0 for point, spot and distant
+    /// lights, which no ray meets): the brightness of its image seen through delta vertices.
+    pub fn peak_radiance(&self) -> f32 {
+        match self {
+            Light::Area { l_emit, .. } => l_emit.luminance(),
+            Light::Infinite { l, map, .. } => {
+                let peak = map
+                    .as_ref()
+                    .map_or(1.0, |m| m.texels.iter().map(|t| t.luminance()).fold(0.0, f32::max));
+                peak * l.luminance()
+            }
+            _ => 0.0,
+        }
+    }
+
     /// Radiance emitted by an area light from a point with surface normal `n` in direction `w`.
     #[inline]
     pub fn l(&self, n: Vec3, w: Vec3) -> Rgb {

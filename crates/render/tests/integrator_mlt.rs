@@ -170,6 +170,7 @@ fn some_states(scene: &Scene, n: usize) -> (Vec<MltPath>, PathDomain) {
     let domain = PathDomain {
         max_edges: DEPTH as usize + 1,
         min_edges: 1,
+        specular_in_monte_carlo: Default::default(),
         raster: (b.min.as_vec2(), b.max.as_vec2()),
         pilot: None,
     };

@@ -72,6 +72,7 @@ fn flows(
     let domain = PathDomain {
         max_edges,
         min_edges: 2,
+        specular_in_monte_carlo: Default::default(),
         raster: (b.min.as_vec2(), b.max.as_vec2()),
         pilot: None,
     };

@@ -219,3 +219,127 @@ fn paths_through_thin_glass_are_chain_states() {
         "no paths through the pane: {classes:?}"
     );
 }
+
+/// Glints: a sphere light out of view and one behind a glass ball, seen in a mirror ball and in
+/// and through the glass ball
+/// over a dark matte floor (paths L S E, L S S E, L S S S E …). A path whose interior vertices are
+/// all delta is made by BDPT's s = 0 strategy alone, so a chain on one leaves its class only by
+/// hitting the light anew; such paths are the Monte Carlo pass's (`specular_in_monte_carlo`).
+const GLINTS: &str = r#"
+LookAt 0 -4 1.2  0 0 0.5  0 0 1
+Camera "perspective" "float fov" [ 35 ]
+Film "image" "integer xresolution" [ 32 ] "integer yresolution" [ 24 ]
+Sampler "random" "integer pixelsamples" [ 4 ]
+PixelFilter "box" "float xwidth" [ 0.5 ] "float ywidth" [ 0.5 ]
+WorldBegin
+AttributeBegin
+  AreaLightSource "diffuse" "rgb L" [ 40 40 40 ]
+  Translate -0.8 -1.5 2.2
+  Shape "sphere" "float radius" [ 0.25 ]
+AttributeEnd
+AttributeBegin
+  # Hidden from the camera behind the glass ball, seen through it.
+  AreaLightSource "diffuse" "rgb L" [ 20 20 20 ]
+  Translate 0.8 1.5 0.3
+  Shape "sphere" "float radius" [ 0.2 ]
+AttributeEnd
+Material "matte" "rgb Kd" [ 0.1 0.1 0.1 ]
+Shape "trianglemesh" "integer indices" [ 0 1 2 0 2 3 ] "point P" [ -6 -6 0 6 -6 0 6 6 0 -6 6 0 ]
+AttributeBegin
+  Material "glass" "float index" [ 1.5 ]
+  Translate 0.55 0 0.5
+  Shape "sphere" "float radius" [ 0.5 ]
+AttributeEnd
+AttributeBegin
+  Material "mirror" "rgb Kr" [ 0.9 0.9 0.9 ]
+  Translate -0.6 0 0.5
+  Shape "sphere" "float radius" [ 0.5 ]
+AttributeEnd
+"#;
+
+/// The share of the chains' steps on L S⁺ E paths (the share of ∫f* with plain f*).
+fn specular_share(out: &RenderOutput) -> f64 {
+    out.integrator_stats["path_classes"]
+        .as_array()
+        .expect("path_classes")
+        .iter()
+        .filter(|c| {
+            let s = c["signature"].as_str().unwrap_or("");
+            s.len() > 3 && s.starts_with('L') && s.ends_with('E') && s[1..s.len() - 1].bytes().all(|b| b == b'S')
+        })
+        .map(|c| c["share"].as_f64().unwrap_or(0.0))
+        .sum()
+}
+
+#[test]
+fn glints_are_rendered_by_the_monte_carlo_pass_and_agree_with_the_path_tracer() {
+    let scene = scene_from_str(GLINTS);
+    let request = |seed: u64, direct_spp: Option<u32>| RenderRequest {
+        integrator: Some("mlt".parse().unwrap()),
+        seed,
+        max_depth: Some(MAX_DEPTH),
+        mpp: Some(512),
+        bootstrap: Some(50_000),
+        // 64 chains: the Monte Carlo pass takes a light whose radiance over the image's mean
+        // is below 16 spp × 768 pixels / 64 chains = 192 (these: about 100 and 50).
+        chains: Some(64),
+        two_stage: Some(false),
+        direct_spp,
+        ..Default::default()
+    };
+    let run = |req: &RenderRequest| render(&scene, req, &AtomicBool::new(false), &|_, _| {}).expect("render");
+    // With everything in the chains (plain f*: their steps share out ∫f*), the share of the
+    // image in glints of k ≥ 3 edges (L S E, the mirror's single bounce, is the depth-1 pass's
+    // in any case).
+    let all_chains = run(&request(5, Some(0)));
+    let share = specular_share(&all_chains);
+    // With the Monte Carlo pass, no chain stands on such a path.
+    let split = run(&request(5, None));
+    let left = specular_share(&split);
+    println!(
+        "glints: L S+ E is {:.1}% of the chains' steps without the Monte Carlo pass, {left} with it",
+        100.0 * share
+    );
+    assert_eq!(left, 0.0, "chains stood on L S+ E paths");
+    // 8 MLT runs against 8 path-tracer runs (error bars as in `check`).
+    // (256 spp for the Monte Carlo pass: with its default 16 the direct light's noise would
+    // hide the glints.)
+    let ml: Vec<Image> = (0..RUNS).map(|k| run(&request(900 + k, Some(256))).image).collect();
+    let pt: Vec<Image> = (0..RUNS)
+        .map(|k| render_image(&scene, "path", 256, 40 + k, Some(MAX_DEPTH)))
+        .collect();
+    let account = agreement("glints mlt vs path", &ml, &pt, 8).unwrap_or_else(|e| panic!("{e}"));
+    println!("{account}");
+    // The test can see the glints (k ≥ 3): without them the image means would differ by more
+    // than the 4 standard errors the agreement allows.
+    let (m, sm) = mean_se(&ml.iter().map(mean_lum).collect::<Vec<_>>());
+    let (_, sp) = mean_se(&pt.iter().map(mean_lum).collect::<Vec<_>>());
+    let glints = share * mean_lum(&all_chains.image);
+    assert!(
+        glints > 4.0 * (sm * sm + sp * sp).sqrt() && share > 0.02,
+        "the glints ({glints:.4} of {m:.4}) are within the test's noise ({sm:.2e}, {sp:.2e})"
+    );
+}
+
+/// The rule of `MonteCarloLights`: on scene (c) at its own 128×96 and 16 spp with 4096 chains
+/// (L/L̄ < 16 · 12 288 / 4096 = 48), the 4 mm light (16 000, about 10⁵ times the image's mean of
+/// 0.18) stays with the chains and the dim sky (0.02) goes to the Monte Carlo pass; with 64
+/// chains (limit 3 072) the light still stays, and with an image mean of 1 000 it goes.
+#[test]
+fn the_monte_carlo_pass_takes_the_glints_of_dim_lights_only() {
+    use render::integrators::mlt::state::MonteCarloLights;
+    let scene = class_scene("tiny-area");
+    let area = scene
+        .lights
+        .iter()
+        .position(|l| l.peak_radiance() > 1000.0)
+        .expect("the tiny light");
+    let escaped = scene.lights.len();
+    let owned = |mean: f64, chains: f64| MonteCarloLights::choose(&scene, mean, 16.0, 12_288.0, chains).owned;
+    let o = owned(0.18, 4096.0);
+    assert!(!o[area] && o[escaped], "{o:?}");
+    assert!(!owned(0.18, 64.0)[area]);
+    assert!(owned(1000.0, 4096.0)[area]);
+    // One entry per light, and one for escaped rays.
+    assert_eq!(o.len(), scene.lights.len() + 1);
+}

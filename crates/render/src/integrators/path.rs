@@ -23,12 +23,27 @@ pub struct PathIntegrator {
     pub max_depth: u32,
     /// Russian roulette starts after this many bounces (pbrt-v3: 3).
     pub rr_depth: u32,
+    /// Past `max_depth`, a path whose every bounce so far was specular goes on through
+    /// specular bounces only, up to this many scattering events in all, adding the emission it
+    /// finds of the lights in `specular_tail_lights` and nothing else (no next-event
+    /// estimation). 0: off. With `max_depth` 1 these are the paths of Veach MLT's Monte Carlo
+    /// pass: k ≤ 2 edges, and L S⁺ E of the lights it owns, whose only strategy is the camera
+    /// subpath's (s = 0).
+    pub specular_tail: u32,
+    /// Per light of `Scene::lights`, then one entry for escaped rays (every infinite light):
+    /// whether the specular tail adds its emission.
+    pub specular_tail_lights: std::sync::Arc<[bool]>,
 }
 
 impl PathIntegrator {
     /// With pbrt-v3's Russian roulette start.
     pub fn new(max_depth: u32) -> PathIntegrator {
-        PathIntegrator { max_depth, rr_depth: 3 }
+        PathIntegrator {
+            max_depth,
+            rr_depth: 3,
+            specular_tail: 0,
+            specular_tail_lights: std::sync::Arc::new([]),
+        }
     }
 }
 
@@ -85,10 +100,18 @@ impl SampleIntegrator for PathIntegrator {
         // The previous scattering vertex: position and BSDF pdf of the direction taken, for
         // weighting emission found by the BSDF sample (None: camera or specular bounce).
         let mut prev: Option<(crate::geometry::Vec3, f32)> = None;
+        // Every bounce so far was specular (the path may go on into the specular tail).
+        let mut all_specular = true;
         loop {
             ctx.rays.intersect += 1;
             let hit = scene.intersect(&ray);
+            // Past max_depth (in the specular tail), only the emission of the lights it owns.
+            let counts =
+                |light: usize| bounces <= self.max_depth || self.specular_tail_lights.get(light) == Some(&true);
             let Some(si) = hit else {
+                if !counts(scene.lights.len()) {
+                    break;
+                }
                 for &li in &scene.infinite_lights {
                     let light = &scene.lights[li as usize];
                     let le = light.le(&ray);
@@ -108,7 +131,7 @@ impl SampleIntegrator for PathIntegrator {
                 break;
             };
             let prim = scene.primitive(&si);
-            if let Some(li) = prim.area_light {
+            if let Some(li) = prim.area_light.filter(|&li| counts(li as usize)) {
                 let light = &scene.lights[li as usize];
                 let le = light.l(si.n, -ray.d);
                 if !le.is_black() {
@@ -128,7 +151,9 @@ impl SampleIntegrator for PathIntegrator {
                 ray = Scene::spawn_ray(si.p, si.n, ray.d);
                 continue;
             };
-            if bounces >= self.max_depth {
+            // In the specular tail: past max_depth, on specular bounces only.
+            let tail = bounces >= self.max_depth;
+            if tail && !(all_specular && bounces < self.specular_tail) {
                 break;
             }
             let Some(bsdf) = scene.materials[mat as usize].bsdf(&si, TransportMode::Radiance) else {
@@ -139,7 +164,7 @@ impl SampleIntegrator for PathIntegrator {
             // Next-event estimation: one light chosen by power, weighted against BSDF sampling.
             let u_select = sampler.get_1d();
             let u_light = sampler.get_2d();
-            if bsdf.has_non_specular() && !scene.lights.is_empty() {
+            if !tail && bsdf.has_non_specular() && !scene.lights.is_empty() {
                 let (li, light_pick_pdf, _) = scene.light_distribution.sample_discrete(u_select);
                 let light = &scene.lights[li];
                 if let Some(ls) = light.sample_li(&scene.meshes, si.p, u_light) {
@@ -170,6 +195,10 @@ impl SampleIntegrator for PathIntegrator {
             else {
                 break;
             };
+            all_specular &= specular;
+            if tail && !specular {
+                break;
+            }
             ray = Scene::spawn_ray(si.p, si.n, wi);
             // The light density of the BSDF-sampled direction is evaluated from the ray's actual
             // origin, so that it describes the very ray that found the emitter.

@@ -10,7 +10,10 @@
 //! bootstrap (§11.3), whose resampled candidates also seed the chains: no start-up bias.
 //!
 //! The Monte Carlo part (§11.5): direct lighting (paths of one or two edges) is rendered by a
-//! path tracer of depth 1 when `direct_spp > 0`; the chains sample the rest. Paths through
+//! path tracer of depth 1 when `direct_spp > 0`, and with it the paths that see a light
+//! through delta vertices only (L S⁺ E) for the lights not much brighter than the image
+//! (`state::MonteCarloLights`: the chains would hold each of their glints as an island),
+//! which it traces on through specular bounces; the chains sample the rest. Paths through
 //! delta vertices (glass, mirrors) are chain states like any other, with f̃ and the densities of
 //! the reduced measure (`FullPath::reduced_densities`).
 
@@ -23,7 +26,7 @@ pub mod multichain;
 pub mod state;
 
 use self::lens::LensPerturbation;
-use self::state::{MltPath, PathDomain, Pilot};
+use self::state::{MltPath, MonteCarloLights, PathDomain, Pilot};
 use super::path::PathIntegrator;
 use super::{render_samples_with, PassPlan, RenderOptions};
 use crate::bsdf::{BsdfSample, BxdfFlags, TransportMode};
@@ -172,7 +175,8 @@ pub struct MltSettings {
     pub chains: usize,
     /// Mutations per pixel.
     pub mpp: f64,
-    /// Samples per pixel of the Monte Carlo pass for direct lighting; 0 hands it to the chains.
+    /// Samples per pixel of the Monte Carlo pass for direct lighting and L S⁺ E; 0 hands them to
+    /// the chains.
     pub direct_spp: u32,
     /// Splat through the reconstruction filter.
     pub filtered: bool,
@@ -291,6 +295,7 @@ impl MltSettings {
         PathDomain {
             max_edges: self.max_depth as usize + 1,
             min_edges: if self.direct_spp > 0 { 3 } else { 1 },
+            specular_in_monte_carlo: Default::default(),
             raster: (b.min.as_vec2(), b.max.as_vec2()),
             pilot: None,
         }
@@ -476,6 +481,36 @@ enum Pass {
     Bootstrap,
     /// Two-stage MLT's pilot, independent of the start-up.
     Pilot,
+    /// The image-brightness estimate that parts L S⁺ E between the Monte Carlo pass and the
+    /// chains, independent of both.
+    Brightness,
+}
+
+/// BDPT samples of [`image_mean_estimate`].
+const BRIGHTNESS_SAMPLES: usize = 8192;
+
+/// A quick estimate of the image's mean luminance, every path length counted (k = 1 …
+/// `domain.max_edges`): [`BRIGHTNESS_SAMPLES`] BDPT samples, summed in index order (the same
+/// whatever the threads). It only sets which lights' L S⁺ E paths the Monte Carlo pass takes.
+fn image_mean_estimate(scene: &Scene, settings: &MltSettings, domain: &PathDomain, film: &Film) -> f64 {
+    use rayon::prelude::*;
+    let all = PathDomain {
+        min_edges: 1,
+        pilot: None,
+        specular_in_monte_carlo: Default::default(),
+        ..domain.clone()
+    };
+    let sums: Vec<f64> = (0..BRIGHTNESS_SAMPLES)
+        .into_par_iter()
+        .map(|i| {
+            let mut rays = LocalRayCount::default();
+            bootstrap_sample(scene, settings, &all, film, i, false, None, Pass::Brightness, &mut rays)
+                .iter()
+                .map(|c| c.0)
+                .sum()
+        })
+        .collect();
+    sums.iter().sum::<f64>() / BRIGHTNESS_SAMPLES as f64
 }
 
 /// One bootstrap candidate: the BDPT sample with index `i` through a uniformly chosen point of
@@ -499,6 +534,7 @@ fn bootstrap_sample(
     let stream = match pass {
         Pass::Bootstrap => settings.seed ^ 0xB0075,
         Pass::Pilot => settings.seed ^ 0x9170_7000,
+        Pass::Brightness => settings.seed ^ 0xB216_4700,
     };
     let mut sampler = Sampler::new(&SamplerConfig::random(1), IVec2::ZERO, IVec2::ONE, stream);
     sampler.start_pixel_sample((0, 0), i as u64);
@@ -526,6 +562,14 @@ fn bootstrap_sample(
         ) else {
             continue;
         };
+        // s = 0 is the one strategy that can make a path with delta vertices only inside
+        // (L S⁺ E, which the Monte Carlo pass may own): ask the domain then.
+        if s == 0
+            && state::all_interior_delta(&camera[..t])
+            && domain.specular_in_monte_carlo.owns(scene, &camera[t - 1])
+        {
+            continue;
+        }
         let p_raster = c.p_raster.unwrap_or(p_film);
         // Light tracing (t = 1): weighed as BDPT's splats (on the film's pixels only).
         let v = match c.p_raster {
@@ -941,7 +985,16 @@ pub fn render_mlt_job(
 ) -> Result<MltRun, StateError> {
     let mut stats = MltStats::default();
     let mut domain = settings.domain(film);
-    // The Monte Carlo pass: direct lighting (paths of at most two edges) by a depth-1 path
+    if settings.direct_spp > 0 {
+        domain.specular_in_monte_carlo = MonteCarloLights::choose(
+            scene,
+            image_mean_estimate(scene, settings, &domain, film),
+            settings.direct_spp as f64,
+            film.pixel_bounds().area() as f64,
+            settings.chains as f64,
+        );
+    }
+    // The Monte Carlo pass: direct lighting (paths of at most two edges) and L S⁺ E by a depth-1 path
     // tracer. With a time budget, it gets a quarter of it (whole passes), the pilot and the
     // bootstrap at most `START_UP_SHARE`, the chains the rest.
     let start = std::time::Instant::now();
@@ -956,7 +1009,13 @@ pub fn render_mlt_job(
     let mut on_round = job.on_round.take();
     let todo = (end - begin).saturating_sub(done0);
     let dstats = if todo > 0 && time.is_none_or(|t| t > 0.0) {
-        let pt = PathIntegrator::new(1);
+        // Depth 1, and on through specular bounces: the paths outside the chains' domain.
+        let owned = &domain.specular_in_monte_carlo;
+        let pt = PathIntegrator {
+            specular_tail: if owned.is_empty() { 0 } else { settings.max_depth },
+            specular_tail_lights: owned.owned.clone(),
+            ..PathIntegrator::new(1)
+        };
         let sampler = Sampler::new(
             &SamplerConfig::random(direct_spp as u64),
             film.sample_bounds().min,

@@ -65,6 +65,9 @@ pub struct PathDomain {
     pub max_edges: usize,
     /// Smallest number of edges: 3 when direct lighting (k ≤ 2) is computed separately.
     pub min_edges: usize,
+    /// The lights whose paths with delta interior vertices only (L S⁺ E: the light seen through
+    /// glass or in mirrors) are left to the Monte Carlo pass too (see [`MonteCarloLights`]).
+    pub specular_in_monte_carlo: MonteCarloLights,
     /// The raster region the film records, `[min, max)`: paths landing elsewhere have f* = 0.
     pub raster: (Vec2, Vec2),
     /// Two-stage MLT's pilot, by which f* is divided (None: f* = luminance f).
@@ -72,10 +75,81 @@ pub struct PathDomain {
 }
 
 impl PathDomain {
-    /// True if the chains sample paths of this length.
-    pub fn contains(&self, vertices: &[Vertex]) -> bool {
+    /// True if the chains sample this path: its length is theirs, and it is not an L S⁺ E path
+    /// of a light the Monte Carlo pass owns.
+    pub fn contains(&self, scene: &Scene, vertices: &[Vertex]) -> bool {
         let k = vertices.len().saturating_sub(1);
-        k >= self.min_edges && k <= self.max_edges
+        k >= self.min_edges
+            && k <= self.max_edges
+            && !(all_interior_delta(vertices) && self.specular_in_monte_carlo.owns(scene, &vertices[0]))
+    }
+}
+
+/// True if every interior vertex x₁ … x_{k−1} of a path x₀ … x_k (light to eye, at least one
+/// of them) is a delta vertex: the class L S⁺ E.
+pub fn all_interior_delta(vertices: &[Vertex]) -> bool {
+    let k = vertices.len().saturating_sub(1);
+    k >= 2 && vertices[1..k].iter().all(|v| v.delta)
+}
+
+/// Which lights' L S⁺ E paths the Monte Carlo pass renders instead of the chains. Such a path
+/// is made by BDPT's s = 0 strategy alone, so a chain leaves its class only by hitting the
+/// light anew: every glint is an island, holding the chains seeded on it (b/M each). Per-pixel
+/// sampling estimates a glint of area a (pixels) with N·a samples at N spp; the chains hand it
+/// about M·(share of the image) = M·a·L/(L̄·P) chains, L its radiance, L̄ the image's mean,
+/// P the pixels. So the pass takes a light when L/L̄ < N·P/M: the glints of ordinary lights
+/// (coffee's glass pot: 4 800 chains' steps in 30 s went nowhere) but not of a 4 mm light
+/// 10⁵ times brighter than the image, whose sub-pixel glints per-pixel sampling turns into
+/// fireflies. The choice changes the variance only: every path is counted by exactly one side.
+#[derive(Clone, Debug, Default)]
+pub struct MonteCarloLights {
+    /// Per light of [`Scene::lights`], then one entry for rays that escape (every infinite
+    /// light at once). Empty: none.
+    pub owned: std::sync::Arc<[bool]>,
+}
+
+impl MonteCarloLights {
+    /// True if the pass renders the L S⁺ E paths that start on `x0` (a light vertex, a surface
+    /// on an area light, or an escaped ray's end).
+    pub fn owns(&self, scene: &Scene, x0: &Vertex) -> bool {
+        if self.owned.is_empty() {
+            return false;
+        }
+        let index = match x0.kind {
+            VertexKind::Light { light: None } => Some(scene.lights.len()),
+            _ => x0.light_index(scene).map(|l| l as usize),
+        };
+        index.is_some_and(|i| self.owned.get(i).copied().unwrap_or(false))
+    }
+
+    /// True if the pass renders the L S⁺ E paths of light `light` (`None`: escaped rays).
+    pub fn owns_light(&self, scene: &Scene, light: Option<u32>) -> bool {
+        let i = light.map_or(scene.lights.len(), |l| l as usize);
+        self.owned.get(i).copied().unwrap_or(false)
+    }
+
+    /// True if it owns no light.
+    pub fn is_empty(&self) -> bool {
+        !self.owned.iter().any(|&o| o)
+    }
+
+    /// The rule above for a render of `pixels` pixels, `spp` samples per pixel in the Monte
+    /// Carlo pass and `chains` chains, the image's mean luminance estimated as `mean`.
+    pub fn choose(scene: &Scene, mean: f64, spp: f64, pixels: f64, chains: f64) -> MonteCarloLights {
+        let limit = spp * pixels / chains.max(1.0);
+        let takes = |peak: f64| peak > 0.0 && (!(mean > 0.0) || peak / mean < limit);
+        let infinite = scene
+            .infinite_lights
+            .iter()
+            .map(|&l| scene.lights[l as usize].peak_radiance() as f64)
+            .fold(0.0, f64::max);
+        let owned: Vec<bool> = scene
+            .lights
+            .iter()
+            .map(|l| takes(l.peak_radiance() as f64))
+            .chain(std::iter::once(takes(infinite)))
+            .collect();
+        MonteCarloLights { owned: owned.into() }
     }
 }
 
@@ -187,7 +261,7 @@ impl MltPath {
         rays: &mut LocalRayCount,
     ) -> Option<MltPath> {
         let x = &path.vertices;
-        if x.len() < 2 || !domain.contains(x) || x[x.len() - 1].kind != VertexKind::Camera {
+        if x.len() < 2 || !domain.contains(scene, x) || x[x.len() - 1].kind != VertexKind::Camera {
             return None;
         }
         let scatters = SpecularScatters::of(&path)?;
