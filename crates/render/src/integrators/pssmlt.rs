@@ -23,9 +23,9 @@
 use super::bdpt::BdptIntegrator;
 use super::{SampleIntegrator, TileContext};
 use crate::chain::budget::{PhaseEnd, PhaseLimit, CHUNK, START_UP_SHARE};
-use crate::chain::checkpoint::{decode, encode, shard_chains, ChainJob, ChainSnapshot, StateError, StateHeader};
-use crate::chain::checkpoint::{StateReader, StateWriter};
-use crate::chain::driver::{run_chains_from, Bootstrap, ChainBudget, ChainRun, MarkovChain, Splats};
+use crate::chain::checkpoint::{ChainJob, StateError, StateReader, StateWriter};
+use crate::chain::driver::{Bootstrap, ChainBudget, ChainRun, MarkovChain, Splats};
+use crate::chain::render::{idle_image, image_scale, ChainFamily, ChainRender, ChainsEnd, ChainsSpec};
 use crate::film::image::Image;
 use crate::film::partial::{ChainsInfo, LargeStepSums};
 use crate::film::Film;
@@ -36,6 +36,7 @@ use crate::scene::{RayCounter, Scene};
 use crate::spectrum::Rgb;
 use mcmc::metropolis::acceptance_probability;
 use mcmc::{Acceptance, Rng, Tentative};
+use std::marker::PhantomData;
 use std::sync::atomic::{AtomicBool, Ordering};
 use std::time::Instant;
 
@@ -407,7 +408,7 @@ impl PrimaryRun {
     pub fn image(&self, film: &Film) -> Image {
         match &self.bootstrap_image {
             Some(img) => img.clone(),
-            None => film.image(image_scale(self.b, film, self.run.mutations)),
+            None => film.image(image_scale(self.b, FilmArea::of(film).pixels(), self.run.mutations)),
         }
     }
     /// Statistics summed over the chains whose group satisfies `keep`.
@@ -419,23 +420,6 @@ impl PrimaryRun {
             }
         }
         s
-    }
-}
-
-/// Adds a slice's account to the run's (`r` counts the mutations of earlier slices too).
-fn add_run(total: &mut ChainRun, r: &ChainRun) {
-    total.mutations = r.mutations;
-    total.per_chain.clone_from(&r.per_chain);
-    total.elapsed_seconds += r.elapsed_seconds;
-    total.interrupted |= r.interrupted;
-    total.bad_samples += r.bad_samples;
-}
-
-fn image_scale(b: f64, film: &Film, mutations: u64) -> f64 {
-    if mutations == 0 {
-        0.0
-    } else {
-        b * FilmArea::of(film).pixels() / mutations as f64
     }
 }
 
@@ -548,6 +532,62 @@ pub struct PrimaryKind {
     pub refine_b: bool,
 }
 
+/// The chains of a primary-sample render ([`ChainFamily`]): chain `j` starts at bootstrap
+/// candidate `seeds[j]`, with that candidate's meaning (`evaluator_of`) and its own mutation
+/// generator.
+struct PrimaryFamily<'a, E, G> {
+    scene: &'a Scene,
+    settings: &'a PrimarySettings,
+    area: FilmArea,
+    seeds: &'a [usize],
+    evaluator_of: &'a G,
+    refine_b: bool,
+    evaluator: PhantomData<fn() -> E>,
+}
+
+impl<E: PrimaryEvaluator, G: Fn(usize) -> (usize, E) + Sync> ChainFamily for PrimaryFamily<'_, E, G> {
+    type Chain = PrimarySampleChain<E>;
+
+    fn fresh(&self, j: usize) -> PrimarySampleChain<E> {
+        let i = self.seeds[j];
+        let s = self.settings;
+        let mut c = PrimarySampleChain::new(
+            self.scene,
+            (self.evaluator_of)(i).1,
+            self.area,
+            candidate_vector(s, i),
+            s.large_step,
+        );
+        c.set_rng(Rng::new(s.seed ^ CHAIN_SALT, j as u64));
+        c
+    }
+
+    fn read(&self, j: usize, r: &mut StateReader) -> Result<PrimarySampleChain<E>, StateError> {
+        let evaluator = (self.evaluator_of)(self.seeds[j]).1;
+        PrimarySampleChain::read_state(r, evaluator, self.area, self.settings.large_step)
+    }
+
+    fn write(&self, chain: &PrimarySampleChain<E>, w: &mut StateWriter) {
+        chain.write_state(w);
+    }
+
+    fn amend_info(&self, chains: &[PrimarySampleChain<E>], info: &mut ChainsInfo) {
+        if self.refine_b {
+            let mut large = LargeStepSums::default();
+            for c in chains {
+                large.proposed += c.stats.large.proposed;
+                large.f_sum += c.stats.large_f_sum;
+            }
+            info.large_steps = Some(large);
+        }
+    }
+}
+
+/// Bootstrap candidate `i`'s vector (its generator `Rng::new(seed, i)`).
+fn candidate_vector(settings: &PrimarySettings, i: usize) -> PrimarySampleVector {
+    PrimarySampleVector::new(Rng::new(settings.seed, i as u64), settings.sigma, STREAMS)
+}
+
 /// Runs primary-sample chains on `film`: a bootstrap of `candidates` independent vectors
 /// (candidate i is the first evaluation of a vector with generator `Rng::new(seed, i)`, by
 /// `evaluator_of(i)`), then the chains of `job`'s shard among the `settings.chains` chains
@@ -570,7 +610,6 @@ pub fn run_primary<E: PrimaryEvaluator>(
     let start = Instant::now();
     let area = FilmArea::of(film);
     let counter = RayCounter::default();
-    let vector = |i: usize| PrimarySampleVector::new(Rng::new(settings.seed, i as u64), settings.sigma, STREAMS);
     // The bootstrap is a fixed phase: at most `START_UP_SHARE` of a time budget, in chunks
     // (of whole groups: MMLT's candidates cycle through the depths), fewer candidates when the
     // budget is short. A resumed render repeats its checkpoint's bootstrap exactly (its b and
@@ -594,7 +633,7 @@ pub fn run_primary<E: PrimaryEvaluator>(
         &limit,
         |i, splats| {
             let (_, e) = evaluator_of(i);
-            let mut sampler = Sampler::Primary(vector(i));
+            let mut sampler = Sampler::Primary(candidate_vector(settings, i));
             let mut ctx = TileContext::default();
             let mut c = Contribution::default();
             e.evaluate(scene, &area, &mut sampler, &mut ctx, &mut c);
@@ -618,88 +657,37 @@ pub fn run_primary<E: PrimaryEvaluator>(
         bootstrap_end,
         ..Default::default()
     };
-    // Every shard draws the same seeds; this one runs chains [first, end) of them.
+    // Every shard draws the same seeds; this one runs its range of them.
     let seeds = bootstrap.select(settings.chains, settings.seed);
-    let mutations = settings.mpp.saturating_mul(area.pixels() as u64);
-    let (first, end, shard_mutations) = shard_chains(job.shard, seeds.len() as u64, mutations);
-    let header = StateHeader {
-        integrator: kind.integrator.to_string(),
+    let family = PrimaryFamily {
+        scene,
+        settings,
+        area,
+        seeds: &seeds,
+        evaluator_of: &evaluator_of,
+        refine_b: kind.refine_b,
+        evaluator: PhantomData,
+    };
+    let spec = ChainsSpec {
+        integrator: kind.integrator,
         chains: seeds.len() as u64,
-        first,
-        end,
+        shard: job.shard,
+        mutations: settings.mpp.saturating_mul(area.pixels() as u64),
+        timed: settings.time.is_some(),
         b: b_boot,
+        b_std_error: bootstrap.b_std_error * kind.b_factor,
+        bootstrap_samples: candidates as u64,
+        pilot_samples: None,
     };
-    let new_chain = |j: usize| {
-        let i = seeds[j];
-        let mut c = PrimarySampleChain::new(scene, evaluator_of(i).1, area, vector(i), settings.large_step);
-        c.set_rng(Rng::new(settings.seed ^ CHAIN_SALT, j as u64));
-        c
-    };
-    let (mut chains, done): (Vec<PrimarySampleChain<E>>, Vec<u64>) = match job.resume.and_then(|r| r.state) {
-        Some(bytes) => {
-            let saved = decode(bytes, &header)?;
-            let mut chains = Vec::with_capacity(saved.len());
-            let mut done = Vec::with_capacity(saved.len());
-            for (k, (d, payload)) in saved.into_iter().enumerate() {
-                let i = seeds[first as usize + k];
-                let mut r = StateReader::new(payload);
-                let c = PrimarySampleChain::read_state(&mut r, evaluator_of(i).1, area, settings.large_step)
-                    .map_err(|e| StateError(format!("chain {}: {e}", first as usize + k)))?;
-                chains.push(c);
-                done.push(d);
-            }
-            (chains, done)
-        }
-        None => {
-            use rayon::prelude::*;
-            let chains: Vec<_> = (first as usize..end as usize).into_par_iter().map(new_chain).collect();
-            let done = vec![0; chains.len()];
-            (chains, done)
-        }
-    };
+    let mut chains = ChainRender::start(scene, film, family, &spec, job.resume.and_then(|r| r.state))?;
+    let (first, end) = chains.range();
+    let shard_mutations = chains.shard_mutations();
     let groups: Vec<usize> = (first as usize..end as usize)
         .map(|j| evaluator_of(seeds[j]).0)
         .collect();
-    let requested = settings.time.is_none().then_some(shard_mutations);
-    // The chains section of a partial film of the chains as they are.
-    let info_of = |chains: &[PrimarySampleChain<E>], run: &ChainRun| {
-        let mut large = LargeStepSums::default();
-        for c in chains {
-            large.proposed += c.stats.large.proposed;
-            large.f_sum += c.stats.large_f_sum;
-        }
-        ChainsInfo {
-            chains: header.chains,
-            first,
-            end,
-            mutations: run.mutations,
-            mutations_requested: requested,
-            b: b_boot,
-            b_std_error: bootstrap.b_std_error * kind.b_factor,
-            bootstrap_samples: candidates as u64,
-            large_steps: kind.refine_b.then_some(large),
-            pilot_samples: None,
-        }
-    };
-    let encode_state = |chains: &[PrimarySampleChain<E>], run: &ChainRun| {
-        encode(&header, &run.per_chain, |k, w| chains[k].write_state(w))
-    };
     let mut on_round = job.on_round.take();
-    let mut after_round = |f: &Film, chains: &[PrimarySampleChain<E>], run: &ChainRun| {
-        if let Some(cb) = on_round.as_mut() {
-            cb(&ChainSnapshot {
-                film: f,
-                samples: None,
-                sample_stats: None,
-                info: Some(info_of(chains, run)),
-                encode: &|| Some(encode_state(chains, run)),
-            });
-        }
-    };
-    out.run.per_chain.clone_from(&done);
-    out.run.mutations = done.iter().sum();
     let chain_time = settings.time.map(|t| (t - bootstrap_seconds).max(0.0));
-    if !chains.is_empty() && !bootstrap_interrupted && !stop.load(Ordering::Relaxed) {
+    if !chains.chains.is_empty() && !bootstrap_interrupted && !stop.load(Ordering::Relaxed) {
         match (chain_time, settings.preview_every) {
             // A time budget with previews: the driver runs in time slices of the preview
             // interval (its rounds are sized in mutations, which for slow chains can be longer
@@ -708,7 +696,7 @@ pub fn run_primary<E: PrimaryEvaluator>(
                 let chain_start = Instant::now();
                 loop {
                     let remaining = t - chain_start.elapsed().as_secs_f64();
-                    if remaining <= 0.0 || out.run.mutations >= shard_mutations {
+                    if remaining <= 0.0 || chains.run.mutations >= shard_mutations {
                         break;
                     }
                     let budget = ChainBudget {
@@ -717,28 +705,14 @@ pub fn run_primary<E: PrimaryEvaluator>(
                         preview_every: None,
                         filtered: false,
                     };
-                    let before = out.run.mutations;
-                    let done = out.run.per_chain.clone();
-                    let r = run_chains_from(
-                        scene,
-                        &mut chains,
-                        film,
-                        &budget,
-                        &done,
-                        stop,
-                        progress,
-                        &mut |_, _| {},
-                        &mut after_round,
-                    );
-                    add_run(&mut out.run, &r);
+                    let before = chains.run.mutations;
+                    let r = chains.advance(&budget, stop, progress, &mut |_, _| {}, &mut on_round);
                     if r.interrupted || r.mutations == before {
                         break;
                     }
                     if chain_start.elapsed().as_secs_f64() < t {
-                        preview(
-                            &film.image(image_scale(b_boot, film, out.run.mutations)),
-                            out.run.mutations,
-                        );
+                        let m = chains.run.mutations;
+                        preview(&film.image(image_scale(b_boot, area.pixels(), m)), m);
                     }
                 }
             }
@@ -749,37 +723,34 @@ pub fn run_primary<E: PrimaryEvaluator>(
                     preview_every: settings.preview_every,
                     filtered: false,
                 };
-                let r = run_chains_from(
-                    scene,
-                    &mut chains,
-                    film,
+                chains.advance(
                     &budget,
-                    &done,
                     stop,
                     progress,
-                    &mut |f, m| preview(&f.image(image_scale(b_boot, f, m)), m),
-                    &mut after_round,
+                    &mut |f, m| preview(&f.image(image_scale(b_boot, area.pixels(), m)), m),
+                    &mut on_round,
                 );
-                add_run(&mut out.run, &r);
             }
         }
     }
+    let ChainsEnd {
+        mut chains,
+        run,
+        info,
+        state,
+        ..
+    } = chains.finish(job.keep_state && !bootstrap_interrupted);
+    out.run = run;
     out.run.interrupted |= bootstrap_interrupted || stop.load(Ordering::Relaxed);
     // No mutation made (the budget ended, or an interrupt came, before the chains could run):
     // the image is the bootstrap's estimate, b_factor · pixels / candidates × its splats.
-    if out.run.mutations == 0 && bootstrap.b > 0.0 {
-        let scale = kind.b_factor * area.pixels() / candidates.max(1) as f64;
-        out.bootstrap_image = Some(boot_film.image(scale));
-    }
+    out.bootstrap_image = idle_image(&out.run, &bootstrap, &boot_film, kind.b_factor, area.pixels());
     for c in chains.iter_mut() {
         c.flush_rays(&counter);
         out.bad_samples += c.bad_samples();
     }
-    let info = info_of(&chains, &out.run);
     out.b = info.image_b();
-    if job.keep_state && !bootstrap_interrupted {
-        out.chain_state = Some(encode_state(&chains, &out.run));
-    }
+    out.chain_state = state;
     out.info = info;
     out.chains = groups.into_iter().zip(chains.iter().map(|c| c.stats)).collect();
     out.bootstrap = bootstrap;

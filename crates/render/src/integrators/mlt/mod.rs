@@ -28,9 +28,9 @@ use super::path::PathIntegrator;
 use super::{render_samples_with, PassPlan, RenderOptions};
 use crate::bsdf::{BsdfSample, BxdfFlags, TransportMode};
 use crate::chain::budget::{run_chunks, PhaseEnd, PhaseLimit, CHUNK, START_UP_SHARE};
-use crate::chain::checkpoint::StateReader;
-use crate::chain::checkpoint::{decode, encode, shard_chains, ChainJob, ChainSnapshot, StateError, StateHeader};
-use crate::chain::driver::{run_chains_from, Bootstrap, ChainBudget, ChainRun, MarkovChain, Splats};
+use crate::chain::checkpoint::{ChainJob, ChainSnapshot, StateError, StateReader, StateWriter};
+use crate::chain::driver::{Bootstrap, ChainBudget, MarkovChain, Splats};
+use crate::chain::render::{bootstrap_image, idle_image, image_scale, ChainFamily, ChainRender, ChainsEnd, ChainsSpec};
 use crate::film::partial::{ChainsInfo, SampleRange};
 use crate::film::Film;
 use crate::geometry::{Ray, Vec2, Vec3};
@@ -43,7 +43,7 @@ use crate::stats::RenderStats;
 use glam::IVec2;
 use mcmc::metropolis::{acceptance_probability, Acceptance, Tentative};
 use mcmc::Rng;
-use std::sync::atomic::AtomicBool;
+use std::sync::atomic::{AtomicBool, AtomicU64, Ordering};
 
 /// What every mutation works with: the scene, the chains' domain, the chain's random stream
 /// and its ray counter.
@@ -921,6 +921,35 @@ pub struct MltRun {
     pub bootstrap_image: Option<crate::film::image::Image>,
 }
 
+/// The chains of an MLT render ([`ChainFamily`]): chain `j` starts at the bootstrap's seed
+/// path `states[j]` with random stream `j`; a resumed chain whose saved path fails its
+/// re-evaluation restarts from that seed ([`checkpoint::read_chain`]), counted in `reseeded`.
+struct MltFamily<'a> {
+    scene: &'a Scene,
+    settings: &'a MltSettings,
+    domain: &'a PathDomain,
+    states: &'a [MltPath],
+    reseeded: AtomicU64,
+}
+
+impl<'a> ChainFamily for MltFamily<'a> {
+    type Chain = MltChain<'a>;
+
+    fn fresh(&self, j: usize) -> MltChain<'a> {
+        MltChain::new(self.settings, self.domain.clone(), self.states[j].clone(), j as u64)
+    }
+
+    fn read(&self, j: usize, r: &mut StateReader) -> Result<MltChain<'a>, StateError> {
+        let (chain, rebuilt) = checkpoint::read_chain(self.scene, self.fresh(j), &self.states[j], r)?;
+        self.reseeded.fetch_add(u64::from(!rebuilt), Ordering::Relaxed);
+        Ok(chain)
+    }
+
+    fn write(&self, chain: &MltChain<'a>, w: &mut StateWriter) {
+        checkpoint::write_chain(chain, w);
+    }
+}
+
 /// [`render_mlt`] for a [`ChainJob`]: the shard's share of the Monte Carlo pass's sample
 /// indices and of the chains (every shard runs the whole bootstrap), continuing a checkpoint
 /// whose sums the caller has put in `film` and `direct_film`. `job.on_round` gets the state
@@ -1102,7 +1131,6 @@ pub fn render_mlt_job(
             }
         },
     );
-    let bootstrap_image = || (boot.b > 0.0).then(|| boot_film.image(pixels / boot.weights.len().max(1) as f64));
     stats.b = boot.b;
     stats.b_std_error = boot.b_std_error;
     stats.bootstrap_samples = boot.weights.len();
@@ -1111,7 +1139,7 @@ pub fn render_mlt_job(
     stats.seed_failures = failures;
     if boot_end.interrupted {
         stats.interrupted = true;
-        run.bootstrap_image = bootstrap_image();
+        run.bootstrap_image = bootstrap_image(&boot, &boot_film, 1.0, pixels);
         stats.image_from_bootstrap = run.bootstrap_image.is_some();
         stats.message = Some("interrupted before the chains started: the image is the bootstrap's estimate".into());
         run.stats = stats;
@@ -1132,84 +1160,51 @@ pub fn render_mlt_job(
         run.stats = stats;
         return Ok(run);
     }
-    let total = (settings.mpp * pixels).round() as u64;
-    let (first, last, shard_total) = shard_chains(job.shard, states.len() as u64, total);
-    let header = StateHeader {
-        integrator: "mlt".into(),
-        chains: states.len() as u64,
-        first,
-        end: last,
-        b: boot.b,
+    let family = MltFamily {
+        scene,
+        settings,
+        domain: &domain,
+        states: &states,
+        reseeded: AtomicU64::new(0),
     };
-    let fresh = |j: usize| MltChain::new(settings, domain.clone(), states[j].clone(), j as u64);
-    let mut chains: Vec<MltChain> = Vec::with_capacity((last - first) as usize);
-    let mut done: Vec<u64> = Vec::with_capacity(chains.capacity());
-    match job.resume.and_then(|r| r.state) {
-        Some(bytes) => {
-            for (k, (d, payload)) in decode(bytes, &header)?.into_iter().enumerate() {
-                let j = first as usize + k;
-                let mut r = StateReader::new(payload);
-                let (chain, rebuilt) = checkpoint::read_chain(scene, fresh(j), &states[j], &mut r)
-                    .map_err(|e| StateError(format!("chain {j}: {e}")))?;
-                stats.resume_reseeded += u64::from(!rebuilt);
-                chains.push(chain);
-                done.push(d);
-            }
-        }
-        None => {
-            use rayon::prelude::*;
-            chains = (first as usize..last as usize).into_par_iter().map(fresh).collect();
-            done.resize(chains.len(), 0);
-        }
-    }
+    let spec = ChainsSpec {
+        integrator: "mlt",
+        chains: states.len() as u64,
+        shard: job.shard,
+        mutations: (settings.mpp * pixels).round() as u64,
+        timed: time.is_some(),
+        b: boot.b,
+        b_std_error: boot.b_std_error,
+        bootstrap_samples: boot.weights.len() as u64,
+        pilot_samples: stats.pilot_samples.map(|n| n as u64),
+    };
+    let mut chains = ChainRender::start(scene, film, family, &spec, job.resume.and_then(|r| r.state))?;
+    chains.report_samples(samples, stats.direct.clone());
     let time = time.map(|t| (t - start.elapsed().as_secs_f64()).max(0.0));
     let budget = ChainBudget {
         // With a time budget the mutations are an upper bound (`settings.mpp` infinite when
         // only the time decides).
-        mutations: shard_total.min(u64::MAX / 2),
+        mutations: chains.shard_mutations().min(u64::MAX / 2),
         time,
         preview_every,
         filtered: settings.filtered,
     };
     let b = boot.b;
-    let info_of = |run: &ChainRun| ChainsInfo {
-        chains: header.chains,
-        first,
-        end: last,
-        mutations: run.mutations,
-        mutations_requested: time.is_none().then_some(shard_total),
-        b,
-        b_std_error: boot.b_std_error,
-        bootstrap_samples: boot.weights.len() as u64,
-        large_steps: None,
-        pilot_samples: stats.pilot_samples.map(|n| n as u64),
-    };
-    let encode_state = |chains: &[MltChain], run: &ChainRun| {
-        encode(&header, &run.per_chain, |k, w| checkpoint::write_chain(&chains[k], w))
-    };
-    let direct_stats = stats.direct.clone();
-    let mut after_round = |f: &Film, chains: &[MltChain], r: &ChainRun| {
-        if let Some(cb) = on_round.as_mut() {
-            cb(&ChainSnapshot {
-                film: f,
-                samples: Some(samples),
-                sample_stats: direct_stats.as_ref(),
-                info: Some(info_of(r)),
-                encode: &|| Some(encode_state(chains, r)),
-            });
-        }
-    };
-    let chain_run = run_chains_from(
-        scene,
-        &mut chains,
-        film,
+    chains.advance(
         &budget,
-        &done,
         stop,
         progress,
         &mut |f, done| preview(f, b * pixels / done.max(1) as f64),
-        &mut after_round,
+        &mut on_round,
     );
+    let ChainsEnd {
+        family,
+        chains,
+        run: chain_run,
+        info,
+        state,
+    } = chains.finish(job.keep_state);
+    stats.resume_reseeded = family.reseeded.into_inner();
     stats.chains = chains.len();
     stats.mutations = chain_run.mutations;
     stats.chain_seconds = chain_run.elapsed_seconds;
@@ -1237,18 +1232,12 @@ pub fn render_mlt_job(
         .collect();
     stats.path_lengths = lengths;
     (stats.path_classes, stats.stuck) = diagnostics::summarise(chains.iter().map(|c| &c.diagnostics));
-    run.scale = if chain_run.mutations > 0 {
-        b * pixels / chain_run.mutations as f64
-    } else {
-        // The chains could not run (the budget ended, or an interrupt came, first).
-        run.bootstrap_image = bootstrap_image();
-        stats.image_from_bootstrap = run.bootstrap_image.is_some();
-        0.0
-    };
-    run.info = Some(info_of(&chain_run));
-    if job.keep_state {
-        run.chain_state = Some(encode_state(&chains, &chain_run));
-    }
+    run.scale = image_scale(b, pixels, chain_run.mutations);
+    // The chains could not run (the budget ended, or an interrupt came, first).
+    run.bootstrap_image = idle_image(&chain_run, &boot, &boot_film, 1.0, pixels);
+    stats.image_from_bootstrap = run.bootstrap_image.is_some();
+    run.info = Some(info);
+    run.chain_state = state;
     run.stats = stats;
     Ok(run)
 }
