@@ -316,3 +316,127 @@ pub fn idle_image(run: &ChainRun, bootstrap: &Bootstrap, film: &Film, factor: f6
 pub fn bootstrap_image(bootstrap: &Bootstrap, film: &Film, factor: f64, pixels: f64) -> Option<Image> {
     (bootstrap.b > 0.0).then(|| film.image(factor * pixels / bootstrap.weights.len().max(1) as f64))
 }
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::chain::driver::Splats;
+    use crate::film::Filter;
+    use crate::geometry::Vec2;
+    use crate::spectrum::Rgb;
+    use mcmc::Rng;
+
+    /// A chain whose whole state is its random stream.
+    struct Toy(Rng);
+    impl MarkovChain for Toy {
+        fn step(&mut self, _: &Scene, splats: &mut Splats) {
+            let p = Vec2::new(self.0.uniform_f32() * 8.0, self.0.uniform_f32() * 8.0);
+            splats.add(p, Rgb::new(self.0.uniform_f32(), 0.1, 0.2));
+        }
+    }
+    struct Toys;
+    impl ChainFamily for Toys {
+        type Chain = Toy;
+        fn fresh(&self, j: usize) -> Toy {
+            Toy(Rng::new(3, j as u64))
+        }
+        fn read(&self, _: usize, r: &mut StateReader) -> Result<Toy, StateError> {
+            Ok(Toy(r.rng()?))
+        }
+        fn write(&self, chain: &Toy, w: &mut StateWriter) {
+            w.rng(&chain.0);
+        }
+    }
+
+    fn scene() -> Scene {
+        crate::scene::load_scene_str(
+            "Camera \"perspective\" Film \"image\" \"integer xresolution\" 8 \"integer yresolution\" 8 WorldBegin WorldEnd",
+            std::path::Path::new("toy.pbrt"),
+            &Default::default(),
+        )
+        .unwrap()
+    }
+
+    fn spec(shard: Shard, mutations: u64) -> ChainsSpec {
+        ChainsSpec {
+            integrator: "toy",
+            chains: 7,
+            shard,
+            mutations,
+            timed: false,
+            b: 0.5,
+            b_std_error: 0.01,
+            bootstrap_samples: 100,
+            pilot_samples: None,
+        }
+    }
+
+    fn budget(mutations: u64) -> ChainBudget {
+        ChainBudget {
+            mutations,
+            ..Default::default()
+        }
+    }
+
+    #[test]
+    fn a_resumed_render_continues_its_chains_and_rounds_are_offered_as_snapshots() {
+        let scene = scene();
+        let film = Film::new((8, 8), [0.0, 1.0, 0.0, 1.0], Filter::default(), 1.0);
+        let stop = AtomicBool::new(false);
+        let total = 3_000_000;
+        // Uninterrupted: several rounds, each but the last offered with its chains section and
+        // a decodable state.
+        let mut whole = ChainRender::start(&scene, &film, Toys, &spec(Shard::WHOLE, total), None).unwrap();
+        let mut snapshots = Vec::new();
+        let mut cb = |s: &ChainSnapshot| {
+            let info = s.info.clone().unwrap();
+            let state = (s.encode)().unwrap();
+            snapshots.push((info, state));
+        };
+        let mut on_round: Option<&mut dyn FnMut(&ChainSnapshot)> = Some(&mut cb);
+        let r = whole.advance(&budget(total), &stop, &|_, _| {}, &mut |_, _| {}, &mut on_round);
+        assert_eq!(r.mutations, total);
+        assert!(snapshots.len() >= 2, "{} snapshots", snapshots.len());
+        let (info, _) = &snapshots[0];
+        assert_eq!((info.chains, info.first, info.end, info.b), (7, 0, 7, 0.5));
+        assert_eq!(info.mutations_requested, Some(total));
+        assert!(info.mutations > 0 && info.mutations < total);
+        // Resumed from the first snapshot: the same chains, on to the same final state.
+        let (_, state) = &snapshots[0];
+        let mut resumed = ChainRender::start(&scene, &film, Toys, &spec(Shard::WHOLE, total), Some(state)).unwrap();
+        assert_eq!(resumed.run.mutations, info.mutations);
+        resumed.advance(&budget(total), &stop, &|_, _| {}, &mut |_, _| {}, &mut None);
+        let (a, b) = (whole.finish(true), resumed.finish(true));
+        assert_eq!(a.run.per_chain, b.run.per_chain);
+        assert_eq!(a.info, b.info);
+        assert_eq!(a.state, b.state);
+        assert_eq!(image_scale(0.5, 64.0, a.run.mutations), 0.5 * 64.0 / total as f64);
+        assert_eq!(image_scale(0.5, 64.0, 0), 0.0);
+    }
+
+    #[test]
+    fn a_shard_restores_its_own_chains_and_a_damaged_chain_is_named() {
+        let scene = scene();
+        let film = Film::new((8, 8), [0.0, 1.0, 0.0, 1.0], Filter::default(), 1.0);
+        let shard = Shard::new(1, 2).unwrap();
+        let render = ChainRender::start(&scene, &film, Toys, &spec(shard, 700), None).unwrap();
+        let (first, end) = render.range();
+        assert_eq!((first, end), shard.range(7));
+        assert_eq!(render.chains.len() as u64, end - first);
+        assert_eq!(render.shard_mutations(), 100 * (end - first));
+        // A state whose chains have no payload: the first one fails, by its render-wide index.
+        let header = StateHeader {
+            integrator: "toy".into(),
+            chains: 7,
+            first,
+            end,
+            b: 0.5,
+        };
+        let done = vec![0; (end - first) as usize];
+        let bytes = encode(&header, &done, |_, _| {});
+        let err = ChainRender::start(&scene, &film, Toys, &spec(shard, 700), Some(&bytes))
+            .err()
+            .unwrap();
+        assert!(err.0.starts_with(&format!("chain {first}: ")), "{}", err.0);
+    }
+}

@@ -679,15 +679,15 @@ pub fn run_primary<E: PrimaryEvaluator>(
         bootstrap_samples: candidates as u64,
         pilot_samples: None,
     };
-    let mut chains = ChainRender::start(scene, film, family, &spec, job.resume.and_then(|r| r.state))?;
-    let (first, end) = chains.range();
-    let shard_mutations = chains.shard_mutations();
+    let mut render = ChainRender::start(scene, film, family, &spec, job.resume.and_then(|r| r.state))?;
+    let (first, end) = render.range();
+    let shard_mutations = render.shard_mutations();
     let groups: Vec<usize> = (first as usize..end as usize)
         .map(|j| evaluator_of(seeds[j]).0)
         .collect();
     let mut on_round = job.on_round.take();
     let chain_time = settings.time.map(|t| (t - bootstrap_seconds).max(0.0));
-    if !chains.chains.is_empty() && !bootstrap_interrupted && !stop.load(Ordering::Relaxed) {
+    if !render.chains.is_empty() && !bootstrap_interrupted && !stop.load(Ordering::Relaxed) {
         match (chain_time, settings.preview_every) {
             // A time budget with previews: the driver runs in time slices of the preview
             // interval (its rounds are sized in mutations, which for slow chains can be longer
@@ -696,7 +696,7 @@ pub fn run_primary<E: PrimaryEvaluator>(
                 let chain_start = Instant::now();
                 loop {
                     let remaining = t - chain_start.elapsed().as_secs_f64();
-                    if remaining <= 0.0 || chains.run.mutations >= shard_mutations {
+                    if remaining <= 0.0 || render.run.mutations >= shard_mutations {
                         break;
                     }
                     let budget = ChainBudget {
@@ -705,13 +705,13 @@ pub fn run_primary<E: PrimaryEvaluator>(
                         preview_every: None,
                         filtered: false,
                     };
-                    let before = chains.run.mutations;
-                    let r = chains.advance(&budget, stop, progress, &mut |_, _| {}, &mut on_round);
+                    let before = render.run.mutations;
+                    let r = render.advance(&budget, stop, progress, &mut |_, _| {}, &mut on_round);
                     if r.interrupted || r.mutations == before {
                         break;
                     }
                     if chain_start.elapsed().as_secs_f64() < t {
-                        let m = chains.run.mutations;
+                        let m = render.run.mutations;
                         preview(&film.image(image_scale(b_boot, area.pixels(), m)), m);
                     }
                 }
@@ -723,7 +723,7 @@ pub fn run_primary<E: PrimaryEvaluator>(
                     preview_every: settings.preview_every,
                     filtered: false,
                 };
-                chains.advance(
+                render.advance(
                     &budget,
                     stop,
                     progress,
@@ -739,7 +739,7 @@ pub fn run_primary<E: PrimaryEvaluator>(
         info,
         state,
         ..
-    } = chains.finish(job.keep_state && !bootstrap_interrupted);
+    } = render.finish(job.keep_state && !bootstrap_interrupted);
     out.run = run;
     out.run.interrupted |= bootstrap_interrupted || stop.load(Ordering::Relaxed);
     // No mutation made (the budget ended, or an interrupt came, before the chains could run):

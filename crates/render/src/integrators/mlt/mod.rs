@@ -1178,19 +1178,19 @@ pub fn render_mlt_job(
         bootstrap_samples: boot.weights.len() as u64,
         pilot_samples: stats.pilot_samples.map(|n| n as u64),
     };
-    let mut chains = ChainRender::start(scene, film, family, &spec, job.resume.and_then(|r| r.state))?;
-    chains.report_samples(samples, stats.direct.clone());
+    let mut render = ChainRender::start(scene, film, family, &spec, job.resume.and_then(|r| r.state))?;
+    render.report_samples(samples, stats.direct.clone());
     let time = time.map(|t| (t - start.elapsed().as_secs_f64()).max(0.0));
     let budget = ChainBudget {
         // With a time budget the mutations are an upper bound (`settings.mpp` infinite when
         // only the time decides).
-        mutations: chains.shard_mutations().min(u64::MAX / 2),
+        mutations: render.shard_mutations().min(u64::MAX / 2),
         time,
         preview_every,
         filtered: settings.filtered,
     };
     let b = boot.b;
-    chains.advance(
+    render.advance(
         &budget,
         stop,
         progress,
@@ -1203,7 +1203,7 @@ pub fn render_mlt_job(
         run: chain_run,
         info,
         state,
-    } = chains.finish(job.keep_state);
+    } = render.finish(job.keep_state);
     stats.resume_reseeded = family.reseeded.into_inner();
     stats.chains = chains.len();
     stats.mutations = chain_run.mutations;
@@ -1233,7 +1233,8 @@ pub fn render_mlt_job(
     stats.path_lengths = lengths;
     (stats.path_classes, stats.stuck) = diagnostics::summarise(chains.iter().map(|c| &c.diagnostics));
     run.scale = image_scale(b, pixels, chain_run.mutations);
-    // The chains could not run (the budget ended, or an interrupt came, first).
+    // When the chains could not run (the budget ended, or an interrupt came, first), the
+    // image is the bootstrap's estimate.
     run.bootstrap_image = idle_image(&chain_run, &boot, &boot_film, 1.0, pixels);
     stats.image_from_bootstrap = run.bootstrap_image.is_some();
     run.info = Some(info);
