@@ -330,6 +330,19 @@ impl FullPath {
         scene: &Scene,
         scatters: &SpecularScatters,
     ) -> Option<(Rgb, crate::geometry::Vec2)> {
+        let ([r, g, b], p) = self.unoccluded_contribution_f64(scene, scatters)?;
+        Some((Rgb::new(r as f32, g as f32, b as f32), p))
+    }
+
+    /// [`Self::unoccluded_contribution_with`] in double precision. f itself can pass f32's
+    /// range where its density does too: a path bouncing 13 times in a 1.3 mm crack between
+    /// glossy surfaces (coffee's maker) has G ≈ 5·10⁵ per edge and BSDF values to 7·10⁴, and
+    /// f > 10³⁸ (BDPT never forms f alone: its throughputs are ratios f/p).
+    pub fn unoccluded_contribution_f64(
+        &self,
+        scene: &Scene,
+        scatters: &SpecularScatters,
+    ) -> Option<([f64; 3], crate::geometry::Vec2)> {
         let x = &self.vertices;
         let n = x.len();
         if n < 2 || x[n - 1].kind != VertexKind::Camera {
@@ -339,7 +352,7 @@ impl FullPath {
         let (we, p_raster) = scene
             .camera
             .we(&Ray::new(x[k].p, (x[k - 1].p - x[k].p).normalize_or_zero()))?;
-        let mut f = x[0].le(scene, &x[1]) * we;
+        let mut f = F64Rgb::of(x[0].le(scene, &x[1]) * we);
         if f.is_black() {
             return None;
         }
@@ -349,14 +362,14 @@ impl FullPath {
             // vertex contributes its lobe's weight instead (see `reduced_densities`).
             let v = &x[i];
             if v.delta {
-                f *= scatters.at(i)?.r;
+                f.mul(scatters.at(i)?.r);
             } else {
                 let Some(bsdf) = &v.bsdf else {
                     return None;
                 };
                 let wo = (x[i + 1].p - v.p).normalize_or_zero();
                 let wi = (x[i - 1].p - v.p).normalize_or_zero();
-                f *= bsdf.f(wo, wi, TransportMode::Radiance);
+                f.mul(bsdf.f(wo, wi, TransportMode::Radiance));
             }
             if f.is_black() {
                 return None;
@@ -391,11 +404,32 @@ impl FullPath {
             } else if b.on_surface() {
                 g *= b.ns.dot(w).abs();
             }
-            f *= g;
+            f.scale(g as f64);
             if f.is_black() {
                 return None;
             }
         }
-        Some((f, p_raster))
+        Some((f.0, p_raster))
+    }
+}
+
+/// An RGB value in double precision, for products that can leave f32's range.
+#[derive(Clone, Copy, Debug)]
+struct F64Rgb([f64; 3]);
+
+impl F64Rgb {
+    fn of(c: Rgb) -> F64Rgb {
+        F64Rgb([c.r as f64, c.g as f64, c.b as f64])
+    }
+    fn mul(&mut self, c: Rgb) {
+        self.0[0] *= c.r as f64;
+        self.0[1] *= c.g as f64;
+        self.0[2] *= c.b as f64;
+    }
+    fn scale(&mut self, k: f64) {
+        self.0.iter_mut().for_each(|v| *v *= k);
+    }
+    fn is_black(&self) -> bool {
+        self.0.iter().all(|&v| v == 0.0)
     }
 }

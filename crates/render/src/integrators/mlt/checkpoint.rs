@@ -23,7 +23,7 @@ use crate::path::full::FullPath;
 use crate::path::{Vertex, VertexKind};
 use crate::scene::{LocalRayCount, Scene};
 
-/// Relative tolerance of the re-evaluated f against the saved f.
+/// Relative tolerance of the re-evaluated f/f* against the saved one.
 const F_TOLERANCE: f32 = 1e-3;
 
 /// Writes `chain`'s state (between steps).

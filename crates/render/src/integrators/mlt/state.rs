@@ -203,7 +203,9 @@ impl std::fmt::Display for Signature {
 pub struct MltPath {
     /// The path x₀ … x_k, light to eye.
     pub path: FullPath,
-    /// Its measurement contribution f(x̄) (thesis eq. 8.7; the reduced f̃ with delta vertices).
+    /// Its measurement contribution per unit of the target, f(x̄)/f*(x̄) (f: thesis eq. 8.7;
+    /// the reduced f̃ with delta vertices), what a step records with its weight. f itself
+    /// can pass f32's range; this ratio cannot.
     pub f: Rgb,
     /// Where it meets the image.
     pub p_raster: Vec2,
@@ -265,13 +267,18 @@ impl MltPath {
             return None;
         }
         let scatters = SpecularScatters::of(&path)?;
-        let (f, p_raster) = path.unoccluded_contribution_with(scene, &scatters)?;
-        let fstar = f.luminance() as f64 * domain.pilot.as_ref().map_or(1.0, |p| p.weight(p_raster));
+        // f in double precision (it can pass f32's range on long glossy paths; see
+        // `unoccluded_contribution_f64`), kept as f/f*, which is bounded.
+        let ([r, g, b], p_raster) = path.unoccluded_contribution_f64(scene, &scatters)?;
+        let luminance = 0.212671 * r + 0.715160 * g + 0.072169 * b;
+        let fstar = luminance * domain.pilot.as_ref().map_or(1.0, |p| p.weight(p_raster));
         let (lo, hi) = domain.raster;
         let inside = p_raster.x >= lo.x && p_raster.y >= lo.y && p_raster.x < hi.x && p_raster.y < hi.y;
-        if !inside || !(fstar > 0.0) || !f.is_finite() || f.has_negative() {
+        let valid = [r, g, b].iter().all(|v| v.is_finite() && *v >= 0.0);
+        if !inside || !(fstar > 0.0) || !fstar.is_finite() || !valid {
             return None;
         }
+        let f = Rgb::new((r / fstar) as f32, (g / fstar) as f32, (b / fstar) as f32);
         for &e in test_edges {
             if !path.edges_visible(scene, e..e + 1, rays) {
                 return None;
@@ -292,6 +299,6 @@ impl MltPath {
 
     /// The value to splat for this path recorded with weight `w`: w · f(x̄)/f*(x̄).
     pub fn splat_value(&self, w: f64) -> Rgb {
-        self.f * (w / self.fstar) as f32
+        self.f * w as f32
     }
 }
