@@ -81,7 +81,7 @@ impl PathDomain {
         let k = vertices.len().saturating_sub(1);
         k >= self.min_edges
             && k <= self.max_edges
-            && !(all_interior_delta(vertices) && self.specular_in_monte_carlo.owns(scene, &vertices[0]))
+            && !(self.specular_in_monte_carlo.owns(scene, &vertices[0]) && all_interior_delta(vertices))
     }
 }
 
@@ -120,12 +120,6 @@ impl MonteCarloLights {
             _ => x0.light_index(scene).map(|l| l as usize),
         };
         index.is_some_and(|i| self.owned.get(i).copied().unwrap_or(false))
-    }
-
-    /// True if the pass renders the L S⁺ E paths of light `light` (`None`: escaped rays).
-    pub fn owns_light(&self, scene: &Scene, light: Option<u32>) -> bool {
-        let i = light.map_or(scene.lights.len(), |l| l as usize);
-        self.owned.get(i).copied().unwrap_or(false)
     }
 
     /// True if it owns no light.
