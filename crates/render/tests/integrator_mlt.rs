@@ -181,11 +181,19 @@ fn some_states(scene: &Scene, n: usize) -> (Vec<MltPath>, PathDomain) {
     (states, domain)
 }
 
+/// On the glass Cornell box, and in media (the gas box of `medium`, with the smoke-filled glass
+/// sphere: medium vertices, whose densities include free-flight sampling, kept and added).
 #[test]
 fn bidirectional_t_matches_a_brute_force_enumeration_of_deletions() {
-    let scene = cornell();
-    let (states, domain) = some_states(&scene, 200);
+    bidirectional_t_matches_enumeration(&cornell());
+    let gas = crate::medium::gas_box_scene(16, true, 1.0);
+    bidirectional_t_matches_enumeration(&gas);
+}
+
+fn bidirectional_t_matches_enumeration(scene: &Scene) {
+    let (states, domain) = some_states(scene, 200);
     assert!(states.len() > 150);
+    let mut with_medium_vertices = 0;
     let mut rng = Rng::new(5, 5);
     let mut rays = LocalRayCount::default();
     let mut checked = 0;
@@ -193,7 +201,7 @@ fn bidirectional_t_matches_a_brute_force_enumeration_of_deletions() {
     for x in &states {
         for _ in 0..20 {
             let mut cx = render::integrators::mlt::MutationContext {
-                scene: &scene,
+                scene,
                 domain: &domain,
                 rng: &mut cx_rng,
                 rays: &mut rays,
@@ -202,8 +210,8 @@ fn bidirectional_t_matches_a_brute_force_enumeration_of_deletions() {
             let Some(p) = bidirectional::propose(&mut cx, x) else {
                 continue;
             };
-            let fwd = bidirectional::density(&scene, x, &p.y, &domain);
-            let bwd = bidirectional::density(&scene, &p.y, x, &domain);
+            let fwd = bidirectional::density(scene, x, &p.y, &domain);
+            let bwd = bidirectional::density(scene, &p.y, x, &domain);
             let rel = |a: f64, b: f64| (a - b).abs() / a.abs().max(b.abs()).max(1e-300);
             assert!(
                 rel(p.forward, fwd) < 1e-6,
@@ -219,10 +227,19 @@ fn bidirectional_t_matches_a_brute_force_enumeration_of_deletions() {
             // T(ȳ→x̄) may be 0: e.g. x̄ = L E (an emitter seen directly) cannot be rebuilt by
             // joining the light point to the lens (s = t = 1 is not a strategy).
             checked += 1;
+            if p.y.has_medium_vertex() && x.has_medium_vertex() {
+                with_medium_vertices += 1;
+            }
         }
         let _ = rng.next_u32();
     }
     assert!(checked > 400, "only {checked} proposals checked");
+    if scene.has_media() {
+        assert!(
+            with_medium_vertices > 100,
+            "only {with_medium_vertices} proposals between paths with medium vertices"
+        );
+    }
 }
 
 #[test]

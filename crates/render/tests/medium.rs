@@ -114,6 +114,76 @@ fn homogeneous_free_flight_sampling_is_unbiased() {
     assert_within("scattering weight", ms, ss_, scat, 1e-6);
 }
 
+/// The densities path-space MLT puts into its tentative densities for free-flight sampling
+/// (`HomogeneousMedium::scatter_density`, `pass_probability`) are those of the sampler: the
+/// scattering distances of 200 000 samples over a segment, in 16 bins, pass a χ² test against
+/// the bins' integrals of the reported density, and the pass-through share is the reported
+/// probability (within 5σ of a binomial count). Negative control: the density of the mean σt
+/// (what a sampler of one channel would report) is rejected.
+#[test]
+fn homogeneous_distance_densities_are_the_samplers() {
+    // Channels far apart (σt 0.15, 2, 4.05), so that one channel's density is far off.
+    let (sa, ss) = (Rgb::new(0.05, 0.5, 0.05), Rgb::new(0.1, 1.5, 4.0));
+    let m = Medium::homogeneous(sa, ss, 0.0);
+    let MediumKind::Homogeneous(h) = &m.kind else {
+        unreachable!()
+    };
+    let ray = Ray::new(Vec3::ZERO, Vec3::X);
+    let (d, bins, n) = (2.0f32, 16usize, 200_000usize);
+    let mut rng = Rng::new(9, 0);
+    let mut observed = vec![0.0f64; bins];
+    let mut passed = 0usize;
+    for _ in 0..n {
+        let s = m.sample(&ray, d, &mut || rng.uniform_f32());
+        if s.scattered {
+            observed[((s.t / d * bins as f32) as usize).min(bins - 1)] += 1.0;
+        } else {
+            passed += 1;
+        }
+    }
+    let bin_probability = |density: &dyn Fn(f32) -> f64| -> Vec<f64> {
+        (0..bins)
+            .map(|i| {
+                let steps = 64;
+                (0..steps)
+                    .map(|j| {
+                        let t = d * (i as f32 + (j as f32 + 0.5) / steps as f32) / bins as f32;
+                        density(t) * (d / (bins * steps) as f32) as f64
+                    })
+                    .sum()
+            })
+            .collect()
+    };
+    let pass = h.pass_probability(d) as f64;
+    let expected = pass * n as f64;
+    let sd = (n as f64 * pass * (1.0 - pass)).sqrt();
+    assert!(
+        (passed as f64 - expected).abs() < 5.0 * sd,
+        "passed {passed} of {n}, reported {pass}"
+    );
+    // Conditioned on scattering: the bins' probabilities over (1 − pass).
+    let right: Vec<f64> = bin_probability(&|t| h.scatter_density(t) as f64)
+        .iter()
+        .map(|p| p / (1.0 - pass))
+        .collect();
+    let total: f64 = right.iter().sum();
+    assert!((total - 1.0).abs() < 1e-3, "the reported density integrates to {total}");
+    // (Normalised for the midpoint rule's error.)
+    let right: Vec<f64> = right.iter().map(|p| p / total).collect();
+    let chi = mcmc::diagnostics::chi_square_test(&observed, &right, 5.0).unwrap();
+    assert!(chi.p_value > 1e-4, "reported density: p = {}", chi.p_value);
+    let mean_st = h.sigma_t.average();
+    let wrong = bin_probability(&|t| (mean_st * (-mean_st * t).exp()) as f64);
+    let total: f64 = wrong.iter().sum();
+    let wrong: Vec<f64> = wrong.iter().map(|p| p / total).collect();
+    let chi = mcmc::diagnostics::chi_square_test(&observed, &wrong, 5.0).unwrap();
+    assert!(
+        chi.p_value < 1e-6,
+        "a one-channel density accepted: p = {}",
+        chi.p_value
+    );
+}
+
 /// A grid with random densities, placed by a non-trivial transform.
 fn random_grid(seed: u64, sa: Rgb, ss: Rgb) -> GridDensityMedium {
     let mut rng = Rng::new(seed, 1);
@@ -591,12 +661,15 @@ fn medium_errors_name_file_line_and_column() {
     );
 }
 
-/// Veach's path-space MLT does not render media yet: it refuses before rendering, naming the
-/// first MakeNamedMedium; the other integrators render ("volpath" is the path tracer).
+/// Veach's path-space MLT renders homogeneous media but refuses a grid medium before
+/// rendering (its tentative densities need the transmittance in closed form), naming the first
+/// MakeNamedMedium; the other integrators render it ("volpath" is the path tracer).
 #[test]
-fn veach_mlt_refuses_media() {
+fn veach_mlt_refuses_grid_media() {
+    let grid = "MakeNamedMedium \"fog\" \"string type\" \"heterogeneous\" \"rgb sigma_a\" [0 0 0] \
+                \"rgb sigma_s\" [1 1 1] \"integer nx\" 1 \"integer ny\" 1 \"integer nz\" 1 \"float density\" [1]";
     let scene = furnace_scene(
-        FOG,
+        grid,
         "",
         "AttributeBegin\nMediumInterface \"fog\" \"\"\nMaterial \"none\"\nShape \"sphere\"\nAttributeEnd",
     );
@@ -606,11 +679,11 @@ fn veach_mlt_refuses_media() {
         ..Default::default()
     };
     let e = match render::run::render(&scene, &req, &AtomicBool::new(false), &|_, _| {}) {
-        Ok(_) => panic!("mlt rendered a scene with media"),
+        Ok(_) => panic!("mlt rendered a scene with a grid medium"),
         Err(e) => e.to_string(),
     };
     assert!(e.starts_with("test.pbrt:8:1: "), "{e}");
-    assert!(e.contains("does not render yet"), "{e}");
+    assert!(e.contains("heterogeneous (grid) medium"), "{e}");
     for integrator in ["volpath", "bdpt"] {
         let img = render_image(&scene, integrator, 4, 1, Some(50));
         assert!(img.mean_luminance() > 0.5, "{integrator}");
@@ -740,10 +813,13 @@ fn pane_scene(res: u32) -> Scene {
 
 /// `k` independent images of `scene` by `integrator` (seeds from `seed0`): spp per pixel for
 /// BDPT and the path tracer, mutations per pixel for the chains (each run its own bootstrap).
+/// `"mlt-bidirectional"` is Veach MLT with the bidirectional mutation alone and plain f*.
 fn runs(scene: &Scene, integrator: &str, k: u64, seed0: u64, spp: u32, depth: u32) -> Vec<Image> {
     (0..k)
         .map(|i| {
-            let chains = matches!(integrator, "pssmlt" | "mmlt");
+            let chains = matches!(integrator, "pssmlt" | "mmlt" | "mlt" | "mlt-bidirectional");
+            let bidirectional_only = integrator == "mlt-bidirectional";
+            let integrator = if bidirectional_only { "mlt" } else { integrator };
             let req = render::run::RenderRequest {
                 integrator: Some(integrator.parse().unwrap()),
                 seed: seed0 + i,
@@ -751,7 +827,17 @@ fn runs(scene: &Scene, integrator: &str, k: u64, seed0: u64, spp: u32, depth: u3
                 spp: (!chains).then_some(spp),
                 mpp: chains.then_some(spp as u64),
                 bootstrap: chains.then_some(20_000),
-                chains: chains.then_some(128),
+                // Veach MLT's chains each carry b/M of the image, M = chains: 512 of them keep
+                // a chain's share of a 4×4 block at 3% (with 128 it was 13%, and one chain on
+                // a bright path failed a block at 5σ).
+                chains: chains.then_some(if integrator == "mlt" { 512 } else { 128 }),
+                // Veach MLT with its bidirectional mutation alone, plain f*.
+                mutations: bidirectional_only.then(|| {
+                    "bidirectional=1,lens_subpath=0,lens_perturbation=0,caustic_perturbation=0,\
+                     multi_chain_perturbation=0"
+                        .to_string()
+                }),
+                two_stage: bidirectional_only.then_some(false),
                 ..Default::default()
             };
             render::run::render(scene, &req, &AtomicBool::new(false), &|_, _| {})
@@ -810,5 +896,94 @@ fn pssmlt_and_mmlt_agree_with_bdpt_in_media() {
             let img = runs(&scene, integrator, k, 1300, 64, depth);
             assert_agree(&format!("{name}: {integrator} vs bdpt"), &img, &bd, 8);
         }
+    }
+}
+
+// ---------------------------------------------------------------- Veach MLT in media
+
+/// A closed matte box holding a ball of homogeneous gas (bounded by a material-less sphere),
+/// lit by a 20 cm area light under the ceiling, outside the gas, above a clear glass sphere
+/// (vacuum inside) in the gas that focuses its light into a cone in it: a volumetric caustic
+/// (paths L S S M … E), the gas seen through the sphere (… M S S E), single and multiple
+/// scattering. The class of `../shared/scenes/volumetric-caustic`, small. (Its light is 6 mm
+/// and inside the gas; here a light inside the gas would give BDPT's connections from the
+/// points next to it a heavy tail, ∫ dV / d⁴, and with a 6 cm light 300 times brighter than
+/// the image its glints in the sphere, one camera sample in 10⁴–10⁵, made the means of 8 runs
+/// of every integrator heavy-tailed: no reference.) `smoke` fills the glass sphere with a
+/// denser medium instead of vacuum (a medium inside glass); `absorption` scales the gas's σa.
+pub(crate) fn gas_box_scene(res: u32, smoke: bool, absorption: f32) -> Scene {
+    let quad = |p: [[f32; 3]; 4]| {
+        let pts: Vec<String> = p.iter().map(|v| format!("{} {} {}", v[0], v[1], v[2])).collect();
+        format!(
+            "Shape \"trianglemesh\" \"integer indices\" [0 1 2 0 2 3] \"point P\" [{}]\n",
+            pts.join("  ")
+        )
+    };
+    let walls = [
+        quad([[-1., -1., -1.], [1., -1., -1.], [1., -1., 1.], [-1., -1., 1.]]),
+        quad([[-1., 1., -1.], [-1., 1., 1.], [1., 1., 1.], [1., 1., -1.]]),
+        quad([[-1., -1., 1.], [1., -1., 1.], [1., 1., 1.], [-1., 1., 1.]]),
+        quad([[-1., -1., -1.], [-1., 1., -1.], [1., 1., -1.], [1., -1., -1.]]),
+        quad([[-1., -1., -1.], [-1., -1., 1.], [-1., 1., 1.], [-1., 1., -1.]]),
+        quad([[1., -1., -1.], [1., 1., -1.], [1., 1., 1.], [1., -1., 1.]]),
+    ]
+    .concat();
+    let h = 0.1;
+    let light = quad([
+        [-h, 0.97, 0.2 - h],
+        [h, 0.97, 0.2 - h],
+        [h, 0.97, 0.2 + h],
+        [-h, 0.97, 0.2 + h],
+    ]);
+    let sa = 0.05 * absorption;
+    let inside = if smoke { "smoke" } else { "" };
+    scene_from_str(&format!(
+        "LookAt 0 0 -0.9 0 0 0 0 1 0\nCamera \"perspective\" \"float fov\" 70\n\
+         Sampler \"random\"\nPixelFilter \"box\" \"float xwidth\" 0.5 \"float ywidth\" 0.5\n\
+         Film \"image\" \"integer xresolution\" {res} \"integer yresolution\" {res}\n\
+         WorldBegin\n\
+         MakeNamedMedium \"gas\" \"string type\" \"homogeneous\" \"rgb sigma_a\" [{sa} {sa} {sa}] \"rgb sigma_s\" [0.6 0.5 0.4] \"float g\" 0.3\n\
+         MakeNamedMedium \"smoke\" \"string type\" \"homogeneous\" \"rgb sigma_a\" [0.3 0.5 0.2] \"rgb sigma_s\" [2 2.5 3] \"float g\" -0.2\n\
+         AttributeBegin\nMaterial \"matte\" \"rgb Kd\" [0.6 0.6 0.6]\n{walls}AttributeEnd\n\
+         AttributeBegin\nAreaLightSource \"diffuse\" \"rgb L\" [30 30 30]\n{light}AttributeEnd\n\
+         AttributeBegin\nMediumInterface \"gas\" \"\"\nMaterial \"none\"\n\
+           Translate 0 -0.2 0.2\nShape \"sphere\" \"float radius\" 0.8\nAttributeEnd\n\
+         AttributeBegin\nMediumInterface \"{inside}\" \"gas\"\nMaterial \"glass\" \"float index\" 1.5\n\
+           Translate 0 0.15 0.2\nShape \"sphere\" \"float radius\" 0.25\nAttributeEnd\n\
+         WorldEnd\n"
+    ))
+}
+
+/// Veach's path-space MLT agrees with BDPT in homogeneous media: the gas box's volumetric
+/// caustic ([`gas_box_scene`]), the same with a smoke-filled sphere (a medium inside glass),
+/// and the fog box (a spot light outside the fog, the camera inside it: [`fog_box_scene`]), with its default
+/// mutations (whose perturbations leave paths with medium vertices to the bidirectional
+/// mutation) and with the bidirectional mutation alone, whose T counts the media's
+/// free-flight sampling (8 runs each, [`agreement`] with 4×4-pixel blocks: the image mean is
+/// b, so the blocks are what see a wrong T). Negative control: the comparison fails
+/// against BDPT's image of the gas box with 3× the gas's absorption (σa 0.15 instead of 0.05).
+#[test]
+fn veach_mlt_agrees_with_bdpt_in_homogeneous_media() {
+    let k = 8;
+    let gas = gas_box_scene(16, false, 1.0);
+    let bd = runs(&gas, "bdpt", k, 1600, 64, 6);
+    let mut last = Vec::new();
+    for integrator in ["mlt", "mlt-bidirectional"] {
+        let img = runs(&gas, integrator, k, 1700, 256, 6);
+        assert_agree(&format!("gas box: {integrator} vs bdpt"), &img, &bd, 4);
+        last = img;
+    }
+    let darker = runs(&gas_box_scene(16, false, 3.0), "bdpt", k, 1800, 64, 6);
+    match agreement("gas box: mlt vs bdpt with 3× the absorption", &last, &darker, 4) {
+        Err(e) => eprintln!("negative control, as it should: {e}"),
+        Ok(a) => panic!("the agreement test does not see 3× the absorption: {a}"),
+    }
+    for (name, scene, depth) in [
+        ("smoke in glass", gas_box_scene(16, true, 1.0), 6),
+        ("fog box", fog_box_scene(16, 1.0), 6),
+    ] {
+        let bd = runs(&scene, "bdpt", k, 1900, 64, depth);
+        let img = runs(&scene, "mlt", k, 2000, 256, depth);
+        assert_agree(&format!("{name}: mlt vs bdpt"), &img, &bd, 4);
     }
 }

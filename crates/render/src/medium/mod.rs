@@ -79,6 +79,34 @@ impl Medium {
     }
 }
 
+/// The densities of pbrt-v3's free-flight sampling in a homogeneous medium, as path-space MLT
+/// needs them in its tentative densities: [`Medium::sample`] chooses a channel uniformly and
+/// draws the distance with density σt_c exp(−σt_c t), so a scattering point at t has density
+/// avg_c σt_c exp(−σt_c t) (per unit length) and a segment of length ℓ is passed with
+/// probability avg_c exp(−σt_c ℓ).
+impl HomogeneousMedium {
+    /// The density of sampling a scattering point at distance `t` along a ray.
+    #[inline]
+    pub fn scatter_density(&self, t: f32) -> f32 {
+        (self.sigma_t * self.tr(t)).average()
+    }
+    /// The probability of passing a segment of length `len` without scattering.
+    #[inline]
+    pub fn pass_probability(&self, len: f32) -> f32 {
+        self.tr(len).average()
+    }
+}
+
+impl Medium {
+    /// The medium's coefficients if it is homogeneous (`None` for a grid).
+    pub fn as_homogeneous(&self) -> Option<&HomogeneousMedium> {
+        match &self.kind {
+            MediumKind::Homogeneous(m) => Some(m),
+            MediumKind::Grid(_) => None,
+        }
+    }
+}
+
 /// The media on the two sides of a surface, as indices into the scene's media (`None`:
 /// vacuum). `inside` is on the side opposite the geometric normal.
 #[derive(Clone, Copy, Debug, Default, PartialEq, Eq)]

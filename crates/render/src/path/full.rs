@@ -363,6 +363,16 @@ impl FullPath {
             let v = &x[i];
             if v.delta {
                 f.mul(scatters.at(i)?.r);
+            } else if v.kind == VertexKind::Medium {
+                // A scattering point in a medium: σs there times the phase function (the
+                // medium's transmittance along the edges is in `edge_media`).
+                let (Some(m), Some(phase)) = (v.medium, &v.phase) else {
+                    return None;
+                };
+                let sigma_s = scene.media[m as usize].as_homogeneous()?.sigma_s;
+                let wo = (x[i + 1].p - v.p).normalize_or_zero();
+                let wi = (x[i - 1].p - v.p).normalize_or_zero();
+                f.mul(sigma_s * phase.p(wo, wi));
             } else {
                 let Some(bsdf) = &v.bsdf else {
                     return None;
@@ -411,6 +421,125 @@ impl FullPath {
         }
         Some((f.0, p_raster))
     }
+}
+
+/// What the media along one edge x_i — x_{i+1} of a path do, for path-space MLT in scenes with
+/// homogeneous media: the transmittance, which f(x̄) takes, and the factors that free-flight
+/// sampling ([`crate::medium::HomogeneousMedium::scatter_density`]) puts into the densities of
+/// the edge's two ends when one is sampled from the other along the edge. The edge's pieces are
+/// those between the surfaces without material it crosses; sampling x_{i+1} from x_i passes
+/// every piece before x_{i+1}'s, then scatters at x_{i+1} (a medium vertex: the scattering
+/// density, per unit length, which with the solid-angle density and 1/d² makes a volume
+/// density) or passes its piece too (a surface).
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct EdgeMedium {
+    /// Tr(x_i ↔ x_{i+1}).
+    pub tr: Rgb,
+    /// The factor in the density of x_{i+1} sampled from x_i.
+    pub fwd: f32,
+    /// The factor in the density of x_i sampled from x_{i+1}.
+    pub rev: f32,
+}
+
+/// One piece of an edge between boundaries: its medium and length.
+#[derive(Clone, Copy, Debug, Default)]
+struct Piece {
+    medium: Option<u32>,
+    len: f32,
+}
+
+impl FullPath {
+    /// The media along every edge ([`EdgeMedium`]), tracing each from its eye-side end. The
+    /// media are found from the camera's on, edge by edge: each surface vertex is given the
+    /// medium the ray from its eye-side neighbour reaches it in (so vertices found by tracing
+    /// alone, as the perturbations find them, get theirs). `None` if an edge is blocked, a
+    /// medium vertex lies in another medium than the one its edge reaches it in, or a medium
+    /// on the way is not homogeneous (its transmittance has no closed form: path-space MLT
+    /// refuses such scenes before rendering).
+    pub fn edge_media(&mut self, scene: &Scene, rays: &mut LocalRayCount) -> Option<Vec<EdgeMedium>> {
+        let k = self.edges();
+        let x = &mut self.vertices;
+        if let Some(camera) = x.last_mut() {
+            camera.medium = scene.camera_medium;
+        }
+        let mut media = vec![
+            EdgeMedium {
+                tr: Rgb::WHITE,
+                fwd: 1.0,
+                rev: 1.0
+            };
+            k
+        ];
+        for i in (0..k).rev() {
+            let (light_side, eye_side) = x.split_at_mut(i + 1);
+            let (e, arrival) = edge_medium(scene, &light_side[i], &eye_side[0], rays)?;
+            media[i] = e;
+            if light_side[i].kind == VertexKind::Surface {
+                light_side[i].medium = arrival;
+            }
+        }
+        Some(media)
+    }
+}
+
+/// [`EdgeMedium`] of the edge a — b (a on the light side), traced from b, and the medium the
+/// trace reaches a in.
+fn edge_medium(scene: &Scene, a: &Vertex, b: &Vertex, rays: &mut LocalRayCount) -> Option<(EdgeMedium, Option<u32>)> {
+    // From the finite end b (a may be a light at infinity).
+    let (pb, pa) = super::connection_ends(scene, b, a);
+    let medium = b.medium_towards(scene, (a.p - b.p).normalize_or_zero());
+    let homogeneous = |m: u32| scene.media[m as usize].as_homogeneous();
+    let (mut at_b, mut at_a) = (Piece::default(), Piece::default());
+    let (mut before, mut before_last, mut after_first) = (1.0f32, 1.0f32, 1.0f32);
+    let (mut pieces, mut uniform) = (0usize, true);
+    let mut tr = Rgb::WHITE;
+    let open = scene.segments(pb, pa, medium, rays, |m, ray, t, is_last| {
+        let len = if is_last { (pa.0 - ray.o).length() } else { t };
+        let pass = match m {
+            Some(m) => match homogeneous(m) {
+                Some(h) => {
+                    tr *= h.tr(t);
+                    h.pass_probability(len)
+                }
+                None => {
+                    uniform = false;
+                    return false;
+                }
+            },
+            None => 1.0,
+        };
+        let piece = Piece { medium: m, len };
+        if pieces == 0 {
+            at_b = piece;
+        } else {
+            after_first *= pass;
+        }
+        at_a = piece;
+        before_last = before;
+        before *= pass;
+        pieces += 1;
+        !tr.is_black()
+    });
+    if !open || !uniform {
+        return None;
+    }
+    // Each end's piece: its scattering density (a medium vertex) or its pass probability,
+    // times the passes of the other pieces.
+    let end = |v: &Vertex, piece: Piece, others: f32| -> Option<f32> {
+        let factor = match (v.kind, piece.medium) {
+            (VertexKind::Medium, Some(m)) if v.medium == Some(m) => homogeneous(m)?.scatter_density(piece.len),
+            (VertexKind::Medium, _) => return None,
+            (_, Some(m)) => homogeneous(m)?.pass_probability(piece.len),
+            (_, None) => 1.0,
+        };
+        Some(factor * others)
+    };
+    let e = EdgeMedium {
+        tr,
+        fwd: end(b, at_b, after_first)?,
+        rev: end(a, at_a, before_last)?,
+    };
+    Some((e, at_a.medium))
 }
 
 /// An RGB value in double precision, for products that can leave f32's range.

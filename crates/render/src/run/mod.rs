@@ -247,16 +247,18 @@ fn resolve(scene: &Scene, req: &RenderRequest) -> crate::error::Result<Resolved>
     })
 }
 
-/// The path tracer, BDPT, PSSMLT and MMLT render participating media (the last two on BDPT's
-/// path core); Veach's path-space MLT does not yet (its mutations move surface vertices only),
-/// so it refuses a scene with media before rendering (never an image without its media).
+/// The path tracer, BDPT, PSSMLT and MMLT render every medium (the last two on BDPT's path
+/// core); Veach's path-space MLT renders homogeneous media only: its tentative densities need
+/// the transmittance in closed form, which a grid medium does not have. It refuses a scene
+/// with a grid medium before rendering (never an image without its media).
 pub fn check_media_support(scene: &Scene, integrator: IntegratorKind) -> crate::error::Result<()> {
-    if !scene.has_media() || integrator != IntegratorKind::Mlt {
+    if integrator != IntegratorKind::Mlt || scene.media.iter().all(|m| m.as_homogeneous().is_some()) {
         return Ok(());
     }
     Err(crate::error::Error::msg(format!(
-        "{}: the scene has participating media (MakeNamedMedium), which Veach's path-space MLT \
-         does not render yet: use --integrator bdpt, pssmlt, mmlt or path (volpath)",
+        "{}: the scene has a heterogeneous (grid) medium, which Veach's path-space MLT does not \
+         render (its mutations need the transmittance in closed form): use --integrator bdpt, \
+         pssmlt, mmlt or path (volpath)",
         scene.media_loc.as_deref().unwrap_or("the scene")
     )))
 }

@@ -157,7 +157,7 @@ impl Scene {
     pub fn light_pdf(&self, i: u32) -> f32 {
         self.light_distribution.discrete_pdf(i as usize)
     }
-    /// True if the scene has participating media: only the path tracer renders those so far.
+    /// True if the scene has participating media.
     #[inline]
     pub fn has_media(&self) -> bool {
         !self.media.is_empty()
@@ -206,33 +206,58 @@ impl Scene {
     /// `u` gives the random numbers of ratio tracking; `rays` counts the rays traced.
     pub fn tr(
         &self,
-        (p0, n0): (Vec3, Vec3),
-        (p1, n1): (Vec3, Vec3),
-        mut medium: Option<u32>,
+        from: (Vec3, Vec3),
+        to: (Vec3, Vec3),
+        medium: Option<u32>,
         u: &mut impl FnMut() -> f32,
         rays: &mut LocalRayCount,
     ) -> Rgb {
+        let mut tr = Rgb::WHITE;
+        let open = self.segments(from, to, medium, rays, |m, ray, t, _| {
+            if let Some(m) = m {
+                tr *= self.media[m as usize].tr(ray, t, u);
+            }
+            !tr.is_black()
+        });
+        if open {
+            tr
+        } else {
+            Rgb::BLACK
+        }
+    }
+    /// Follows the segment from `from = (p0, n0)` to `to = (p1, n1)` as [`Self::tr`] does,
+    /// leaving `p0` in `medium`: calls `each(medium, ray, t, last)` for every piece between
+    /// the surfaces without material it crosses (each may change the medium), `ray` starting
+    /// at the piece's start, `t` its length along it, `last` true for the piece that ends at
+    /// `p1`. Returns false if a surface with a material is in the way or `each` returns false.
+    pub fn segments(
+        &self,
+        (p0, n0): (Vec3, Vec3),
+        (p1, n1): (Vec3, Vec3),
+        mut medium: Option<u32>,
+        rays: &mut LocalRayCount,
+        mut each: impl FnMut(Option<u32>, &Ray, f32, bool) -> bool,
+    ) -> bool {
         /// More boundaries than this between two points means a ray stuck on a surface.
         const MAX_CROSSINGS: usize = 10_000;
         let mut ray = spawn_ray_to(p0, n0, p1, n1);
-        let mut tr = Rgb::WHITE;
         for _ in 0..MAX_CROSSINGS {
             rays.intersect += 1;
             let hit = self.intersect(&ray);
-            if let Some(m) = medium {
-                let t = hit.as_ref().map_or(ray.t_max, |si| si.t);
-                tr *= self.media[m as usize].tr(&ray, t, u);
+            let t = hit.as_ref().map_or(ray.t_max, |si| si.t);
+            if !each(medium, &ray, t, hit.is_none()) {
+                return false;
             }
             let Some(si) = hit else {
-                return tr;
+                return true;
             };
-            if self.prims[si.prim as usize].material.is_some() || tr.is_black() {
-                return Rgb::BLACK;
+            if self.prims[si.prim as usize].material.is_some() {
+                return false;
             }
             medium = self.medium_after(&si, ray.d, medium);
             ray = spawn_ray_to(si.p, si.n, p1, n1);
         }
-        Rgb::BLACK
+        false
     }
     /// Number of triangles.
     pub fn triangle_count(&self) -> usize {

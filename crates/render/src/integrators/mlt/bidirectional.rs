@@ -108,8 +108,15 @@ fn deletion_valid(scene: &Scene, x: &FullPath, l: isize, kd: usize, domain: &Pat
     let xv = &x.vertices;
     deletion_allowed(scene, &xv[0], l)
         && (l < 0 || keeps_measure(x, l as usize))
-        && (m == k || (!xv[m].delta && xv[m].bsdf.is_some()))
+        && (m == k || (!xv[m].delta && scatters_by_sampling(&xv[m])))
         && addition_range(kept_edges(k, kd), domain).is_some()
+}
+
+/// True if a new subpath can be scattered from kept vertex `v` and `v` joined by a
+/// connection: a surface (its BSDF is sampled or evaluated) or a point in a medium (its phase
+/// function).
+fn scatters_by_sampling(v: &Vertex) -> bool {
+    v.bsdf.is_some() || v.kind == VertexKind::Medium
 }
 
 /// The unnormalised probability of the deletion (kd, l) before the rules: Veach's P_d(kd) (up
@@ -143,7 +150,7 @@ fn for_each_deletion(scene: &Scene, x: &FullPath, domain: &PathDomain, mut f: im
         ok[(l + 1) as usize] = deletion_allowed(scene, &xv[0], l) && (l < 0 || keeps_measure(x, l as usize));
     }
     for m in 0..=k {
-        ok[k + 1 + m] = m == k || (!xv[m].delta && xv[m].bsdf.is_some());
+        ok[k + 1 + m] = m == k || (!xv[m].delta && scatters_by_sampling(&xv[m]));
     }
     for kd in (1..=k + 1).filter(|&kd| addition_range(kept_edges(k, kd), domain).is_some()) {
         let w = deletion_weight_at(k, kd);
@@ -217,12 +224,13 @@ fn density_of(
         if !y.path.strategy_possible(scene, s) {
             continue;
         }
+        // (In media, each new vertex's density includes its distance sampling.)
         let mut ps = 1.0f64;
         for i in first..first + la {
-            ps *= dy.fwd[i] as f64;
+            ps *= dy.fwd[i] as f64 * y.medium_fwd(i) as f64;
         }
         for i in first + la..end {
-            ps *= dy.rev[i] as f64;
+            ps *= dy.rev[i] as f64 * y.medium_rev(i) as f64;
         }
         sum += ps;
     }
@@ -259,13 +267,17 @@ fn draw(weights: impl Iterator<Item = (usize, f64)> + Clone, u: f64) -> Option<u
     last
 }
 
-/// The first ray leaving the kept vertex `v` by sampling its BSDF, `wo` pointing at its other
-/// neighbour, and whether the sampled lobe is a delta (the vertex's new `delta` flag).
+/// The first ray leaving the kept vertex `v` by sampling its BSDF (or, in a medium, its phase
+/// function), `wo` pointing at its other neighbour, and whether the sampled lobe is a delta
+/// (the vertex's new `delta` flag).
 fn scatter(v: &Vertex, other: &Vertex, mode: TransportMode, u: Vec2) -> Option<(Ray, bool)> {
+    let wo = (other.p - v.p).normalize_or_zero();
+    if let (VertexKind::Medium, Some(phase)) = (v.kind, &v.phase) {
+        return Some((Ray::new(v.p, phase.sample_p(wo, u).wi), false));
+    }
     let (Some(si), Some(bsdf)) = (&v.si, &v.bsdf) else {
         return None;
     };
-    let wo = (other.p - v.p).normalize_or_zero();
     let bs = bsdf.sample_f(wo, u, mode)?;
     if !(bs.pdf > 0.0) || bs.f.is_black() {
         return None;
@@ -273,11 +285,13 @@ fn scatter(v: &Vertex, other: &Vertex, mode: TransportMode, u: Vec2) -> Option<(
     Some((Scene::spawn_ray(si.p, si.n, bs.wi), bs.is_specular()))
 }
 
-/// Traces `n` new vertices from `ray` by BSDF sampling in `mode`, appending them to `out`; a
-/// vertex that scatters by a delta lobe is flagged `delta`. False if the walk ends early.
+/// Traces `n` new vertices from `ray`, which leaves its origin in `medium`, by BSDF sampling
+/// in `mode` (and, in scenes with media, free-flight sampling along each ray and phase
+/// sampling at the points it scatters at), appending them to `out`; a vertex that scatters by
+/// a delta lobe is flagged `delta`. False if the walk ends early.
 pub(super) fn walk(
     scene: &Scene,
-    mut ray: Ray,
+    (mut ray, mut medium): (Ray, Option<u32>),
     n: usize,
     mode: TransportMode,
     rng: &mut Rng,
@@ -285,7 +299,12 @@ pub(super) fn walk(
     out: &mut Vec<Vertex>,
 ) -> bool {
     for j in 0..n {
-        let Some(v) = trace_vertex(scene, ray, Rgb::WHITE, mode, rays) else {
+        let v = if scene.has_media() {
+            trace_in_media(scene, ray, &mut medium, mode, rng, rays)
+        } else {
+            trace_vertex(scene, ray, Rgb::WHITE, mode, rays)
+        };
+        let Some(v) = v else {
             return false;
         };
         let escaped = matches!(v.kind, VertexKind::Light { light: None });
@@ -295,6 +314,10 @@ pub(super) fn walk(
         }
         if escaped {
             return false;
+        }
+        if let (VertexKind::Medium, Some(phase)) = (v.kind, &v.phase) {
+            ray = Ray::new(v.p, phase.sample_p(v.wo, rng_2d(rng)).wi);
+            continue;
         }
         let (Some(si), Some(bsdf)) = (&v.si, &v.bsdf) else {
             return false;
@@ -308,9 +331,58 @@ pub(super) fn walk(
         if let Some(last) = out.last_mut() {
             last.delta = bs.is_specular();
         }
+        if scene.has_media() {
+            medium = scene.medium_after(si, bs.wi, medium);
+        }
         ray = Scene::spawn_ray(si.p, si.n, bs.wi);
     }
     true
+}
+
+/// The next vertex along `ray` in a scene with media, the ray leaving its origin in `medium`
+/// (updated to the medium the vertex is in): a scattering point drawn by the media's
+/// free-flight sampling ([`crate::medium::Medium::sample`], whose densities
+/// [`crate::path::full::EdgeMedium`] gives), else the first surface with a material (those
+/// without are passed through, changing the medium), else in radiance mode the escaped ray's
+/// end. A surface vertex keeps the medium of the ray that reached it.
+fn trace_in_media(
+    scene: &Scene,
+    mut ray: Ray,
+    medium: &mut Option<u32>,
+    mode: TransportMode,
+    rng: &mut Rng,
+    rays: &mut LocalRayCount,
+) -> Option<Vertex> {
+    loop {
+        rays.intersect += 1;
+        let hit = scene.intersect(&ray);
+        if let Some(m) = *medium {
+            let t_hit = hit.as_ref().map_or(f32::INFINITY, |si| si.t);
+            let medium_m = &scene.media[m as usize];
+            let ms = medium_m.sample(&ray, t_hit, &mut || rng.uniform_f32());
+            if ms.scattered {
+                return Some(Vertex::in_medium(ray.at(ms.t), m, medium_m.phase, -ray.d, Rgb::WHITE));
+            }
+        }
+        match hit {
+            None if mode == TransportMode::Radiance => {
+                return Some(Vertex::light(None, ray.o + ray.d, -ray.d, Rgb::WHITE, 0.0));
+            }
+            None => return None,
+            Some(si) => match scene.primitive(&si).material {
+                Some(mat) if scene.materials[mat as usize].has_surface() => {
+                    let bsdf = scene.materials[mat as usize].bsdf(&si, mode)?;
+                    let mut v = Vertex::surface(si, bsdf, Rgb::WHITE, 0.0);
+                    v.medium = *medium;
+                    return Some(v);
+                }
+                _ => {
+                    *medium = scene.medium_after(&si, ray.d, *medium);
+                    ray = Scene::spawn_ray(si.p, si.n, ray.d);
+                }
+            },
+        }
+    }
 }
 
 /// Two uniform numbers in [0, 1).
@@ -387,8 +459,9 @@ pub fn propose(cx: &mut MutationContext, x: &MltPath) -> Option<Proposal> {
             if origin.is_infinite_light(scene) {
                 return None;
             }
+            let medium = origin.medium;
             light.push(origin);
-            ray
+            (ray, medium)
         } else {
             let l = l as usize;
             let (ray, delta) = scatter(&xv[l], &xv[l - 1], TransportMode::Importance, rng_2d(rng))?;
@@ -397,7 +470,7 @@ pub fn propose(cx: &mut MutationContext, x: &MltPath) -> Option<Proposal> {
                 return None;
             }
             light[l].delta = delta;
-            ray
+            (ray, xv[l].medium_towards(scene, ray.d))
         };
         let n = if l < 0 { la - 1 } else { la };
         if !walk(scene, ray, n, TransportMode::Importance, rng, rays, &mut light) {
@@ -409,11 +482,11 @@ pub fn propose(cx: &mut MutationContext, x: &MltPath) -> Option<Proposal> {
     let mut m_delta = false;
     if ma > 0 {
         let ray = if m == k {
-            camera_ray(scene, rng).0
+            (camera_ray(scene, rng).0, scene.camera_medium)
         } else {
             let (ray, delta) = scatter(&xv[m], &xv[m + 1], TransportMode::Radiance, rng_2d(rng))?;
             m_delta = delta;
-            ray
+            (ray, xv[m].medium_towards(scene, ray.d))
         };
         if !walk(scene, ray, ma, TransportMode::Radiance, rng, rays, &mut eye) {
             return None;

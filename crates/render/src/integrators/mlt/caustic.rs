@@ -1,6 +1,7 @@
 //! The caustic perturbation (thesis §11.4.3): for a path …x_j S⁺ D E — a chain of delta
 //! vertices between a vertex x_j that is not one (a diffuse or glossy surface, or the light) and
-//! the vertex x_{k−1} the camera sees — turn the direction leaving x_j by a small angle θ
+//! the vertex x_{k−1} the camera sees (a surface, or a point in a medium: a volumetric caustic)
+//! — turn the direction leaving x_j by a small angle θ
 //! (density ∝ 1/θ between θ₁ and θ₂, Veach's 0.0001 and 0.1 radians), retrace the chain
 //! through the same lobes, and join the new x'_{k−1} to the camera.
 //!
@@ -14,7 +15,7 @@ use super::{retrace_delta, MutationContext, Proposal};
 use crate::bsdf::{BxdfFlags, TransportMode};
 use crate::geometry::{Frame, Vec3};
 use crate::path::full::FullPath;
-use crate::path::{trace_vertex, Vertex};
+use crate::path::{trace_vertex, Vertex, VertexKind};
 use crate::scene::Scene;
 use crate::spectrum::Rgb;
 
@@ -87,7 +88,20 @@ impl CausticPerturbation {
             vertices.push(w);
             ray = next;
         }
-        let last = trace_vertex(scene, ray, Rgb::WHITE, TransportMode::Importance, cx.rays)?;
+        // A medium vertex x_{k−1} (a volumetric caustic) keeps its distance from the chain's
+        // last vertex: the move is then one of x_{j+1} alone, whose density is the turn's (the
+        // distance is a coordinate of both paths' measure that the move does not change; a
+        // surface in between blocks the new edge, and another medium there makes ȳ invalid:
+        // `FullPath::edge_media`).
+        let last = match (v[k - 1].kind, v[k - 1].medium) {
+            (VertexKind::Medium, Some(m)) => {
+                let distance = (v[k - 1].p - v[k - 2].p).length();
+                let from = vertices.last()?.p;
+                let phase = scene.media[m as usize].phase;
+                Vertex::in_medium(from + ray.d * distance, m, phase, -ray.d, Rgb::WHITE)
+            }
+            _ => trace_vertex(scene, ray, Rgb::WHITE, TransportMode::Importance, cx.rays)?,
+        };
         vertices.push(last);
         vertices.push(v[k]);
         let y = FullPath { vertices };

@@ -5,10 +5,12 @@
 //! A path is stored vertex by vertex with everything a [`Vertex`] holds except its BSDF: kind
 //! (and which light), position, normals, throughput, delta flag, densities, and for surface
 //! vertices the whole [`SurfaceInteraction`] (position, normal, uv, tangents, shading frame,
-//! wo, t, primitive), all bit for bit. On resume the BSDF is rebuilt by the vertex's material
+//! wo, t, primitive), and its medium (with a medium vertex's direction to its predecessor), all
+//! bit for bit. On resume the BSDF is rebuilt by the vertex's material
 //! at that interaction — the same function of the same numbers the tracer called, so the
 //! rebuilt vertex equals the saved one — and the path is re-evaluated by [`MltPath::evaluate`]
-//! (f, raster point, f*, the reduced densities). No ray is traced: the saved edges were
+//! (f, raster point, f*, the reduced densities). No ray is traced but in scenes with media
+//! (for the edges' transmittance): the saved edges were
 //! visible. The re-evaluated f is checked against the saved one (relative 1e-3 per channel,
 //! the raster point to 1e-3 pixels); a chain whose path fails the check (a scene that changed
 //! in a way its hash missed) restarts from its bootstrap seed, and the render counts it
@@ -54,7 +56,6 @@ fn write_vertex(v: &Vertex, w: &mut StateWriter) {
         }
         VertexKind::Light { light: None } => w.u8(2),
         VertexKind::Surface => w.u8(3),
-        // Veach MLT refuses scenes with media (`check_media_support`): no state holds one.
         VertexKind::Medium => w.u8(4),
     }
     w.vec3(v.p);
@@ -78,6 +79,12 @@ fn write_vertex(v: &Vertex, w: &mut StateWriter) {
         w.u32(si.prim);
     }
     w.bool(v.bsdf.is_some());
+    // The medium it is in (u32::MAX: vacuum), and a medium vertex's direction to its
+    // predecessor (its phase function is the medium's).
+    w.u32(v.medium.unwrap_or(u32::MAX));
+    if v.kind == VertexKind::Medium {
+        w.vec3(v.wo);
+    }
 }
 
 fn read_vertex(scene: &Scene, r: &mut StateReader) -> Result<Vertex, StateError> {
@@ -93,7 +100,7 @@ fn read_vertex(scene: &Scene, r: &mut StateReader) -> Result<Vertex, StateError>
         }
         2 => VertexKind::Light { light: None },
         3 => VertexKind::Surface,
-        4 => return Err(bad("a medium vertex (Veach MLT does not render media)".into())),
+        4 => VertexKind::Medium,
         k => return Err(bad(format!("unknown vertex kind {k}"))),
     };
     let (p, ng, ns) = (r.vec3()?, r.vec3()?, r.vec3()?);
@@ -133,6 +140,16 @@ fn read_vertex(scene: &Scene, r: &mut StateReader) -> Result<Vertex, StateError>
     } else {
         None
     };
+    let medium = match r.u32()? {
+        u32::MAX => None,
+        m if (m as usize) < scene.media.len() => Some(m),
+        m => return Err(bad(format!("medium {m} of {} media", scene.media.len()))),
+    };
+    let (phase, wo) = match (kind, medium) {
+        (VertexKind::Medium, Some(m)) => (Some(scene.media[m as usize].phase), r.vec3()?),
+        (VertexKind::Medium, None) => return Err(bad("a medium vertex in no medium".into())),
+        _ => (None, crate::geometry::Vec3::ZERO),
+    };
     Ok(Vertex {
         kind,
         p,
@@ -144,9 +161,9 @@ fn read_vertex(scene: &Scene, r: &mut StateReader) -> Result<Vertex, StateError>
         delta,
         pdf_fwd,
         pdf_rev,
-        medium: None,
-        phase: None,
-        wo: crate::geometry::Vec3::ZERO,
+        medium,
+        phase,
+        wo,
     })
 }
 

@@ -15,7 +15,7 @@ use super::{delta_lobe, MutationContext, Proposal};
 use crate::bsdf::{BxdfFlags, TransportMode};
 use crate::geometry::{Ray, Vec2};
 use crate::path::full::FullPath;
-use crate::path::{trace_vertex, Vertex};
+use crate::path::{trace_vertex, Vertex, VertexKind};
 use crate::scene::Scene;
 use crate::spectrum::Rgb;
 
@@ -29,10 +29,40 @@ pub fn lens_subpath_start(x: &MltPath) -> usize {
 
 /// How the retraced delta vertices choose their lobe.
 enum Lobes<'a> {
-    /// The same kind of lobe as the path being perturbed, vertex by vertex (eye → light).
-    Same(&'a [BxdfFlags]),
+    /// The same kind of lobe as the path being perturbed, vertex by vertex (eye → light),
+    /// and, when the perturbed path's x_j scatters in a medium, the same distance from its
+    /// eye-side neighbour (the [`MediumEnd`]).
+    Same(&'a [BxdfFlags], Option<MediumEnd>),
     /// Sampled, as long as the surface has nothing but delta lobes (Veach's E S* D).
     Sampled,
+}
+
+/// A lens subpath's end x_j in a medium, as the lens perturbation keeps it: its distance from
+/// its eye-side neighbour x_{j+1} and its medium. The perturbed x'_j lies at that distance
+/// along the perturbed ray; a surface in between blocks the edge, and a medium that is not
+/// x_j's there makes the path invalid ([`crate::path::full::FullPath::edge_media`]). With the
+/// distance kept, the move is one of the direction alone, whose density in the reduced
+/// measure has the form of a surface end's (`densities().rev[k − 1]`: the direction's density
+/// over the squared distance, the same distance before and after).
+#[derive(Clone, Copy, Debug)]
+struct MediumEnd {
+    distance: f32,
+    medium: u32,
+}
+
+impl MediumEnd {
+    /// x_j's, if it is a medium vertex.
+    fn of(x: &MltPath, j: usize) -> Option<MediumEnd> {
+        let v = x.vertices();
+        let xj = &v[j];
+        match (xj.kind, xj.medium) {
+            (VertexKind::Medium, Some(medium)) => Some(MediumEnd {
+                distance: (xj.p - v[j + 1].p).length(),
+                medium,
+            }),
+            _ => None,
+        }
+    }
 }
 
 /// Traces the camera ray `ray` through delta vertices as `lobes` says, returning the new lens
@@ -40,11 +70,27 @@ enum Lobes<'a> {
 fn trace_lens_subpath(cx: &mut MutationContext, mut ray: Ray, lobes: Lobes) -> Option<Vec<Vertex>> {
     let scene = cx.scene;
     let mut out: Vec<Vertex> = cx.buffers.take(4);
+    // The point the ray leaves (its origin is offset off a surface).
+    let mut from = ray.o;
     loop {
+        if let Lobes::Same(flags, Some(end)) = &lobes {
+            if out.len() == flags.len() {
+                let m = end.medium;
+                let phase = scene.media[m as usize].phase;
+                out.push(Vertex::in_medium(
+                    from + ray.d * end.distance,
+                    m,
+                    phase,
+                    -ray.d,
+                    Rgb::WHITE,
+                ));
+                return Some(out);
+            }
+        }
         let mut v = trace_vertex(scene, ray, Rgb::WHITE, TransportMode::Radiance, cx.rays)?;
         let wo = -ray.d;
         let next = match &lobes {
-            Lobes::Same(flags) => match flags.get(out.len()) {
+            Lobes::Same(flags, _) => match flags.get(out.len()) {
                 None => None,
                 Some(&want) => Some(delta_lobe(&v, wo, want, TransportMode::Radiance)?),
             },
@@ -70,6 +116,7 @@ fn trace_lens_subpath(cx: &mut MutationContext, mut ray: Ray, lobes: Lobes) -> O
                 let si = v.si?;
                 out.push(v);
                 ray = Scene::spawn_ray(si.p, si.n, s.wi);
+                from = si.p;
             }
         }
     }
@@ -99,10 +146,12 @@ fn retrace(cx: &mut MutationContext, x: &MltPath, p_raster: Vec2, u_lens: Vec2, 
 }
 
 /// True if the lens subpath mutation applies to `x`: its new lens subpath is joined to
-/// x_{j−1}, which must not be a delta vertex (or, for j = 0, the new one must emit).
+/// x_{j−1}, which must not be a delta vertex (or, for j = 0, the new one must emit), and x_j is
+/// on a surface (the mutation traces its lens subpath to the first surface: it cannot make,
+/// nor so unmake, an x_j in a medium).
 pub fn lens_subpath_suitable(x: &MltPath) -> bool {
     let j = lens_subpath_start(x);
-    j == 0 || !x.vertices()[j - 1].delta
+    (j == 0 || !x.vertices()[j - 1].delta) && x.vertices()[j].kind != VertexKind::Medium
 }
 
 /// The density of generating the lens subpath of `x` by the lens subpath mutation: the vertex
@@ -187,7 +236,8 @@ impl LensPerturbation {
         for i in (j + 1..k).rev() {
             flags.push(x.scatter(i)?.flags);
         }
-        let y = retrace(cx, x, p, Vec2::splat(0.5), Lobes::Same(&flags))?;
+        let end = MediumEnd::of(x, j);
+        let y = retrace(cx, x, p, Vec2::splat(0.5), Lobes::Same(&flags, end))?;
         if y.edges() != k {
             return None;
         }

@@ -28,6 +28,7 @@ pub mod state;
 use self::lens::LensPerturbation;
 use self::state::{MltPath, MonteCarloLights, PathDomain, Pilot};
 use super::path::PathIntegrator;
+use super::volpath::VolPathIntegrator;
 use super::{render_samples_with, PassPlan, RenderOptions};
 use crate::bsdf::{BsdfSample, BxdfFlags, TransportMode};
 use crate::chain::budget::{run_chunks, PhaseEnd, PhaseLimit, CHUNK, START_UP_SHARE};
@@ -317,6 +318,11 @@ pub struct MutationCounts {
 fn suitable(scene: &Scene, kind: MutationKind, x: &MltPath) -> bool {
     match kind {
         MutationKind::Bidirectional => true,
+        // The multi-chain perturbation retraces its chains' ends by ray casting, which finds
+        // surfaces only: it leaves the paths that scatter in media to the bidirectional
+        // mutation (whose T counts the media's distance sampling), the lens mutations and the
+        // caustic perturbation (which keep a medium end's distance, or refuse it).
+        MutationKind::MultiChainPerturbation if x.has_medium_vertex() => false,
         MutationKind::LensSubpath => lens::lens_subpath_suitable(x),
         MutationKind::LensPerturbation => LensPerturbation::suitable(scene, x),
         MutationKind::CausticPerturbation => caustic::CausticPerturbation::suitable(scene, x),
@@ -1014,7 +1020,9 @@ pub fn render_mlt_job(
 ) -> Result<MltRun, StateError> {
     let mut stats = MltStats::default();
     let mut domain = settings.domain(film);
-    if settings.direct_spp > 0 {
+    // (In media the pass is the volumetric path tracer, which has no specular tail: the
+    // chains keep every L S⁺ E path.)
+    if settings.direct_spp > 0 && !scene.has_media() {
         domain.specular_in_monte_carlo = MonteCarloLights::choose(
             scene,
             image_mean_estimate(scene, settings, &domain, film),
@@ -1080,17 +1088,33 @@ pub fn render_mlt_job(
                 });
             }
         };
-        render_samples_with(
-            scene,
-            &pt,
-            &sampler,
-            direct_film,
-            &opts,
-            plan,
-            stop,
-            &|_, _| {},
-            &mut on_pass,
-        )
+        if scene.has_media() {
+            // Depth 1 through media: a scattering point in a medium is a vertex as a surface is.
+            let vpt = VolPathIntegrator::new(1);
+            render_samples_with(
+                scene,
+                &vpt,
+                &sampler,
+                direct_film,
+                &opts,
+                plan,
+                stop,
+                &|_, _| {},
+                &mut on_pass,
+            )
+        } else {
+            render_samples_with(
+                scene,
+                &pt,
+                &sampler,
+                direct_film,
+                &opts,
+                plan,
+                stop,
+                &|_, _| {},
+                &mut on_pass,
+            )
+        }
     } else {
         RenderStats::default()
     };

@@ -3,7 +3,7 @@
 //! a pilot image's brightness in two-stage MLT).
 
 use crate::geometry::Vec2;
-use crate::path::full::{FullPath, PathDensities, SpecularScatters};
+use crate::path::full::{EdgeMedium, FullPath, PathDensities, SpecularScatters};
 use crate::path::{SpecularScatter, Vertex, VertexKind};
 use crate::scene::{LocalRayCount, Scene};
 use crate::spectrum::Rgb;
@@ -148,29 +148,36 @@ impl MonteCarloLights {
 }
 
 /// A path's signature, the class of paths it belongs to in Heckbert's notation (thesis §8.3):
-/// `L`, then `S` for each vertex that scatters by a delta lobe and `D` for any other, then `E`
-/// (e.g. `LSSDE` for a caustic seen directly). The first 128 scattering vertices are recorded.
+/// `L`, then `S` for each vertex that scatters by a delta lobe, `M` for a scattering point in
+/// a medium and `D` for any other, then `E` (e.g. `LSSDE` for a caustic seen directly,
+/// `LSSME` for a volumetric one). The first 128 scattering vertices are recorded.
 #[derive(Clone, Copy, Debug, Default, PartialEq, Eq, Hash, PartialOrd, Ord)]
 pub struct Signature {
     /// Number of edges k.
     pub edges: u16,
     /// Bit i − 1 set if x_i is a delta vertex (1 ≤ i < k, i ≤ 128).
     pub delta: u128,
+    /// Bit i − 1 set if x_i is a medium vertex.
+    pub medium: u128,
 }
 
 impl Signature {
     /// The signature of the vertices x₀ … x_k.
     pub fn of(vertices: &[Vertex]) -> Signature {
         let k = vertices.len().saturating_sub(1);
-        let mut delta = 0u128;
+        let (mut delta, mut medium) = (0u128, 0u128);
         for (i, v) in vertices.iter().enumerate().take(k).skip(1).take(128) {
             if v.delta {
                 delta |= 1 << (i - 1);
+            }
+            if v.kind == VertexKind::Medium {
+                medium |= 1 << (i - 1);
             }
         }
         Signature {
             edges: k.min(u16::MAX as usize) as u16,
             delta,
+            medium,
         }
     }
 }
@@ -184,6 +191,7 @@ impl std::fmt::Display for Signature {
             s.push(match i {
                 129.. => '?',
                 _ if self.delta >> (i - 1) & 1 == 1 => 'S',
+                _ if self.medium >> (i - 1) & 1 == 1 => 'M',
                 _ => 'D',
             });
         }
@@ -216,6 +224,10 @@ pub struct MltPath {
     /// The normaliser of its bidirectional deletions, once a proposal needed it (the chain's
     /// state keeps it across its rejected proposals).
     deletions_total: std::sync::OnceLock<f64>,
+    /// In a scene with media, what the media along each edge do (empty otherwise): f
+    /// includes their transmittance, and the bidirectional mutation's T their distance
+    /// sampling ([`Self::medium_fwd`], [`Self::medium_rev`]).
+    media: Vec<EdgeMedium>,
 }
 
 impl MltPath {
@@ -241,6 +253,22 @@ impl MltPath {
     pub fn deletions_total(&self, compute: impl FnOnce() -> f64) -> f64 {
         *self.deletions_total.get_or_init(compute)
     }
+    /// The factor free-flight sampling puts into the density of x_i sampled from x_{i−1}
+    /// (`densities().fwd[i]` leaves it out): 1 without media and for x₀.
+    pub fn medium_fwd(&self, i: usize) -> f32 {
+        match i.checked_sub(1).and_then(|e| self.media.get(e)) {
+            Some(e) => e.fwd,
+            None => 1.0,
+        }
+    }
+    /// The same for x_i sampled from x_{i+1} (`densities().rev[i]`).
+    pub fn medium_rev(&self, i: usize) -> f32 {
+        self.media.get(i).map_or(1.0, |e| e.rev)
+    }
+    /// True if a vertex of the path scatters in a medium.
+    pub fn has_medium_vertex(&self) -> bool {
+        self.vertices().iter().any(|v| v.kind == VertexKind::Medium)
+    }
     /// dν_E/dν_L of [`FullPath::light_measure_factor`].
     pub fn light_measure_factor(&self, scene: &Scene) -> f64 {
         self.path.light_measure_factor_with(scene, &self.scatters)
@@ -248,7 +276,7 @@ impl MltPath {
 
     /// Evaluates a candidate path: `None` unless it lies in the domain, ends at the camera,
     /// has f* > 0 and the edges in `test_edges` (those not already known to be unblocked) are
-    /// visible.
+    /// visible. In a scene with media every edge is traced, for its transmittance.
     pub fn evaluate(
         scene: &Scene,
         path: FullPath,
@@ -260,28 +288,46 @@ impl MltPath {
         if x.len() < 2 || !domain.contains(scene, x) || x[x.len() - 1].kind != VertexKind::Camera {
             return None;
         }
+        let mut path = path;
         let scatters = SpecularScatters::of(&path)?;
         // f in double precision (it can pass f32's range on long glossy paths; see
         // `unoccluded_contribution_f64`), kept as f/f*, which is bounded.
-        let ([r, g, b], p_raster) = path.unoccluded_contribution_f64(scene, &scatters)?;
-        let luminance = 0.212671 * r + 0.715160 * g + 0.072169 * b;
-        let fstar = luminance * domain.pilot.as_ref().map_or(1.0, |p| p.weight(p_raster));
+        let ([mut r, mut g, mut b], p_raster) = path.unoccluded_contribution_f64(scene, &scatters)?;
         let (lo, hi) = domain.raster;
         let inside = p_raster.x >= lo.x && p_raster.y >= lo.y && p_raster.x < hi.x && p_raster.y < hi.y;
+        if !inside {
+            return None;
+        }
+        let media = if scene.has_media() {
+            let media = path.edge_media(scene, rays)?;
+            for e in &media {
+                r *= e.tr.r as f64;
+                g *= e.tr.g as f64;
+                b *= e.tr.b as f64;
+            }
+            media
+        } else {
+            Vec::new()
+        };
+        let luminance = 0.212671 * r + 0.715160 * g + 0.072169 * b;
+        let fstar = luminance * domain.pilot.as_ref().map_or(1.0, |p| p.weight(p_raster));
         let valid = [r, g, b].iter().all(|v| v.is_finite() && *v >= 0.0);
-        if !inside || !(fstar > 0.0) || !fstar.is_finite() || !valid {
+        if !(fstar > 0.0) || !fstar.is_finite() || !valid {
             return None;
         }
         let f = Rgb::new((r / fstar) as f32, (g / fstar) as f32, (b / fstar) as f32);
-        for &e in test_edges {
-            if !path.edges_visible(scene, e..e + 1, rays) {
-                return None;
+        if !scene.has_media() {
+            for &e in test_edges {
+                if !path.edges_visible(scene, e..e + 1, rays) {
+                    return None;
+                }
             }
         }
         let densities = path.reduced_densities_with(scene, &scatters);
         Some(MltPath {
             scatters,
             deletions_total: Default::default(),
+            media,
             signature: Signature::of(&path.vertices),
             densities,
             path,
