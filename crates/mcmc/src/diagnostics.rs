@@ -2,7 +2,7 @@
 //! effective sample size, and the χ² goodness-of-fit test (with the regularised incomplete gamma
 //! function written out here).
 //!
-//! Per-mutation acceptance counts are in [`crate::metropolis::MutationStats`].
+//! Per-mutation acceptance counts are in [`crate::metropolis::StepCounts`].
 
 use crate::error::{McmcError, Result};
 

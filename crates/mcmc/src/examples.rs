@@ -9,7 +9,7 @@ use crate::diagnostics::{
     histogram_chi_square, integrated_autocorrelation_time, AutocorrelationTime, ChiSquare, MeanEstimate,
 };
 use crate::error::Result;
-use crate::metropolis::{Metropolis, Mixture, Mutation, MutationStats, RecordMode};
+use crate::metropolis::{Metropolis, Mixture, Mutation, RecordMode, StepCounts};
 use crate::mutations::{UniformIndependent, UniformPerturbation};
 use crate::record::{Histogram, MeanRecorder, Recorder, TraceRecorder};
 use crate::rejection;
@@ -351,8 +351,8 @@ pub struct Metropolis1dPanel {
     pub chi_square_ess: (Option<ChiSquare>, Option<ChiSquare>),
     /// Integrated autocorrelation time of X (basic loop).
     pub tau: AutocorrelationTime,
-    /// Per-mutation counts.
-    pub stats: Vec<MutationStats>,
+    /// Per-mutation counts, with the mutations' names.
+    pub stats: Vec<(String, StepCounts)>,
     /// Fraction of the basic samples with X > 0.5.
     pub fraction_above_half: f64,
 }
@@ -369,7 +369,12 @@ pub fn metropolis_1d_panel(panel: Panel1d, samples: u64, bins: usize, rng: &mut 
     let mut chain = Metropolis::new(x0, f1d, panel.mutation())?;
     let mut r = start.clone();
     chain.run(samples, &mut r, &mut basic, 1.0)?;
-    let stats = chain.stats().to_vec();
+    let stats = chain
+        .component_names()
+        .iter()
+        .cloned()
+        .zip(chain.stats().iter().copied())
+        .collect();
     let mut expected = Histogram::new(0.0, 1.0, bins)?;
     let mut chain = Metropolis::new(x0, f1d, panel.mutation())?.with_record_mode(RecordMode::ExpectedValues);
     let mut r2 = start;

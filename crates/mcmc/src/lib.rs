@@ -32,7 +32,7 @@ pub mod startup;
 pub use chain::TransitionMatrix;
 pub use error::{McmcError, Result};
 pub use metropolis::{
-    Acceptance, Metropolis, Mixture, MixtureDensity, Mutation, MutationStats, Proposal, RecordMode, Tentative,
+    Acceptance, Metropolis, Mixture, MixtureDensity, Mutation, Proposal, RecordMode, StepCounts, Tentative,
 };
 pub use record::{Histogram, MeanRecorder, Recorder};
 pub use rng::Rng;

@@ -270,27 +270,60 @@ pub enum RecordMode {
     ExpectedValues,
 }
 
-/// Per-mutation (component) counts.
-#[derive(Clone, Debug, PartialEq)]
-pub struct MutationStats {
-    /// Component name.
-    pub name: String,
-    /// Number of proposals made.
+/// The step counter of a Markov chain (per mutation, per kind of step): proposals, acceptances
+/// and the sum of the acceptance probabilities `a`. The one counter of the project: this crate's
+/// [`Metropolis`], Veach's MLT (per mutation) and the primary-sample chains (large and small
+/// steps; they do not sum `a`, which their checkpoints do not store) all count with it.
+#[derive(Clone, Copy, Debug, Default, PartialEq)]
+#[cfg_attr(feature = "serde", derive(serde::Serialize))]
+pub struct StepCounts {
+    /// Proposals made (including those that failed to build a state).
     pub proposed: u64,
-    /// Number accepted.
+    /// Proposals accepted.
     pub accepted: u64,
     /// Sum of the acceptance probabilities `a`.
     pub acceptance_sum: f64,
 }
 
-impl MutationStats {
-    /// accepted / proposed (NaN if nothing was proposed).
-    pub fn acceptance_rate(&self) -> f64 {
-        self.accepted as f64 / self.proposed as f64
+impl StepCounts {
+    /// Counts one proposal, accepted or not, whose acceptance probability was `a`.
+    #[inline]
+    pub fn record(&mut self, a: f64, accepted: bool) {
+        self.proposed += 1;
+        self.acceptance_sum += a;
+        self.accepted += u64::from(accepted);
     }
-    /// Mean acceptance probability `a` (NaN if nothing was proposed).
+
+    /// accepted / proposed (0 if nothing was proposed).
+    pub fn acceptance_rate(&self) -> f64 {
+        if self.proposed > 0 {
+            self.accepted as f64 / self.proposed as f64
+        } else {
+            0.0
+        }
+    }
+
+    /// Mean acceptance probability `a` (0 if nothing was proposed).
     pub fn mean_acceptance(&self) -> f64 {
-        self.acceptance_sum / self.proposed as f64
+        if self.proposed > 0 {
+            self.acceptance_sum / self.proposed as f64
+        } else {
+            0.0
+        }
+    }
+}
+
+impl std::ops::AddAssign<&StepCounts> for StepCounts {
+    fn add_assign(&mut self, o: &StepCounts) {
+        self.proposed += o.proposed;
+        self.accepted += o.accepted;
+        self.acceptance_sum += o.acceptance_sum;
+    }
+}
+
+impl std::ops::AddAssign for StepCounts {
+    fn add_assign(&mut self, o: StepCounts) {
+        *self += &o;
     }
 }
 
@@ -346,7 +379,7 @@ pub struct Metropolis<S, F, M> {
     f_current: f64,
     rule: Acceptance,
     mode: RecordMode,
-    stats: Vec<MutationStats>,
+    stats: Vec<StepCounts>,
     names: Vec<String>,
 }
 
@@ -372,15 +405,7 @@ where
     pub fn new(x0: S, mut target: F, mutation: M) -> Result<Self> {
         let f0 = check_target(target(&x0), || "initial state X₀".to_string())?;
         let names = mutation.component_names();
-        let stats = names
-            .iter()
-            .map(|n| MutationStats {
-                name: n.clone(),
-                proposed: 0,
-                accepted: 0,
-                acceptance_sum: 0.0,
-            })
-            .collect();
+        let stats = vec![StepCounts::default(); names.len()];
         Ok(Metropolis {
             target,
             mutation,
@@ -416,8 +441,14 @@ where
     }
 
     /// Per-component counts, in the order of [`Mutation::component_names`].
-    pub fn stats(&self) -> &[MutationStats] {
+    pub fn stats(&self) -> &[StepCounts] {
         &self.stats
+    }
+
+    /// The components' names ([`Mutation::component_names`]), in the order of
+    /// [`Metropolis::stats`].
+    pub fn component_names(&self) -> &[String] {
+        &self.names
     }
 
     /// The mutation.
@@ -452,9 +483,7 @@ where
             recorder.record(&self.current, weight);
         }
         if let Some(s) = self.stats.get_mut(component) {
-            s.proposed += 1;
-            s.acceptance_sum += a;
-            s.accepted += u64::from(accepted);
+            s.record(a, accepted);
         }
         Ok(StepOutcome {
             acceptance: a,

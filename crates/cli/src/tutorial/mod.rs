@@ -315,10 +315,10 @@ fn metropolis_1d(args: &TutorialArgs) -> Result<()> {
     );
     let mut rows = Vec::new();
     for p in &panels {
-        for s in &p.stats {
+        for (name, s) in &p.stats {
             rows.push(vec![
                 p.title.clone(),
-                s.name.clone(),
+                name.clone(),
                 format!("{}", s.proposed),
                 format!("{}", s.accepted),
                 format!("{:.4}", s.acceptance_rate()),

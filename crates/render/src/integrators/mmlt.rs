@@ -158,8 +158,8 @@ pub fn stats_json(run: &PrimaryRun, settings: &PrimarySettings, max_depth: u32) 
                 "depth": d,
                 "chains": run.chains.iter().filter(|(g, _)| *g == d).count(),
                 "bootstrap_share": share,
-                "large_steps": s.large.json(),
-                "small_steps": s.small.json(),
+                "large_steps": super::pssmlt::steps_json(&s.large),
+                "small_steps": super::pssmlt::steps_json(&s.small),
             })
         })
         .collect();

@@ -157,32 +157,13 @@ impl PrimaryEvaluator for BdptIntegrator {
     }
 }
 
-/// Proposed/accepted counts of one kind of step.
-#[derive(Clone, Copy, Debug, Default, serde::Serialize)]
-pub struct StepCounts {
-    /// Proposals.
-    pub proposed: u64,
-    /// Accepted proposals.
-    pub accepted: u64,
-}
+/// Proposed/accepted counts of one kind of step (the project's one step counter; the
+/// primary-sample chains leave its `acceptance_sum` at 0).
+pub use mcmc::StepCounts;
 
-impl StepCounts {
-    /// accepted / proposed (0 if none).
-    pub fn acceptance(&self) -> f64 {
-        if self.proposed > 0 {
-            self.accepted as f64 / self.proposed as f64
-        } else {
-            0.0
-        }
-    }
-    fn add(&mut self, o: &StepCounts) {
-        self.proposed += o.proposed;
-        self.accepted += o.accepted;
-    }
-    /// As JSON with the acceptance rate.
-    pub fn json(&self) -> serde_json::Value {
-        serde_json::json!({ "proposed": self.proposed, "accepted": self.accepted, "acceptance": self.acceptance() })
-    }
+/// A step counter as the `--stats` JSON shows it: proposals, acceptances, acceptance rate.
+pub fn steps_json(c: &StepCounts) -> serde_json::Value {
+    serde_json::json!({ "proposed": c.proposed, "accepted": c.accepted, "acceptance": c.acceptance_rate() })
 }
 
 /// A chain's statistics.
@@ -198,8 +179,8 @@ pub struct ChainStats {
 
 impl ChainStats {
     fn add(&mut self, o: &ChainStats) {
-        self.large.add(&o.large);
-        self.small.add(&o.small);
+        self.large += &o.large;
+        self.small += &o.small;
         self.large_f_sum += o.large_f_sum;
     }
 }
@@ -816,8 +797,8 @@ pub fn stats_json(run: &PrimaryRun, settings: &PrimarySettings, max_depth: u32) 
         "mutations": run.run.mutations,
         "large_step_probability": settings.large_step,
         "sigma": settings.sigma,
-        "large_steps": all.large.json(),
-        "small_steps": all.small.json(),
+        "large_steps": steps_json(&all.large),
+        "small_steps": steps_json(&all.small),
         "bad_splats": run.run.bad_samples,
     })
 }

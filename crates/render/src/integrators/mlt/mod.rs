@@ -302,16 +302,8 @@ impl MltSettings {
     }
 }
 
-/// Proposal and acceptance counts of one mutation.
-#[derive(Clone, Copy, Debug, Default, serde::Serialize)]
-pub struct MutationCounts {
-    /// Proposals made (including those that failed to build a path).
-    pub proposed: u64,
-    /// Proposals accepted.
-    pub accepted: u64,
-    /// Sum of the acceptance probabilities.
-    pub acceptance_sum: f64,
-}
+/// Proposal and acceptance counts of one mutation (the project's one step counter).
+pub type MutationCounts = mcmc::StepCounts;
 
 /// True if `kind` can mutate `x` (its suitability, which enters T).
 fn suitable(scene: &Scene, kind: MutationKind, x: &MltPath) -> bool {
@@ -1273,9 +1265,7 @@ pub fn render_mlt_job(
     let mut lengths: Vec<u64> = Vec::new();
     for ch in &chains {
         for (t, c) in counts.iter_mut().zip(&ch.counts) {
-            t.proposed += c.proposed;
-            t.accepted += c.accepted;
-            t.acceptance_sum += c.acceptance_sum;
+            *t += c;
         }
         if lengths.len() < ch.lengths.len() {
             lengths.resize(ch.lengths.len(), 0);
