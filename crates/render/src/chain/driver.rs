@@ -111,25 +111,31 @@ pub fn run_chains<C: MarkovChain>(
     preview: &mut dyn FnMut(&Film, u64),
 ) -> ChainRun {
     let done = vec![0; chains.len()];
-    run_chains_from(
-        scene,
-        chains,
-        film,
-        budget,
-        &done,
-        stop,
+    let observers = RoundObservers {
         progress,
         preview,
-        &mut |_, _, _| {},
-    )
+        after_round: &mut |_, _, _| {},
+    };
+    run_chains_from(scene, chains, film, budget, &done, stop, observers)
+}
+
+/// What the driver tells its caller while the chains run: `progress(done, total)` after each
+/// round (total = 0 for a time budget), `preview(film, mutations_done)` when a preview is due
+/// (never after the last round), and `after_round(film, chains, run so far)` after every round
+/// but the last (checkpoints: the film and the chains then agree with the counts).
+pub struct RoundObservers<'a, C> {
+    /// Progress, in mutations.
+    pub progress: &'a (dyn Fn(u64, u64) + Sync),
+    /// Previews of the unscaled chains' film.
+    pub preview: &'a mut dyn FnMut(&Film, u64),
+    /// The state after a round, for checkpoints.
+    pub after_round: &'a mut dyn FnMut(&Film, &[C], &ChainRun),
 }
 
 /// [`run_chains`] continuing chains that have made `done[i]` mutations already (a resumed
 /// checkpoint): each chain runs on to its share of `budget.mutations`, which counts the
 /// mutations done; the returned [`ChainRun`] counts them too (its time and bad splats are this
-/// call's). `after_round(film, chains, run so far)` is called after every round but the last
-/// (checkpoints: the film and the chains then agree with the counts).
-#[allow(clippy::too_many_arguments)]
+/// call's). The driver reports to `observers` ([`RoundObservers`]).
 pub fn run_chains_from<C: MarkovChain>(
     scene: &Scene,
     chains: &mut [C],
@@ -137,10 +143,13 @@ pub fn run_chains_from<C: MarkovChain>(
     budget: &ChainBudget,
     done: &[u64],
     stop: &AtomicBool,
-    progress: &(dyn Fn(u64, u64) + Sync),
-    preview: &mut dyn FnMut(&Film, u64),
-    after_round: &mut dyn FnMut(&Film, &[C], &ChainRun),
+    observers: RoundObservers<C>,
 ) -> ChainRun {
+    let RoundObservers {
+        progress,
+        preview,
+        after_round,
+    } = observers;
     let start = Instant::now();
     let m = chains.len();
     let mut run = ChainRun {

@@ -11,7 +11,7 @@
 
 use super::checkpoint::{decode, encode, shard_chains, ChainSnapshot, StateError, StateHeader};
 use super::checkpoint::{StateReader, StateWriter};
-use super::driver::{run_chains_from, Bootstrap, ChainBudget, ChainRun, MarkovChain};
+use super::driver::{run_chains_from, Bootstrap, ChainBudget, ChainRun, MarkovChain, RoundObservers};
 use crate::film::image::Image;
 use crate::film::partial::{ChainsInfo, SampleRange, Shard};
 use crate::film::Film;
@@ -242,17 +242,12 @@ impl<'a, F: ChainFamily> ChainRender<'a, F> {
                 });
             }
         };
-        let r = run_chains_from(
-            scene,
-            chains,
-            film,
-            budget,
-            &done,
-            stop,
+        let observers = RoundObservers {
             progress,
             preview,
-            &mut after_round,
-        );
+            after_round: &mut after_round,
+        };
+        let r = run_chains_from(scene, chains, film, budget, &done, stop, observers);
         add_run(&mut self.run, &r);
         r
     }

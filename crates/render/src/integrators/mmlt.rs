@@ -15,15 +15,13 @@
 //! PSSMLT's ([`super::pssmlt`]).
 
 use super::pssmlt::{run_primary, Contribution, FilmArea, PrimaryEvaluator, PrimaryKind, PrimaryRun, PrimarySettings};
-use super::TileContext;
+use super::{Observers, TileContext};
 use crate::chain::checkpoint::{ChainJob, StateError};
-use crate::film::image::Image;
 use crate::film::Film;
 use crate::path::{camera_subpath, connect, light_subpath, MisHeuristic};
 use crate::sampler::primary::{CONNECTION_STREAM, LIGHT_STREAM};
 use crate::sampler::Sampler;
 use crate::scene::Scene;
-use std::sync::atomic::AtomicBool;
 
 /// MMLT's meaning of a primary sample: one strategy of one depth.
 #[derive(Clone, Copy, Debug)]
@@ -103,20 +101,18 @@ impl PrimaryEvaluator for DepthStrategy {
 
 /// Renders with MMLT up to `max_depth` (module docs), the chains of `job`'s shard. The run's
 /// chain groups are the depths.
-#[allow(clippy::too_many_arguments)]
 pub fn render_mmlt(
     scene: &Scene,
     max_depth: u32,
     film: &Film,
     settings: &PrimarySettings,
     job: &mut ChainJob,
-    stop: &AtomicBool,
-    progress: &(dyn Fn(u64, u64) + Sync),
-    preview: &mut dyn FnMut(&Image, u64),
+    obs: Observers,
 ) -> Result<PrimaryRun, StateError> {
     let depths = max_depth as usize + 1;
     let kind = PrimaryKind {
         integrator: "mmlt",
+        candidates: settings.bootstrap.saturating_mul(depths),
         b_factor: depths as f64,
         refine_b: false,
     };
@@ -124,7 +120,6 @@ pub fn render_mmlt(
         scene,
         film,
         settings,
-        settings.bootstrap.saturating_mul(depths),
         kind,
         |i| {
             let depth = i % depths;
@@ -137,9 +132,7 @@ pub fn render_mmlt(
             )
         },
         job,
-        stop,
-        progress,
-        preview,
+        obs,
     )
 }
 

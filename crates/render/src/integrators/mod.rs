@@ -27,6 +27,29 @@ use crate::scene::{LocalRayCount, Scene};
 use crate::spectrum::Rgb;
 use crate::stats::MAX_BAD_SAMPLE_NOTES;
 
+/// How the caller follows a render and interrupts it: the flag every worker polls (set it to
+/// stop the render), `progress(done, total)` in the render's units of work (total 0 under a
+/// time budget) and `preview(image, work_done)` when a preview is due.
+pub struct Observers<'a> {
+    /// Set to interrupt the render.
+    pub stop: &'a std::sync::atomic::AtomicBool,
+    /// Progress.
+    pub progress: &'a (dyn Fn(u64, u64) + Sync),
+    /// Previews of the image so far.
+    pub preview: &'a mut dyn FnMut(&crate::film::image::Image, u64),
+}
+
+impl Observers<'_> {
+    /// The same observers, borrowed for a shorter call.
+    pub fn reborrow(&mut self) -> Observers<'_> {
+        Observers {
+            stop: self.stop,
+            progress: self.progress,
+            preview: &mut *self.preview,
+        }
+    }
+}
+
 /// Per-thread state an integrator may use while computing one tile.
 #[derive(Default)]
 pub struct TileContext {

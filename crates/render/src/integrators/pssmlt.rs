@@ -21,7 +21,7 @@
 //! no burn-in) and run in parallel through [`crate::chain::driver::run_chains`].
 
 use super::bdpt::BdptIntegrator;
-use super::{SampleIntegrator, TileContext};
+use super::{Observers, SampleIntegrator, TileContext};
 use crate::chain::budget::{PhaseEnd, PhaseLimit, CHUNK, START_UP_SHARE};
 use crate::chain::checkpoint::{ChainJob, StateError, StateReader, StateWriter};
 use crate::chain::driver::{Bootstrap, ChainBudget, ChainRun, MarkovChain, Splats};
@@ -37,7 +37,7 @@ use crate::spectrum::Rgb;
 use mcmc::metropolis::acceptance_probability;
 use mcmc::{Acceptance, Rng, Tentative};
 use std::marker::PhantomData;
-use std::sync::atomic::{AtomicBool, Ordering};
+use std::sync::atomic::Ordering;
 use std::time::Instant;
 
 /// The image contribution of one primary sample: splats (raster position, value) and the
@@ -502,11 +502,14 @@ impl<E: PrimaryEvaluator> PrimarySampleChain<E> {
     }
 }
 
-/// How the chains of a primary-sample render are normalised and named in checkpoints.
+/// How the chains of a primary-sample render are normalised and named in checkpoints, and how
+/// many candidates its bootstrap draws.
 #[derive(Clone, Copy, Debug)]
 pub struct PrimaryKind {
     /// The integrator's name (checked when a checkpoint is resumed).
     pub integrator: &'static str,
+    /// Bootstrap candidates (MMLT: the settings' per depth, times the depths).
+    pub candidates: usize,
     /// Scales the bootstrap mean into b (MMLT: the number of depths).
     pub b_factor: f64,
     /// Refine b with the large steps' f* (PSSMLT: they are independent uniform samples too).
@@ -573,21 +576,23 @@ fn candidate_vector(settings: &PrimarySettings, i: usize) -> PrimarySampleVector
 /// (candidate i is the first evaluation of a vector with generator `Rng::new(seed, i)`, by
 /// `evaluator_of(i)`), then the chains of `job`'s shard among the `settings.chains` chains
 /// seeded ∝ f*, run by the chain driver (continuing `job`'s checkpoint if it has one).
-/// `preview(image, mutations)` gets the scaled image between rounds. An error if the
+/// `obs.preview(image, mutations)` gets the scaled image between rounds. An error if the
 /// checkpoint's chain state does not belong to this render.
-#[allow(clippy::too_many_arguments)]
 pub fn run_primary<E: PrimaryEvaluator>(
     scene: &Scene,
     film: &Film,
     settings: &PrimarySettings,
-    candidates: usize,
     kind: PrimaryKind,
     evaluator_of: impl Fn(usize) -> (usize, E) + Sync,
     job: &mut ChainJob,
-    stop: &AtomicBool,
-    progress: &(dyn Fn(u64, u64) + Sync),
-    preview: &mut dyn FnMut(&Image, u64),
+    obs: Observers,
 ) -> Result<PrimaryRun, StateError> {
+    let Observers {
+        stop,
+        progress,
+        preview,
+    } = obs;
+    let candidates = kind.candidates;
     let start = Instant::now();
     let area = FilmArea::of(film);
     let counter = RayCounter::default();
@@ -745,37 +750,24 @@ pub fn run_primary<E: PrimaryEvaluator>(
 
 /// Renders with PSSMLT: BDPT of `max_depth` as the meaning of a primary sample, b refined
 /// with the large steps' f* (module docs), the chains of `job`'s shard.
-#[allow(clippy::too_many_arguments)]
 pub fn render_pssmlt(
     scene: &Scene,
     bdpt: &BdptIntegrator,
     film: &Film,
     settings: &PrimarySettings,
     job: &mut ChainJob,
-    stop: &AtomicBool,
-    progress: &(dyn Fn(u64, u64) + Sync),
-    preview: &mut dyn FnMut(&Image, u64),
+    obs: Observers,
 ) -> Result<PrimaryRun, StateError> {
     // b refined: the bootstrap candidates and the large-step proposals are all independent
     // uniform vectors, so their pooled mean f* is the better estimate of b
     // (`ChainsInfo::image_b`).
     let kind = PrimaryKind {
         integrator: "pssmlt",
+        candidates: settings.bootstrap,
         b_factor: 1.0,
         refine_b: true,
     };
-    run_primary(
-        scene,
-        film,
-        settings,
-        settings.bootstrap,
-        kind,
-        |_| (0, bdpt.clone()),
-        job,
-        stop,
-        progress,
-        preview,
-    )
+    run_primary(scene, film, settings, kind, |_| (0, bdpt.clone()), job, obs)
 }
 
 /// The `--stats` JSON of a primary-sample run (shared by PSSMLT and MMLT).

@@ -44,21 +44,39 @@ impl VolPathIntegrator {
     }
 }
 
-/// Light sampled from a vertex at `p` (geometric normal `n`, zero in a medium) leaving it in
-/// `medium`: the light chosen by power, its radiance times the transmittance and `f` (the
-/// phase function or the cosine-weighted BSDF of the direction), weighted by MIS against the
-/// density `pdf_scatter` of sampling that direction.
-#[allow(clippy::too_many_arguments)]
-fn sample_light(
-    scene: &Scene,
+/// A scattering vertex that direct light is sampled from: a medium vertex or a surface one.
+struct ScatteringVertex<M, F> {
+    /// Its position.
     p: Vec3,
+    /// Its geometric normal (zero in a medium).
     n: Vec3,
-    medium_of: impl Fn(Vec3) -> Option<u32>,
-    f_and_pdf: impl Fn(Vec3) -> (Rgb, f32),
+    /// The medium a direction leaving the vertex enters.
+    medium_of: M,
+    /// For a direction: `f` (the phase function, or the cosine-weighted BSDF) and the density
+    /// of sampling that direction.
+    f_and_pdf: F,
+}
+
+/// Light sampled from vertex `v`: the light chosen by power, its radiance times the
+/// transmittance and `f` of the direction, weighted by MIS against the density of sampling
+/// that direction.
+fn sample_light<M, F>(
+    scene: &Scene,
+    v: ScatteringVertex<M, F>,
     (u_select, u_light): (f32, Vec2),
     sampler: &mut Sampler,
     ctx: &mut TileContext,
-) -> Rgb {
+) -> Rgb
+where
+    M: Fn(Vec3) -> Option<u32>,
+    F: Fn(Vec3) -> (Rgb, f32),
+{
+    let ScatteringVertex {
+        p,
+        n,
+        medium_of,
+        f_and_pdf,
+    } = v;
     let (li, light_pick_pdf, _) = scene.light_distribution.sample_discrete(u_select);
     let light = &scene.lights[li];
     let Some(ls) = light.sample_li(&scene.meshes, p, u_light) else {
@@ -145,12 +163,14 @@ impl SampleIntegrator for VolPathIntegrator {
                         let v = beta
                             * sample_light(
                                 scene,
-                                p,
-                                Vec3::ZERO,
-                                |_| medium,
-                                |wi| {
-                                    let f = phase.p(wo, wi);
-                                    (Rgb::splat(f), f)
+                                ScatteringVertex {
+                                    p,
+                                    n: Vec3::ZERO,
+                                    medium_of: |_| medium,
+                                    f_and_pdf: |wi| {
+                                        let f = phase.p(wo, wi);
+                                        (Rgb::splat(f), f)
+                                    },
                                 },
                                 u_light,
                                 sampler,
@@ -212,12 +232,14 @@ impl SampleIntegrator for VolPathIntegrator {
                 let v = beta
                     * sample_light(
                         scene,
-                        si.p,
-                        si.n,
-                        |wi| scene.medium_after(&si, wi, medium),
-                        |wi| {
-                            let f = bsdf.f(wo, wi, TransportMode::Radiance) * wi.dot(si.shading.n).abs();
-                            (f, bsdf.pdf(wo, wi))
+                        ScatteringVertex {
+                            p: si.p,
+                            n: si.n,
+                            medium_of: |wi| scene.medium_after(&si, wi, medium),
+                            f_and_pdf: |wi| {
+                                let f = bsdf.f(wo, wi, TransportMode::Radiance) * wi.dot(si.shading.n).abs();
+                                (f, bsdf.pdf(wo, wi))
+                            },
                         },
                         u_light,
                         sampler,

@@ -9,7 +9,7 @@ use super::{
 use crate::chain::checkpoint::{ChainJob, ChainResume, ChainSnapshot};
 use crate::film::partial::{PartialFilm, RenderIdentity, Shard};
 use crate::film::{Film, PixelAccumulator};
-use crate::integrators::{bdpt, mlt, mmlt, pssmlt};
+use crate::integrators::{bdpt, mlt, mmlt, pssmlt, Observers};
 use crate::scene::Scene;
 use crate::stats::RenderStats;
 use std::sync::atomic::AtomicBool;
@@ -246,28 +246,15 @@ pub(super) fn render_chains(
     let mut bd = bdpt::BdptIntegrator::new(max_depth);
     bd.light = bdpt::LightSplats::of(&film);
     let pssmlt = integrator == IntegratorKind::Pssmlt;
+    let obs = Observers {
+        stop,
+        progress,
+        preview: &mut preview_to_path,
+    };
     let result = if pssmlt {
-        pssmlt::render_pssmlt(
-            scene,
-            &bd,
-            &film,
-            &settings,
-            &mut job,
-            stop,
-            progress,
-            &mut preview_to_path,
-        )
+        pssmlt::render_pssmlt(scene, &bd, &film, &settings, &mut job, obs)
     } else {
-        mmlt::render_mmlt(
-            scene,
-            max_depth,
-            &film,
-            &settings,
-            &mut job,
-            stop,
-            progress,
-            &mut preview_to_path,
-        )
+        mmlt::render_mmlt(scene, max_depth, &film, &settings, &mut job, obs)
     };
     let run = result.map_err(|e| plumbing.resume_error(e))?;
     let integrator_stats = if pssmlt {
