@@ -1,10 +1,12 @@
 //! Which integrator renders: parsed once from its name (the command line's or the scene's
 //! `Integrator` directive), then matched on, never compared as a string.
 
+use super::integrator::Integrator;
+use super::{metropolis, samples};
 use std::fmt;
 use std::str::FromStr;
 
-/// The integrators [`super::render`] knows.
+/// The integrators [`super::render`] knows (each one's [`Integrator`]: [`IntegratorKind::integrator`]).
 #[derive(Clone, Copy, Debug, PartialEq, Eq, Hash)]
 pub enum IntegratorKind {
     /// Path tracing ([`crate::integrators::path`]).
@@ -47,6 +49,17 @@ impl IntegratorKind {
             self,
             IntegratorKind::Mlt | IntegratorKind::Pssmlt | IntegratorKind::Mmlt
         )
+    }
+
+    /// The integrator itself, as the driver runs it: the one place where a kind chooses code.
+    pub fn integrator(self) -> &'static dyn Integrator {
+        match self {
+            IntegratorKind::Path => &samples::PathTracer,
+            IntegratorKind::Bdpt => &samples::Bdpt,
+            IntegratorKind::Mlt => &metropolis::Mlt,
+            IntegratorKind::Pssmlt => &metropolis::Pssmlt,
+            IntegratorKind::Mmlt => &metropolis::Mmlt,
+        }
     }
 
     /// The known names, comma-separated (for messages).
@@ -104,7 +117,17 @@ mod tests {
     fn names_round_trip_and_unknown_ones_are_refused() {
         for k in IntegratorKind::ALL {
             assert_eq!(k.name().parse::<IntegratorKind>(), Ok(k));
+            assert_eq!(k.integrator().kind(), k);
         }
+        let media: Vec<_> = IntegratorKind::ALL
+            .into_iter()
+            .filter(|k| !k.integrator().renders_media())
+            .collect();
+        assert_eq!(
+            media,
+            [IntegratorKind::Mlt],
+            "Veach's MLT alone does not render media yet"
+        );
         assert_eq!(
             IntegratorKind::ALL.iter().filter(|k| k.is_chain()).count(),
             3,

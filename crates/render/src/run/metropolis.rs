@@ -1,19 +1,29 @@
-//! How [`super::render_full`] runs a Metropolis integrator (MLT, PSSMLT, MMLT): checks the
-//! shard and the checkpoint to continue, sets the integrator up from the request, hands its
-//! chains' snapshots to the checkpoint writer, and forms the output and its statistics.
+//! How the driver runs the Metropolis integrators (Veach's MLT, PSSMLT, MMLT: [`Mlt`],
+//! [`Pssmlt`], [`Mmlt`]): the shard and the checkpoint to continue are checked and the
+//! checkpoint's chain splats put in the film (`start_chains`, common to the three), the
+//! integrator is set up from the request, its chains' snapshots go to the checkpoint writer,
+//! and the output and its statistics are formed.
 
+use super::integrator::{Integrator, Job};
 use super::{
-    ChainOutput, IntegratorKind, PassReport, RenderOutput, RenderRequest, DEFAULT_BOOTSTRAP, DEFAULT_CHAINS,
-    DEFAULT_LARGE_STEP,
+    ChainOutput, IntegratorKind, PassReport, RenderOutput, DEFAULT_BOOTSTRAP, DEFAULT_CHAINS, DEFAULT_LARGE_STEP,
 };
-use crate::chain::checkpoint::{ChainJob, ChainResume, ChainSnapshot};
+use crate::chain::checkpoint::{ChainJob, ChainResume, ChainSnapshot, StateError};
 use crate::film::partial::{PartialFilm, RenderIdentity, Shard};
 use crate::film::{Film, PixelAccumulator};
 use crate::integrators::{bdpt, mlt, mmlt, pssmlt, Observers};
 use crate::scene::Scene;
 use crate::stats::RenderStats;
-use std::sync::atomic::AtomicBool;
 use std::time::Instant;
+
+/// Veach's path-space MLT ([`mlt`]): a Monte Carlo pass, then the chains.
+pub struct Mlt;
+
+/// Kelemen's primary-sample-space MLT ([`pssmlt`]).
+pub struct Pssmlt;
+
+/// Hachisuka's multiplexed MLT ([`mmlt`]).
+pub struct Mmlt;
 
 /// [`RenderStats::chains_not_started`] of a chain render that made `mutations` mutations
 /// (resumed ones included) with normalisation `b`.
@@ -33,28 +43,29 @@ fn chains_not_started(mutations: u64, from_bootstrap: bool, b: f64, interrupted:
     })
 }
 
-/// What [`super::render_full`] resolved for a Metropolis render.
-pub(super) struct ChainRequest {
-    pub(super) integrator: IntegratorKind,
-    pub(super) max_depth: u32,
-    pub(super) film: Film,
-    pub(super) spp: u32,
-    pub(super) identity: RenderIdentity,
-    pub(super) shard: Shard,
+/// What the part common to the Metropolis integrators ([`start_chains`]) must know of one.
+struct ChainPlan {
+    /// The number of chains.
+    chains: usize,
+    /// MLT: the samples per pixel of its Monte Carlo pass, which shards split as a sample
+    /// integrator's (and which a checkpoint may hold alone, taken before the chains started).
+    monte_carlo_spp: Option<u32>,
+    /// MLT: two-stage mode.
+    two_stage: bool,
 }
 
 /// The partial-film side of a Metropolis render: its shard, the checkpoint it continues (with
 /// that checkpoint's statistics) and where checkpoints go.
-struct ChainPlumbing<'a> {
+struct ChainPlumbing<'a, 'b> {
     shard: Shard,
-    identity: &'a RenderIdentity,
+    identity: RenderIdentity,
     resume: Option<&'a PartialFilm>,
     prior: RenderStats,
     start: Instant,
-    on_pass: &'a mut dyn FnMut(&PassReport),
+    on_pass: &'b mut dyn FnMut(&PassReport),
 }
 
-impl ChainPlumbing<'_> {
+impl ChainPlumbing<'_, '_> {
     /// Mutations a resumed checkpoint had made.
     fn prior_mutations(&self) -> u64 {
         self.resume
@@ -91,7 +102,7 @@ impl ChainPlumbing<'_> {
             shard: self.shard,
             samples: snap.samples,
             stats: &st,
-            identity: self.identity,
+            identity: &self.identity,
             chains: Some(snap),
         });
     }
@@ -111,37 +122,22 @@ fn chain_splats(film: &Film) -> Vec<[f64; 3]> {
     film.accumulators().iter().map(|a| a.splat).collect()
 }
 
-/// [`super::render_full`] for the Metropolis integrators: checks the shard and the checkpoint to
-/// continue, puts the checkpoint's chain splats in the film, and runs the integrator.
-pub(super) fn render_chains(
-    scene: &Scene,
-    req: &RenderRequest,
-    r: ChainRequest,
-    stop: &AtomicBool,
-    progress: &(dyn Fn(u64, u64) + Sync),
-    on_pass: &mut dyn FnMut(&PassReport),
-    preview: &mut dyn FnMut(&crate::film::image::Image, u64),
-) -> crate::error::Result<RenderOutput> {
+/// The part of a Metropolis render common to the three: the identity completed with what
+/// must agree between shards and with a checkpoint, the shard and the checkpoint to continue
+/// checked, and the checkpoint's chain splats put in the film.
+fn start_chains<'a, 'b>(
+    kind: IntegratorKind,
+    plan: &ChainPlan,
+    job: &mut Job<'a>,
+    on_pass: &'b mut dyn FnMut(&PassReport),
+) -> crate::error::Result<ChainPlumbing<'a, 'b>> {
     use crate::error::Error;
-    let ChainRequest {
-        integrator,
-        max_depth,
-        film,
-        spp,
-        mut identity,
-        shard,
-    } = r;
-    let is_mlt = integrator == IntegratorKind::Mlt;
-    let mlt_defaults = mlt::MltSettings::new(max_depth, scene.settings.resolution);
-    let chains = match (req.chains, is_mlt) {
-        (Some(c), _) => c.max(1),
-        (None, true) => mlt_defaults.chains,
-        (None, false) => DEFAULT_CHAINS,
-    };
+    let (req, shard, chains) = (job.req, job.shard, plan.chains);
+    let identity = &mut job.identity;
     // MLT's Monte Carlo pass is sharded like a sample integrator: its samples per pixel are
     // what the shards' sample ranges must cover.
-    if is_mlt {
-        identity.spp = req.direct_spp.unwrap_or(mlt_defaults.direct_spp) as u64;
+    if let Some(spp) = plan.monte_carlo_spp {
+        identity.spp = spp as u64;
     }
     // What must agree between shards and with a checkpoint, beyond the common identity.
     identity.extra = serde_json::json!({
@@ -152,7 +148,7 @@ pub(super) fn render_chains(
         "sigma": req.sigma,
         "direct_spp": req.direct_spp,
         "mutations": req.mutations,
-        "two_stage": is_mlt && req.two_stage.unwrap_or(mlt_defaults.two_stage.is_some()),
+        "two_stage": plan.two_stage,
     });
     if shard.count > 1 && req.time.is_some() {
         return Err(Error::msg(
@@ -167,11 +163,11 @@ pub(super) fn render_chains(
     }
     let resume = req.resume.as_deref();
     if let Some(cp) = resume {
-        cp.check_resumable(&identity, shard)
+        cp.check_resumable(identity, shard)
             .map_err(|e| Error::msg(e.to_string()))?;
-        if cp.header.chains.is_none() && !(is_mlt && cp.header.samples.is_some()) {
+        if cp.header.chains.is_none() && !(plan.monte_carlo_spp.is_some() && cp.header.samples.is_some()) {
             return Err(Error::msg(format!(
-                "{} holds no chains: not a checkpoint of the {integrator} integrator",
+                "{} holds no chains: not a checkpoint of the {kind} integrator",
                 cp.label()
             )));
         }
@@ -196,21 +192,95 @@ pub(super) fn render_chains(
             })
             .collect();
         if !splats.is_empty() {
-            film.add_accumulators(&splats)
+            job.film
+                .add_accumulators(&splats)
                 .map_err(|e| Error::msg(format!("{}: {e}", cp.label())))?;
         }
     }
-    let mut plumbing = ChainPlumbing {
+    Ok(ChainPlumbing {
         shard,
-        identity: &identity,
+        identity: job.identity.clone(),
         resume,
         prior: resume.map(|cp| cp.header.stats.clone()).unwrap_or_default(),
         start: Instant::now(),
         on_pass,
-    };
-    if is_mlt {
-        return render_mlt_request(scene, req, max_depth, film, &mut plumbing, stop, progress, preview);
+    })
+}
+
+impl Integrator for Pssmlt {
+    fn kind(&self) -> IntegratorKind {
+        IntegratorKind::Pssmlt
     }
+
+    fn render(
+        &self,
+        job: Job,
+        obs: Observers,
+        on_pass: &mut dyn FnMut(&PassReport),
+    ) -> crate::error::Result<RenderOutput> {
+        let max_depth = job.max_depth;
+        let run =
+            |scene: &Scene, film: &Film, settings: &pssmlt::PrimarySettings, cj: &mut ChainJob, obs: Observers| {
+                let mut bd = bdpt::BdptIntegrator::new(max_depth);
+                bd.light = bdpt::LightSplats::of(film);
+                pssmlt::render_pssmlt(scene, &bd, film, settings, cj, obs)
+            };
+        render_primary(self.kind(), job, obs, on_pass, run, pssmlt::stats_json)
+    }
+}
+
+impl Integrator for Mmlt {
+    fn kind(&self) -> IntegratorKind {
+        IntegratorKind::Mmlt
+    }
+
+    fn render(
+        &self,
+        job: Job,
+        obs: Observers,
+        on_pass: &mut dyn FnMut(&PassReport),
+    ) -> crate::error::Result<RenderOutput> {
+        let max_depth = job.max_depth;
+        let run =
+            |scene: &Scene, film: &Film, settings: &pssmlt::PrimarySettings, cj: &mut ChainJob, obs: Observers| {
+                mmlt::render_mmlt(scene, max_depth, film, settings, cj, obs)
+            };
+        render_primary(self.kind(), job, obs, on_pass, run, mmlt::stats_json)
+    }
+}
+
+/// The primary-sample render `run` (PSSMLT's or MMLT's) of `job`, its `--stats` from `stats`.
+fn render_primary(
+    kind: IntegratorKind,
+    mut job: Job,
+    obs: Observers,
+    on_pass: &mut dyn FnMut(&PassReport),
+    run: impl FnOnce(
+        &Scene,
+        &Film,
+        &pssmlt::PrimarySettings,
+        &mut ChainJob,
+        Observers,
+    ) -> Result<pssmlt::PrimaryRun, StateError>,
+    stats: fn(&pssmlt::PrimaryRun, &pssmlt::PrimarySettings, u32) -> serde_json::Value,
+) -> crate::error::Result<RenderOutput> {
+    let req = job.req;
+    let plan = ChainPlan {
+        chains: req.chains.map_or(DEFAULT_CHAINS, |c| c.max(1)),
+        monte_carlo_spp: None,
+        two_stage: false,
+    };
+    let mut plumbing = start_chains(kind, &plan, &mut job, on_pass)?;
+    let Job {
+        scene,
+        max_depth,
+        film,
+        spp,
+        shard,
+        identity,
+        ..
+    } = job;
+    let chains = plan.chains;
     let settings = pssmlt::PrimarySettings {
         // `--mpp`, else `--spp`; with `--time`, whichever ends first (the time alone when
         // neither is given: the scene's pixelsamples do not bound a timed render).
@@ -229,39 +299,17 @@ pub(super) fn render_chains(
         preview_every: req.preview_every,
     };
     settings.validate()?;
-    let mut preview_to_path = |img: &crate::film::image::Image, work: u64| {
-        if let Some(path) = &req.preview_path {
-            let _ = crate::film::io::write_image(path, img);
-        }
-        preview(img, work);
-    };
-    let resumed = chain_resume(resume);
+    let resumed = chain_resume(plumbing.resume);
     let mut report = |snap: &ChainSnapshot| plumbing.report(snap.film, snap);
-    let mut job = ChainJob {
+    let mut chain_job = ChainJob {
         shard,
         resume: resumed,
         on_round: req.checkpoints.then_some(&mut report as &mut dyn FnMut(&ChainSnapshot)),
         keep_state: req.checkpoints,
     };
-    let mut bd = bdpt::BdptIntegrator::new(max_depth);
-    bd.light = bdpt::LightSplats::of(&film);
-    let pssmlt = integrator == IntegratorKind::Pssmlt;
-    let obs = Observers {
-        stop,
-        progress,
-        preview: &mut preview_to_path,
-    };
-    let result = if pssmlt {
-        pssmlt::render_pssmlt(scene, &bd, &film, &settings, &mut job, obs)
-    } else {
-        mmlt::render_mmlt(scene, max_depth, &film, &settings, &mut job, obs)
-    };
+    let result = run(scene, &film, &settings, &mut chain_job, obs);
     let run = result.map_err(|e| plumbing.resume_error(e))?;
-    let integrator_stats = if pssmlt {
-        pssmlt::stats_json(&run, &settings, max_depth)
-    } else {
-        mmlt::stats_json(&run, &settings, max_depth)
-    };
+    let integrator_stats = stats(&run, &settings, max_depth);
     let pixels = film.pixel_bounds().area() as u64;
     let new = RenderStats {
         samples: run.run.mutations.saturating_sub(plumbing.prior_mutations()),
@@ -291,7 +339,7 @@ pub(super) fn render_chains(
         film,
         image,
         stats,
-        integrator,
+        integrator: kind,
         max_depth,
         integrator_stats,
         shard,
@@ -300,19 +348,50 @@ pub(super) fn render_chains(
     })
 }
 
-/// [`render_chains`] for `mlt`: the Monte Carlo pass and the chains (into `film`), their
-/// images summed.
-#[allow(clippy::too_many_arguments)]
-fn render_mlt_request(
-    scene: &Scene,
-    req: &RenderRequest,
-    max_depth: u32,
-    film: Film,
-    plumbing: &mut ChainPlumbing,
-    stop: &AtomicBool,
-    progress: &(dyn Fn(u64, u64) + Sync),
-    image_preview: &mut dyn FnMut(&crate::film::image::Image, u64),
-) -> crate::error::Result<RenderOutput> {
+impl Integrator for Mlt {
+    fn kind(&self) -> IntegratorKind {
+        IntegratorKind::Mlt
+    }
+
+    /// Its mutations move surface vertices only: a scene with media is refused before
+    /// rendering (never an image without its media).
+    fn renders_media(&self) -> bool {
+        false
+    }
+
+    /// The Monte Carlo pass and the chains (into `job.film`), their images summed.
+    fn render(
+        &self,
+        mut job: Job,
+        obs: Observers,
+        on_pass: &mut dyn FnMut(&PassReport),
+    ) -> crate::error::Result<RenderOutput> {
+        let (scene, req) = (job.scene, job.req);
+        let defaults = mlt::MltSettings::new(job.max_depth, scene.settings.resolution);
+        let plan = ChainPlan {
+            chains: req.chains.map_or(defaults.chains, |c| c.max(1)),
+            monte_carlo_spp: Some(req.direct_spp.unwrap_or(defaults.direct_spp)),
+            two_stage: req.two_stage.unwrap_or(defaults.two_stage.is_some()),
+        };
+        let mut plumbing = start_chains(self.kind(), &plan, &mut job, on_pass)?;
+        render_mlt(job, &mut plumbing, obs)
+    }
+}
+
+/// [`Mlt`]'s render once [`start_chains`] has checked the shard and the checkpoint.
+fn render_mlt(job: Job, plumbing: &mut ChainPlumbing, obs: Observers) -> crate::error::Result<RenderOutput> {
+    let Job {
+        scene,
+        req,
+        max_depth,
+        film,
+        ..
+    } = job;
+    let Observers {
+        stop,
+        progress,
+        preview: image_preview,
+    } = obs;
     let s = &scene.settings;
     let direct_film = Film::new(s.resolution, s.crop_window, s.filter, s.film_scale);
     let mut settings = mlt::MltSettings::new(max_depth, s.resolution);
@@ -375,9 +454,6 @@ fn render_mlt_request(
     let mut preview = |f: &Film, scale: f64| {
         let d = direct_image.get_or_insert_with(|| direct_film.image(1.0 / settings.direct_spp.max(1) as f64));
         let img = add_images(d, &f.image(scale));
-        if let Some(path) = &req.preview_path {
-            let _ = crate::film::io::write_image(path, &img);
-        }
         image_preview(&img, 0);
     };
     let time = req
@@ -444,7 +520,7 @@ fn render_mlt_request(
         "chain_range": run.info.as_ref().map(|c| [c.first, c.end]),
         "mutations": stats.mutation_counts.iter().map(|(n, c)| (n.clone(), serde_json::json!({
             "proposed": c.proposed, "accepted": c.accepted,
-            "acceptance_rate": if c.proposed > 0 { c.accepted as f64 / c.proposed as f64 } else { 0.0 },
+            "acceptance_rate": c.acceptance_rate(),
         }))).collect::<serde_json::Map<_, _>>(),
         "total_mutations": stats.mutations,
         "mutations_per_pixel": stats.mutations as f64 / film.pixel_bounds().area().max(1) as f64,
