@@ -4,8 +4,9 @@
 
 use anyhow::{bail, Result};
 use clap::Args;
-use render::film::partial::{read_partial, scene_hash, write_partial, SceneId, Shard};
+use render::film::partial::{read_partial, write_partial, SceneId, Shard};
 use render::run::{PassReport, RenderRequest};
+use render::scene::scene_hash;
 use render::scene::Scene;
 use std::path::PathBuf;
 use std::time::Instant;

@@ -17,8 +17,9 @@
 use crate::common;
 use common::{cornell, cornell_glass};
 use render::film::image::Image;
-use render::film::partial::{merge, read_partial, scene_hash, write_partial, PartialFilm, SceneId};
+use render::film::partial::{merge, read_partial, write_partial, PartialFilm, SceneId};
 use render::run::{render, render_with, RenderOutput, RenderRequest};
+use render::scene::scene_hash;
 use render::scene::Scene;
 use std::path::PathBuf;
 use std::sync::atomic::{AtomicBool, Ordering};

@@ -11,11 +11,11 @@
 
 use render::film::image::Image;
 use render::film::partial::{
-    merge, read_partial, scene_hash, write_partial, ChainsInfo, PartialFilm, PartialHeader, SampleRange, SceneId, Shard,
+    merge, read_partial, write_partial, ChainsInfo, PartialFilm, PartialHeader, SampleRange, SceneId, Shard,
 };
 use render::film::PixelAccumulator;
 use render::run::{render, render_with, RenderRequest};
-use render::scene::{load_scene_str, LoadOptions, Scene};
+use render::scene::{load_scene_str, scene_hash, LoadOptions, Scene};
 use render::stats::RenderStats;
 use std::path::{Path, PathBuf};
 use std::sync::atomic::{AtomicBool, AtomicU64, Ordering};

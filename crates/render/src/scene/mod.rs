@@ -257,3 +257,41 @@ impl LocalRayCount {
         *self = LocalRayCount::default();
     }
 }
+
+/// A content hash of a scene (16 hex digits, FNV-1a 64): of `source`, the bytes of the scene
+/// file as given (its includes, meshes and textures are not read again), and of the loaded
+/// scene's structure (primitive, triangle, light and material counts, world bounds), which
+/// changes when an included file or a mesh does in most practical cases.
+pub fn scene_hash(source: &[u8], scene: &Scene) -> String {
+    let mut h = Fnv::default();
+    h.write(source);
+    for n in [
+        scene.prims.len(),
+        scene.triangle_count(),
+        scene.lights.len(),
+        scene.materials.len(),
+    ] {
+        h.write(&(n as u64).to_le_bytes());
+    }
+    for v in [scene.bounds.min, scene.bounds.max] {
+        for c in v.to_array() {
+            h.write(&c.to_bits().to_le_bytes());
+        }
+    }
+    format!("{:016x}", h.0)
+}
+
+/// FNV-1a, 64-bit: stable across platforms and Rust versions (unlike `DefaultHasher`).
+struct Fnv(u64);
+impl Default for Fnv {
+    fn default() -> Fnv {
+        Fnv(0xcbf2_9ce4_8422_2325)
+    }
+}
+impl Fnv {
+    fn write(&mut self, bytes: &[u8]) {
+        for &b in bytes {
+            self.0 = (self.0 ^ b as u64).wrapping_mul(0x0100_0000_01b3);
+        }
+    }
+}
