@@ -135,10 +135,17 @@ fn interrupted_renders_resume_to_the_uninterrupted_render() {
     // 32×32 pixels × 1088 mutations per pixel = 17 × 2¹⁶: two rounds of the chain driver, the
     // first of 2²⁰ mutations (2¹⁶ per chain), the second of 2¹⁶ (2¹² per chain). The render is
     // stopped after the first round, so the checkpoint holds exactly 2²⁰ mutations.
-    // MLT on the glass Cornell box: the saved paths have delta vertices.
+    // MLT on the glass Cornell box: the saved paths have delta vertices; on the gas box with
+    // smoke in its glass sphere: medium vertices, and surface vertices in media.
     let glass = cornell_glass();
     let plain = cornell();
-    for (integrator, scene, depth) in [("mlt", &glass, 5), ("pssmlt", &plain, 3), ("mmlt", &plain, 3)] {
+    let gas = crate::medium::gas_box_scene(32, true, 1.0);
+    for (integrator, scene, depth) in [
+        ("mlt", &glass, 5),
+        ("mlt", &gas, 5),
+        ("pssmlt", &plain, 3),
+        ("mmlt", &plain, 3),
+    ] {
         let req = request(scene, integrator, 1088, 7, depth);
         let full = run(scene, &req);
         let cp = interrupted(scene, &req, |p| {
