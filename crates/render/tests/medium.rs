@@ -751,16 +751,18 @@ fn fog_box_scene(res: u32, absorption: f32) -> Scene {
     scene_from_str(&fog_box_scene_text(res, absorption))
 }
 
-/// The text of [`fog_box_scene`].
-fn fog_box_scene_text(res: u32, absorption: f32) -> String {
-    let quad = |p: [[f32; 3]; 4]| {
-        let pts: Vec<String> = p.iter().map(|v| format!("{} {} {}", v[0], v[1], v[2])).collect();
-        format!(
-            "Shape \"trianglemesh\" \"integer indices\" [0 1 2 0 2 3] \"point P\" [{}]\n",
-            pts.join("  ")
-        )
-    };
-    let walls = [
+/// A quad (two triangles) as a pbrt-v3 `trianglemesh`.
+fn quad(p: [[f32; 3]; 4]) -> String {
+    let pts: Vec<String> = p.iter().map(|v| format!("{} {} {}", v[0], v[1], v[2])).collect();
+    format!(
+        "Shape \"trianglemesh\" \"integer indices\" [0 1 2 0 2 3] \"point P\" [{}]\n",
+        pts.join("  ")
+    )
+}
+
+/// The six inward-facing walls of the box [−1, 1]³.
+fn box_walls() -> String {
+    [
         quad([[-1., -1., -1.], [1., -1., -1.], [1., -1., 1.], [-1., -1., 1.]]),
         quad([[-1., 1., -1.], [-1., 1., 1.], [1., 1., 1.], [1., 1., -1.]]),
         quad([[-1., -1., 1.], [1., -1., 1.], [1., 1., 1.], [-1., 1., 1.]]),
@@ -768,7 +770,12 @@ fn fog_box_scene_text(res: u32, absorption: f32) -> String {
         quad([[-1., -1., -1.], [-1., -1., 1.], [-1., 1., 1.], [-1., 1., -1.]]),
         quad([[1., -1., -1.], [1., 1., -1.], [1., 1., 1.], [1., -1., 1.]]),
     ]
-    .concat();
+    .concat()
+}
+
+/// The text of [`fog_box_scene`].
+fn fog_box_scene_text(res: u32, absorption: f32) -> String {
+    let walls = box_walls();
     let sa = [0.1f32, 0.2, 0.3].map(|x| x * absorption);
     format!(
         "MediumInterface \"fog\"\nLookAt 0 0 -0.9 0 0 0 0 1 0\nCamera \"perspective\" \"float fov\" 70\n\
@@ -912,22 +919,7 @@ fn pssmlt_and_mmlt_agree_with_bdpt_in_media() {
 /// of every integrator heavy-tailed: no reference.) `smoke` fills the glass sphere with a
 /// denser medium instead of vacuum (a medium inside glass); `absorption` scales the gas's σa.
 pub(crate) fn gas_box_scene(res: u32, smoke: bool, absorption: f32) -> Scene {
-    let quad = |p: [[f32; 3]; 4]| {
-        let pts: Vec<String> = p.iter().map(|v| format!("{} {} {}", v[0], v[1], v[2])).collect();
-        format!(
-            "Shape \"trianglemesh\" \"integer indices\" [0 1 2 0 2 3] \"point P\" [{}]\n",
-            pts.join("  ")
-        )
-    };
-    let walls = [
-        quad([[-1., -1., -1.], [1., -1., -1.], [1., -1., 1.], [-1., -1., 1.]]),
-        quad([[-1., 1., -1.], [-1., 1., 1.], [1., 1., 1.], [1., 1., -1.]]),
-        quad([[-1., -1., 1.], [1., -1., 1.], [1., 1., 1.], [-1., 1., 1.]]),
-        quad([[-1., -1., -1.], [-1., 1., -1.], [1., 1., -1.], [1., -1., -1.]]),
-        quad([[-1., -1., -1.], [-1., -1., 1.], [-1., 1., 1.], [-1., 1., -1.]]),
-        quad([[1., -1., -1.], [1., 1., -1.], [1., 1., 1.], [1., -1., 1.]]),
-    ]
-    .concat();
+    let walls = box_walls();
     let h = 0.1;
     let light = quad([
         [-h, 0.97, 0.2 - h],

@@ -169,7 +169,7 @@ impl PassTotals {
 /// pass cut short by `stop` is discarded, so that the film always holds whole passes; a
 /// single-pass render keeps the tiles it finished.
 #[allow(clippy::too_many_arguments)]
-pub fn render_samples_with<I: SampleIntegrator>(
+pub fn render_samples_with<I: SampleIntegrator + ?Sized>(
     scene: &Scene,
     integrator: &I,
     sampler: &Sampler,

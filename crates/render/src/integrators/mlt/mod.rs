@@ -29,7 +29,7 @@ use self::lens::LensPerturbation;
 use self::state::{MltPath, MonteCarloLights, PathDomain, Pilot};
 use super::path::PathIntegrator;
 use super::volpath::VolPathIntegrator;
-use super::{render_samples_with, PassPlan, RenderOptions};
+use super::{render_samples_with, PassPlan, RenderOptions, SampleIntegrator};
 use crate::bsdf::{BsdfSample, BxdfFlags, TransportMode};
 use crate::chain::budget::{run_chunks, PhaseEnd, PhaseLimit, CHUNK, START_UP_SHARE};
 use crate::chain::checkpoint::{ChainJob, ChainSnapshot, StateError, StateReader, StateWriter};
@@ -1080,33 +1080,25 @@ pub fn render_mlt_job(
                 });
             }
         };
-        if scene.has_media() {
-            // Depth 1 through media: a scattering point in a medium is a vertex as a surface is.
-            let vpt = VolPathIntegrator::new(1);
-            render_samples_with(
-                scene,
-                &vpt,
-                &sampler,
-                direct_film,
-                &opts,
-                plan,
-                stop,
-                &|_, _| {},
-                &mut on_pass,
-            )
+        // Depth 1 through media: a scattering point in a medium is a vertex as a surface is.
+        let volumetric;
+        let integrator: &dyn SampleIntegrator = if scene.has_media() {
+            volumetric = VolPathIntegrator::new(1);
+            &volumetric
         } else {
-            render_samples_with(
-                scene,
-                &pt,
-                &sampler,
-                direct_film,
-                &opts,
-                plan,
-                stop,
-                &|_, _| {},
-                &mut on_pass,
-            )
-        }
+            &pt
+        };
+        render_samples_with(
+            scene,
+            integrator,
+            &sampler,
+            direct_film,
+            &opts,
+            plan,
+            stop,
+            &|_, _| {},
+            &mut on_pass,
+        )
     } else {
         RenderStats::default()
     };
