@@ -457,9 +457,26 @@ impl FullPath {
     /// on the way is not homogeneous (its transmittance has no closed form: path-space MLT
     /// refuses such scenes before rendering).
     pub fn edge_media(&mut self, scene: &Scene, rays: &mut LocalRayCount) -> Option<Vec<EdgeMedium>> {
+        self.edge_media_keeping(scene, rays, |_| None)
+    }
+
+    /// [`Self::edge_media`], taking edge i as `known(i)` gives it instead of tracing it: an
+    /// edge between two vertices copied from a path already evaluated (a mutation's kept
+    /// vertices), which has the same media. (Unless the medium of its eye-side vertex changed
+    /// in this pass, which only a scene whose media contradict each other makes happen: the
+    /// edge is traced then.)
+    pub fn edge_media_keeping(
+        &mut self,
+        scene: &Scene,
+        rays: &mut LocalRayCount,
+        known: impl Fn(usize) -> Option<EdgeMedium>,
+    ) -> Option<Vec<EdgeMedium>> {
         let k = self.edges();
         let x = &mut self.vertices;
+        // Whether the eye-side vertex of the next edge got another medium in this pass.
+        let mut changed = false;
         if let Some(camera) = x.last_mut() {
+            changed = camera.medium != scene.camera_medium;
             camera.medium = scene.camera_medium;
         }
         let mut media = vec![
@@ -471,10 +488,16 @@ impl FullPath {
             k
         ];
         for i in (0..k).rev() {
+            if let Some(e) = known(i).filter(|_| !changed) {
+                media[i] = e;
+                continue;
+            }
             let (light_side, eye_side) = x.split_at_mut(i + 1);
             let (e, arrival) = edge_medium(scene, &light_side[i], &eye_side[0], rays)?;
             media[i] = e;
+            changed = false;
             if light_side[i].kind == VertexKind::Surface {
+                changed = light_side[i].medium != arrival;
                 light_side[i].medium = arrival;
             }
         }

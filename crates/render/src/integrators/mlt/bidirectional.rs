@@ -9,7 +9,7 @@
 //! x_l and x_m (m = l + kd), with l = −1 standing for "the light end too" (the new subpath then
 //! starts with a fresh light point). The camera vertex is always kept (m ≤ k).
 
-use super::state::{MltPath, PathDomain};
+use super::state::{Kept, MltPath, PathDomain};
 use super::{MutationContext, Proposal};
 use crate::bsdf::TransportMode;
 use crate::geometry::{Ray, Vec2};
@@ -513,7 +513,12 @@ pub fn propose(cx: &mut MutationContext, x: &MltPath) -> Option<Proposal> {
     if !y.strategy_possible(scene, (c + 1) as usize) {
         return None;
     }
-    let y = MltPath::evaluate(scene, y, domain, test, rays)?;
+    // Kept: x̄'s edges before x_l and from x_m on.
+    let kept = Kept {
+        from: Some(x),
+        runs: [(0, 0, l.max(0) as usize), (x_m, m, k - m)],
+    };
+    let y = MltPath::evaluate_keeping(scene, y, domain, test, rays, kept)?;
     let forward = density_of(scene, &x.path, l, kd, ka, &y, domain, total_x);
     let total_y = y.deletions_total(|| deletions_total(scene, &y.path, domain));
     let backward = density_of(scene, &y.path, l, ka, kd, x, domain, total_y);

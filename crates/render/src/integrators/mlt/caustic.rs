@@ -10,7 +10,7 @@
 //! of the chain is determined); `FullPath::light_measure_factor` carries them and f̃ over to the
 //! eye-direction measure the chains use.
 
-use super::state::MltPath;
+use super::state::{Kept, MltPath};
 use super::{retrace_delta, MutationContext, Proposal};
 use crate::bsdf::{BxdfFlags, TransportMode};
 use crate::geometry::{Frame, Vec3};
@@ -109,7 +109,12 @@ impl CausticPerturbation {
             return None;
         }
         // Only the join to the camera is untested.
-        let y = MltPath::evaluate(scene, y, cx.domain, &[k - 1], cx.rays)?;
+        // Kept: x̄'s edges before x_j.
+        let kept = Kept {
+            from: Some(x),
+            runs: [(0, 0, j), (0, 0, 0)],
+        };
+        let y = MltPath::evaluate_keeping(scene, y, cx.domain, &[k - 1], cx.rays, kept)?;
         let yv = y.vertices();
         let p = self.turn_density(theta);
         let t_forward_light = p * v[j].convert_density(1.0, &yv[j + 1], scene) as f64;

@@ -10,7 +10,7 @@
 //! the delta chain are determined by it.
 
 use super::bidirectional::rng_2d;
-use super::state::MltPath;
+use super::state::{Kept, MltPath};
 use super::{delta_lobe, MutationContext, Proposal};
 use crate::bsdf::{BxdfFlags, TransportMode};
 use crate::geometry::{Ray, Vec2};
@@ -142,7 +142,12 @@ fn retrace(cx: &mut MutationContext, x: &MltPath, p_raster: Vec2, u_lens: Vec2, 
     if !y.strategy_possible(scene, j) {
         return None;
     }
-    MltPath::evaluate(scene, y, cx.domain, test, cx.rays)
+    // Kept: x̄'s edges before x_{j−1}.
+    let kept = Kept {
+        from: Some(x),
+        runs: [(0, 0, j.saturating_sub(1)), (0, 0, 0)],
+    };
+    MltPath::evaluate_keeping(scene, y, cx.domain, test, cx.rays, kept)
 }
 
 /// True if the lens subpath mutation applies to `x`: its new lens subpath is joined to

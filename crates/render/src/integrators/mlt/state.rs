@@ -200,6 +200,31 @@ impl std::fmt::Display for Signature {
     }
 }
 
+/// The edges a proposal ȳ copied from the path x̄ it was mutated from (both ends kept):
+/// `runs` of (first edge in ȳ, the same edge in x̄, number of edges).
+#[derive(Clone, Copy, Debug)]
+pub struct Kept<'a> {
+    /// x̄.
+    pub from: Option<&'a MltPath>,
+    /// The runs of copied edges.
+    pub runs: [(usize, usize, usize); 2],
+}
+
+impl<'a> Kept<'a> {
+    /// Nothing copied.
+    pub const NONE: Kept<'static> = Kept {
+        from: None,
+        runs: [(0, 0, 0); 2],
+    };
+
+    /// x̄'s media along ȳ's edge `i`, if ȳ copied it.
+    fn edge(&self, i: usize) -> Option<EdgeMedium> {
+        let from = self.from?;
+        let &(y0, x0, _) = self.runs.iter().find(|&&(y0, _, n)| i >= y0 && i < y0 + n)?;
+        from.media.get(x0 + i - y0).copied()
+    }
+}
+
 /// A chain state: the path, f(x̄), its raster position and f*(x̄) > 0.
 #[derive(Clone, Debug)]
 pub struct MltPath {
@@ -284,6 +309,20 @@ impl MltPath {
         test_edges: &[usize],
         rays: &mut LocalRayCount,
     ) -> Option<MltPath> {
+        MltPath::evaluate_keeping(scene, path, domain, test_edges, rays, Kept::NONE)
+    }
+
+    /// [`Self::evaluate`] for a proposal that copied the edges `kept` names from the path it
+    /// was mutated from: in a scene with media, their transmittance and densities are taken
+    /// from that path instead of tracing them again.
+    pub fn evaluate_keeping(
+        scene: &Scene,
+        path: FullPath,
+        domain: &PathDomain,
+        test_edges: &[usize],
+        rays: &mut LocalRayCount,
+        kept: Kept,
+    ) -> Option<MltPath> {
         let x = &path.vertices;
         if x.len() < 2 || !domain.contains(scene, x) || x[x.len() - 1].kind != VertexKind::Camera {
             return None;
@@ -299,7 +338,7 @@ impl MltPath {
             return None;
         }
         let media = if scene.has_media() {
-            let media = path.edge_media(scene, rays)?;
+            let media = path.edge_media_keeping(scene, rays, |i| kept.edge(i))?;
             for e in &media {
                 r *= e.tr.r as f64;
                 g *= e.tr.g as f64;
