@@ -11,11 +11,11 @@
 //! eye-direction measure the chains use.
 
 use super::state::{Kept, MltPath};
-use super::{retrace_delta, MutationContext, Proposal};
+use super::{retrace_delta, MediumEnd, MutationContext, Proposal};
 use crate::bsdf::{BxdfFlags, TransportMode};
 use crate::geometry::{Frame, Vec3};
 use crate::path::full::FullPath;
-use crate::path::{trace_vertex, Vertex, VertexKind};
+use crate::path::{trace_vertex, Vertex};
 use crate::scene::Scene;
 use crate::spectrum::Rgb;
 
@@ -93,14 +93,9 @@ impl CausticPerturbation {
         // distance is a coordinate of both paths' measure that the move does not change; a
         // surface in between blocks the new edge, and another medium there makes ȳ invalid:
         // `FullPath::edge_media`).
-        let last = match (v[k - 1].kind, v[k - 1].medium) {
-            (VertexKind::Medium, Some(m)) => {
-                let distance = (v[k - 1].p - v[k - 2].p).length();
-                let from = vertices.last()?.p;
-                let phase = scene.media[m as usize].phase;
-                Vertex::in_medium(from + ray.d * distance, m, phase, -ray.d, Rgb::WHITE)
-            }
-            _ => trace_vertex(scene, ray, Rgb::WHITE, TransportMode::Importance, cx.rays)?,
+        let last = match MediumEnd::of(x, k - 1, k - 2) {
+            Some(end) => end.place(scene, vertices.last()?.p, ray.d),
+            None => trace_vertex(scene, ray, Rgb::WHITE, TransportMode::Importance, cx.rays)?,
         };
         vertices.push(last);
         vertices.push(v[k]);

@@ -11,7 +11,7 @@
 
 use super::bidirectional::rng_2d;
 use super::state::{Kept, MltPath};
-use super::{delta_lobe, MutationContext, Proposal};
+use super::{delta_lobe, MediumEnd, MutationContext, Proposal};
 use crate::bsdf::{BxdfFlags, TransportMode};
 use crate::geometry::{Ray, Vec2};
 use crate::path::full::FullPath;
@@ -37,34 +37,6 @@ enum Lobes<'a> {
     Sampled,
 }
 
-/// A lens subpath's end x_j in a medium, as the lens perturbation keeps it: its distance from
-/// its eye-side neighbour x_{j+1} and its medium. The perturbed x'_j lies at that distance
-/// along the perturbed ray; a surface in between blocks the edge, and a medium that is not
-/// x_j's there makes the path invalid ([`crate::path::full::FullPath::edge_media`]). With the
-/// distance kept, the move is one of the direction alone, whose density in the reduced
-/// measure has the form of a surface end's (`densities().rev[k − 1]`: the direction's density
-/// over the squared distance, the same distance before and after).
-#[derive(Clone, Copy, Debug)]
-struct MediumEnd {
-    distance: f32,
-    medium: u32,
-}
-
-impl MediumEnd {
-    /// x_j's, if it is a medium vertex.
-    fn of(x: &MltPath, j: usize) -> Option<MediumEnd> {
-        let v = x.vertices();
-        let xj = &v[j];
-        match (xj.kind, xj.medium) {
-            (VertexKind::Medium, Some(medium)) => Some(MediumEnd {
-                distance: (xj.p - v[j + 1].p).length(),
-                medium,
-            }),
-            _ => None,
-        }
-    }
-}
-
 /// Traces the camera ray `ray` through delta vertices as `lobes` says, returning the new lens
 /// subpath in eye → light order (without the camera), its last vertex not flagged `delta`.
 fn trace_lens_subpath(cx: &mut MutationContext, mut ray: Ray, lobes: Lobes) -> Option<Vec<Vertex>> {
@@ -75,15 +47,7 @@ fn trace_lens_subpath(cx: &mut MutationContext, mut ray: Ray, lobes: Lobes) -> O
     loop {
         if let Lobes::Same(flags, Some(end)) = &lobes {
             if out.len() == flags.len() {
-                let m = end.medium;
-                let phase = scene.media[m as usize].phase;
-                out.push(Vertex::in_medium(
-                    from + ray.d * end.distance,
-                    m,
-                    phase,
-                    -ray.d,
-                    Rgb::WHITE,
-                ));
+                out.push(end.place(scene, from, ray.d));
                 return Some(out);
             }
         }
@@ -241,7 +205,8 @@ impl LensPerturbation {
         for i in (j + 1..k).rev() {
             flags.push(x.scatter(i)?.flags);
         }
-        let end = MediumEnd::of(x, j);
+        // x_j in a medium keeps its distance from its eye-side neighbour.
+        let end = MediumEnd::of(x, j, j + 1);
         let y = retrace(cx, x, p, Vec2::splat(0.5), Lobes::Same(&flags, end))?;
         if y.edges() != k {
             return None;

@@ -39,7 +39,7 @@ use crate::film::partial::{ChainsInfo, SampleRange};
 use crate::film::Film;
 use crate::geometry::{Ray, Vec2, Vec3};
 use crate::path::full::FullPath;
-use crate::path::{camera_subpath, connect, light_subpath, strategies, trace_vertex, MisHeuristic, Vertex};
+use crate::path::{camera_subpath, connect, light_subpath, strategies, trace_vertex, MisHeuristic, Vertex, VertexKind};
 use crate::sampler::{Sampler, SamplerConfig};
 use crate::scene::{LocalRayCount, Scene};
 use crate::spectrum::Rgb;
@@ -102,6 +102,41 @@ fn retrace_delta(cx: &mut MutationContext, ray: Ray, want: BxdfFlags, mode: Tran
     let s = delta_lobe(&v, -ray.d, want, mode)?;
     v.delta = true;
     Some((v, Scene::spawn_ray(si.p, si.n, s.wi)))
+}
+
+/// A path's vertex x_i in a medium as the perturbations keep it when they move its
+/// neighbours: its distance from neighbour x_n (the lens perturbation: the eye-side one; the
+/// caustic perturbation: the chain's last delta vertex) and its medium. The moved x'_i lies at
+/// that distance along the new ray; a surface in between blocks the edge, and another medium
+/// there makes the path invalid ([`crate::path::full::FullPath::edge_media`]). With the
+/// distance kept, the move is one of the direction alone: the distance is a coordinate of both
+/// paths' measure that it does not change, and the perturbations' T keep the form they have
+/// for a surface end (the lens perturbation's `densities().rev[k − 1]` is the direction's
+/// density over the squared distance, the same before and after).
+#[derive(Clone, Copy, Debug)]
+pub(super) struct MediumEnd {
+    distance: f32,
+    medium: u32,
+}
+
+impl MediumEnd {
+    /// x_i's, measured from x_n, if x_i is a medium vertex.
+    pub(super) fn of(x: &MltPath, i: usize, n: usize) -> Option<MediumEnd> {
+        let v = x.vertices();
+        match (v[i].kind, v[i].medium) {
+            (VertexKind::Medium, Some(medium)) => Some(MediumEnd {
+                distance: (v[i].p - v[n].p).length(),
+                medium,
+            }),
+            _ => None,
+        }
+    }
+
+    /// The vertex at the kept distance from `from` along the unit direction `d`.
+    pub(super) fn place(&self, scene: &Scene, from: Vec3, d: Vec3) -> Vertex {
+        let phase = scene.media[self.medium as usize].phase;
+        Vertex::in_medium(from + d * self.distance, self.medium, phase, -d, Rgb::WHITE)
+    }
 }
 
 /// A proposal with its tentative densities (mutation choice not included).
