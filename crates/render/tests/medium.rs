@@ -995,11 +995,11 @@ fn veach_mlt_agrees_with_bdpt_in_homogeneous_media() {
 /// front of the camera): a 0.6 m quad and a 5 cm one (a sixth of a pixel), both inside the gas,
 /// a one-sided quad light turned away (never seen), and a constant infinite light around the
 /// ball. `absorption` scales the gas's chromatic σa.
-fn seen_lights_scene(absorption: f32) -> Scene {
+fn seen_lights_scene(absorption: f32, filter: &str) -> Scene {
     let sa = [0.2f32, 0.4, 0.6].map(|x| x * absorption);
     scene_from_str(&format!(
         "LookAt 0 0 -4 0 0 0 0 1 0\nCamera \"perspective\" \"float fov\" 30\n\
-         Sampler \"random\"\nPixelFilter \"box\" \"float xwidth\" 0.5 \"float ywidth\" 0.5\n\
+         Sampler \"random\"\nPixelFilter {filter}\n\
          Film \"image\" \"integer xresolution\" 16 \"integer yresolution\" 16\n\
          WorldBegin\n\
          MakeNamedMedium \"gas\" \"string type\" \"homogeneous\" \"rgb sigma_a\" [{} {} {}] \"rgb sigma_s\" [0.5 0.5 0.5]\n\
@@ -1058,7 +1058,7 @@ fn emitted_image(scene: &Scene, spp: u32, seed: u64) -> Image {
 /// absorption in the gas.
 #[test]
 fn the_light_seen_directly_agrees_with_the_volumetric_path_tracer() {
-    let scene = seen_lights_scene(1.0);
+    let scene = seen_lights_scene(1.0, BOX);
     let pass: Vec<Image> = (0..8).map(|i| emitted_image(&scene, 16, 100 + i)).collect();
     let vp: Vec<Image> = (0..8).map(|i| volpath_image(&scene, 1024, 200 + i, 0, true)).collect();
     assert_agree(
@@ -1067,9 +1067,35 @@ fn the_light_seen_directly_agrees_with_the_volumetric_path_tracer() {
         &vp,
         4,
     );
-    let darker = seen_lights_scene(1.2);
+    let darker = seen_lights_scene(1.2, BOX);
     let vp: Vec<Image> = (0..8).map(|i| volpath_image(&darker, 1024, 300 + i, 0, true)).collect();
     match agreement("light seen directly vs volpath with 20% more absorption", &pass, &vp, 4) {
+        Err(e) => eprintln!("negative control, as it should: {e}"),
+        Ok(a) => panic!("the agreement test does not see 20% more absorption: {a}"),
+    }
+}
+
+/// The pixel filters of [`seen_lights_scene`]: a box of one pixel, and pbrt-v3's triangle of
+/// width 1 (the shared scenes' filter), which spreads a camera sample over 2×2 pixels.
+const BOX: &str = "\"box\" \"float xwidth\" 0.5 \"float ywidth\" 0.5";
+const TRIANGLE: &str = "\"triangle\" \"float xwidth\" 1 \"float ywidth\" 1";
+
+/// BDPT's depth 0 (the camera ray and the light subpath's origin joined to the lens,
+/// MIS-weighted; the light point splatted through the filter) agrees with the volumetric path
+/// tracer's camera rays at depth 0 on [`seen_lights_scene`] with the triangle filter: 8 runs
+/// each, 2×2-pixel blocks ([`agreement`]). A light point splatted into its pixel alone would
+/// put the 5 cm light's (a third of a pixel) energy into one pixel where the filtered camera
+/// rays spread it over four (that version fails this test). Negative control: 20% more
+/// absorption.
+#[test]
+fn bdpt_sees_lights_through_the_filter_as_the_path_tracer_does() {
+    let scene = seen_lights_scene(1.0, TRIANGLE);
+    let bd = runs(&scene, "bdpt", 8, 400, 16, 0);
+    let vp: Vec<Image> = (0..8).map(|i| volpath_image(&scene, 1024, 500 + i, 0, true)).collect();
+    assert_agree("light seen directly: BDPT depth 0 vs volpath depth 0", &bd, &vp, 2);
+    let darker = seen_lights_scene(1.2, TRIANGLE);
+    let vp: Vec<Image> = (0..8).map(|i| volpath_image(&darker, 1024, 600 + i, 0, true)).collect();
+    match agreement("BDPT depth 0 vs volpath with 20% more absorption", &bd, &vp, 2) {
         Err(e) => eprintln!("negative control, as it should: {e}"),
         Ok(a) => panic!("the agreement test does not see 20% more absorption: {a}"),
     }

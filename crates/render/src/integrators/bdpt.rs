@@ -2,10 +2,18 @@
 //! and a light subpath per pixel sample, every (s, t) connection strategy, combined by multiple
 //! importance sampling. Light-tracing strategies (t = 1) splat onto the film unfiltered, as
 //! pbrt-v3 does, so renders compare directly with pbrt-v3's.
+//!
+//! Unlike pbrt-v3, the light seen directly (depth 0) has both of its strategies: the camera ray
+//! (s = 0, t = 2) and the light subpath's origin joined to the lens (s = 1, t = 1), weighted as
+//! [`super::emitted`] weighs them. With the camera ray alone, a light much smaller than a pixel
+//! is a rare, very bright sample (`../shared/scenes/volumetric-caustic`'s 5 × 4 mm light, 3% of
+//! a pixel, made BDPT's image mean 1.16 of the reference in one 60 s render).
 
+use super::emitted::{self, LightPoint};
 use super::{SampleIntegrator, TileContext};
 use crate::film::Film;
 use crate::geometry::{Ray, Vec2};
+use crate::light::Light;
 use crate::path::{camera_subpath_in, connect_value, light_subpath_in, strategies, MisHeuristic};
 use crate::sampler::primary::{CONNECTION_STREAM, LIGHT_STREAM};
 use crate::sampler::Sampler;
@@ -24,16 +32,13 @@ pub struct StrategyImages {
 }
 
 impl StrategyImages {
-    /// Images for every (s, t) with s + t − 2 ≤ `max_depth` (and not s = t = 1), shaped like `film`.
+    /// Images for every (s, t) with s + t − 2 ≤ `max_depth`, shaped like `film`.
     pub fn new(film: &Film, max_depth: usize) -> StrategyImages {
         let mut films = Vec::new();
         let make = || Film::new(film.full_resolution(), film.crop_window(), *film.filter(), film.scale());
         for depth in 0..=max_depth {
             for t in 1..=depth + 2 {
                 let s = depth + 2 - t;
-                if s == 1 && t == 1 {
-                    continue;
-                }
                 films.push((s, t, make(), make()));
             }
         }
@@ -77,6 +82,9 @@ pub struct BdptIntegrator {
     /// Which light-tracing (t = 1) splats count and their factor ([`LightSplats::of`] the
     /// film; every splat, unscaled, by default).
     pub light: LightSplats,
+    /// Whether depth 0 has the strategy (s = 1, t = 1) beside the camera ray (the module docs;
+    /// on by default, for [`Strategies::All`] when depth 0 is rendered).
+    pub light_to_lens: bool,
 }
 
 /// The rule for light-tracing (t = 1) splats on a film that may be cropped, shared by BDPT,
@@ -142,6 +150,7 @@ impl BdptIntegrator {
             strategies: Strategies::All,
             strategy_images: None,
             light: LightSplats::whole(),
+            light_to_lens: true,
         }
     }
 }
@@ -166,9 +175,10 @@ impl SampleIntegrator for BdptIntegrator {
         let (camera, light) = (&mut camera_buf[..nc], &mut light_buf[..nl]);
         let mut l = Rgb::BLACK;
         let mut sampled = None;
+        let light_tracing = self.strategies == Strategies::LightTracing;
+        let light_to_lens = self.light_to_lens && !light_tracing && self.min_depth == 0;
         for (s, t) in strategies(light.len(), camera.len(), self.min_depth as usize..=max_depth) {
             let depth = s + t - 2;
-            let light_tracing = self.strategies == Strategies::LightTracing;
             if light_tracing && !(t == 1 || (s == 0 && t == 2)) {
                 continue;
             }
@@ -185,7 +195,12 @@ impl SampleIntegrator for BdptIntegrator {
             ) else {
                 continue;
             };
-            let v = if light_tracing { c.l } else { c.l * c.weight };
+            let mut v = if light_tracing { c.l } else { c.l * c.weight };
+            if light_to_lens && depth == 0 {
+                if let Some(li) = camera[1].light_index(scene) {
+                    v *= emitted::camera_ray_weight(scene, camera[0].p, li, camera[1].p, camera[1].ng);
+                }
+            }
             if !v.is_finite() || v.has_negative() {
                 ctx.record_bad_sample(|| {
                     format!(
@@ -211,6 +226,25 @@ impl SampleIntegrator for BdptIntegrator {
                         images.add(s, t, c.p_raster.unwrap_or(p_film), v, c.l);
                     }
                     l += v;
+                }
+            }
+        }
+        if light_to_lens && !light.is_empty() {
+            // (s = 1, t = 1): the light subpath's origin, if it is on an area light.
+            let y0 = &light[0];
+            if let Some(li) = y0.light_index(scene) {
+                if matches!(scene.lights[li as usize], Light::Area { .. }) {
+                    let point = LightPoint {
+                        light: li,
+                        p: y0.p,
+                        n: y0.ng,
+                        pdf: y0.pdf_fwd,
+                    };
+                    let u_lens = sampler.get_2d();
+                    let splat = emitted::splat_light_point(scene, &self.light, &point, u_lens, sampler, ctx);
+                    if let (Some(images), Some((p, w, u))) = (&ctx.strategies, splat) {
+                        images.add(1, 1, p, w, u);
+                    }
                 }
             }
         }

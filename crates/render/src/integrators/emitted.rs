@@ -5,7 +5,8 @@
 //! - **the camera ray** (BDPT's s = 0, t = 2): the emission of the first surface with a material
 //!   that it meets (an area light's, towards the camera), or of the infinite lights if it
 //!   escapes, through any number of surfaces without material (each may change the medium);
-//! - **a point on an area light joined to the lens** (s = 1, t = 1, a light-tracing splat): the
+//! - **a point on an area light joined to the lens** (s = 1, t = 1, a light-tracing splat spread
+//!   through the pixel filter like the camera rays it is weighed against): the
 //!   light chosen by power as BDPT's light subpaths choose it, the point uniform on its area.
 //!   BDPT leaves this strategy out (as pbrt-v3 does); for a light much smaller than a pixel it
 //!   is the only one that finds it: the 5 × 4 mm light of `../shared/scenes/volumetric-caustic`
@@ -92,9 +93,7 @@ impl EmittedIntegrator {
             if le.is_black() {
                 return Rgb::BLACK;
             }
-            let from_lens = Ray::new(origin, (si.p - origin).normalize_or_zero());
-            let (pa, pb) = Self::densities(scene, &from_lens, li, si.p, si.n);
-            return tr * le * power_heuristic(1.0, pa, 1.0, pb);
+            return tr * le * camera_ray_weight(scene, origin, li, si.p, si.n);
         }
         Rgb::BLACK
     }
@@ -107,44 +106,102 @@ impl EmittedIntegrator {
             return;
         }
         let (i, pick, _) = scene.light_distribution.sample_discrete(u_pick);
-        let light = &scene.lights[i];
-        if !matches!(light, Light::Area { .. }) || !(pick > 0.0) {
+        if !matches!(scene.lights[i], Light::Area { .. }) || !(pick > 0.0) {
             return;
         }
-        let Some(ls) = light.sample_le(&scene.meshes, u_pos, u_dir) else {
+        let Some(ls) = scene.lights[i].sample_le(&scene.meshes, u_pos, u_dir) else {
             return;
         };
-        let (p, n) = (ls.ray.o, ls.n);
-        let Some(cs) = scene.camera.sample_wi(p, u_lens) else {
-            return;
+        let point = LightPoint {
+            light: i as u32,
+            p: ls.ray.o,
+            n: ls.n,
+            pdf: pick * ls.pdf_pos,
         };
-        let le = light.l(n, cs.wi);
-        if le.is_black() || !(ls.pdf_pos > 0.0) || !(cs.pdf > 0.0) {
-            return;
-        }
-        let tr = scene.tr(
+        splat_light_point(scene, &self.light, &point, u_lens, sampler, ctx);
+    }
+}
+
+/// A point on an area light, as the light-point strategy (s = 1, t = 1) samples it.
+pub(crate) struct LightPoint {
+    /// The light.
+    pub light: u32,
+    /// The point.
+    pub p: Vec3,
+    /// The light's surface normal there.
+    pub n: Vec3,
+    /// Its density: the light's choice times the area density.
+    pub pdf: f32,
+}
+
+/// The MIS weight (power heuristic) of the camera-ray strategy for the camera ray from `origin`
+/// that met area light `light` at `p` (normal `n`), against the light-point strategy.
+pub(crate) fn camera_ray_weight(scene: &Scene, origin: Vec3, light: u32, p: Vec3, n: Vec3) -> f32 {
+    let from_lens = Ray::new(origin, (p - origin).normalize_or_zero());
+    camera_share(EmittedIntegrator::densities(scene, &from_lens, light, p, n))
+}
+
+/// The camera ray's MIS weight from the two strategies' densities `(camera, light point)`: the
+/// power heuristic (the light point's is one minus it).
+fn camera_share((camera, light): (f32, f32)) -> f32 {
+    power_heuristic(1.0, camera, 1.0, light)
+}
+
+/// The light-point strategy for a sampled light point: joined to the lens at `u_lens`, with the
+/// transmittance on the way, MIS-weighted against the camera-ray strategy and splatted (by the
+/// `splats` rule) at its raster position through the reconstruction filter, as the camera rays
+/// it is weighted against are filtered (`TileContext::filtered_splats`). Returns what it splatted: the raster position, the
+/// weighted value and the unweighted one (both times the rule's factor).
+pub(crate) fn splat_light_point(
+    scene: &Scene,
+    splats: &LightSplats,
+    point: &LightPoint,
+    u_lens: Vec2,
+    sampler: &mut Sampler,
+    ctx: &mut TileContext,
+) -> Option<(Vec2, Rgb, Rgb)> {
+    let (p, n) = (point.p, point.n);
+    let light = &scene.lights[point.light as usize];
+    if !(point.pdf > 0.0) {
+        return None;
+    }
+    let cs = scene.camera.sample_wi(p, u_lens)?;
+    let le = light.l(n, cs.wi);
+    if le.is_black() || !(cs.pdf > 0.0) {
+        return None;
+    }
+    let tr = if scene.needs_volumetric_path() {
+        scene.tr(
             (p, n),
             (cs.p_lens, Vec3::ZERO),
-            scene.light_medium(i as u32),
+            scene.light_medium(point.light),
             &mut || sampler.get_1d(),
             &mut ctx.rays,
-        );
-        if tr.is_black() {
-            return;
+        )
+    } else {
+        // No media and no surfaces that only delimit them: one shadow ray.
+        ctx.rays.occluded += 1;
+        if scene.unoccluded(p, n, cs.p_lens, Vec3::ZERO) {
+            Rgb::WHITE
+        } else {
+            Rgb::BLACK
         }
-        let from_lens = Ray::new(cs.p_lens, -cs.wi);
-        let (pa, pb) = Self::densities(scene, &from_lens, i as u32, p, n);
-        let w = power_heuristic(1.0, pb, 1.0, pa);
-        let v = le * tr * cs.we * (n.dot(cs.wi).abs() * w / (cs.pdf * pick * ls.pdf_pos));
-        if !v.is_finite() || v.has_negative() {
-            ctx.record_bad_sample(|| format!("light seen directly, light point joined to the lens: {v:?}"));
-            return;
-        }
-        if let Some(v) = self.light.weigh(cs.p_raster, v) {
-            ctx.record_depth(0, v);
-            ctx.splats.push((cs.p_raster, v));
-        }
+    };
+    if tr.is_black() {
+        return None;
     }
+    let from_lens = Ray::new(cs.p_lens, -cs.wi);
+    let w = 1.0 - camera_share(EmittedIntegrator::densities(scene, &from_lens, point.light, p, n));
+    let unweighted = le * tr * cs.we * (n.dot(cs.wi).abs() / (cs.pdf * point.pdf));
+    let v = unweighted * w;
+    if !v.is_finite() || v.has_negative() {
+        ctx.record_bad_sample(|| format!("light seen directly, light point joined to the lens: {v:?}"));
+        return None;
+    }
+    let v = splats.weigh(cs.p_raster, v)?;
+    ctx.record_depth(0, v);
+    ctx.filtered_splats.push((cs.p_raster, v));
+    Some((cs.p_raster, v, unweighted * splats.scale))
 }
 
 impl SampleIntegrator for EmittedIntegrator {

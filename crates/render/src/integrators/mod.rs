@@ -61,6 +61,10 @@ pub struct TileContext {
     /// Splats (raster position, value) recorded by light-tracing strategies, applied to the
     /// film after the tile, in tile order.
     pub splats: Vec<(Vec2, Rgb)>,
+    /// Splats to spread through the reconstruction filter ([`crate::film::Film::add_splat_filtered`]),
+    /// applied after `splats`: the light-point strategy of the light seen directly
+    /// ([`emitted`]), whose MIS partner, the camera ray, is filtered.
+    pub filtered_splats: Vec<(Vec2, Rgb)>,
     /// Samples whose value was NaN, infinite or negative (not added).
     pub bad_samples: u64,
     /// Descriptions of the first [`MAX_BAD_SAMPLE_NOTES`] of them (pixel, sample, path).

@@ -121,6 +121,9 @@ impl PassTotals {
             for (p, v) in ctx.splats {
                 film.add_splat(p, v);
             }
+            for (p, v) in ctx.filtered_splats {
+                film.add_splat_filtered(p, v);
+            }
             self.stats.nan_or_inf_samples += ctx.bad_samples;
             let room = MAX_BAD_SAMPLE_NOTES - self.stats.nan_or_inf_examples.len().min(MAX_BAD_SAMPLE_NOTES);
             self.stats

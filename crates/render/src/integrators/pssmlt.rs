@@ -146,13 +146,16 @@ impl PrimaryEvaluator for BdptIntegrator {
         out.clear();
         let (p_film, ray) = film.camera_ray(scene, sampler);
         ctx.splats.clear();
+        ctx.filtered_splats.clear();
         let l = self.li(scene, ray, p_film, sampler, ctx);
         out.add(p_film, l);
-        // (BDPT's light-tracing splats are already weighed by `self.light`.)
-        for &(p, v) in &ctx.splats {
+        // (BDPT's light-tracing splats are already weighed by `self.light`; a chain's splats
+        // are all filtered.)
+        for &(p, v) in ctx.splats.iter().chain(&ctx.filtered_splats) {
             out.add(p, v);
         }
         ctx.splats.clear();
+        ctx.filtered_splats.clear();
         out.finish();
     }
 }
