@@ -231,7 +231,8 @@ impl FullPath {
         let k = x.len() - 1;
         if s > k || (s == 1 && k == 1) {
             // t ≥ 1: the camera is always sampled by the camera subpath; and a light point
-            // joined directly to the lens (s = t = 1) is not a strategy BDPT uses.
+            // joined directly to the lens (s = t = 1) is not one of the strategies of
+            // `path::strategies` (BDPT's depth 0 adds it apart, `integrators::emitted`).
             return false;
         }
         if s == 0 {
