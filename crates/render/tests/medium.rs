@@ -1084,7 +1084,7 @@ const TRIANGLE: &str = "\"triangle\" \"float xwidth\" 1 \"float ywidth\" 1";
 /// MIS-weighted; the light point splatted through the filter) agrees with the volumetric path
 /// tracer's camera rays at depth 0 on [`seen_lights_scene`] with the triangle filter: 8 runs
 /// each, 2×2-pixel blocks ([`agreement`]). A light point splatted into its pixel alone would
-/// put the 5 cm light's (a third of a pixel) energy into one pixel where the filtered camera
+/// put the 5 cm light's (a sixth of a pixel) energy into one pixel where the filtered camera
 /// rays spread it over four (that version fails this test). Negative control: 20% more
 /// absorption.
 #[test]

@@ -150,8 +150,9 @@ fn camera_share((camera, light): (f32, f32)) -> f32 {
 /// The light-point strategy for a sampled light point: joined to the lens at `u_lens`, with the
 /// transmittance on the way, MIS-weighted against the camera-ray strategy and splatted (by the
 /// `splats` rule) at its raster position through the reconstruction filter, as the camera rays
-/// it is weighted against are filtered (`TileContext::filtered_splats`). Returns what it splatted: the raster position, the
-/// weighted value and the unweighted one (both times the rule's factor).
+/// it is weighed against are filtered (`TileContext::filtered_splats`). Returns what it
+/// splatted: the raster position, the weighted value and the unweighted one (both times the
+/// rule's factor).
 pub(crate) fn splat_light_point(
     scene: &Scene,
     splats: &LightSplats,
