@@ -6,12 +6,13 @@
 //!   that it meets (an area light's, towards the camera), or of the infinite lights if it
 //!   escapes, through any number of surfaces without material (each may change the medium);
 //! - **a point on an area light joined to the lens** (s = 1, t = 1, a light-tracing splat spread
-//!   through the pixel filter like the camera rays it is weighed against): the
-//!   light chosen by power as BDPT's light subpaths choose it, the point uniform on its area.
-//!   BDPT leaves this strategy out (as pbrt-v3 does); for a light much smaller than a pixel it
-//!   is the only one that finds it: the 5 × 4 mm light of `../shared/scenes/volumetric-caustic`
-//!   covers 3% of a pixel, so 16 camera samples per pixel meet it ~0.5 times per render, every
-//!   light sample does.
+//!   through the pixel filter like the camera rays it is weighed against): the light chosen by
+//!   power as BDPT's light subpaths choose it, the point uniform on its area. pbrt-v3's BDPT
+//!   leaves this strategy out; ours has it at depth 0 through this module's `camera_ray_weight`
+//!   and `splat_light_point`. For a light much smaller than a pixel it is the only one that
+//!   finds it: the 5 × 4 mm light of `../shared/scenes/volumetric-caustic` covers 3% of a
+//!   pixel, so 16 camera samples per pixel meet it ~0.5 times per render, every light sample
+//!   does.
 //!
 //! Both evaluate the transmittance of the media on the way instead of sampling it (a
 //! homogeneous medium's in closed form, a grid's by ratio tracking): free-flight sampling would
