@@ -153,6 +153,12 @@ pub struct ChainArgs {
         default_missing_value = "true"
     )]
     pub two_stage: Option<bool>,
+    /// MLT: selective Metropolis (Bitterli and Jarosz 2019) with threshold K: the chains
+    /// render only the paths that one BDPT sample would add more than K × the image's mean
+    /// to their pixel (BDPT's fireflies), and the Monte Carlo pass, a full BDPT render with half
+    /// of a --time budget, renders every other path. Off by default. Not in scenes with media.
+    #[arg(long, value_name = "K")]
+    pub selective: Option<f64>,
 }
 
 impl ChainArgs {
@@ -174,6 +180,7 @@ impl ChainArgs {
             sigma: self.sigma,
             mutations: self.mutations.clone(),
             two_stage: self.two_stage,
+            selective: self.selective,
             ..req
         }
     }

@@ -187,6 +187,7 @@ fn some_states(scene: &Scene, n: usize) -> (Vec<MltPath>, PathDomain) {
         specular_in_monte_carlo: Default::default(),
         raster: (b.min.as_vec2(), b.max.as_vec2()),
         pilot: None,
+        selective: None,
     };
     let mut s = settings(scene, 7, [1.0, 0.0, 0.0, 0.0, 0.0, 0.0]);
     s.chains = n;

@@ -75,6 +75,7 @@ fn flows(
         specular_in_monte_carlo: Default::default(),
         raster: (b.min.as_vec2(), b.max.as_vec2()),
         pilot: None,
+        selective: None,
     };
     let mut settings = MltSettings::new(max_edges as u32 - 1, scene.settings.resolution);
     settings.seed = 11;

@@ -117,6 +117,100 @@ fn mlt_agrees_with_bdpt_on_caustics_from_a_point_light() {
     check("point", 1500);
 }
 
+/// Selective MLT (`--selective`): the chains take the paths whose BDPT value c(x̄) exceeds τ,
+/// the BDPT pass every other path, b and the seeds come from the pass. κ = 0.05 puts τ at
+/// 0.05 × 16 spp × the image's mean, which gives the chains about a third of the light on these
+/// scenes, so that a wrong split (a path counted by both sides or by neither) or a wrong b
+/// shows. The same error bars as [`check`]: 8 runs against the 4 references, block means
+/// within 5 and the image mean within 4 combined standard errors (and 1%). Negative
+/// controls: the pass alone (the image without the chains' part) and the image × (1 ± 5%)
+/// must fail. Every seed drawn from the pass must be a chain state (the two sides of the
+/// split ask the same function of the path).
+fn check_selective(name: &str) {
+    let scene = class_scene(name);
+    let bd = references(name);
+    let label = format!("{name} selective mlt vs bdpt");
+    let (mut images, mut passes, mut shares) = (Vec::new(), Vec::new(), Vec::new());
+    for k in 0..RUNS {
+        let req = RenderRequest {
+            integrator: Some("mlt".parse().unwrap()),
+            seed: 900 + k,
+            max_depth: Some(MAX_DEPTH),
+            mpp: Some(1500),
+            chains: Some(1024),
+            selective: Some(0.05),
+            ..Default::default()
+        };
+        let out = render(&scene, &req, &AtomicBool::new(false), &|_, _| {}).expect("render");
+        let st = &out.integrator_stats;
+        assert_eq!(
+            st["seed_failures"].as_u64(),
+            Some(0),
+            "{label}: seeds that are no chain state"
+        );
+        let chains = out.chains.as_ref().expect("the chains ran");
+        let scale = chains.info.b * out.image.pixels.len() as f64 / chains.info.mutations.max(1) as f64;
+        let pass = Image::from_pixels(
+            out.image.width,
+            out.image.height,
+            out.image
+                .pixels
+                .iter()
+                .zip(&chains.splats)
+                .map(|(p, c)| {
+                    let c = render::spectrum::Rgb::new(c[0] as f32, c[1] as f32, c[2] as f32) * scale as f32;
+                    *p - c
+                })
+                .collect(),
+        );
+        shares.push(chains.info.b / mean_lum(&out.image));
+        passes.push(pass);
+        images.push(out.image);
+    }
+    let share = shares.iter().sum::<f64>() / shares.len() as f64;
+    eprintln!("{label}: the chains' share of the image {share:.3}");
+    assert!(
+        share > 0.1 && share < 0.9,
+        "{label}: the chains hold {share:.3} of the image"
+    );
+    let mut failures = Vec::new();
+    match agreement(&label, &images, &bd, 8) {
+        Ok(account) => eprintln!("{account}"),
+        Err(e) => failures.push(e),
+    }
+    let (m, sm) = mean_se(&images.iter().map(mean_lum).collect::<Vec<_>>());
+    let (b, sb) = mean_se(&bd.iter().map(mean_lum).collect::<Vec<_>>());
+    let tolerance = 0.01f64.max(4.0 * (sm * sm + sb * sb).sqrt() / b);
+    if (m / b - 1.0).abs() > tolerance {
+        failures.push(format!(
+            "{label}: image means {m:.5} vs {b:.5}, ratio {:.4} (tolerance {tolerance:.4})",
+            m / b
+        ));
+    }
+    assert!(failures.is_empty(), "{}", failures.join("\n"));
+    assert!(
+        agreement(&format!("{label}, the pass alone"), &passes, &bd, 8).is_err(),
+        "{label}: the image without the chains' part went unnoticed"
+    );
+    for f in [0.95f32, 1.05] {
+        let wrong: Vec<Image> = images.iter().map(|i| i.scaled(f)).collect();
+        assert!(
+            agreement(&format!("{label} × {f}"), &wrong, &bd, 8).is_err(),
+            "{label}: an error of {f} went unnoticed"
+        );
+    }
+}
+
+#[test]
+fn selective_mlt_agrees_with_bdpt_on_caustics_from_a_spot_light() {
+    check_selective("spot");
+}
+
+#[test]
+fn selective_mlt_agrees_with_bdpt_on_caustics_from_a_point_light() {
+    check_selective("point");
+}
+
 // Ignored until these two have a converged reference: their 4 mm light is seen through glass
 // and in the mirror by paths that only BDPT's s = 0 strategy makes, so at 32×24 the 4 reference
 // runs of 8192 spp differ by 0.6% (c) and 1.9% (d) in their means and by 5–40% in single blocks,

@@ -14,7 +14,7 @@
 use crate::common;
 use common::*;
 use render::geometry::Vec2;
-use render::path::full::FullPath;
+use render::path::full::{FullPath, ESTIMATE_MARGIN};
 use render::path::{camera_subpath, connect, light_subpath, MisHeuristic, VertexKind};
 use render::run::make_sampler;
 use render::scene::{LocalRayCount, Scene};
@@ -30,7 +30,7 @@ fn check_scene(scene: &Scene, max_depth: usize, samples: usize, tol: f32) -> (us
     let mut rays = LocalRayCount::default();
     let (mut light, mut camera) = (Vec::new(), Vec::new());
     let (w, h) = scene.settings.resolution;
-    let (mut checked, mut sums, mut delta_checked) = (0, 0, 0);
+    let (mut checked, mut sums, mut delta_checked, mut values) = (0, 0, 0, 0);
     for i in 0..samples {
         let px = ((i * 7919) % w as usize) as i32;
         let py = ((i * 104729 / 13) % h as usize) as i32;
@@ -74,6 +74,20 @@ fn check_scene(scene: &Scene, max_depth: usize, samples: usize, tol: f32) -> (us
                         ..
                     })
                 );
+            // Selective MLT's split: the path's BDPT value c(x̄) = f̃/Σ p̃_i is at most the
+            // estimate (its p̃_s is one of the sum's terms), and within `ESTIMATE_MARGIN` of it
+            // for cone-sampled sphere lights, or the shortcut `owns_connection` takes would
+            // give the pass paths the chains own.
+            if let Some((f, _)) = path.contribution(scene, &mut rays) {
+                let value = path.balance_value(scene, &path.reduced_densities(scene), f.luminance() as f64);
+                let bound = c.l.luminance() as f64 * if cone { ESTIMATE_MARGIN } else { 1.0 + tol as f64 };
+                assert!(
+                    value <= bound,
+                    "(s={s}, t={t}): BDPT value {value} above {bound} (estimate {})",
+                    c.l.luminance()
+                );
+                values += 1;
+            }
             if !cone {
                 // Paths through delta vertices are checked in the reduced measure, in which
                 // f̃/p̃_s must equal the estimate whichever subpath crossed the delta.
@@ -101,6 +115,10 @@ fn check_scene(scene: &Scene, max_depth: usize, samples: usize, tol: f32) -> (us
             sums += 1;
         }
     }
+    assert!(
+        values * 2 > checked,
+        "only {values} of {checked} paths had their BDPT value checked"
+    );
     (checked, sums, delta_checked)
 }
 
@@ -131,6 +149,28 @@ fn path_core_delta_vertices() {
     let (checked, _, delta) = check_scene(&scene, 6, 3000, 5e-3);
     eprintln!("{checked} connections, {delta} through delta vertices");
     assert!(delta > 500, "only {delta} connections through delta vertices checked");
+}
+
+/// A sphere light 2 mm across (sampled by its cone for s = 1), glass and a glossy floor: the
+/// class scene (c) of `scenes/caustics`.
+#[test]
+fn path_core_small_sphere_light() {
+    let text = include_str!("../../../scenes/caustics/tiny-area.pbrt");
+    let scene = render::scene::load_scene_str(
+        text,
+        std::path::Path::new("tiny-area.pbrt"),
+        &render::scene::LoadOptions {
+            resolution: Some((32, 24)),
+            ..Default::default()
+        },
+    )
+    .unwrap();
+    let (checked, _, delta) = check_scene(&scene, 8, 8000, 1e-2);
+    eprintln!("{checked} connections, {delta} through delta vertices");
+    assert!(
+        checked > 4000 && delta > 20,
+        "only {checked} connections, {delta} through delta vertices"
+    );
 }
 
 #[test]

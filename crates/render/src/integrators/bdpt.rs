@@ -11,15 +11,17 @@
 
 use super::emitted::{self, LightPoint};
 use super::{SampleIntegrator, TileContext};
+use crate::chain::seeds::SeedReservoir;
 use crate::film::Film;
 use crate::geometry::{Ray, Vec2};
 use crate::light::Light;
+use crate::path::full::{FullPath, SelectiveSplit};
 use crate::path::{camera_subpath_in, connect_value, light_subpath_in, strategies, MisHeuristic};
 use crate::sampler::primary::{CONNECTION_STREAM, LIGHT_STREAM};
 use crate::sampler::Sampler;
 use crate::scene::Scene;
 use crate::spectrum::Rgb;
-use std::sync::Arc;
+use std::sync::{Arc, Mutex};
 
 /// Per-(s, t) images (pbrt-v3's `visualizestrategies` / `visualizeweights`): for every strategy
 /// of depth ≤ `max_depth`, the MIS-weighted contributions and the unweighted estimates f/p,
@@ -85,6 +87,19 @@ pub struct BdptIntegrator {
     /// Whether depth 0 has the strategy (s = 1, t = 1) beside the camera ray (the module docs;
     /// on by default, for [`Strategies::All`] when depth 0 is rendered).
     pub light_to_lens: bool,
+    /// Selective MLT's Monte Carlo pass: the paths its split gives the chains are left out,
+    /// and offered to its reservoir as chain seeds (None: every path counts).
+    pub leave_to_chains: Option<LeftToChains>,
+}
+
+/// Where selective MLT's BDPT pass sends the paths it leaves to the chains.
+#[derive(Clone)]
+pub struct LeftToChains {
+    /// Which paths the chains own.
+    pub split: SelectiveSplit,
+    /// The chains' seeds, offered each kept tile's paths with the luminance of their
+    /// MIS-weighted estimates as weights (their sum over the pass's samples is b).
+    pub seeds: Arc<Mutex<SeedReservoir<FullPath>>>,
 }
 
 /// The rule for light-tracing (t = 1) splats on a film that may be cropped, shared by BDPT,
@@ -151,6 +166,7 @@ impl BdptIntegrator {
             strategy_images: None,
             light: LightSplats::whole(),
             light_to_lens: true,
+            leave_to_chains: None,
         }
     }
 }
@@ -174,6 +190,7 @@ impl SampleIntegrator for BdptIntegrator {
         sampler.start_stream(CONNECTION_STREAM);
         let (camera, light) = (&mut camera_buf[..nc], &mut light_buf[..nl]);
         let mut l = Rgb::BLACK;
+        let mut left = 0.0f64;
         let mut sampled = None;
         let light_tracing = self.strategies == Strategies::LightTracing;
         let light_to_lens = self.light_to_lens && !light_tracing && self.min_depth == 0;
@@ -195,6 +212,25 @@ impl SampleIntegrator for BdptIntegrator {
             ) else {
                 continue;
             };
+            if let Some(side) = &self.leave_to_chains {
+                if let Some(path) = side
+                    .split
+                    .owned_path(scene, (light, camera), (s, t), sampled.as_ref(), c.l)
+                {
+                    // Weighed as the chains' bootstrap weighs it (`mlt::bootstrap_sample`).
+                    let v = c.l * c.weight;
+                    let v = match c.p_raster {
+                        Some(p) if t == 1 => self.light.weigh(p, v),
+                        _ => Some(v),
+                    };
+                    let w = v.map_or(0.0, |v| v.luminance() as f64);
+                    if w > 0.0 && w.is_finite() {
+                        ctx.chain_candidates.paths.push((w, path));
+                        left += w;
+                    }
+                    continue;
+                }
+            }
             let mut v = if light_tracing { c.l } else { c.l * c.weight };
             if light_to_lens && depth == 0 {
                 if let Some(li) = camera[1].light_index(scene) {
@@ -248,8 +284,24 @@ impl SampleIntegrator for BdptIntegrator {
                 }
             }
         }
+        if left > 0.0 {
+            ctx.chain_candidates.sample_totals.push(left);
+        }
         ctx.camera_path = camera_buf;
         ctx.light_path = light_buf;
         l
+    }
+
+    fn merge_tile(&self, ctx: &mut TileContext) {
+        let Some(side) = &self.leave_to_chains else {
+            return;
+        };
+        let mut seeds = side.seeds.lock().unwrap_or_else(|e| e.into_inner());
+        for (w, path) in ctx.chain_candidates.paths.drain(..) {
+            seeds.offer(w, path);
+        }
+        for w in ctx.chain_candidates.sample_totals.drain(..) {
+            seeds.add_sample_total(w);
+        }
     }
 }

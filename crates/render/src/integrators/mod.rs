@@ -75,6 +75,18 @@ pub struct TileContext {
     pub camera_path: Vec<crate::path::Vertex>,
     /// Scratch subpaths reused from sample to sample (BDPT).
     pub light_path: Vec<crate::path::Vertex>,
+    /// Selective MLT's Monte Carlo pass: the paths it left to the chains, with their
+    /// weights, handed to [`SampleIntegrator::merge_tile`] in tile order.
+    pub chain_candidates: ChainCandidates,
+}
+
+/// The paths a tile's samples left to the chains ([`bdpt::BdptIntegrator::leave_to_chains`]).
+#[derive(Default)]
+pub struct ChainCandidates {
+    /// (w = luminance of the MIS-weighted estimate, the path), in sample order.
+    pub paths: Vec<(f64, crate::path::full::FullPath)>,
+    /// Per sample that left any, the Σ w of its paths.
+    pub sample_totals: Vec<f64>,
 }
 
 /// An integrator that estimates the radiance of one camera ray at a time.
@@ -94,6 +106,10 @@ pub trait SampleIntegrator: Sync {
     fn strategy_images(&self) -> Option<std::sync::Arc<bdpt::StrategyImages>> {
         None
     }
+
+    /// Takes what a finished tile's context holds beyond its film and splats, once the tile is
+    /// kept, in tile order (BDPT's paths left to selective MLT's chains).
+    fn merge_tile(&self, _ctx: &mut TileContext) {}
 }
 
 impl TileContext {

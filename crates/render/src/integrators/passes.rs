@@ -114,8 +114,16 @@ impl PassTotals {
     /// Merges a pass's tiles (`spp` samples per pixel each) into `film`, in tile order: their
     /// pixel sums, then their splats, then their counts. A complete pass counts towards
     /// `spp_done`.
-    fn merge(&mut self, film: &Film, results: Vec<TileResult>, spp: u64, complete: bool) {
-        for (ft, ctx, tile_pixels) in results {
+    fn merge(
+        &mut self,
+        film: &Film,
+        integrator: &(impl SampleIntegrator + ?Sized),
+        results: Vec<TileResult>,
+        spp: u64,
+        complete: bool,
+    ) {
+        for (ft, mut ctx, tile_pixels) in results {
+            integrator.merge_tile(&mut ctx);
             self.samples_kept += tile_pixels * spp;
             film.merge_tile(ft);
             for (p, v) in ctx.splats {
@@ -266,7 +274,7 @@ pub fn render_samples_with<I: SampleIntegrator + ?Sized>(
                 .collect()
         };
         let (results, merged) = rayon::join(render_pass, || {
-            merging.map(|(results, spp)| totals.merge(film, results, spp, true))
+            merging.map(|(results, spp)| totals.merge(film, integrator, results, spp, true))
         });
         if merged.is_some() {
             on_pass(film, &totals.report(&counter, film, start));
@@ -281,7 +289,7 @@ pub fn render_samples_with<I: SampleIntegrator + ?Sized>(
             // tiles too (without a checkpoint plan): an image is never empty.
             let nothing_kept = totals.spp_done == 0 && passes == PassPlan::default();
             if !multi_pass || nothing_kept {
-                totals.merge(film, results, pass_spp, false);
+                totals.merge(film, integrator, results, pass_spp, false);
             }
             totals.stats.interrupted = true;
             break;
@@ -304,7 +312,7 @@ pub fn render_samples_with<I: SampleIntegrator + ?Sized>(
         if pipelined && !last {
             pending = Some((results, pass_spp));
         } else {
-            totals.merge(film, results, pass_spp, true);
+            totals.merge(film, integrator, results, pass_spp, true);
             on_pass(film, &totals.report(&counter, film, start));
         }
         let Some(remaining) = remaining else { break };
@@ -344,6 +352,13 @@ pub struct MonteCarloPlan {
     /// pass is a large part of the image); true, at most `spp` (PSSMLT's and MMLT's pass of
     /// one ray per sample).
     pub at_most_spp: bool,
+    /// The scene's sampler (as `--integrator bdpt` uses it) instead of the random one:
+    /// selective MLT's pass, which is a BDPT render of most of the image.
+    pub scene_sampler: bool,
+    /// Samples per pixel the film already holds from an earlier call in the same render (a
+    /// time-budgeted pass continued, after selective MLT's pass left nothing to its chains):
+    /// this one takes the sample indices after them.
+    pub done: u64,
 }
 
 /// A Metropolis render's Monte Carlo pass (Veach MLT: direct light and glints; PSSMLT and
@@ -366,25 +381,24 @@ pub fn monte_carlo_pass(
     use crate::film::partial::SampleRange;
     let MonteCarloPlan { spp, seed, time, .. } = plan;
     let (begin, end) = job.shard.range(spp as u64);
-    let done0 = job.resume.and_then(|r| r.samples).map_or(0, |s| s.done);
+    let done0 = job.resume.and_then(|r| r.samples).map_or(0, |s| s.done) + plan.done;
     let mut samples = SampleRange {
         begin,
         end: Some(end),
         done: done0,
     };
     let todo = (end - begin).saturating_sub(done0);
-    if todo == 0 || time.is_some_and(|t| t <= 0.0) {
+    if (todo == 0 && time.is_none()) || time.is_some_and(|t| t <= 0.0) {
         job.sample_part = Some((samples, RenderStats::default()));
         return (RenderStats::default(), samples);
     }
-    let sampler = Sampler::new(
-        &crate::sampler::SamplerConfig::random(spp as u64),
-        film.sample_bounds().min,
-        film.sample_bounds().max,
-        seed,
-    );
+    let config = match &scene.settings.sampler_config {
+        c if plan.scene_sampler && c.kind != crate::sampler::SamplerKind::Primary => c.clone(),
+        _ => crate::sampler::SamplerConfig::random(spp as u64),
+    };
+    let sampler = Sampler::new(&config, film.sample_bounds().min, film.sample_bounds().max, seed);
     let opts = RenderOptions {
-        spp: todo as u32,
+        spp: todo.max(1) as u32,
         time,
         first_sample: begin + done0,
         max_spp: plan.at_most_spp.then_some(todo),

@@ -301,6 +301,44 @@ impl FullPath {
         }
     }
 
+    /// The path's BDPT value c(x̄) = L / Σ_s p̃_s(x̄) for a path whose f̃ has luminance L: the
+    /// balance-heuristic combination of every strategy that can generate it (thesis eq. 10.9
+    /// with β = 1), which is what one BDPT sample of it adds to its pixel at one sample per
+    /// pixel, whichever strategy found it. `d` are the reduced densities
+    /// ([`Self::reduced_densities`]), in which f̃/p̃_s is every strategy's estimate; the sum is
+    /// taken in logarithms (a long path's densities pass f64's range). +∞ if no strategy can
+    /// generate the path (BDPT never finds it).
+    pub fn balance_value(&self, scene: &Scene, d: &PathDensities, luminance: f64) -> f64 {
+        let k = self.edges();
+        if !(luminance > 0.0) {
+            return 0.0;
+        }
+        let ln = |p: f32| if p > 0.0 { (p as f64).ln() } else { f64::NEG_INFINITY };
+        // ln p̃_s = Σ_{i<s} ln fwd[i] + Σ_{s≤i<k} ln rev[i], for s = 0 … k.
+        let mut ln_fwd = 0.0f64;
+        let mut ln_rev: f64 = (0..k).map(|i| ln(d.rev[i])).sum();
+        let mut terms = Vec::with_capacity(k + 1);
+        for s in 0..=k {
+            if s > 0 {
+                ln_fwd += ln(d.fwd[s - 1]);
+                ln_rev -= ln(d.rev[s - 1]);
+                if ln_rev.is_nan() {
+                    // −∞ − (−∞): recompute the suffix exactly.
+                    ln_rev = (s..k).map(|i| ln(d.rev[i])).sum();
+                }
+            }
+            let lp = ln_fwd + ln_rev;
+            if lp > f64::NEG_INFINITY && self.strategy_possible(scene, s) {
+                terms.push(lp);
+            }
+        }
+        let Some(max) = terms.iter().copied().reduce(f64::max) else {
+            return f64::INFINITY;
+        };
+        let ln_sum = max + terms.iter().map(|&t| (t - max).exp()).sum::<f64>().ln();
+        (luminance.ln() - ln_sum).exp()
+    }
+
     /// The measurement contribution f(x̄) (thesis eq. 8.7): emitted radiance × geometric terms
     /// × BSDFs × importance, with visibility of every edge tested, and the raster position of
     /// the path. `None` if the camera does not see x_{k−1} or any factor is zero. At a vertex
@@ -584,5 +622,54 @@ impl F64Rgb {
     }
     fn is_black(&self) -> bool {
         self.0.iter().all(|&v| v == 0.0)
+    }
+}
+
+/// Selective Metropolis's split of path space (Bitterli and Jarosz 2019): the paths of at least
+/// `min_edges` edges whose BDPT value c(x̄) ([`FullPath::balance_value`]) exceeds `tau` — the
+/// ones BDPT finds as rare, bright samples — belong to the Markov chains; every other path to
+/// the BDPT pass. Both sides ask this one function of the path, so each path is counted once.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct SelectiveSplit {
+    /// The threshold τ on c(x̄) (luminance per sample at one sample per pixel).
+    pub tau: f64,
+    /// The shortest paths the chains take (edges).
+    pub min_edges: usize,
+}
+
+/// How far below τ a BDPT estimate f̃/p_s may be while its path's c(x̄) exceeds τ: c ≤ f̃/p̃_s
+/// always (p̃_s is one term of the sum), and the estimate equals f̃/p̃_s except for s = 1 on a
+/// sphere light, which is sampled by the cone it subtends; that density is at most 4× the area
+/// density p̃ counts (4·cos θ from afar, 2·cos θ up close). 8 leaves room for round-off.
+pub const ESTIMATE_MARGIN: f64 = 8.0;
+
+impl SelectiveSplit {
+    /// True if the chains own the path `x` of reduced densities `d` and f̃ of luminance
+    /// `luminance`.
+    pub fn owns(&self, scene: &Scene, x: &FullPath, d: &PathDensities, luminance: f64) -> bool {
+        x.edges() >= self.min_edges && x.balance_value(scene, d, luminance) > self.tau
+    }
+
+    /// The path of the BDPT connection (s, t) of `light` and `camera` whose estimate is
+    /// `estimate` (`sampled`: the vertex the connection sampled, for s = 1 or t = 1), if the
+    /// chains own it. Most estimates are far below τ, and then so is c(x̄): only the others
+    /// build the path and its densities.
+    pub fn owned_path(
+        &self,
+        scene: &Scene,
+        (light, camera): (&[Vertex], &[Vertex]),
+        (s, t): (usize, usize),
+        sampled: Option<&Vertex>,
+        estimate: Rgb,
+    ) -> Option<FullPath> {
+        if s + t - 1 < self.min_edges || (estimate.luminance() as f64) * ESTIMATE_MARGIN <= self.tau {
+            return None;
+        }
+        let x = FullPath::from_connection(light, camera, s, t, sampled.copied());
+        let scatters = SpecularScatters::of(&x)?;
+        let (f, _) = x.unoccluded_contribution_f64(scene, &scatters)?;
+        let luminance = crate::film::image::luminance64(f);
+        let d = x.reduced_densities_with(scene, &scatters);
+        self.owns(scene, &x, &d, luminance).then_some(x)
     }
 }

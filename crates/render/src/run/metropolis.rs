@@ -150,6 +150,7 @@ fn start_chains<'a, 'b>(
         "direct_spp": req.direct_spp,
         "mutations": req.mutations,
         "two_stage": plan.two_stage,
+        "selective": req.selective,
     });
     if shard.count > 1 && req.time.is_some() {
         return Err(Error::msg(
@@ -372,6 +373,8 @@ fn render_primary(
                 seed: req.seed,
                 time: settings.time.map(|t| t * MONTE_CARLO_SHARE),
                 at_most_spp: true,
+                scene_sampler: false,
+                done: 0,
             };
             let films = (&direct_film, &film);
             let emitted = emitted::EmittedIntegrator {
@@ -526,6 +529,31 @@ fn render_mlt(job: Job, plumbing: &mut ChainPlumbing, obs: Observers) -> crate::
             "--integrator mlt does not support distant lights yet (light {l} of the scene is one): use bdpt, pssmlt or mmlt"
         )));
     }
+    if let Some(kappa) = req.selective {
+        if scene.has_media() {
+            return Err(crate::error::Error::msg(
+                "--selective is not available in scenes with participating media yet (its split of path space \
+                 does not count their transmittance): leave it out",
+            ));
+        }
+        if settings.direct_spp == 0 {
+            return Err(crate::error::Error::msg(
+                "--selective needs the Monte Carlo pass, which renders the paths the chains leave: --direct-spp must be > 0",
+            ));
+        }
+        if req.checkpoints || plumbing.resume.is_some() || plumbing.shard.count > 1 {
+            // Its chains are seeded from the pass's samples, which a checkpoint does not keep.
+            return Err(crate::error::Error::msg(
+                "--selective cannot be combined with checkpoints, --resume or --shard yet",
+            ));
+        }
+        if !(kappa > 0.0 && kappa.is_finite()) {
+            return Err(crate::error::Error::msg(format!(
+                "--selective: κ must be a number > 0, got {kappa}"
+            )));
+        }
+        settings.selective = Some(kappa);
+    }
     // Two-stage as the request says, else as the defaults do; its pilot pass has as many
     // samples as the bootstrap.
     settings.two_stage = match req.two_stage.unwrap_or(settings.two_stage.is_some()) {
@@ -600,6 +628,7 @@ fn render_mlt(job: Job, plumbing: &mut ChainPlumbing, obs: Observers) -> crate::
         "max_depth": max_depth,
         "b": stats.b,
         "b_std_error": stats.b_std_error,
+        "selective_tau": stats.selective_tau,
         "bootstrap_samples": stats.bootstrap_samples,
         "bootstrap_requested": stats.bootstrap_requested,
         "bootstrap_truncated": stats.bootstrap_truncated,

@@ -75,6 +75,9 @@ pub struct RenderRequest {
     pub direct_spp: Option<u32>,
     /// MLT: two-stage mode (f* divided by a pilot image; thesis §11.5); default on.
     pub two_stage: Option<bool>,
+    /// MLT: selective mode's κ ([`crate::integrators::mlt::MltSettings::selective`]); default
+    /// off.
+    pub selective: Option<f64>,
     /// Write the image so far about every this many seconds (Metropolis integrators between
     /// rounds; sample integrators with a time budget in time slices) to `preview_path` and to
     /// [`render_with_preview`]'s callback …

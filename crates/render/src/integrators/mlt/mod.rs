@@ -29,7 +29,7 @@ pub mod state;
 
 use self::lens::LensPerturbation;
 use self::state::{MltPath, MonteCarloLights, PathDomain, Pilot};
-use super::bdpt::LightSplats;
+use super::bdpt::{LeftToChains, LightSplats};
 use super::emitted::{EmittedIntegrator, WithEmitted};
 use super::passes::{monte_carlo_pass, MonteCarloPlan, MONTE_CARLO_SHARE};
 use super::path::PathIntegrator;
@@ -39,10 +39,11 @@ use crate::chain::budget::{run_chunks, PhaseEnd, PhaseLimit, CHUNK, START_UP_SHA
 use crate::chain::checkpoint::{ChainJob, StateError, StateReader, StateWriter};
 use crate::chain::driver::{Bootstrap, ChainBudget, MarkovChain, Splats};
 use crate::chain::render::{bootstrap_image, idle_image, image_scale, ChainFamily, ChainRender, ChainsEnd, ChainsSpec};
+use crate::chain::seeds::SeedReservoir;
 use crate::film::partial::{ChainsInfo, SampleRange};
 use crate::film::Film;
 use crate::geometry::{Ray, Vec2, Vec3};
-use crate::path::full::FullPath;
+use crate::path::full::{FullPath, SelectiveSplit};
 use crate::path::{camera_subpath, connect, light_subpath, strategies, trace_vertex, MisHeuristic, Vertex, VertexKind};
 use crate::sampler::{Sampler, SamplerConfig};
 use crate::scene::{LocalRayCount, Scene};
@@ -238,6 +239,12 @@ pub struct MltSettings {
     pub acceptance: Acceptance,
     /// Seed.
     pub seed: u64,
+    /// Selective MLT (Bitterli and Jarosz 2019): the chains take only the paths one BDPT
+    /// sample would add more than κ × the image's mean luminance to their pixel at the Monte
+    /// Carlo pass's samples per pixel (c(x̄) > τ = κ · spp · mean, [`SelectiveSplit`]); the
+    /// pass is a full BDPT render of the others, given [`SELECTIVE_SHARE`] of a time budget.
+    /// None (the default): the chains take every path but direct lighting.
+    pub selective: Option<f64>,
     /// Two-stage MLT: divide f* by a pilot image's brightness (None: plain f*). On by default:
     /// at 60 s it lowered relMSE on veach-ajar, veach-bidir and veach-mis and changed
     /// cornell-box within noise (bench/README.md).
@@ -288,6 +295,7 @@ impl MltSettings {
             filtered: false,
             acceptance: Acceptance::MetropolisHastings,
             seed: 0,
+            selective: None,
             two_stage: Some(TwoStage::default()),
         }
     }
@@ -353,6 +361,7 @@ impl MltSettings {
             specular_in_monte_carlo: Default::default(),
             raster: (b.min.as_vec2(), b.max.as_vec2()),
             pilot: None,
+            selective: None,
         }
     }
 }
@@ -551,6 +560,7 @@ fn image_mean_estimate(scene: &Scene, settings: &MltSettings, domain: &PathDomai
     let all = PathDomain {
         min_edges: 1,
         pilot: None,
+        selective: None,
         specular_in_monte_carlo: Default::default(),
         ..domain.clone()
     };
@@ -565,6 +575,74 @@ fn image_mean_estimate(scene: &Scene, settings: &MltSettings, domain: &PathDomai
         })
         .collect();
     sums.iter().sum::<f64>() / BRIGHTNESS_SAMPLES as f64
+}
+
+/// The share of a time budget selective MLT gives its Monte Carlo pass (BDPT), the split's
+/// threshold estimate included.
+pub const SELECTIVE_SHARE: f64 = 0.5;
+
+/// Selective MLT's split for `kappa` ([`MltSettings::selective`]): τ = κ · N · L̄, the image's
+/// mean luminance L̄ from [`image_mean_estimate`], N the pass's samples per pixel — with a time
+/// budget, those its share of it is expected to give, at the rate the estimate's BDPT samples
+/// ran at. (The split's c(x̄) does not count media: the render refuses selective MLT in
+/// scenes with them, and without the pass.)
+fn selective_split(
+    scene: &Scene,
+    settings: &MltSettings,
+    domain: &PathDomain,
+    film: &Film,
+    kappa: f64,
+    time: Option<f64>,
+) -> SelectiveSplit {
+    let started = std::time::Instant::now();
+    let mean = image_mean_estimate(scene, settings, domain, film);
+    let pixels = film.pixel_bounds().area().max(1) as f64;
+    let spp = match time {
+        Some(t) => {
+            let rate = BRIGHTNESS_SAMPLES as f64 / started.elapsed().as_secs_f64().max(1e-6);
+            (rate * t * SELECTIVE_SHARE / pixels).max(1.0)
+        }
+        None => settings.direct_spp as f64,
+    };
+    SelectiveSplit {
+        tau: kappa * spp * mean,
+        min_edges: domain.min_edges,
+    }
+}
+
+/// Selective MLT's start-up, from its Monte Carlo pass of `samples` pixel samples: b = the
+/// Σ w of the paths they left to the chains over `samples` (the estimate the bootstrap makes
+/// from its own samples, from the pass's many more), and the chains' seeds, drawn ∝ w from
+/// those paths ([`SeedReservoir`]). Returns the bootstrap (without per-candidate weights),
+/// the chain states and the seeds that failed to become one.
+fn selective_start_up(
+    scene: &Scene,
+    domain: &PathDomain,
+    side: &LeftToChains,
+    samples: u64,
+    stats: &mut MltStats,
+) -> (Bootstrap, Vec<MltPath>, u64) {
+    let seeds = side.seeds.lock().unwrap_or_else(|e| e.into_inner());
+    let (b, b_std_error) = seeds.b(samples);
+    let paths = seeds.seeds();
+    drop(seeds);
+    use rayon::prelude::*;
+    let states: Vec<Option<MltPath>> = paths
+        .into_par_iter()
+        .map(|p| MltPath::evaluate(scene, p, domain, &[], &mut LocalRayCount::default()))
+        .collect();
+    let failures = states.iter().filter(|s| s.is_none()).count() as u64;
+    stats.b = b;
+    stats.b_std_error = b_std_error;
+    stats.bootstrap_samples = samples as usize;
+    stats.bootstrap_requested = samples as usize;
+    stats.seed_failures = failures;
+    let boot = Bootstrap {
+        b,
+        b_std_error,
+        ..Default::default()
+    };
+    (boot, states.into_iter().flatten().collect(), failures)
 }
 
 /// One bootstrap candidate: the BDPT sample with index `i` through a uniformly chosen point of
@@ -623,6 +701,15 @@ fn bootstrap_sample(
             && domain.specular_in_monte_carlo.owns(scene, &camera[t - 1])
         {
             continue;
+        }
+        // Selective MLT: the paths BDPT samples well are the pass's.
+        if let Some(split) = &domain.selective {
+            if split
+                .owned_path(scene, (&light, &camera), (s, t), c.sampled.as_ref(), c.l)
+                .is_none()
+            {
+                continue;
+            }
         }
         let p_raster = c.p_raster.unwrap_or(p_film);
         // Light tracing (t = 1): weighed as BDPT's splats (on the film's pixels only).
@@ -905,6 +992,8 @@ pub fn seed_states(scene: &Scene, settings: &MltSettings, domain: &PathDomain, f
 pub struct MltStats {
     /// b = ∫f* (mean image luminance of the chains' part, from the bootstrap).
     pub b: f64,
+    /// Selective MLT's threshold τ on the paths' BDPT value (None: not selective).
+    pub selective_tau: Option<f64>,
     /// Standard error of b.
     pub b_std_error: f64,
     /// Bootstrap candidates (BDPT samples) used.
@@ -1065,9 +1154,13 @@ pub fn render_mlt_job(
 ) -> Result<MltRun, StateError> {
     let mut stats = MltStats::default();
     let mut domain = settings.domain(film);
-    // (In media the pass is the volumetric path tracer, which has no specular tail: the
-    // chains keep every L S⁺ E path.)
-    if settings.direct_spp > 0 && !scene.has_media() {
+    let start = std::time::Instant::now();
+    if let Some(kappa) = settings.selective {
+        domain.selective = Some(selective_split(scene, settings, &domain, film, kappa, time));
+        stats.selective_tau = domain.selective.map(|s| s.tau);
+    } else if settings.direct_spp > 0 && !scene.has_media() {
+        // (In media the pass is the volumetric path tracer, which has no specular tail: the
+        // chains keep every L S⁺ E path.)
         domain.specular_in_monte_carlo = MonteCarloLights::choose(
             scene,
             image_mean_estimate(scene, settings, &domain, film),
@@ -1078,8 +1171,7 @@ pub fn render_mlt_job(
     }
     // The Monte Carlo pass: direct lighting (paths of at most two edges) and L S⁺ E by a depth-1 path
     // tracer. With a time budget, it gets a quarter of it (whole passes), the pilot and the
-    // bootstrap at most `START_UP_SHARE`, the chains the rest.
-    let start = std::time::Instant::now();
+    // bootstrap at most `START_UP_SHARE`, the chains the rest. Selective MLT's is BDPT.
     // Depth 1, and on through specular bounces: the paths outside the chains' domain.
     let owned = &domain.specular_in_monte_carlo;
     // The light seen directly (depth 0) by camera rays and light points joined to the lens,
@@ -1096,19 +1188,56 @@ pub fn render_mlt_job(
         skip_emitted: true,
         ..VolPathIntegrator::new(1)
     };
-    let integrator = WithEmitted {
+    let with_emitted = WithEmitted {
         emitted: EmittedIntegrator {
             light: LightSplats::of(direct_film),
         },
         rest: if scene.has_media() { &volumetric } else { &pt },
     };
+    // Selective MLT: the pass's BDPT samples are the chains' start-up too.
+    let left = domain.selective.map(|split| LeftToChains {
+        split,
+        seeds: std::sync::Arc::new(std::sync::Mutex::new(SeedReservoir::new(
+            settings.chains,
+            settings.seed,
+        ))),
+    });
+    let bdpt = super::bdpt::BdptIntegrator {
+        light: LightSplats::of(direct_film),
+        leave_to_chains: left.clone(),
+        ..super::bdpt::BdptIntegrator::new(settings.max_depth)
+    };
+    let (integrator, share): (&dyn super::SampleIntegrator, f64) = match domain.selective {
+        Some(_) => (&bdpt, SELECTIVE_SHARE),
+        None => (&with_emitted, MONTE_CARLO_SHARE),
+    };
     let plan = MonteCarloPlan {
         spp: settings.direct_spp,
         seed: settings.seed,
-        time: time.map(|t| t * MONTE_CARLO_SHARE),
+        time: time.map(|t| (t * share - start.elapsed().as_secs_f64()).max(0.0)),
         at_most_spp: false,
+        scene_sampler: left.is_some(),
+        done: 0,
     };
-    let (dstats, samples) = monte_carlo_pass(scene, &integrator, plan, (direct_film, film), job, stop);
+    let (mut dstats, mut samples) = monte_carlo_pass(scene, integrator, plan, (direct_film, film), job, stop);
+    // Selective MLT whose pass left no path to the chains: the pass is the whole render, and
+    // takes the rest of a time budget.
+    let nothing_left = left
+        .as_ref()
+        .is_some_and(|side| side.seeds.lock().is_ok_and(|s| s.total() == 0.0));
+    if let (true, Some(t)) = (nothing_left, time) {
+        let rest = t - start.elapsed().as_secs_f64();
+        if rest > 0.0 && !stop.load(Ordering::Relaxed) {
+            let more = MonteCarloPlan {
+                time: Some(rest),
+                done: samples.done - job.resume.and_then(|r| r.samples).map_or(0, |s| s.done),
+                ..plan
+            };
+            let (st, s) = monte_carlo_pass(scene, integrator, more, (direct_film, film), job, stop);
+            dstats += &st;
+            samples = s;
+        }
+    }
     let mut on_round = job.on_round.take();
     stats.direct = Some(dstats);
     let mut run = MltRun {
@@ -1122,103 +1251,114 @@ pub fn render_mlt_job(
         return Ok(run);
     }
 
-    // The fixed start-up phases, the pilot and the bootstrap, take at most `START_UP_SHARE` of
-    // a time budget together (the pilot half of it, the bootstrap the rest), with fewer
-    // samples when they must. A resumed render repeats its checkpoint's exactly: its b and
-    // its chains' seeds depend on them.
-    let resumed = job.resume.and_then(|r| r.info);
-    let phase_start = std::time::Instant::now();
-    let limit = |share: f64| PhaseLimit {
-        deadline: time
-            .filter(|_| resumed.is_none())
-            .map(|t| phase_start + std::time::Duration::from_secs_f64((t * share).clamp(0.0, 1e9))),
-        stop,
-    };
     let pixels = film.pixel_bounds().area() as f64;
-    // Two-stage MLT: the pilot image divides f* (and the bootstrap's weights with it).
-    if let Some(two) = &settings.two_stage {
-        let two = TwoStage {
-            samples: resumed
-                .and_then(|c| c.pilot_samples)
-                .map_or(two.samples, |n| n as usize),
-            ..*two
-        };
-        // The pilot's own estimate of the chains' part: the image if it is interrupted.
-        let pilot_film = film.blank();
-        let (p, end) = pilot_limited(
-            scene,
-            settings,
-            &two,
-            &domain,
-            film,
-            &limit(START_UP_SHARE / 2.0),
-            |splats: &[(Vec2, Rgb)]| {
-                for &(p, v) in splats {
-                    if settings.filtered {
-                        pilot_film.add_splat_filtered(p, v);
-                    } else {
-                        pilot_film.add_splat(p, v);
+    // The start-up's own estimate of the chains' part of the image (`pixels / candidates` ×
+    // its splats), the image when the chains cannot start.
+    let boot_film = film.blank();
+    let (boot, states, failures) = match &left {
+        Some(side) => {
+            let samples = stats.direct.as_ref().map_or(0, |d| d.samples);
+            selective_start_up(scene, &domain, side, samples, &mut stats)
+        }
+        None => {
+            // The fixed start-up phases, the pilot and the bootstrap, take at most `START_UP_SHARE` of
+            // a time budget together (the pilot half of it, the bootstrap the rest), with fewer
+            // samples when they must. A resumed render repeats its checkpoint's exactly: its b and
+            // its chains' seeds depend on them.
+            let resumed = job.resume.and_then(|r| r.info);
+            let phase_start = std::time::Instant::now();
+            let limit = |share: f64| PhaseLimit {
+                deadline: time
+                    .filter(|_| resumed.is_none())
+                    .map(|t| phase_start + std::time::Duration::from_secs_f64((t * share).clamp(0.0, 1e9))),
+                stop,
+            };
+            // Two-stage MLT: the pilot image divides f* (and the bootstrap's weights with it).
+            if let Some(two) = &settings.two_stage {
+                let two = TwoStage {
+                    samples: resumed
+                        .and_then(|c| c.pilot_samples)
+                        .map_or(two.samples, |n| n as usize),
+                    ..*two
+                };
+                // The pilot's own estimate of the chains' part: the image if it is interrupted.
+                let pilot_film = film.blank();
+                let (p, end) = pilot_limited(
+                    scene,
+                    settings,
+                    &two,
+                    &domain,
+                    film,
+                    &limit(START_UP_SHARE / 2.0),
+                    |splats: &[(Vec2, Rgb)]| {
+                        for &(p, v) in splats {
+                            if settings.filtered {
+                                pilot_film.add_splat_filtered(p, v);
+                            } else {
+                                pilot_film.add_splat(p, v);
+                            }
+                        }
+                    },
+                );
+                stats.pilot_samples = Some(end.done);
+                match p {
+                    _ if end.interrupted => {
+                        stats.interrupted = true;
+                        if end.done > 0 {
+                            run.bootstrap_image = Some(pilot_film.image(pixels / end.done as f64));
+                            stats.image_from_bootstrap = true;
+                        }
+                        stats.message =
+                            Some("interrupted before the chains started: the image is the pilot's estimate".into());
+                        run.stats = stats;
+                        return Ok(run);
+                    }
+                    Some(p) => {
+                        stats.pilot_tiles = Some(p.tiles);
+                        domain.pilot = Some(std::sync::Arc::new(p));
+                    }
+                    None => {
+                        stats.message = Some("the two-stage pilot found no light: plain f* used".into());
                     }
                 }
-            },
-        );
-        stats.pilot_samples = Some(end.done);
-        match p {
-            _ if end.interrupted => {
+            }
+            // Start-up: the bootstrap estimates b and seeds the chains (every shard the same).
+            let candidates = resumed.map_or(settings.bootstrap, |c| c.bootstrap_samples as usize);
+            let (boot, states, failures, boot_end) = start_up_limited(
+                scene,
+                settings,
+                &domain,
+                film,
+                candidates,
+                &limit(START_UP_SHARE),
+                |splats| {
+                    for &(p, v) in splats {
+                        if settings.filtered {
+                            boot_film.add_splat_filtered(p, v);
+                        } else {
+                            boot_film.add_splat(p, v);
+                        }
+                    }
+                },
+            );
+            stats.b = boot.b;
+            stats.b_std_error = boot.b_std_error;
+            stats.bootstrap_samples = boot.weights.len();
+            stats.bootstrap_requested = candidates;
+            stats.bootstrap_truncated = boot_end.truncated;
+            stats.seed_failures = failures;
+            if boot_end.interrupted {
                 stats.interrupted = true;
-                if end.done > 0 {
-                    run.bootstrap_image = Some(pilot_film.image(pixels / end.done as f64));
-                    stats.image_from_bootstrap = true;
-                }
-                stats.message = Some("interrupted before the chains started: the image is the pilot's estimate".into());
+                run.bootstrap_image = bootstrap_image(&boot, &boot_film, 1.0, pixels);
+                stats.image_from_bootstrap = run.bootstrap_image.is_some();
+                stats.message =
+                    Some("interrupted before the chains started: the image is the bootstrap's estimate".into());
                 run.stats = stats;
                 return Ok(run);
             }
-            Some(p) => {
-                stats.pilot_tiles = Some(p.tiles);
-                domain.pilot = Some(std::sync::Arc::new(p));
-            }
-            None => {
-                stats.message = Some("the two-stage pilot found no light: plain f* used".into());
-            }
+            (boot, states, failures)
         }
-    }
-    // Start-up: the bootstrap estimates b and seeds the chains (every shard the same). Its
-    // samples also estimate the chains' part of the image (`pixels / candidates` × their
-    // splats), the image when the chains cannot start.
-    let boot_film = film.blank();
-    let candidates = resumed.map_or(settings.bootstrap, |c| c.bootstrap_samples as usize);
-    let (boot, states, failures, boot_end) = start_up_limited(
-        scene,
-        settings,
-        &domain,
-        film,
-        candidates,
-        &limit(START_UP_SHARE),
-        |splats| {
-            for &(p, v) in splats {
-                if settings.filtered {
-                    boot_film.add_splat_filtered(p, v);
-                } else {
-                    boot_film.add_splat(p, v);
-                }
-            }
-        },
-    );
-    stats.b = boot.b;
-    stats.b_std_error = boot.b_std_error;
-    stats.bootstrap_samples = boot.weights.len();
-    stats.bootstrap_requested = candidates;
-    stats.bootstrap_truncated = boot_end.truncated;
-    stats.seed_failures = failures;
-    if boot_end.interrupted {
-        stats.interrupted = true;
-        run.bootstrap_image = bootstrap_image(&boot, &boot_film, 1.0, pixels);
-        stats.image_from_bootstrap = run.bootstrap_image.is_some();
-        stats.message = Some("interrupted before the chains started: the image is the bootstrap's estimate".into());
-        run.stats = stats;
-        return Ok(run);
-    }
+    };
     if failures > 0 {
         // A bootstrap path the chains cannot hold: b counts it, no chain can stand on it.
         stats.message = Some(format!(

@@ -3,7 +3,7 @@
 //! a pilot image's brightness in two-stage MLT).
 
 use crate::geometry::Vec2;
-use crate::path::full::{EdgeMedium, FullPath, PathDensities, SpecularScatters};
+use crate::path::full::{EdgeMedium, FullPath, PathDensities, SelectiveSplit, SpecularScatters};
 use crate::path::{SpecularScatter, Vertex, VertexKind};
 use crate::scene::{LocalRayCount, Scene};
 use crate::spectrum::Rgb;
@@ -72,6 +72,10 @@ pub struct PathDomain {
     pub raster: (Vec2, Vec2),
     /// Two-stage MLT's pilot, by which f* is divided (None: f* = luminance f).
     pub pilot: Option<std::sync::Arc<Pilot>>,
+    /// Selective MLT: the chains take only the paths whose BDPT value exceeds a threshold
+    /// ([`SelectiveSplit`]); the Monte Carlo pass (BDPT) renders the others. None: every path
+    /// of the chains' lengths.
+    pub selective: Option<SelectiveSplit>,
 }
 
 impl PathDomain {
@@ -348,7 +352,7 @@ impl MltPath {
         } else {
             Vec::new()
         };
-        let luminance = 0.212671 * r + 0.715160 * g + 0.072169 * b;
+        let luminance = crate::film::image::luminance64([r, g, b]);
         let fstar = luminance * domain.pilot.as_ref().map_or(1.0, |p| p.weight(p_raster));
         let valid = [r, g, b].iter().all(|v| v.is_finite() && *v >= 0.0);
         if !(fstar > 0.0) || !fstar.is_finite() || !valid {
@@ -363,6 +367,11 @@ impl MltPath {
             }
         }
         let densities = path.reduced_densities_with(scene, &scatters);
+        if let Some(split) = &domain.selective {
+            if !split.owns(scene, &path, &densities, luminance) {
+                return None;
+            }
+        }
         Some(MltPath {
             scatters,
             deletions_total: Default::default(),
