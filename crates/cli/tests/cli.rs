@@ -706,3 +706,35 @@ fn time_with_spp_ends_at_whichever_comes_first_and_mutations_name_the_only_ones_
         &["bidirectional", "weight 0", "add bidirectional="],
     );
 }
+
+/// `--selective` says what it cannot do yet, before rendering: media, a threshold that is not
+/// positive, no Monte Carlo pass to hand the other paths to.
+#[test]
+fn selective_mlt_refuses_what_it_cannot_do_yet() {
+    let fog = tmp("fog.pbrt");
+    std::fs::write(
+        &fog,
+        "MakeNamedMedium \"fog\" \"string type\" \"homogeneous\"\nMediumInterface \"\" \"fog\"\n\
+         Camera \"perspective\"\nWorldBegin\nLightSource \"point\" \"rgb I\" [ 1 1 1 ]\nWorldEnd\n",
+    )
+    .unwrap();
+    let common = ["--integrator", "mlt", "--mpp", "1", "--resolution", "8x8", "-q"];
+    let with = |scene: &str, extra: &[&str]| -> Vec<String> {
+        let mut v: Vec<String> = ["render", scene].iter().map(|s| s.to_string()).collect();
+        v.extend(common.iter().chain(extra).map(|s| s.to_string()));
+        v
+    };
+    let run = |args: Vec<String>, must: &[&str]| {
+        let args: Vec<&str> = args.iter().map(String::as_str).collect();
+        expect_error(&args, must);
+    };
+    run(
+        with(fog.to_str().unwrap(), &["--selective", "1"]),
+        &["--selective", "media"],
+    );
+    run(with(CORNELL, &["--selective", "0"]), &["--selective", "> 0"]);
+    run(
+        with(CORNELL, &["--selective", "1", "--direct-spp", "0"]),
+        &["--selective", "--direct-spp"],
+    );
+}

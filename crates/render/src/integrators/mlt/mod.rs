@@ -17,6 +17,15 @@
 //! which it traces on through specular bounces; the chains sample the rest. Paths through
 //! delta vertices (glass, mirrors) are chain states like any other, with f̃ and the densities of
 //! the reduced measure (`FullPath::reduced_densities`).
+//!
+//! Selective MLT (`MltSettings::selective`, after Bitterli and Jarosz, "Selectively
+//! Metropolised Monte Carlo light transport simulation", 2019) moves the line between the two:
+//! the Monte Carlo pass is a BDPT render of every path whose BDPT value c(x̄) = f̃/Σ_s p̃_s
+//! (what one BDPT sample of it adds to its pixel) is at most τ, and the chains sample the
+//! others, BDPT's fireflies (`SelectiveSplit`: one function of the path decides for both).
+//! The pass's own samples of those paths give b and seed the chains (`SeedReservoir`): the
+//! pass has many more samples than a bootstrap, and b's estimate is then exactly the light
+//! the pass left out, so the image's total is the BDPT pass's.
 
 pub mod bidirectional;
 pub mod caustic;
@@ -584,8 +593,8 @@ pub const SELECTIVE_SHARE: f64 = 0.5;
 /// Selective MLT's split for `kappa` ([`MltSettings::selective`]): τ = κ · N · L̄, the image's
 /// mean luminance L̄ from [`image_mean_estimate`], N the pass's samples per pixel — with a time
 /// budget, those its share of it is expected to give, at the rate the estimate's BDPT samples
-/// ran at. (The split's c(x̄) does not count media: the render refuses selective MLT in
-/// scenes with them, and without the pass.)
+/// ran at. Returns the split and L̄. (The split's c(x̄) does not count media: the render
+/// refuses selective MLT in scenes with them, and without the pass.)
 fn selective_split(
     scene: &Scene,
     settings: &MltSettings,
@@ -593,7 +602,7 @@ fn selective_split(
     film: &Film,
     kappa: f64,
     time: Option<f64>,
-) -> SelectiveSplit {
+) -> (SelectiveSplit, f64) {
     let started = std::time::Instant::now();
     let mean = image_mean_estimate(scene, settings, domain, film);
     let pixels = film.pixel_bounds().area().max(1) as f64;
@@ -604,11 +613,16 @@ fn selective_split(
         }
         None => settings.direct_spp as f64,
     };
-    SelectiveSplit {
+    let split = SelectiveSplit {
         tau: kappa * spp * mean,
         min_edges: domain.min_edges,
-    }
+    };
+    (split, mean)
 }
+
+/// Selective MLT's chains get the whole rest of a time budget after the pass's share once they
+/// hold this share of the light (b over the image's mean), less in proportion below it.
+const CHAINS_FULL_SHARE: f64 = 0.1;
 
 /// Selective MLT's start-up, from its Monte Carlo pass of `samples` pixel samples: b = the
 /// Σ w of the paths they left to the chains over `samples` (the estimate the bootstrap makes
@@ -1155,8 +1169,11 @@ pub fn render_mlt_job(
     let mut stats = MltStats::default();
     let mut domain = settings.domain(film);
     let start = std::time::Instant::now();
+    let mut image_mean = 0.0;
     if let Some(kappa) = settings.selective {
-        domain.selective = Some(selective_split(scene, settings, &domain, film, kappa, time));
+        let (split, mean) = selective_split(scene, settings, &domain, film, kappa, time);
+        domain.selective = Some(split);
+        image_mean = mean;
         stats.selective_tau = domain.selective.map(|s| s.tau);
     } else if settings.direct_spp > 0 && !scene.has_media() {
         // (In media the pass is the volumetric path tracer, which has no specular tail: the
@@ -1220,20 +1237,33 @@ pub fn render_mlt_job(
         done: 0,
     };
     let (mut dstats, mut samples) = monte_carlo_pass(scene, integrator, plan, (direct_film, film), job, stop);
-    // Selective MLT whose pass left no path to the chains: the pass is the whole render, and
-    // takes the rest of a time budget.
-    let nothing_left = left
-        .as_ref()
-        .is_some_and(|side| side.seeds.lock().is_ok_and(|s| s.total() == 0.0));
-    if let (true, Some(t)) = (nothing_left, time) {
-        let rest = t - start.elapsed().as_secs_f64();
+    // Selective MLT with a time budget: the chains get the rest of it in proportion to their
+    // share of the light, all of it from `CHAINS_FULL_SHARE` on, at least 1%; the pass
+    // continues for the remainder. If it left no path to them so far it continues as plain BDPT (its film then
+    // holds BDPT samples only, and the chains get nothing).
+    if let (Some(side), Some(t)) = (&left, time) {
+        let total = side.seeds.lock().map_or(0.0, |s| s.total());
+        let b = total / dstats.samples.max(1) as f64;
+        let share = if image_mean > 0.0 { b / image_mean } else { 1.0 };
+        // (At least 1% when they have paths: chains that make no mutation leave their part
+        // of the image out.)
+        let chains = match total > 0.0 {
+            true => (share / CHAINS_FULL_SHARE).clamp(0.01, 1.0),
+            false => 0.0,
+        };
+        let rest = (t - start.elapsed().as_secs_f64()) * (1.0 - chains);
         if rest > 0.0 && !stop.load(Ordering::Relaxed) {
             let more = MonteCarloPlan {
                 time: Some(rest),
                 done: samples.done - job.resume.and_then(|r| r.samples).map_or(0, |s| s.done),
                 ..plan
             };
-            let (st, s) = monte_carlo_pass(scene, integrator, more, (direct_film, film), job, stop);
+            let all = super::bdpt::BdptIntegrator {
+                leave_to_chains: None,
+                ..bdpt.clone()
+            };
+            let continued: &dyn super::SampleIntegrator = if total > 0.0 { &bdpt } else { &all };
+            let (st, s) = monte_carlo_pass(scene, continued, more, (direct_film, film), job, stop);
             dstats += &st;
             samples = s;
         }
@@ -1367,10 +1397,15 @@ pub fn render_mlt_job(
         ));
     }
     if states.is_empty() {
-        stats.message = Some(
-            "no bootstrap path outside the Monte Carlo pass carried light: the chains' part of the image is black"
+        stats.message = Some(match left {
+            Some(_) => "selective: the Monte Carlo pass left no path above the threshold to the chains, and \
+                        rendered the whole image (BDPT)"
                 .into(),
-        );
+            None => {
+                "no bootstrap path outside the Monte Carlo pass carried light: the chains' part of the image is black"
+                    .into()
+            }
+        });
         run.stats = stats;
         return Ok(run);
     }
