@@ -58,6 +58,24 @@ fn references(name: &str) -> Vec<Image> {
         .collect()
 }
 
+/// The image means of `runs` and of the references `refs` within 1%, unless the runs' own noise
+/// is larger (scene d: its L S⁺ D S⁺ E paths are made by BDPT's s = 0 strategy alone, and
+/// MLT's b comes from BDPT samples too), then 4 combined standard errors; a failure goes to
+/// `failures`. Returns the combined standard error relative to the references' mean.
+fn means_within(label: &str, runs: &[Image], refs: &[Image], failures: &mut Vec<String>) -> f64 {
+    let (m, sm) = mean_se(&runs.iter().map(mean_lum).collect::<Vec<_>>());
+    let (b, sb) = mean_se(&refs.iter().map(mean_lum).collect::<Vec<_>>());
+    let relative_se = (sm * sm + sb * sb).sqrt() / b;
+    let tolerance = 0.01f64.max(4.0 * relative_se);
+    if (m / b - 1.0).abs() > tolerance {
+        failures.push(format!(
+            "{label}: image means {m:.5} vs {b:.5}, ratio {:.4} (tolerance {tolerance:.4})",
+            m / b
+        ));
+    }
+    relative_se
+}
+
 fn check(name: &str, mpp: u64) {
     let scene = class_scene(name);
     let bd = references(name);
@@ -85,19 +103,9 @@ fn check(name: &str, mpp: u64) {
             Ok(account) => eprintln!("{account}"),
             Err(e) => failures.push(e),
         }
-        let (m, sm) = mean_se(&ml.iter().map(mean_lum).collect::<Vec<_>>());
-        let (b, sb) = mean_se(&bd.iter().map(mean_lum).collect::<Vec<_>>());
-        // Within 1%, unless the runs' own noise is larger (scene d: its L S⁺ D S⁺ E paths are
-        // made by BDPT's s = 0 strategy alone, and MLT's b comes from BDPT samples too).
-        let tolerance = 0.01f64.max(4.0 * (sm * sm + sb * sb).sqrt() / b);
-        if (m / b - 1.0).abs() > tolerance {
-            failures.push(format!(
-                "{label}: image means {m:.5} vs {b:.5}, ratio {:.4} (tolerance {tolerance:.4})",
-                m / b
-            ));
-        }
+        let relative_se = means_within(&label, &ml, &bd, &mut failures);
         // (5%, or 8 standard errors where the runs are noisier.)
-        let misscale = 0.05f64.max(8.0 * (sm * sm + sb * sb).sqrt() / b);
+        let misscale = 0.05f64.max(8.0 * relative_se);
         let wrong: Vec<Image> = ml.iter().map(|i| i.scaled(1.0 + misscale as f32)).collect();
         assert!(
             agreement(&format!("{label}, b × {}", 1.0 + misscale), &wrong, &bd, 8).is_err(),
@@ -178,15 +186,7 @@ fn check_selective(name: &str) {
         Ok(account) => eprintln!("{account}"),
         Err(e) => failures.push(e),
     }
-    let (m, sm) = mean_se(&images.iter().map(mean_lum).collect::<Vec<_>>());
-    let (b, sb) = mean_se(&bd.iter().map(mean_lum).collect::<Vec<_>>());
-    let tolerance = 0.01f64.max(4.0 * (sm * sm + sb * sb).sqrt() / b);
-    if (m / b - 1.0).abs() > tolerance {
-        failures.push(format!(
-            "{label}: image means {m:.5} vs {b:.5}, ratio {:.4} (tolerance {tolerance:.4})",
-            m / b
-        ));
-    }
+    means_within(&label, &images, &bd, &mut failures);
     assert!(failures.is_empty(), "{}", failures.join("\n"));
     assert!(
         agreement(&format!("{label}, the pass alone"), &passes, &bd, 8).is_err(),

@@ -155,16 +155,7 @@ fn path_core_delta_vertices() {
 /// class scene (c) of `scenes/caustics`.
 #[test]
 fn path_core_small_sphere_light() {
-    let text = include_str!("../../../scenes/caustics/tiny-area.pbrt");
-    let scene = render::scene::load_scene_str(
-        text,
-        std::path::Path::new("tiny-area.pbrt"),
-        &render::scene::LoadOptions {
-            resolution: Some((32, 24)),
-            ..Default::default()
-        },
-    )
-    .unwrap();
+    let scene = common::class_scene("tiny-area");
     let (checked, _, delta) = check_scene(&scene, 8, 8000, 1e-2);
     eprintln!("{checked} connections, {delta} through delta vertices");
     assert!(
