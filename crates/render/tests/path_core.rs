@@ -54,16 +54,9 @@ fn check_scene(scene: &Scene, max_depth: usize, samples: usize, tol: f32) -> (us
                 continue;
             };
             let path = FullPath::from_connection(&light, &camera, s, t, c.sampled);
-            if path.vertices[0].is_infinite_light(scene) || matches!(path.vertices[0].kind, VertexKind::Camera) {
+            if matches!(path.vertices[0].kind, VertexKind::Camera) {
                 continue;
             }
-            let d = path.densities(scene);
-            let w_full = path.mis_weight(scene, &d, s, MisHeuristic::Power);
-            assert!(
-                rel(c.weight, w_full) < 2e-3,
-                "(s={s}, t={t}): incremental weight {} vs full-path {w_full}",
-                c.weight
-            );
             // Sphere lights are sampled by the cone they subtend for s = 1, which the MIS
             // densities (area measure, as pbrt-v3) do not describe: skip that ratio there.
             let cone = s == 1
@@ -76,11 +69,13 @@ fn check_scene(scene: &Scene, max_depth: usize, samples: usize, tol: f32) -> (us
                 );
             // Selective MLT's split: the path's BDPT value c(x̄) = f̃/Σ p̃_i is at most the
             // estimate (its p̃_s is one of the sum's terms), and within `ESTIMATE_MARGIN` of it
-            // for cone-sampled sphere lights, or the shortcut `owns_connection` takes would
-            // give the pass paths the chains own.
+            // for cone-sampled sphere lights, paths from infinite lights included; otherwise
+            // the shortcut `SelectiveSplit::owned_path` takes would give the pass paths the
+            // chains own.
             if let Some((f, _)) = path.contribution(scene, &mut rays) {
                 let value = path.balance_value(scene, &path.reduced_densities(scene), f.luminance() as f64);
-                let bound = c.l.luminance() as f64 * if cone { ESTIMATE_MARGIN } else { 1.0 + tol as f64 };
+                let loose = cone || path.vertices[0].is_infinite_light(scene);
+                let bound = c.l.luminance() as f64 * if loose { ESTIMATE_MARGIN } else { 1.0 + tol as f64 };
                 assert!(
                     value <= bound,
                     "(s={s}, t={t}): BDPT value {value} above {bound} (estimate {})",
@@ -88,6 +83,16 @@ fn check_scene(scene: &Scene, max_depth: usize, samples: usize, tol: f32) -> (us
                 );
                 values += 1;
             }
+            if path.vertices[0].is_infinite_light(scene) {
+                continue;
+            }
+            let d = path.densities(scene);
+            let w_full = path.mis_weight(scene, &d, s, MisHeuristic::Power);
+            assert!(
+                rel(c.weight, w_full) < 2e-3,
+                "(s={s}, t={t}): incremental weight {} vs full-path {w_full}",
+                c.weight
+            );
             if !cone {
                 // Paths through delta vertices are checked in the reduced measure, in which
                 // f̃/p̃_s must equal the estimate whichever subpath crossed the delta.

@@ -356,8 +356,8 @@ pub struct MonteCarloPlan {
     /// selective MLT's pass, which is a BDPT render of most of the image.
     pub scene_sampler: bool,
     /// Samples per pixel the film already holds from an earlier call in the same render (a
-    /// time-budgeted pass continued, after selective MLT's pass left nothing to its chains):
-    /// this one takes the sample indices after them.
+    /// time-budgeted pass continued: selective MLT's, for the part of the budget its chains do
+    /// not need): this one takes the sample indices after them.
     pub done: u64,
 }
 
@@ -388,7 +388,9 @@ pub fn monte_carlo_pass(
         done: done0,
     };
     let todo = (end - begin).saturating_sub(done0);
-    if (todo == 0 && time.is_none()) || time.is_some_and(|t| t <= 0.0) {
+    // (A continued pass with a time budget goes on past `spp`: the time decides.)
+    let continued = plan.done > 0 && time.is_some();
+    if (todo == 0 && !continued) || time.is_some_and(|t| t <= 0.0) {
         job.sample_part = Some((samples, RenderStats::default()));
         return (RenderStats::default(), samples);
     }

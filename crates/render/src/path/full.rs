@@ -640,7 +640,8 @@ pub struct SelectiveSplit {
 /// How far below τ a BDPT estimate f̃/p_s may be while its path's c(x̄) exceeds τ: c ≤ f̃/p̃_s
 /// always (p̃_s is one term of the sum), and the estimate equals f̃/p̃_s except for s = 1 on a
 /// sphere light, which is sampled by the cone it subtends; that density is at most 4× the area
-/// density p̃ counts (4·cos θ from afar, 2·cos θ up close). 8 leaves room for round-off.
+/// density p̃ counts (4·cos θ from afar, 2·cos θ up close). Paths from infinite lights differ
+/// by a few percent (`tests/path_core.rs` checks both). 8 leaves room for round-off.
 pub const ESTIMATE_MARGIN: f64 = 8.0;
 
 impl SelectiveSplit {

@@ -1188,7 +1188,8 @@ pub fn render_mlt_job(
     }
     // The Monte Carlo pass: direct lighting (paths of at most two edges) and L S⁺ E by a depth-1 path
     // tracer. With a time budget, it gets a quarter of it (whole passes), the pilot and the
-    // bootstrap at most `START_UP_SHARE`, the chains the rest. Selective MLT's is BDPT.
+    // bootstrap at most `START_UP_SHARE`, the chains the rest. Selective MLT's pass is BDPT,
+    // with `SELECTIVE_SHARE` of the budget first (below).
     // Depth 1, and on through specular bounces: the paths outside the chains' domain.
     let owned = &domain.specular_in_monte_carlo;
     // The light seen directly (depth 0) by camera rays and light points joined to the lens,
@@ -1239,8 +1240,8 @@ pub fn render_mlt_job(
     let (mut dstats, mut samples) = monte_carlo_pass(scene, integrator, plan, (direct_film, film), job, stop);
     // Selective MLT with a time budget: the chains get the rest of it in proportion to their
     // share of the light, all of it from `CHAINS_FULL_SHARE` on, at least 1%; the pass
-    // continues for the remainder. If it left no path to them so far it continues as plain BDPT (its film then
-    // holds BDPT samples only, and the chains get nothing).
+    // continues for the remainder. If it left no path to them so far, it continues as plain
+    // BDPT (its film then holds BDPT samples only, and the chains get nothing).
     if let (Some(side), Some(t)) = (&left, time) {
         let total = side.seeds.lock().map_or(0.0, |s| s.total());
         let b = total / dstats.samples.max(1) as f64;
@@ -1291,10 +1292,10 @@ pub fn render_mlt_job(
             selective_start_up(scene, &domain, side, samples, &mut stats)
         }
         None => {
-            // The fixed start-up phases, the pilot and the bootstrap, take at most `START_UP_SHARE` of
-            // a time budget together (the pilot half of it, the bootstrap the rest), with fewer
-            // samples when they must. A resumed render repeats its checkpoint's exactly: its b and
-            // its chains' seeds depend on them.
+            // The fixed start-up phases, the pilot and the bootstrap, take at most
+            // `START_UP_SHARE` of a time budget together (the pilot half of it, the bootstrap
+            // the rest), with fewer samples when they must. A resumed render repeats its
+            // checkpoint's exactly: its b and its chains' seeds depend on them.
             let resumed = job.resume.and_then(|r| r.info);
             let phase_start = std::time::Instant::now();
             let limit = |share: f64| PhaseLimit {
