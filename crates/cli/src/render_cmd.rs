@@ -155,8 +155,10 @@ pub struct ChainArgs {
     pub two_stage: Option<bool>,
     /// MLT: selective Metropolis (Bitterli and Jarosz 2019) with threshold K: the chains
     /// render only the paths that one BDPT sample would add more than K × the image's mean
-    /// to their pixel (BDPT's fireflies), and the Monte Carlo pass, a full BDPT render with half
-    /// of a --time budget, renders every other path. Off by default. Not in scenes with media.
+    /// to their pixel (BDPT's fireflies), and the Monte Carlo pass, a full BDPT render, renders
+    /// every other path; with --time the pass gets half of it first and the part of the rest
+    /// the chains do not need (they get it in proportion to their share of the light). Off by
+    /// default. Not in scenes with media, nor with checkpoints or --shard.
     #[arg(long, value_name = "K")]
     pub selective: Option<f64>,
 }

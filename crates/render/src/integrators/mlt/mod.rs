@@ -251,8 +251,9 @@ pub struct MltSettings {
     /// Selective MLT (Bitterli and Jarosz 2019): the chains take only the paths one BDPT
     /// sample would add more than κ × the image's mean luminance to their pixel at the Monte
     /// Carlo pass's samples per pixel (c(x̄) > τ = κ · spp · mean, [`SelectiveSplit`]); the
-    /// pass is a full BDPT render of the others, given [`SELECTIVE_SHARE`] of a time budget.
-    /// None (the default): the chains take every path but direct lighting.
+    /// pass is a full BDPT render of the others, given [`SELECTIVE_SHARE`] of a time budget
+    /// first and then what the chains do not need of the rest ([`CHAINS_FULL_SHARE`]). None
+    /// (the default): the chains take every path but direct lighting.
     pub selective: Option<f64>,
     /// Two-stage MLT: divide f* by a pilot image's brightness (None: plain f*). On by default:
     /// at 60 s it lowered relMSE on veach-ajar, veach-bidir and veach-mis and changed
@@ -622,7 +623,7 @@ fn selective_split(
 
 /// Selective MLT's chains get the whole rest of a time budget after the pass's share once they
 /// hold this share of the light (b over the image's mean), less in proportion below it.
-const CHAINS_FULL_SHARE: f64 = 0.1;
+pub const CHAINS_FULL_SHARE: f64 = 0.1;
 
 /// Selective MLT's start-up, from its Monte Carlo pass of `samples` pixel samples: b = the
 /// Σ w of the paths they left to the chains over `samples` (the estimate the bootstrap makes
