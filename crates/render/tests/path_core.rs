@@ -81,6 +81,16 @@ fn check_scene(scene: &Scene, max_depth: usize, samples: usize, tol: f32) -> (us
                     "(s={s}, t={t}): BDPT value {value} above {bound} (estimate {})",
                     c.l.luminance()
                 );
+                // Without delta vertices the reduced densities are the plain ones, and c(x̄) is
+                // the estimate times its balance-heuristic weight.
+                if !loose && !path.vertices.iter().any(|v| v.delta) {
+                    let w = path.mis_weight(scene, &path.densities(scene), s, MisHeuristic::Balance) as f64;
+                    let expect = c.l.luminance() as f64 * w;
+                    assert!(
+                        (value - expect).abs() <= 4.0 * tol as f64 * expect.max(value),
+                        "(s={s}, t={t}): BDPT value {value} vs estimate × balance weight {expect}"
+                    );
+                }
                 values += 1;
             }
             if path.vertices[0].is_infinite_light(scene) {

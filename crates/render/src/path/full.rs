@@ -317,7 +317,9 @@ impl FullPath {
         // ln p̃_s = Σ_{i<s} ln fwd[i] + Σ_{s≤i<k} ln rev[i], for s = 0 … k.
         let mut ln_fwd = 0.0f64;
         let mut ln_rev: f64 = (0..k).map(|i| ln(d.rev[i])).sum();
-        let mut terms = Vec::with_capacity(k + 1);
+        // Σ_s p̃_s as max · Σ exp(ln p̃_s − max), accumulated as the maximum grows (no
+        // allocation: the chains call this for every proposal).
+        let (mut max, mut sum) = (f64::NEG_INFINITY, 0.0f64);
         for s in 0..=k {
             if s > 0 {
                 ln_fwd += ln(d.fwd[s - 1]);
@@ -329,14 +331,18 @@ impl FullPath {
             }
             let lp = ln_fwd + ln_rev;
             if lp > f64::NEG_INFINITY && self.strategy_possible(scene, s) {
-                terms.push(lp);
+                if lp > max {
+                    sum = sum * (max - lp).exp() + 1.0;
+                    max = lp;
+                } else {
+                    sum += (lp - max).exp();
+                }
             }
         }
-        let Some(max) = terms.iter().copied().reduce(f64::max) else {
+        if sum == 0.0 {
             return f64::INFINITY;
-        };
-        let ln_sum = max + terms.iter().map(|&t| (t - max).exp()).sum::<f64>().ln();
-        (luminance.ln() - ln_sum).exp()
+        }
+        (luminance.ln() - max - sum.ln()).exp()
     }
 
     /// The measurement contribution f(x̄) (thesis eq. 8.7): emitted radiance × geometric terms
