@@ -47,7 +47,7 @@ impl<T: Clone> SeedReservoir<T> {
         let p = w / self.total;
         let m = self.slots.len();
         // The chains that take it: a Bernoulli(p) trial each, found by geometric skips.
-        let mut taken: Option<u32> = None;
+        let (mut item, mut taken) = (Some(item), None::<u32>);
         let mut i = 0usize;
         loop {
             if p < 1.0 {
@@ -61,7 +61,10 @@ impl<T: Clone> SeedReservoir<T> {
             if i >= m {
                 break;
             }
-            let index = *taken.get_or_insert_with(|| self.insert(item.clone()));
+            let index = match (taken, item.take()) {
+                (Some(index), _) => index,
+                (None, item) => *taken.insert(self.insert(item.expect("inserted once"))),
+            };
             self.release(self.slots[i]);
             self.slots[i] = index;
             if let Some((_, n)) = &mut self.store[index as usize] {

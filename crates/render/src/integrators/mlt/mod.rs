@@ -717,7 +717,9 @@ fn bootstrap_sample(
         {
             continue;
         }
-        // Selective MLT: the paths BDPT samples well are the pass's.
+        // Selective MLT: the paths BDPT samples well are the pass's. (Its render seeds the
+        // chains from the pass, not from here; this keeps `start_up` and `bootstrap_candidates`
+        // right for a selective domain.)
         if let Some(split) = &domain.selective {
             if split
                 .owned_path(scene, (&light, &camera), (s, t), c.sampled.as_ref(), c.l)

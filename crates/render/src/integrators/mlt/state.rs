@@ -359,6 +359,16 @@ impl MltPath {
             return None;
         }
         let f = Rgb::new((r / fstar) as f32, (g / fstar) as f32, (b / fstar) as f32);
+        // Selective MLT: the split is decided before any shadow ray (most proposals outside the
+        // chains' part of path space fail it); otherwise the densities wait for visibility.
+        let mut densities = None;
+        if let Some(split) = &domain.selective {
+            let d = path.reduced_densities_with(scene, &scatters);
+            if !split.owns(scene, &path, &d, luminance) {
+                return None;
+            }
+            densities = Some(d);
+        }
         if !scene.has_media() {
             for &e in test_edges {
                 if !path.edges_visible(scene, e..e + 1, rays) {
@@ -366,12 +376,7 @@ impl MltPath {
                 }
             }
         }
-        let densities = path.reduced_densities_with(scene, &scatters);
-        if let Some(split) = &domain.selective {
-            if !split.owns(scene, &path, &densities, luminance) {
-                return None;
-            }
-        }
+        let densities = densities.unwrap_or_else(|| path.reduced_densities_with(scene, &scatters));
         Some(MltPath {
             scatters,
             deletions_total: Default::default(),
