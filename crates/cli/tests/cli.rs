@@ -730,7 +730,7 @@ fn selective_mlt_refuses_what_it_cannot_do_yet() {
     };
     run(
         with(fog.to_str().unwrap(), &["--selective", "1"]),
-        &["--selective", "media"],
+        &["fog.pbrt:1:1: ", "--selective", "media"],
     );
     run(with(CORNELL, &["--selective", "0"]), &["--selective", "> 0"]);
     run(

@@ -1,5 +1,7 @@
 //! Participating media: transmittance (homogeneous against Beer–Lambert, grids against
-//! quadrature of their density), Henyey–Greenstein sampling (χ², with a negative control), a
+//! quadrature of their density, the grid's exact optical depth), the free-flight densities
+//! path-space MLT puts into T (χ² against the samplers, with negative controls), Henyey–Greenstein
+//! sampling (χ², with a negative control), a
 //! constant grid against the homogeneous medium, white furnaces (in a medium, in a grid, with
 //! the camera inside, inside glass), light sampling against a brute-force estimator, and the
 //! scene errors with their locations.
@@ -114,74 +116,124 @@ fn homogeneous_free_flight_sampling_is_unbiased() {
     assert_within("scattering weight", ms, ss_, scat, 1e-6);
 }
 
-/// The densities path-space MLT puts into its tentative densities for free-flight sampling
-/// (`HomogeneousMedium::scatter_density`, `pass_probability`) are those of the sampler: the
-/// scattering distances of 200 000 samples over a segment, in 16 bins, pass a χ² test against
-/// the bins' integrals of the reported density, and the pass-through share is the reported
-/// probability (within 5σ of a binomial count). Negative control: the density of the mean σt
-/// (what a sampler of one channel would report) is rejected.
-#[test]
-fn homogeneous_distance_densities_are_the_samplers() {
-    // Channels far apart (σt 0.15, 2, 4.05), so that one channel's density is far off.
-    let (sa, ss) = (Rgb::new(0.05, 0.5, 0.05), Rgb::new(0.1, 1.5, 4.0));
-    let m = Medium::homogeneous(sa, ss, 0.0);
-    let MediumKind::Homogeneous(h) = &m.kind else {
-        unreachable!()
-    };
-    let ray = Ray::new(Vec3::ZERO, Vec3::X);
-    let (d, bins, n) = (2.0f32, 16usize, 200_000usize);
-    let mut rng = Rng::new(9, 0);
+/// The scattering distances of `n` samples of `m`'s free-flight sampling (delta tracking for
+/// a grid) along `ray` over (0, d), in `bins` bins, and how many passed the segment.
+fn sampled_distances(m: &Medium, ray: &Ray, d: f32, bins: usize, n: usize, seed: u64) -> (Vec<f64>, usize) {
+    let mut rng = Rng::new(seed, 0);
     let mut observed = vec![0.0f64; bins];
     let mut passed = 0usize;
     for _ in 0..n {
-        let s = m.sample(&ray, d, &mut || rng.uniform_f32());
+        let s = m.sample(ray, d, &mut || rng.uniform_f32());
         if s.scattered {
             observed[((s.t / d * bins as f32) as usize).min(bins - 1)] += 1.0;
         } else {
             passed += 1;
         }
     }
-    let bin_probability = |density: &dyn Fn(f32) -> f64| -> Vec<f64> {
-        (0..bins)
-            .map(|i| {
-                let steps = 64;
-                (0..steps)
-                    .map(|j| {
-                        let t = d * (i as f32 + (j as f32 + 0.5) / steps as f32) / bins as f32;
-                        density(t) * (d / (bins * steps) as f32) as f64
-                    })
-                    .sum()
-            })
-            .collect()
-    };
-    let pass = h.pass_probability(d) as f64;
+    (observed, passed)
+}
+
+/// The bins' probabilities under `density` (per unit length) on (0, d), by the midpoint rule
+/// on 64 steps per bin, normalised to 1 (for the rule's error) after checking that they sum
+/// to `total` within 1e-3.
+fn bin_probabilities(d: f32, bins: usize, total: f64, density: &dyn Fn(f32) -> f64) -> Vec<f64> {
+    let steps = 64;
+    let p: Vec<f64> = (0..bins)
+        .map(|i| {
+            (0..steps)
+                .map(|j| {
+                    let t = d * (i as f32 + (j as f32 + 0.5) / steps as f32) / bins as f32;
+                    density(t) * (d / (bins * steps) as f32) as f64
+                })
+                .sum()
+        })
+        .collect();
+    let sum: f64 = p.iter().sum();
+    assert!(
+        (sum - total).abs() < 1e-3,
+        "the density integrates to {sum}, not {total}"
+    );
+    p.iter().map(|x| x / sum).collect()
+}
+
+/// The χ² p-value of the scattering distances of `m` along `ray` over (0, d) (200 000
+/// samples, 16 bins) against the density `density`, after checking that the share of samples
+/// passing the segment is `Medium::free_flight`'s pass probability (within 5σ of a binomial
+/// count) and that the density integrates to 1 − pass.
+fn distance_density_p(m: &Medium, ray: &Ray, d: f32, seed: u64, density: &dyn Fn(f32) -> f64) -> f64 {
+    let (bins, n) = (16usize, 200_000usize);
+    let (observed, passed) = sampled_distances(m, ray, d, bins, n, seed);
+    let pass = m.free_flight(ray, d, d).pass as f64;
     let expected = pass * n as f64;
     let sd = (n as f64 * pass * (1.0 - pass)).sqrt();
     assert!(
         (passed as f64 - expected).abs() < 5.0 * sd,
         "passed {passed} of {n}, reported {pass}"
     );
-    // Conditioned on scattering: the bins' probabilities over (1 − pass).
-    let right: Vec<f64> = bin_probability(&|t| h.scatter_density(t) as f64)
+    let right = bin_probabilities(d, bins, 1.0 - pass, density);
+    mcmc::diagnostics::chi_square_test(&observed, &right, 5.0)
+        .unwrap()
+        .p_value
+}
+
+/// The densities path-space MLT puts into its tentative densities for free-flight sampling
+/// (`Medium::free_flight`: the pass probability, and the density of scattering at the far end
+/// of a piece of length t) are those of the sampler, in a homogeneous medium of chromatic σt
+/// (pbrt-v3's scheme: a channel chosen uniformly) and in a grid (delta tracking, exact optical
+/// depth): χ² of 200 000 distances in 16 bins, and the pass-through share within 5σ
+/// ([`distance_density_p`]). Negative controls: in the homogeneous medium, the density of the
+/// mean σt (what a sampler of one channel would report); in the grid, the homogeneous
+/// medium's per-channel average σt,c ρ exp(−σt,c D) (the formula that does not describe
+/// delta tracking) — both rejected.
+#[test]
+fn distance_densities_are_the_samplers() {
+    // Channels far apart (σt 0.15, 2, 4.05), so that one channel's density is far off.
+    let (sa, ss) = (Rgb::new(0.05, 0.5, 0.05), Rgb::new(0.1, 1.5, 4.0));
+    let m = Medium::homogeneous(sa, ss, 0.0);
+    let ray = Ray::new(Vec3::ZERO, Vec3::X);
+    let d = 2.0f32;
+    let reported = |t: f32| m.free_flight(&ray, t, t).scatter_far as f64;
+    let p = distance_density_p(&m, &ray, d, 9, &reported);
+    assert!(p > 1e-4, "homogeneous, reported density: p = {p}");
+    let mean_st = (sa + ss).average();
+    let wrong = |t: f32| (mean_st * (-mean_st * t).exp()) as f64;
+    let (observed, _) = sampled_distances(&m, &ray, d, 16, 200_000, 9);
+    let total = bin_probabilities(d, 16, 1.0 - (-mean_st * d).exp() as f64, &wrong);
+    let p = mcmc::diagnostics::chi_square_test(&observed, &total, 5.0)
+        .unwrap()
+        .p_value;
+    assert!(p < 1e-6, "homogeneous: a one-channel density accepted: p = {p}");
+
+    // A grid with chromatic σt (0.8, 0.3, 1.5); the ray starts and ends inside it.
+    let g = random_grid(4, Rgb::new(0.3, 0.1, 0.6), Rgb::new(0.5, 0.2, 0.9));
+    let m = Medium {
+        kind: MediumKind::Grid(g.clone()),
+        phase: HenyeyGreenstein::new(0.0),
+    };
+    let ray = Ray::new(Vec3::new(-0.8, 0.1, -1.2), Vec3::new(1.0, 0.1, 0.9).normalize());
+    let reported = |t: f32| m.free_flight(&ray, t, t).scatter_far as f64;
+    let p = distance_density_p(&m, &ray, d, 10, &reported);
+    assert!(p > 1e-4, "grid, reported density: p = {p}");
+    let per_channel = |t: f32| {
+        let depth = g.optical_depth(&ray, t);
+        let rho = g.density_at_world(ray.at(t));
+        [0, 1, 2]
+            .map(|c| (g.sigma_t[c] * rho * (-g.sigma_t[c] * depth).exp()) as f64)
+            .iter()
+            .sum::<f64>()
+            / 3.0
+    };
+    let (observed, _) = sampled_distances(&m, &ray, d, 16, 200_000, 10);
+    let pass = [0, 1, 2]
+        .map(|c| (-g.sigma_t[c] * g.optical_depth(&ray, d)).exp() as f64)
         .iter()
-        .map(|p| p / (1.0 - pass))
-        .collect();
-    let total: f64 = right.iter().sum();
-    assert!((total - 1.0).abs() < 1e-3, "the reported density integrates to {total}");
-    // (Normalised for the midpoint rule's error.)
-    let right: Vec<f64> = right.iter().map(|p| p / total).collect();
-    let chi = mcmc::diagnostics::chi_square_test(&observed, &right, 5.0).unwrap();
-    assert!(chi.p_value > 1e-4, "reported density: p = {}", chi.p_value);
-    let mean_st = h.sigma_t.average();
-    let wrong = bin_probability(&|t| (mean_st * (-mean_st * t).exp()) as f64);
-    let total: f64 = wrong.iter().sum();
-    let wrong: Vec<f64> = wrong.iter().map(|p| p / total).collect();
-    let chi = mcmc::diagnostics::chi_square_test(&observed, &wrong, 5.0).unwrap();
-    assert!(
-        chi.p_value < 1e-6,
-        "a one-channel density accepted: p = {}",
-        chi.p_value
-    );
+        .sum::<f64>()
+        / 3.0;
+    let wrong = bin_probabilities(d, 16, 1.0 - pass, &per_channel);
+    let p = mcmc::diagnostics::chi_square_test(&observed, &wrong, 5.0)
+        .unwrap()
+        .p_value;
+    assert!(p < 1e-6, "grid: the per-channel density accepted: p = {p}");
 }
 
 /// A grid with random densities, placed by a non-trivial transform.
@@ -196,14 +248,31 @@ fn random_grid(seed: u64, sa: Rgb, ss: Rgb) -> GridDensityMedium {
     GridDensityMedium::new(sa, ss, n, density, grid_to_world).unwrap()
 }
 
-/// exp(−σt ∫ρ) along `ray` over (0, t_max), by the midpoint rule on 20 000 steps (the density
-/// is piecewise trilinear, so the error is O(h²) ≈ 1e-7 of the optical depth).
+/// exp(−σt ∫ρ) along `ray` over (0, t_max), by the midpoint rule on 20 000 steps over the part
+/// of the ray inside the grid's cube (the density jumps at the cube's faces, to half the
+/// outermost samples, so the rule runs between them; inside, the density is continuous and
+/// piecewise trilinear, and the error is O(h²) ≈ 1e-7 of the optical depth).
 fn quadrature_tr(g: &GridDensityMedium, ray: &Ray, t_max: f32) -> [f64; 3] {
+    let o = g.world_to_grid.point(ray.o);
+    let d = g.world_to_grid.vector(ray.d);
+    let (mut t0, mut t1) = (0.0f64, t_max as f64);
+    for a in 0..3 {
+        let (oa, da) = (o[a] as f64, d[a] as f64);
+        if da == 0.0 {
+            if !(0.0..=1.0).contains(&oa) {
+                t1 = t0;
+            }
+            continue;
+        }
+        let (near, far) = ((0.0 - oa) / da, (1.0 - oa) / da);
+        t0 = t0.max(near.min(far));
+        t1 = t1.min(near.max(far));
+    }
     let steps = 20_000;
-    let h = t_max as f64 / steps as f64;
+    let h = (t1 - t0).max(0.0) / steps as f64;
     let mut tau = 0.0f64;
     for i in 0..steps {
-        let t = (i as f64 + 0.5) * h;
+        let t = t0 + (i as f64 + 0.5) * h;
         let p = g.world_to_grid.point(ray.at(t as f32));
         tau += g.density_at(p) as f64 * h;
     }
@@ -239,6 +308,57 @@ fn grid_ratio_tracking_matches_quadrature() {
             "the ray crosses some density: {exact:?}"
         );
     }
+}
+
+/// The grid's exact optical depth (two-point Gauss–Legendre per lattice cell) gives the
+/// transmittance of 20 000-step midpoint quadrature to 1e-5 (the quadrature's own error is
+/// ~1e-7), on rays that cross the grid, start or end inside it, run along a lattice plane, or
+/// miss it; and it is additive: the depth to t₁ plus the depth from there on is the whole.
+#[test]
+fn grid_optical_depth_is_exact() {
+    let g = random_grid(3, Rgb::new(0.3, 0.1, 0.6), Rgb::new(0.5, 0.2, 0.9));
+    let mut rng = Rng::new(21, 0);
+    let mut rays = vec![
+        (Ray::new(Vec3::new(-2.0, 0.1, 0.2), Vec3::X), 4.0f32),
+        (
+            Ray::new(Vec3::new(0.2, 0.1, 0.0), Vec3::new(-1.0, 0.2, 0.3).normalize()),
+            0.8,
+        ),
+        // Along a line of the interpolation lattice (y = z = 0), and missing the grid.
+        (Ray::new(Vec3::new(-1.5, 0.0, 0.0), Vec3::X), 3.0),
+        (Ray::new(Vec3::new(-1.5, 3.0, 0.0), Vec3::X), 3.0),
+    ];
+    // Random rays towards random points of the grid's box ([−1, 1] × [−0.5, 0.5] × [−1.5, 1.5]),
+    // ending before, at or past them.
+    for _ in 0..20 {
+        let mut u = |lo: f32, hi: f32| lo + (hi - lo) * rng.uniform_f32();
+        let o = Vec3::new(u(-2.0, 2.0), u(-1.0, 1.0), u(-2.0, 2.0));
+        let target = Vec3::new(u(-1.0, 1.0), u(-0.5, 0.5), u(-1.5, 1.5));
+        let t = u(0.5, 1.5) * (target - o).length();
+        rays.push((Ray::new(o, (target - o).normalize()), t));
+    }
+    let mut crossed = 0;
+    for (ray, t_max) in &rays {
+        let exact = quadrature_tr(&g, ray, *t_max);
+        let depth = g.optical_depth(ray, *t_max);
+        for c in 0..3 {
+            let tr = (-(g.sigma_t[c] as f64) * depth as f64).exp();
+            assert!(
+                (tr - exact[c]).abs() < 1e-5,
+                "{ray:?} to {t_max}: {tr} against quadrature's {}",
+                exact[c]
+            );
+        }
+        let split = 0.37 * t_max;
+        let rest = Ray::new(ray.at(split), ray.d);
+        let sum = g.optical_depth(ray, split) + g.optical_depth(&rest, t_max - split);
+        assert!(
+            (sum - depth).abs() <= 1e-5 * (1.0 + depth),
+            "additivity: {sum} against {depth}"
+        );
+        crossed += (depth > 0.1) as usize;
+    }
+    assert!(crossed >= 15, "only {crossed} rays cross the grid");
 }
 
 /// Delta tracking (with its per-channel weights) is unbiased: E[β · 1(passed)] is the
@@ -661,35 +781,6 @@ fn medium_errors_name_file_line_and_column() {
     );
 }
 
-/// Veach's path-space MLT renders homogeneous media but refuses a grid medium before
-/// rendering (its tentative densities need the transmittance in closed form), naming the first
-/// MakeNamedMedium; the other integrators render it ("volpath" is the path tracer).
-#[test]
-fn veach_mlt_refuses_grid_media() {
-    let grid = "MakeNamedMedium \"fog\" \"string type\" \"heterogeneous\" \"rgb sigma_a\" [0 0 0] \
-                \"rgb sigma_s\" [1 1 1] \"integer nx\" 1 \"integer ny\" 1 \"integer nz\" 1 \"float density\" [1]";
-    let scene = furnace_scene(
-        grid,
-        "",
-        "AttributeBegin\nMediumInterface \"fog\" \"\"\nMaterial \"none\"\nShape \"sphere\"\nAttributeEnd",
-    );
-    let req = render::run::RenderRequest {
-        integrator: Some("mlt".parse().unwrap()),
-        spp: Some(1),
-        ..Default::default()
-    };
-    let e = match render::run::render(&scene, &req, &AtomicBool::new(false), &|_, _| {}) {
-        Ok(_) => panic!("mlt rendered a scene with a grid medium"),
-        Err(e) => e.to_string(),
-    };
-    assert!(e.starts_with("test.pbrt:8:1: "), "{e}");
-    assert!(e.contains("heterogeneous (grid) medium"), "{e}");
-    for integrator in ["volpath", "bdpt"] {
-        let img = render_image(&scene, integrator, 4, 1, Some(50));
-        assert!(img.mean_luminance() > 0.5, "{integrator}");
-    }
-}
-
 // ---------------------------------------------------------------- BDPT, PSSMLT, MMLT in media
 
 /// A white furnace seen by BDPT: a non-absorbing homogeneous medium in a unit sphere (no
@@ -928,6 +1019,38 @@ fn pssmlt_and_mmlt_agree_with_bdpt_in_media() {
 /// of every integrator heavy-tailed: no reference.) `smoke` fills the glass sphere with a
 /// denser medium instead of vacuum (a medium inside glass); `absorption` scales the gas's σa.
 pub(crate) fn gas_box_scene(res: u32, smoke: bool, absorption: f32) -> Scene {
+    let sa = 0.05 * absorption;
+    let gas = format!(
+        "MakeNamedMedium \"gas\" \"string type\" \"homogeneous\" \"rgb sigma_a\" [{sa} {sa} {sa}] \"rgb sigma_s\" [0.6 0.5 0.4] \"float g\" 0.3"
+    );
+    gas_box_with(res, &gas, smoke)
+}
+
+/// [`gas_box_scene`] with its gas a grid: the same coefficients, scaled by densities 0.2–1.8
+/// that vary along every axis on a 4×3×5 grid over the gas ball's bounding box, and
+/// `absorption` scaling σa. (The density falls to 0 within half a voxel of the box's faces, so
+/// the ball's edge is thinner.)
+fn grid_gas_box_scene(res: u32, absorption: f32) -> Scene {
+    let sa = 0.05 * absorption;
+    let (nx, ny, nz) = (4, 3, 5);
+    let density: Vec<String> = (0..nx * ny * nz)
+        .map(|i| {
+            let (x, y, z) = (i % nx, i / nx % ny, i / (nx * ny));
+            let d = 0.2 + 1.6 * (((x * 7 + y * 3 + z * 5) % 9) as f32 / 8.0);
+            format!("{d}")
+        })
+        .collect();
+    let gas = format!(
+        "MakeNamedMedium \"gas\" \"string type\" \"heterogeneous\" \"rgb sigma_a\" [{sa} {sa} {sa}] \"rgb sigma_s\" [0.6 0.5 0.4] \"float g\" 0.3 \
+         \"integer nx\" {nx} \"integer ny\" {ny} \"integer nz\" {nz} \"point p0\" [-0.8 -1 -0.6] \"point p1\" [0.8 0.6 1] \
+         \"float density\" [{}]",
+        density.join(" ")
+    );
+    gas_box_with(res, &gas, false)
+}
+
+/// The gas box with the gas medium named "gas" defined by `gas` (a `MakeNamedMedium` line).
+fn gas_box_with(res: u32, gas: &str, smoke: bool) -> Scene {
     let walls = box_walls();
     let h = 0.1;
     let light = quad([
@@ -936,14 +1059,13 @@ pub(crate) fn gas_box_scene(res: u32, smoke: bool, absorption: f32) -> Scene {
         [h, 0.97, 0.2 + h],
         [-h, 0.97, 0.2 + h],
     ]);
-    let sa = 0.05 * absorption;
     let inside = if smoke { "smoke" } else { "" };
     scene_from_str(&format!(
         "LookAt 0 0 -0.9 0 0 0 0 1 0\nCamera \"perspective\" \"float fov\" 70\n\
          Sampler \"random\"\nPixelFilter \"box\" \"float xwidth\" 0.5 \"float ywidth\" 0.5\n\
          Film \"image\" \"integer xresolution\" {res} \"integer yresolution\" {res}\n\
          WorldBegin\n\
-         MakeNamedMedium \"gas\" \"string type\" \"homogeneous\" \"rgb sigma_a\" [{sa} {sa} {sa}] \"rgb sigma_s\" [0.6 0.5 0.4] \"float g\" 0.3\n\
+         {gas}\n\
          MakeNamedMedium \"smoke\" \"string type\" \"homogeneous\" \"rgb sigma_a\" [0.3 0.5 0.2] \"rgb sigma_s\" [2 2.5 3] \"float g\" -0.2\n\
          AttributeBegin\nMaterial \"matte\" \"rgb Kd\" [0.6 0.6 0.6]\n{walls}AttributeEnd\n\
          AttributeBegin\nAreaLightSource \"diffuse\" \"rgb L\" [30 30 30]\n{light}AttributeEnd\n\
@@ -986,6 +1108,35 @@ fn veach_mlt_agrees_with_bdpt_in_homogeneous_media() {
         let bd = runs(&scene, "bdpt", k, 1900, 64, depth);
         let img = runs(&scene, "mlt", k, 2000, 256, depth);
         assert_agree(&format!("{name}: mlt vs bdpt"), &img, &bd, 4);
+    }
+}
+
+/// Veach's path-space MLT agrees with BDPT in a grid medium: the gas box with its gas a grid
+/// ([`grid_gas_box_scene`]), where f takes the transmittance from the grid's exact optical
+/// depth and T the densities of delta tracking (`Medium::free_flight`), with the default
+/// mutations, the bidirectional mutation alone, and the propagation perturbation in 70% of
+/// the steps (16 runs each, [`agreement`] with 4×4-pixel blocks). Negative control: the
+/// comparison fails against BDPT's image of the grid gas box with 3× the gas's absorption.
+/// (Before this test, `--integrator mlt` refused scenes with a grid medium.) Why 16 runs: a
+/// block's mean over runs of the propagation-heavy mix is skewed (128 steps per chain, mostly
+/// small moves); with 8 runs (seeds 2200–2207) one block came out at 5.6 of its estimated σ,
+/// from a sample spread that was small by chance, while 32 runs of other seeds put the same
+/// block at 1.001 ± 0.011 of BDPT's.
+#[test]
+fn veach_mlt_agrees_with_bdpt_in_a_grid_medium() {
+    let k = 16;
+    let gas = grid_gas_box_scene(16, 1.0);
+    let bd = runs(&gas, "bdpt", k, 2100, 64, 6);
+    let mut last = Vec::new();
+    for integrator in ["mlt", "mlt-bidirectional", "mlt-propagation"] {
+        let img = runs(&gas, integrator, k, 2200, 256, 6);
+        assert_agree(&format!("grid gas box: {integrator} vs bdpt"), &img, &bd, 4);
+        last = img;
+    }
+    let darker = runs(&grid_gas_box_scene(16, 3.0), "bdpt", k, 2300, 64, 6);
+    match agreement("grid gas box: mlt vs bdpt with 3× the absorption", &last, &darker, 4) {
+        Err(e) => eprintln!("negative control, as it should: {e}"),
+        Ok(a) => panic!("the agreement test does not see 3× the absorption: {a}"),
     }
 }
 

@@ -109,6 +109,68 @@ impl GridDensityMedium {
         Some((t0, t1, o, d))
     }
 
+    /// The optical depth at density scale 1, ∫ρ(o + t d) dt over `(0, t_max)` of `ray` (unit
+    /// direction), exactly: within one cell of the interpolation lattice (between voxel
+    /// centres) the trilinear density restricted to a line is a cubic in t, which two-point
+    /// Gauss–Legendre quadrature integrates exactly, so the ray is cut at every lattice plane
+    /// it crosses (at most `nx + ny + nz + 3` pieces). Path-space MLT's transmittance and
+    /// free-flight densities need it in closed form; delta tracking samples σ̄ρ(t)·exp(−σ̄ ∫ρ)
+    /// exactly (σ̄ = avg σt), and this gives that density's value.
+    pub fn optical_depth(&self, ray: &Ray, t_max: f32) -> f32 {
+        let Some((t0, t1, o, d)) = self.clip(ray, t_max) else {
+            return 0.0;
+        };
+        let (t0, t1) = (t0 as f64, t1 as f64);
+        if !(t1 > t0) {
+            return 0.0;
+        }
+        // Lattice coordinates s = p n − 1/2: cells lie between integer s.
+        let n = self.n.map(|v| v as f64);
+        let os = [0, 1, 2].map(|a| o[a] as f64 * n[a] - 0.5);
+        let ds = [0, 1, 2].map(|a| d[a] as f64 * n[a]);
+        // Per axis: the next lattice plane crossed (as an integer s) and where.
+        let mut plane = [0.0f64; 3];
+        let mut next = [f64::INFINITY; 3];
+        for a in 0..3 {
+            if ds[a] != 0.0 {
+                let s0 = os[a] + ds[a] * t0;
+                plane[a] = if ds[a] > 0.0 { s0.floor() + 1.0 } else { s0.ceil() - 1.0 };
+                next[a] = (plane[a] - os[a]) / ds[a];
+            }
+        }
+        let at = |t: f64| -> f64 {
+            let p = Vec3::new(
+                (o.x as f64 + d.x as f64 * t) as f32,
+                (o.y as f64 + d.y as f64 * t) as f32,
+                (o.z as f64 + d.z as f64 * t) as f32,
+            );
+            self.density_at(p) as f64
+        };
+        let gauss = 0.5 / 3f64.sqrt();
+        let mut sum = 0.0f64;
+        let mut ta = t0;
+        loop {
+            let a = (0..3).min_by(|&i, &j| next[i].total_cmp(&next[j])).unwrap_or(0);
+            let tb = next[a].min(t1);
+            if tb > ta {
+                let (m, h) = (0.5 * (ta + tb), tb - ta);
+                sum += 0.5 * h * (at(m - gauss * h) + at(m + gauss * h));
+            }
+            if tb >= t1 {
+                return sum as f32;
+            }
+            ta = tb;
+            plane[a] += ds[a].signum();
+            next[a] = (plane[a] - os[a]) / ds[a];
+        }
+    }
+
+    /// The density scale ρ at the world point `p` (0 outside the grid).
+    #[inline]
+    pub fn density_at_world(&self, p: Vec3) -> f32 {
+        self.density_at(self.world_to_grid.point(p))
+    }
+
     /// The ratio-tracking estimate of the transmittance over `(0, t_max)` of `ray` (Novák et
     /// al. 2014): tentative collisions at rate μ (the majorant), each multiplying the estimate by
     /// the null-collision probability `1 − σt ρ / μ` per channel. Unbiased; in `[0, 1]`.

@@ -4,7 +4,9 @@
 //!
 //! Distances are world distances along rays with unit directions, as everywhere in the
 //! renderer. Random numbers come from the caller (`u`, a stream of uniform numbers in [0, 1)):
-//! delta and ratio tracking use as many as their tentative collisions need.
+//! delta and ratio tracking use as many as their tentative collisions need. Path-space MLT
+//! needs the transmittance and the samplers' densities in closed form ([`FreeFlight`]); for a
+//! grid they come from its exact optical depth ([`GridDensityMedium::optical_depth`]).
 
 mod grid;
 mod homogeneous;
@@ -97,12 +99,78 @@ impl HomogeneousMedium {
     }
 }
 
+/// What a medium does along one piece of a path's edge, in closed form, for path-space MLT
+/// (its f and its tentative densities): the transmittance, and the densities of the sampler of
+/// [`Medium::sample`] along the piece — passing it, or scattering at either of its ends after
+/// crossing it from the other.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct FreeFlight {
+    /// Tr over the piece.
+    pub tr: Rgb,
+    /// The probability of passing the piece without scattering.
+    pub pass: f32,
+    /// The density (per unit length) of scattering at the ray's origin, sampled from the far end.
+    pub scatter_near: f32,
+    /// The density (per unit length) of scattering at the far end, sampled from the origin.
+    pub scatter_far: f32,
+}
+
+impl FreeFlight {
+    /// A piece in vacuum.
+    pub const VACUUM: FreeFlight = FreeFlight {
+        tr: Rgb::WHITE,
+        pass: 1.0,
+        scatter_near: 0.0,
+        scatter_far: 0.0,
+    };
+}
+
 impl Medium {
-    /// The medium's coefficients if it is homogeneous (`None` for a grid).
-    pub fn as_homogeneous(&self) -> Option<&HomogeneousMedium> {
+    /// [`FreeFlight`] along the piece of `ray` (unit direction) of length `len`, the
+    /// transmittance up to `t` (the ray's parameter of the piece's end: `len` but for the ray
+    /// offsets at a surface). Homogeneous: pbrt-v3's free-flight sampling (see
+    /// [`HomogeneousMedium::scatter_density`]). Grid: delta tracking draws the analogue
+    /// process of extinction σ̄ρ (σ̄ = avg σt, ρ the density scale), so with the exact optical
+    /// depth D ([`GridDensityMedium::optical_depth`]) a piece is passed with probability
+    /// exp(−σ̄D) and an end is scattered at with density σ̄ρ(end) exp(−σ̄D).
+    pub fn free_flight(&self, ray: &Ray, t: f32, len: f32) -> FreeFlight {
         match &self.kind {
-            MediumKind::Homogeneous(m) => Some(m),
-            MediumKind::Grid(_) => None,
+            MediumKind::Homogeneous(h) => {
+                let scatter = h.scatter_density(len);
+                FreeFlight {
+                    tr: h.tr(t),
+                    pass: h.pass_probability(len),
+                    scatter_near: scatter,
+                    scatter_far: scatter,
+                }
+            }
+            MediumKind::Grid(g) => {
+                let depth = g.optical_depth(ray, len);
+                let sigma = g.sigma_t.average();
+                let pass = (-sigma * depth).exp();
+                FreeFlight {
+                    tr: homogeneous::beer_lambert(g.sigma_t, depth),
+                    pass,
+                    scatter_near: sigma * g.density_at_world(ray.o) * pass,
+                    scatter_far: sigma * g.density_at_world(ray.at(len)) * pass,
+                }
+            }
+        }
+    }
+
+    /// The scattering coefficient σs at the point `p`.
+    pub fn sigma_s_at(&self, p: Vec3) -> Rgb {
+        match &self.kind {
+            MediumKind::Homogeneous(h) => h.sigma_s,
+            MediumKind::Grid(g) => g.sigma_s * g.density_at_world(p),
+        }
+    }
+
+    /// The largest extinction coefficient anywhere in the medium (its majorant).
+    pub fn max_sigma_t(&self) -> f32 {
+        match &self.kind {
+            MediumKind::Homogeneous(h) => h.sigma_t.max_component(),
+            MediumKind::Grid(g) => g.majorant,
         }
     }
 }

@@ -7,6 +7,7 @@
 use super::{visible, MisHeuristic, SpecularScatter, Vertex, VertexKind};
 use crate::bsdf::TransportMode;
 use crate::geometry::Ray;
+use crate::medium::FreeFlight;
 use crate::scene::{LocalRayCount, Scene};
 use crate::spectrum::Rgb;
 
@@ -414,7 +415,7 @@ impl FullPath {
                 let (Some(m), Some(phase)) = (v.medium, &v.phase) else {
                     return None;
                 };
-                let sigma_s = scene.media[m as usize].as_homogeneous()?.sigma_s;
+                let sigma_s = scene.media[m as usize].sigma_s_at(v.p);
                 let wo = (x[i + 1].p - v.p).normalize_or_zero();
                 let wi = (x[i - 1].p - v.p).normalize_or_zero();
                 f.mul(sigma_s * phase.p(wo, wi));
@@ -469,8 +470,8 @@ impl FullPath {
 }
 
 /// What the media along one edge x_i — x_{i+1} of a path do, for path-space MLT in scenes with
-/// homogeneous media: the transmittance, which f(x̄) takes, and the factors that free-flight
-/// sampling ([`crate::medium::HomogeneousMedium::scatter_density`]) puts into the densities of
+/// media: the transmittance, which f(x̄) takes, and the factors that free-flight sampling
+/// (delta tracking in a grid: [`crate::medium::Medium::free_flight`]) puts into the densities of
 /// the edge's two ends when one is sampled from the other along the edge. The edge's pieces are
 /// those between the surfaces without material it crosses; sampling x_{i+1} from x_i passes
 /// every piece before x_{i+1}'s, then scatters at x_{i+1} (a medium vertex: the scattering
@@ -486,21 +487,28 @@ pub struct EdgeMedium {
     pub rev: f32,
 }
 
-/// One piece of an edge between boundaries: its medium and length.
-#[derive(Clone, Copy, Debug, Default)]
+/// One piece of an edge between boundaries: its medium and what that does along it.
+#[derive(Clone, Copy, Debug)]
 struct Piece {
     medium: Option<u32>,
-    len: f32,
+    flight: FreeFlight,
+}
+
+impl Default for Piece {
+    fn default() -> Piece {
+        Piece {
+            medium: None,
+            flight: FreeFlight::VACUUM,
+        }
+    }
 }
 
 impl FullPath {
     /// The media along every edge ([`EdgeMedium`]), tracing each from its eye-side end. The
     /// media are found from the camera's on, edge by edge: each surface vertex is given the
     /// medium the ray from its eye-side neighbour reaches it in (so vertices found by tracing
-    /// alone, as the perturbations find them, get theirs). `None` if an edge is blocked, a
-    /// medium vertex lies in another medium than the one its edge reaches it in, or a medium
-    /// on the way is not homogeneous (its transmittance has no closed form: path-space MLT
-    /// refuses such scenes before rendering).
+    /// alone, as the perturbations find them, get theirs). `None` if an edge is blocked or a
+    /// medium vertex lies in another medium than the one its edge reaches it in.
     pub fn edge_media(&mut self, scene: &Scene, rays: &mut LocalRayCount) -> Option<Vec<EdgeMedium>> {
         self.edge_media_keeping(scene, rays, |_| None)
     }
@@ -556,56 +564,48 @@ fn edge_medium(scene: &Scene, a: &Vertex, b: &Vertex, rays: &mut LocalRayCount) 
     // From the finite end b (a may be a light at infinity).
     let (pb, pa) = super::connection_ends(scene, b, a);
     let medium = b.medium_towards(scene, (a.p - b.p).normalize_or_zero());
-    let homogeneous = |m: u32| scene.media[m as usize].as_homogeneous();
     let (mut at_b, mut at_a) = (Piece::default(), Piece::default());
     let (mut before, mut before_last, mut after_first) = (1.0f32, 1.0f32, 1.0f32);
-    let (mut pieces, mut uniform) = (0usize, true);
+    let mut pieces = 0usize;
     let mut tr = Rgb::WHITE;
     let open = scene.segments(pb, pa, medium, rays, |m, ray, t, is_last| {
         let len = if is_last { (pa.0 - ray.o).length() } else { t };
-        let pass = match m {
-            Some(m) => match homogeneous(m) {
-                Some(h) => {
-                    tr *= h.tr(t);
-                    h.pass_probability(len)
-                }
-                None => {
-                    uniform = false;
-                    return false;
-                }
-            },
-            None => 1.0,
+        let flight = match m {
+            Some(m) => scene.media[m as usize].free_flight(ray, t, len),
+            None => FreeFlight::VACUUM,
         };
-        let piece = Piece { medium: m, len };
+        tr *= flight.tr;
+        let piece = Piece { medium: m, flight };
         if pieces == 0 {
             at_b = piece;
         } else {
-            after_first *= pass;
+            after_first *= flight.pass;
         }
         at_a = piece;
         before_last = before;
-        before *= pass;
+        before *= flight.pass;
         pieces += 1;
         !tr.is_black()
     });
-    if !open || !uniform {
+    if !open {
         return None;
     }
-    // Each end's piece: its scattering density (a medium vertex) or its pass probability,
-    // times the passes of the other pieces.
-    let end = |v: &Vertex, piece: Piece, others: f32| -> Option<f32> {
+    // Each end's piece: its scattering density at that end (a medium vertex) or its pass
+    // probability, times the passes of the other pieces. The trace runs from b: b is the
+    // first piece's origin, a the last piece's far end.
+    let end = |v: &Vertex, piece: Piece, scatter: f32, others: f32| -> Option<f32> {
         let factor = match (v.kind, piece.medium) {
-            (VertexKind::Medium, Some(m)) if v.medium == Some(m) => homogeneous(m)?.scatter_density(piece.len),
+            (VertexKind::Medium, Some(m)) if v.medium == Some(m) => scatter,
             (VertexKind::Medium, _) => return None,
-            (_, Some(m)) => homogeneous(m)?.pass_probability(piece.len),
+            (_, Some(_)) => piece.flight.pass,
             (_, None) => 1.0,
         };
         Some(factor * others)
     };
     let e = EdgeMedium {
         tr,
-        fwd: end(b, at_b, after_first)?,
-        rev: end(a, at_a, before_last)?,
+        fwd: end(b, at_b, at_b.flight.scatter_near, after_first)?,
+        rev: end(a, at_a, at_a.flight.scatter_far, before_last)?,
     };
     Some((e, at_a.medium))
 }

@@ -39,13 +39,6 @@ pub trait Integrator: Sync {
     /// Which integrator this is.
     fn kind(&self) -> IntegratorKind;
 
-    /// Whether it renders grid (heterogeneous) media; every integrator renders homogeneous
-    /// ones. All but Veach's MLT do: its tentative densities need the transmittance in
-    /// closed form.
-    fn renders_grid_media(&self) -> bool {
-        true
-    }
-
     /// Renders `job`: continues its checkpoint, runs the shard within the request's budget
     /// under `obs`, and calls `on_pass` with the state a checkpoint stores after every
     /// completed pass (sample integrators) or round (chain integrators, when the request asks

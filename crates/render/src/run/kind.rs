@@ -119,15 +119,6 @@ mod tests {
             assert_eq!(k.name().parse::<IntegratorKind>(), Ok(k));
             assert_eq!(k.integrator().kind(), k);
         }
-        let media: Vec<_> = IntegratorKind::ALL
-            .into_iter()
-            .filter(|k| !k.integrator().renders_grid_media())
-            .collect();
-        assert_eq!(
-            media,
-            [IntegratorKind::Mlt],
-            "Veach's MLT alone does not render grid media"
-        );
         assert_eq!(
             IntegratorKind::ALL.iter().filter(|k| k.is_chain()).count(),
             3,

@@ -460,12 +460,6 @@ impl Integrator for Mlt {
         IntegratorKind::Mlt
     }
 
-    /// Its tentative densities need the transmittance in closed form: a scene with a grid
-    /// medium is refused before rendering (never an image without its media).
-    fn renders_grid_media(&self) -> bool {
-        false
-    }
-
     /// The Monte Carlo pass and the chains (into `job.film`), their images summed.
     fn render(
         &self,
@@ -531,10 +525,11 @@ fn render_mlt(job: Job, plumbing: &mut ChainPlumbing, obs: Observers) -> crate::
     }
     if let Some(kappa) = req.selective {
         if scene.has_media() {
-            return Err(crate::error::Error::msg(
-                "--selective is not available in scenes with participating media yet (its split of path space \
-                 does not count their transmittance): leave it out",
-            ));
+            return Err(crate::error::Error::msg(format!(
+                "{}: --selective is not available in scenes with participating media yet (its split of path \
+                 space does not count their transmittance): leave it out",
+                scene.media_loc.as_deref().unwrap_or("the scene")
+            )));
         }
         if settings.direct_spp == 0 {
             return Err(crate::error::Error::msg(

@@ -230,7 +230,6 @@ fn resolve<'a>(scene: &'a Scene, req: &'a RenderRequest) -> crate::error::Result
             crate::error::Error::msg(format!("{at}{e}"))
         })?,
     };
-    check_media_support(scene, integrator)?;
     let shard = match req.shard {
         Some((i, n)) => Shard::new(i, n).map_err(|e| crate::error::Error::msg(e.to_string()))?,
         None => Shard::WHOLE,
@@ -251,23 +250,6 @@ fn resolve<'a>(scene: &'a Scene, req: &'a RenderRequest) -> crate::error::Result
         shard,
     };
     Ok((integrator, job))
-}
-
-/// The path tracer, BDPT, PSSMLT and MMLT render every medium (the last two on BDPT's path
-/// core); Veach's path-space MLT renders homogeneous media only: its tentative densities need
-/// the transmittance in closed form, which a grid medium does not have. It refuses a scene
-/// with a grid medium before rendering (never an image without its media).
-pub fn check_media_support(scene: &Scene, integrator: IntegratorKind) -> crate::error::Result<()> {
-    let homogeneous = scene.media.iter().all(|m| m.as_homogeneous().is_some());
-    if homogeneous || integrator.integrator().renders_grid_media() {
-        return Ok(());
-    }
-    Err(crate::error::Error::msg(format!(
-        "{}: the scene has a heterogeneous (grid) medium, which Veach's path-space MLT does not \
-         render (its mutations need the transmittance in closed form): use --integrator bdpt, \
-         pssmlt, mmlt or path (volpath)",
-        scene.media_loc.as_deref().unwrap_or("the scene")
-    )))
 }
 
 /// What a render by `integrator` with that depth, film, sampler and samples per pixel, asked

@@ -29,7 +29,7 @@ use crate::scene::Scene;
 use crate::spectrum::Rgb;
 
 /// The offsets' range, as fractions of the moved point's scale: the smaller of its medium's
-/// shortest mean free path (1 / max σt) and the scene's diagonal.
+/// shortest mean free path (1 / max σt: for a grid, at its majorant) and the scene's diagonal.
 #[derive(Clone, Copy, Debug)]
 pub struct PropagationPerturbation {
     /// Smallest offset r₁ (fraction of the scale).
@@ -82,8 +82,9 @@ impl PropagationPerturbation {
 
     /// [r₁, r₂] for a point in medium `m`.
     pub fn range(&self, scene: &Scene, m: u32) -> Option<(f32, f32)> {
-        let sigma_t = scene.media.get(m as usize)?.as_homogeneous()?.sigma_t;
-        let free_path = 1.0 / sigma_t.r.max(sigma_t.g).max(sigma_t.b);
+        // The mean free path at the medium's largest extinction (its majorant, for a grid):
+        // a property of the medium, not of the point, so that T(x̄→ȳ) = T(ȳ→x̄).
+        let free_path = 1.0 / scene.media.get(m as usize)?.max_sigma_t();
         let scale = free_path.min(scene.bounds.diagonal().length());
         (scale.is_finite() && scale > 0.0).then_some((self.smallest * scale, self.largest * scale))
     }
