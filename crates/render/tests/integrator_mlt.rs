@@ -197,12 +197,15 @@ fn some_states(scene: &Scene, n: usize) -> (Vec<MltPath>, PathDomain) {
 }
 
 /// On the glass Cornell box, and in media (the gas box of `medium`, with the smoke-filled glass
-/// sphere: medium vertices, whose densities include free-flight sampling, kept and added).
+/// sphere, and with its gas a grid: medium vertices, whose densities include free-flight
+/// sampling, kept and added).
 #[test]
 fn bidirectional_t_matches_a_brute_force_enumeration_of_deletions() {
     bidirectional_t_matches_enumeration(&cornell());
     let gas = crate::medium::gas_box_scene(16, true, 1.0);
     bidirectional_t_matches_enumeration(&gas);
+    // A grid: delta tracking's densities from the exact optical depth.
+    bidirectional_t_matches_enumeration(&crate::medium::grid_gas_box_scene(16, 1.0));
 }
 
 fn bidirectional_t_matches_enumeration(scene: &Scene) {

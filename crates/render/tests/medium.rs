@@ -911,16 +911,19 @@ fn pane_scene(res: u32) -> Scene {
 
 /// `k` independent images of `scene` by `integrator` (seeds from `seed0`): spp per pixel for
 /// BDPT and the path tracer, mutations per pixel for the chains (each run its own bootstrap).
-/// `"mlt-bidirectional"` is Veach MLT with the bidirectional mutation alone and plain f*.
+/// `"mlt-bidirectional"` is Veach MLT with the bidirectional mutation alone and plain f*;
+/// `"mlt-propagation"` and `"mlt-multichain"` give that perturbation 70% of the steps (the
+/// bidirectional mutation the rest, and all of them on paths the perturbation cannot move).
 fn runs(scene: &Scene, integrator: &str, k: u64, seed0: u64, spp: u32, depth: u32) -> Vec<Image> {
     (0..k)
         .map(|i| {
             let chains = matches!(
                 integrator,
-                "pssmlt" | "mmlt" | "mlt" | "mlt-bidirectional" | "mlt-propagation"
+                "pssmlt" | "mmlt" | "mlt" | "mlt-bidirectional" | "mlt-propagation" | "mlt-multichain"
             );
             let bidirectional_only = integrator == "mlt-bidirectional";
             let propagation = integrator == "mlt-propagation";
+            let multichain = integrator == "mlt-multichain";
             let integrator = if chains && integrator.starts_with("mlt") {
                 "mlt"
             } else {
@@ -939,12 +942,13 @@ fn runs(scene: &Scene, integrator: &str, k: u64, seed0: u64, spp: u32, depth: u3
                 chains: chains.then_some(if integrator == "mlt" { 512 } else { 128 }),
                 // Veach MLT with its bidirectional mutation alone, or with the propagation
                 // perturbation's points in a medium moved in most steps; plain f*.
-                mutations: match (bidirectional_only, propagation) {
-                    (true, _) => Some("bidirectional=1".to_string()),
-                    (_, true) => Some("bidirectional=0.3,propagation_perturbation=0.7".to_string()),
+                mutations: match (bidirectional_only, propagation, multichain) {
+                    (true, _, _) => Some("bidirectional=1".to_string()),
+                    (_, true, _) => Some("bidirectional=0.3,propagation_perturbation=0.7".to_string()),
+                    (_, _, true) => Some("bidirectional=0.3,multi_chain_perturbation=0.7".to_string()),
                     _ => None,
                 },
-                two_stage: (bidirectional_only || propagation).then_some(false),
+                two_stage: (bidirectional_only || propagation || multichain).then_some(false),
                 ..Default::default()
             };
             render::run::render(scene, &req, &AtomicBool::new(false), &|_, _| {})
@@ -1030,7 +1034,7 @@ pub(crate) fn gas_box_scene(res: u32, smoke: bool, absorption: f32) -> Scene {
 /// that vary along every axis on a 4×3×5 grid over the gas ball's bounding box, and
 /// `absorption` scaling σa. (The density falls to 0 within half a voxel of the box's faces, so
 /// the ball's edge is thinner.)
-fn grid_gas_box_scene(res: u32, absorption: f32) -> Scene {
+pub(crate) fn grid_gas_box_scene(res: u32, absorption: f32) -> Scene {
     let sa = 0.05 * absorption;
     let (nx, ny, nz) = (4, 3, 5);
     let density: Vec<String> = (0..nx * ny * nz)
@@ -1081,8 +1085,10 @@ fn gas_box_with(res: u32, gas: &str, smoke: bool) -> Scene {
 /// caustic ([`gas_box_scene`]), the same with a smoke-filled sphere (a medium inside glass),
 /// and the fog box (a spot light outside the fog, the camera inside it: [`fog_box_scene`]), with its default
 /// mutations, with the bidirectional mutation alone, whose T counts the media's free-flight
-/// sampling, and with the propagation perturbation moving points in the gas in 70% of the
-/// steps (8 runs each, [`agreement`] with 4×4-pixel blocks: the image mean is
+/// sampling, with the propagation perturbation moving points in the gas in 70% of the
+/// steps, and with the multi-chain perturbation in 70% of the steps of the paths it moves (the
+/// gas seen through the sphere and lit through it or by its reflection: L S S M E,
+/// L D S S M E, L M S S M E, with a medium chain end kept at its distance) (8 runs each, [`agreement`] with 4×4-pixel blocks: the image mean is
 /// b, so the blocks are what see a wrong T). Negative control: the comparison fails
 /// against BDPT's image of the gas box with 3× the gas's absorption (σa 0.15 instead of 0.05).
 #[test]
@@ -1091,7 +1097,7 @@ fn veach_mlt_agrees_with_bdpt_in_homogeneous_media() {
     let gas = gas_box_scene(16, false, 1.0);
     let bd = runs(&gas, "bdpt", k, 1600, 64, 6);
     let mut last = Vec::new();
-    for integrator in ["mlt", "mlt-bidirectional", "mlt-propagation"] {
+    for integrator in ["mlt", "mlt-bidirectional", "mlt-propagation", "mlt-multichain"] {
         let img = runs(&gas, integrator, k, 1700, 256, 6);
         assert_agree(&format!("gas box: {integrator} vs bdpt"), &img, &bd, 4);
         last = img;
@@ -1114,8 +1120,8 @@ fn veach_mlt_agrees_with_bdpt_in_homogeneous_media() {
 /// Veach's path-space MLT agrees with BDPT in a grid medium: the gas box with its gas a grid
 /// ([`grid_gas_box_scene`]), where f takes the transmittance from the grid's exact optical
 /// depth and T the densities of delta tracking (`Medium::free_flight`), with the default
-/// mutations, the bidirectional mutation alone, and the propagation perturbation in 70% of
-/// the steps (16 runs each, [`agreement`] with 4×4-pixel blocks). Negative control: the
+/// mutations, the bidirectional mutation alone, and the propagation and multi-chain
+/// perturbations in 70% of the steps they can take (16 runs each, [`agreement`] with 4×4-pixel blocks). Negative control: the
 /// comparison fails against BDPT's image of the grid gas box with 3× the gas's absorption.
 /// (Before this test, `--integrator mlt` refused scenes with a grid medium.) Why 16 runs: a
 /// block's mean over runs of the propagation-heavy mix is skewed (128 steps per chain, mostly
@@ -1128,7 +1134,7 @@ fn veach_mlt_agrees_with_bdpt_in_a_grid_medium() {
     let gas = grid_gas_box_scene(16, 1.0);
     let bd = runs(&gas, "bdpt", k, 2100, 64, 6);
     let mut last = Vec::new();
-    for integrator in ["mlt", "mlt-bidirectional", "mlt-propagation"] {
+    for integrator in ["mlt", "mlt-bidirectional", "mlt-propagation", "mlt-multichain"] {
         let img = runs(&gas, integrator, k, 2200, 256, 6);
         assert_agree(&format!("grid gas box: {integrator} vs bdpt"), &img, &bd, 4);
         last = img;

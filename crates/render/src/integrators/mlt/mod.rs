@@ -383,11 +383,6 @@ pub type MutationCounts = mcmc::StepCounts;
 fn suitable(scene: &Scene, kind: MutationKind, x: &MltPath) -> bool {
     match kind {
         MutationKind::Bidirectional => true,
-        // The multi-chain perturbation retraces its chains' ends by ray casting, which finds
-        // surfaces only: it leaves the paths that scatter in media to the bidirectional
-        // mutation (whose T counts the media's distance sampling), the lens mutations and the
-        // caustic perturbation (which keep a medium end's distance, or refuse it).
-        MutationKind::MultiChainPerturbation if x.has_medium_vertex() => false,
         MutationKind::LensSubpath => lens::lens_subpath_suitable(x),
         MutationKind::LensPerturbation => LensPerturbation::suitable(scene, x),
         MutationKind::CausticPerturbation => caustic::CausticPerturbation::suitable(scene, x),

@@ -8,6 +8,11 @@
 //! reached can be joined to the kept part of the path (its light-side neighbour is not a delta
 //! vertex), or it is x'_0 and must emit.
 //!
+//! A chain end in a medium (x_j, or an x_h: the light reflected by glass onto a point of the
+//! gas seen through a glass sphere, L S M S S E) keeps its distance from its eye-side neighbour,
+//! as the lens and caustic perturbations keep it ([`MediumEnd`]): the distance is a coordinate of
+//! both paths' measure that the move does not change, so T keeps the form below.
+//!
 //! Everything is traced in the eye direction, so the densities are those of the chains' own
 //! (eye-direction) reduced measure: the vertex the camera sees has the density of the image
 //! point carried to it, and the first vertex of each retraced chain the density of the turned
@@ -16,9 +21,9 @@
 use super::caustic::CausticPerturbation;
 use super::lens::{lens_subpath_start, LensPerturbation};
 use super::state::MltPath;
-use super::{retrace_delta, MutationContext, Proposal};
+use super::{retrace_delta, MediumEnd, MutationContext, Proposal};
 use crate::bsdf::{BxdfFlags, TransportMode};
-use crate::geometry::Vec2;
+use crate::geometry::{Ray, Vec2};
 use crate::path::full::FullPath;
 use crate::path::{trace_vertex, Vertex};
 use crate::scene::Scene;
@@ -115,7 +120,12 @@ impl MultiChainPerturbation {
                 y[i] = vi;
                 ray = next;
             }
-            let mut end = trace_vertex(scene, ray, Rgb::WHITE, TransportMode::Radiance, cx.rays)?;
+            // A chain end in a medium keeps its distance from its eye-side neighbour (as the
+            // lens and caustic perturbations keep it): the move is one of the direction alone.
+            let mut end = match MediumEnd::of(x, to, to + 1) {
+                Some(kept) => kept.place(scene, y[to + 1].p, ray.d),
+                None => trace_vertex(scene, ray, Rgb::WHITE, TransportMode::Radiance, cx.rays)?,
+            };
             end.delta = false;
             if to > 0 && !end.is_connectible(scene) {
                 return None;
@@ -127,8 +137,10 @@ impl MultiChainPerturbation {
             // Turn the old direction towards the next chain and leave the new vertex along it.
             let old = (v[to - 1].p - v[to].p).normalize_or_zero();
             let (dir, _) = self.turn.turn(old, cx.rng);
-            let si = y[to].si?;
-            ray = Scene::spawn_ray(si.p, si.n, dir);
+            ray = match y[to].si {
+                Some(si) => Scene::spawn_ray(si.p, si.n, dir),
+                None => Ray::new(y[to].p, dir),
+            };
             from = to;
         }
         let last = *ends.last()?;
