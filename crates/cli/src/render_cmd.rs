@@ -158,7 +158,7 @@ pub struct ChainArgs {
     /// to their pixel (BDPT's fireflies), and the Monte Carlo pass, a full BDPT render, renders
     /// every other path; with --time the pass gets half of it first and the part of the rest
     /// the chains do not need (they get it in proportion to their share of the light). Off by
-    /// default. Not in scenes with media, nor with checkpoints or --shard.
+    /// default. Not with grid media, checkpoints or --shard.
     #[arg(long, value_name = "K")]
     pub selective: Option<f64>,
 }

@@ -707,14 +707,14 @@ fn time_with_spp_ends_at_whichever_comes_first_and_mutations_name_the_only_ones_
     );
 }
 
-/// `--selective` says what it cannot do yet, before rendering: media, a threshold that is not
+/// `--selective` says what it cannot do yet, before rendering: grid media, a threshold that is not
 /// positive, no Monte Carlo pass to hand the other paths to.
 #[test]
 fn selective_mlt_refuses_what_it_cannot_do_yet() {
     let fog = tmp("fog.pbrt");
     std::fs::write(
         &fog,
-        "MakeNamedMedium \"fog\" \"string type\" \"homogeneous\"\nMediumInterface \"\" \"fog\"\n\
+        "MakeNamedMedium \"fog\" \"string type\" \"heterogeneous\" \"integer nx\" 1 \"integer ny\" 1 \"integer nz\" 1 \"float density\" [1]\nMediumInterface \"\" \"fog\"\n\
          Camera \"perspective\"\nWorldBegin\nLightSource \"point\" \"rgb I\" [ 1 1 1 ]\nWorldEnd\n",
     )
     .unwrap();
@@ -730,7 +730,7 @@ fn selective_mlt_refuses_what_it_cannot_do_yet() {
     };
     run(
         with(fog.to_str().unwrap(), &["--selective", "1"]),
-        &["fog.pbrt:1:1: ", "--selective", "media"],
+        &["fog.pbrt:1:1: ", "--selective", "grid"],
     );
     run(with(CORNELL, &["--selective", "0"]), &["--selective", "> 0"]);
     run(

@@ -1146,6 +1146,46 @@ fn veach_mlt_agrees_with_bdpt_in_a_grid_medium() {
     }
 }
 
+/// Selective MLT in homogeneous media: the gas box ([`gas_box_scene`]) with τ = 0.01 × 16 spp ×
+/// the image's mean, which gives the chains about a fifth of the light (both sides of the split
+/// evaluate c(x̄) with the media's transmittance and free-flight densities), against BDPT:
+/// 8 runs each, [`agreement`] with 4×4-pixel blocks; every seed drawn from the pass is a chain
+/// state. Negative control: the pass alone (the image without the chains' part) fails.
+#[test]
+fn selective_mlt_agrees_with_bdpt_in_homogeneous_media() {
+    let k = 8;
+    let gas = gas_box_scene(16, false, 1.0);
+    let bd = runs(&gas, "bdpt", k, 2400, 64, 6);
+    let (mut images, mut passes, mut share) = (Vec::new(), Vec::new(), 0.0);
+    for i in 0..k {
+        let req = render::run::RenderRequest {
+            integrator: Some("mlt".parse().unwrap()),
+            seed: 2500 + i,
+            max_depth: Some(6),
+            mpp: Some(256),
+            chains: Some(512),
+            selective: Some(0.01),
+            ..Default::default()
+        };
+        let out = render::run::render(&gas, &req, &AtomicBool::new(false), &|_, _| {}).expect("render");
+        assert_eq!(
+            out.integrator_stats["seed_failures"].as_u64(),
+            Some(0),
+            "seeds that are no chain state"
+        );
+        share += out.chains.as_ref().expect("the chains ran").info.b / mean_lum(&out.image) / k as f64;
+        passes.push(without_chains(&out));
+        images.push(out.image);
+    }
+    eprintln!("gas box, selective: the chains' share of the image {share:.3}");
+    assert!(share > 0.1 && share < 0.9, "the chains hold {share:.3} of the image");
+    assert_agree("gas box: selective mlt vs bdpt", &images, &bd, 4);
+    match agreement("gas box: selective mlt's pass alone vs bdpt", &passes, &bd, 4) {
+        Err(e) => eprintln!("negative control, as it should: {e}"),
+        Ok(a) => panic!("the image without the chains' part went unnoticed: {a}"),
+    }
+}
+
 // ------------------------------------------------ the light seen directly (PSSMLT's, MMLT's pass)
 
 /// Two area lights seen directly through a gas ball (bounded by a sphere without material, in

@@ -156,23 +156,8 @@ fn check_selective(name: &str) {
             Some(0),
             "{label}: seeds that are no chain state"
         );
-        let chains = out.chains.as_ref().expect("the chains ran");
-        let scale = chains.info.b * out.image.pixels.len() as f64 / chains.info.mutations.max(1) as f64;
-        let pass = Image::from_pixels(
-            out.image.width,
-            out.image.height,
-            out.image
-                .pixels
-                .iter()
-                .zip(&chains.splats)
-                .map(|(p, c)| {
-                    let c = render::spectrum::Rgb::new(c[0] as f32, c[1] as f32, c[2] as f32) * scale as f32;
-                    *p - c
-                })
-                .collect(),
-        );
-        shares.push(chains.info.b / mean_lum(&out.image));
-        passes.push(pass);
+        shares.push(out.chains.as_ref().expect("the chains ran").info.b / mean_lum(&out.image));
+        passes.push(without_chains(&out));
         images.push(out.image);
     }
     let share = shares.iter().sum::<f64>() / shares.len() as f64;

@@ -191,3 +191,98 @@ fn path_core_shared_scenes() {
         assert!(checked > 200, "{name}: only {checked} connections checked");
     }
 }
+
+/// In a scene with homogeneous media (the gas box of `medium` with its smoke-filled glass
+/// sphere): every BDPT connection's estimate equals f(x̄)·Tr / p̃_s(x̄) with the path's media
+/// traced by `FullPath::edge_media` and its densities taking their free-flight factors
+/// (`PathDensities::with_media`), to round-off (see `tol` and `outlier` below), and its BDPT
+/// value c(x̄) is at most the estimate (as closely) — the
+/// densities and the bound selective MLT's split relies on in media. Negative control: without
+/// the free-flight factors, the estimates of paths with medium vertices differ from f·Tr/p̃_s.
+#[test]
+fn path_core_homogeneous_media() {
+    let scene = crate::medium::gas_box_scene(16, true, 1.0);
+    let film = render::film::Film::new(scene.settings.resolution, [0.0, 1.0, 0.0, 1.0], Default::default(), 1.0);
+    let mut sampler = make_sampler(&scene.settings, Some(64), 7, &film);
+    let mut rays = LocalRayCount::default();
+    let (mut light, mut camera) = (Vec::new(), Vec::new());
+    let (w, h) = scene.settings.resolution;
+    let max_depth = 5;
+    // 5e-3 as for `path_core_delta_vertices`: the glass sphere's refracted directions,
+    // recomputed from f32 positions, move Fresnel terms by a few 1e-4. Paths that refract
+    // between the two media at near-grazing angles have a tail beyond that (of the 634 with a
+    // medium vertex next to a delta one in one run: 496 within 1e-4, 14 in [1e-3, 1e-2), 2 in
+    // [1e-2, 3e-2)), so at most 0.1% of the connections may exceed `tol`, none `outlier`. A
+    // missing or wrong free-flight factor is off on most paths (the negative control below).
+    let (tol, outlier) = (5e-3f32, 0.05f32);
+    let (mut checked, mut in_media, mut wrong_without_factors, mut beyond_tol) = (0usize, 0usize, 0usize, 0usize);
+    for i in 0..3000 {
+        let (px, py) = ((i * 7919 % w as usize) as i32, (i * 104729 / 13 % h as usize) as i32);
+        sampler.start_pixel_sample((px, py), i as u64);
+        let p_film = Vec2::new(px as f32, py as f32) + sampler.get_pixel_2d();
+        let _ = sampler.get_1d();
+        let ray = scene.camera.generate_ray(p_film, sampler.get_2d());
+        camera_subpath(&scene, ray, &mut sampler, max_depth + 2, &mut camera, &mut rays);
+        light_subpath(&scene, &mut sampler, max_depth + 1, &mut light, &mut rays);
+        for (s, t) in render::path::strategies(light.len(), camera.len(), 0..=max_depth) {
+            let Some(c) = connect(
+                &scene,
+                &mut light,
+                &mut camera,
+                s,
+                t,
+                &mut sampler,
+                MisHeuristic::Power,
+                &mut rays,
+            ) else {
+                continue;
+            };
+            let mut path = FullPath::from_connection(&light, &camera, s, t, c.sampled);
+            if matches!(path.vertices[0].kind, VertexKind::Camera) || !(c.l.luminance() > 0.0) {
+                continue;
+            }
+            let media = path
+                .edge_media(&scene, &mut rays)
+                .unwrap_or_else(|| panic!("(s={s}, t={t}): a connected path's media are not traceable"));
+            let Some((f, _)) = path.unoccluded_contribution(&scene) else {
+                panic!("(s={s}, t={t}): no contribution");
+            };
+            let f = media.iter().fold(f, |f, e| f * e.tr);
+            let plain = path.reduced_densities(&scene);
+            let d = plain.with_media(&media);
+            let expect = f.luminance() / path.strategy_pdf(&d, s);
+            let err = rel(c.l.luminance(), expect);
+            assert!(
+                err < outlier,
+                "(s={s}, t={t}): estimate {} vs f·Tr/p {expect}",
+                c.l.luminance()
+            );
+            beyond_tol += (err >= tol) as usize;
+            let value = path.balance_value(&scene, &d, f.luminance() as f64);
+            assert!(
+                value <= c.l.luminance() as f64 * (1.0 + outlier as f64),
+                "(s={s}, t={t}): BDPT value {value} above the estimate {}",
+                c.l.luminance()
+            );
+            checked += 1;
+            if path.vertices.iter().any(|v| v.kind == VertexKind::Medium) {
+                in_media += 1;
+                let without = f.luminance() / path.strategy_pdf(&plain, s);
+                wrong_without_factors += (rel(c.l.luminance(), without) > 0.01) as usize;
+            }
+        }
+    }
+    eprintln!("{checked} connections, {in_media} with medium vertices, {beyond_tol} beyond {tol}");
+    assert!(
+        beyond_tol * 1000 <= checked,
+        "{beyond_tol} of {checked} estimates differ from f·Tr/p by {tol} or more"
+    );
+    assert!(
+        checked > 3000 && in_media > 1000,
+        "only {checked} connections, {in_media} in media"
+    );
+    assert!(
+        wrong_without_factors * 2 > in_media,
+        "without the free-flight factors only {wrong_without_factors} of {in_media} estimates differ"
+    );
+}

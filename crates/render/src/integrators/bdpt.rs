@@ -213,9 +213,9 @@ impl SampleIntegrator for BdptIntegrator {
                 continue;
             };
             if let Some(side) = &self.leave_to_chains {
-                if let Some(path) = side
-                    .split
-                    .owned_path(scene, (light, camera), (s, t), sampled.as_ref(), c.l)
+                if let Some(path) =
+                    side.split
+                        .owned_path(scene, (light, camera), (s, t), sampled.as_ref(), c.l, &mut ctx.rays)
                 {
                     // Weighed as the chains' bootstrap weighs it (`mlt::bootstrap_sample`).
                     let v = c.l * c.weight;

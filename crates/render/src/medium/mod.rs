@@ -158,6 +158,11 @@ impl Medium {
         }
     }
 
+    /// True for a homogeneous medium (whose transmittance BDPT evaluates exactly).
+    pub fn is_homogeneous(&self) -> bool {
+        matches!(self.kind, MediumKind::Homogeneous(_))
+    }
+
     /// The scattering coefficient σs at the point `p`.
     pub fn sigma_s_at(&self, p: Vec3) -> Rgb {
         match &self.kind {

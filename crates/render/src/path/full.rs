@@ -30,6 +30,26 @@ pub struct PathDensities {
     pub rev: Vec<f32>,
 }
 
+impl PathDensities {
+    /// These densities with the media's free-flight factors multiplied in (`media`: one
+    /// [`EdgeMedium`] per edge, as [`FullPath::edge_media`] gives them; empty without media):
+    /// the density of x_i sampled from x_{i−1} takes edge i − 1's `fwd`, the density of x_i
+    /// sampled from x_{i+1} edge i's `rev`. These are the densities with which BDPT samples the
+    /// path's strategies in a scene with media.
+    pub fn with_media(&self, media: &[EdgeMedium]) -> PathDensities {
+        let mut d = self.clone();
+        for (e, m) in media.iter().enumerate() {
+            if let Some(f) = d.fwd.get_mut(e + 1) {
+                *f *= m.fwd;
+            }
+            if let Some(r) = d.rev.get_mut(e) {
+                *r *= m.rev;
+            }
+        }
+        d
+    }
+}
+
 /// The delta scattering of each delta vertex of a path ([`Vertex::specular_scatter`]), found
 /// once: the path's f̃, its reduced densities and the perturbations that retrace its delta
 /// chains all read them.
@@ -660,7 +680,8 @@ impl SelectiveSplit {
     /// The path of the BDPT connection (s, t) of `light` and `camera` whose estimate is
     /// `estimate` (`sampled`: the vertex the connection sampled, for s = 1 or t = 1), if the
     /// chains own it. Most estimates are far below τ, and then so is c(x̄): only the others
-    /// build the path and its densities.
+    /// build the path and its densities (and in a scene with media trace its edges for their
+    /// transmittance and free-flight densities, [`FullPath::edge_media`], as the chains do).
     pub fn owned_path(
         &self,
         scene: &Scene,
@@ -668,15 +689,25 @@ impl SelectiveSplit {
         (s, t): (usize, usize),
         sampled: Option<&Vertex>,
         estimate: Rgb,
+        rays: &mut LocalRayCount,
     ) -> Option<FullPath> {
         if s + t - 1 < self.min_edges || (estimate.luminance() as f64) * ESTIMATE_MARGIN <= self.tau {
             return None;
         }
-        let x = FullPath::from_connection(light, camera, s, t, sampled.copied());
+        let mut x = FullPath::from_connection(light, camera, s, t, sampled.copied());
         let scatters = SpecularScatters::of(&x)?;
-        let (f, _) = x.unoccluded_contribution_f64(scene, &scatters)?;
+        let (mut f, _) = x.unoccluded_contribution_f64(scene, &scatters)?;
+        let mut d = x.reduced_densities_with(scene, &scatters);
+        if scene.has_media() {
+            let media = x.edge_media(scene, rays)?;
+            for e in &media {
+                f[0] *= e.tr.r as f64;
+                f[1] *= e.tr.g as f64;
+                f[2] *= e.tr.b as f64;
+            }
+            d = d.with_media(&media);
+        }
         let luminance = crate::film::image::luminance64(f);
-        let d = x.reduced_densities_with(scene, &scatters);
         self.owns(scene, &x, &d, luminance).then_some(x)
     }
 }

@@ -524,10 +524,11 @@ fn render_mlt(job: Job, plumbing: &mut ChainPlumbing, obs: Observers) -> crate::
         )));
     }
     if let Some(kappa) = req.selective {
-        if scene.has_media() {
+        if !scene.media.iter().all(|m| m.is_homogeneous()) {
             return Err(crate::error::Error::msg(format!(
-                "{}: --selective is not available in scenes with participating media yet (its split of path \
-                 space does not count their transmittance): leave it out",
+                "{}: --selective is not available with grid (heterogeneous) media yet (BDPT estimates a \
+                 grid's transmittance by ratio tracking, and the split of path space needs it exactly): \
+                 leave it out",
                 scene.media_loc.as_deref().unwrap_or("the scene")
             )));
         }

@@ -81,6 +81,26 @@ pub fn render_image(scene: &Scene, integrator: &str, spp: u32, seed: u64, max_de
 }
 
 /// Mean luminance of an image.
+/// A Metropolis render's image without its chains' part (their splats times b over the
+/// mutations, per pixel): the Monte Carlo pass alone, for negative controls.
+pub fn without_chains(out: &render::run::RenderOutput) -> Image {
+    let chains = out.chains.as_ref().expect("the chains ran");
+    let scale = chains.info.b * out.image.pixels.len() as f64 / chains.info.mutations.max(1) as f64;
+    Image::from_pixels(
+        out.image.width,
+        out.image.height,
+        out.image
+            .pixels
+            .iter()
+            .zip(&chains.splats)
+            .map(|(p, c)| {
+                let c = render::spectrum::Rgb::new(c[0] as f32, c[1] as f32, c[2] as f32) * scale as f32;
+                *p - c
+            })
+            .collect(),
+    )
+}
+
 pub fn mean_lum(img: &Image) -> f64 {
     img.mean_luminance()
 }

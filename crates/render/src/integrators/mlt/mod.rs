@@ -717,7 +717,7 @@ fn bootstrap_sample(
         // right for a selective domain.)
         if let Some(split) = &domain.selective {
             if split
-                .owned_path(scene, (&light, &camera), (s, t), c.sampled.as_ref(), c.l)
+                .owned_path(scene, (&light, &camera), (s, t), c.sampled.as_ref(), c.l, rays)
                 .is_none()
             {
                 continue;

@@ -364,7 +364,12 @@ impl MltPath {
         let mut densities = None;
         if let Some(split) = &domain.selective {
             let d = path.reduced_densities_with(scene, &scatters);
-            if !split.owns(scene, &path, &d, luminance) {
+            let owned = if media.is_empty() {
+                split.owns(scene, &path, &d, luminance)
+            } else {
+                split.owns(scene, &path, &d.with_media(&media), luminance)
+            };
+            if !owned {
                 return None;
             }
             densities = Some(d);
