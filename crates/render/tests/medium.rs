@@ -341,12 +341,11 @@ fn grid_optical_depth_is_exact() {
     for (ray, t_max) in &rays {
         let exact = quadrature_tr(&g, ray, *t_max);
         let depth = g.optical_depth(ray, *t_max);
-        for c in 0..3 {
+        for (c, quadrature) in exact.iter().enumerate() {
             let tr = (-(g.sigma_t[c] as f64) * depth as f64).exp();
             assert!(
-                (tr - exact[c]).abs() < 1e-5,
-                "{ray:?} to {t_max}: {tr} against quadrature's {}",
-                exact[c]
+                (tr - quadrature).abs() < 1e-5,
+                "{ray:?} to {t_max}: {tr} against quadrature's {quadrature}"
             );
         }
         let split = 0.37 * t_max;

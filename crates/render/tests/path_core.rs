@@ -238,7 +238,7 @@ fn path_core_homogeneous_media() {
                 continue;
             };
             let mut path = FullPath::from_connection(&light, &camera, s, t, c.sampled);
-            if matches!(path.vertices[0].kind, VertexKind::Camera) || !(c.l.luminance() > 0.0) {
+            if matches!(path.vertices[0].kind, VertexKind::Camera) || c.l.luminance() <= 0.0 {
                 continue;
             }
             let media = path

@@ -10,7 +10,7 @@
 //!
 //! A chain end in a medium (x_j, or an x_h: the light reflected by glass onto a point of the
 //! gas seen through a glass sphere, L S M S S E) keeps its distance from its eye-side neighbour,
-//! as the lens and caustic perturbations keep it ([`MediumEnd`]): the distance is a coordinate of
+//! as the lens and caustic perturbations keep it (`MediumEnd`): the distance is a coordinate of
 //! both paths' measure that the move does not change, so T keeps the form below.
 //!
 //! Everything is traced in the eye direction, so the densities are those of the chains' own
