@@ -714,7 +714,8 @@ fn selective_mlt_refuses_what_it_cannot_do_yet() {
     let fog = tmp("fog.pbrt");
     std::fs::write(
         &fog,
-        "MakeNamedMedium \"fog\" \"string type\" \"heterogeneous\" \"integer nx\" 1 \"integer ny\" 1 \"integer nz\" 1 \"float density\" [1]\nMediumInterface \"\" \"fog\"\n\
+        "MakeNamedMedium \"haze\" \"string type\" \"homogeneous\"\n\
+         MakeNamedMedium \"fog\" \"string type\" \"heterogeneous\" \"integer nx\" 1 \"integer ny\" 1 \"integer nz\" 1 \"float density\" [1]\nMediumInterface \"\" \"fog\"\n\
          Camera \"perspective\"\nWorldBegin\nLightSource \"point\" \"rgb I\" [ 1 1 1 ]\nWorldEnd\n",
     )
     .unwrap();
@@ -730,7 +731,8 @@ fn selective_mlt_refuses_what_it_cannot_do_yet() {
     };
     run(
         with(fog.to_str().unwrap(), &["--selective", "1"]),
-        &["fog.pbrt:1:1: ", "--selective", "grid"],
+        // The grid's MakeNamedMedium (line 2), not the first one.
+        &["fog.pbrt:2:1: ", "--selective", "grid"],
     );
     run(with(CORNELL, &["--selective", "0"]), &["--selective", "> 0"]);
     run(

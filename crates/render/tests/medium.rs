@@ -248,11 +248,9 @@ fn random_grid(seed: u64, sa: Rgb, ss: Rgb) -> GridDensityMedium {
     GridDensityMedium::new(sa, ss, n, density, grid_to_world).unwrap()
 }
 
-/// exp(−σt ∫ρ) along `ray` over (0, t_max), by the midpoint rule on 20 000 steps over the part
-/// of the ray inside the grid's cube (the density jumps at the cube's faces, to half the
-/// outermost samples, so the rule runs between them; inside, the density is continuous and
-/// piecewise trilinear, and the error is O(h²) ≈ 1e-7 of the optical depth).
-fn quadrature_tr(g: &GridDensityMedium, ray: &Ray, t_max: f32) -> [f64; 3] {
+/// The part of `ray` (unit direction) within (0, t_max) inside the grid's cube, as world
+/// distances (empty: t0 ≥ t1).
+fn clip_to_grid(g: &GridDensityMedium, ray: &Ray, t_max: f32) -> (f64, f64) {
     let o = g.world_to_grid.point(ray.o);
     let d = g.world_to_grid.vector(ray.d);
     let (mut t0, mut t1) = (0.0f64, t_max as f64);
@@ -268,14 +266,25 @@ fn quadrature_tr(g: &GridDensityMedium, ray: &Ray, t_max: f32) -> [f64; 3] {
         t0 = t0.max(near.min(far));
         t1 = t1.min(near.max(far));
     }
+    (t0, t1)
+}
+
+/// The density scale ρ at distance t along `ray`.
+fn density_along(g: &GridDensityMedium, ray: &Ray, t: f64) -> f64 {
+    g.density_at(g.world_to_grid.point(ray.at(t as f32))) as f64
+}
+
+/// exp(−σt ∫ρ) along `ray` over (0, t_max), by the midpoint rule on 20 000 steps over the part
+/// of the ray inside the grid's cube (the density jumps at the cube's faces, to half the
+/// outermost samples, so the rule runs between them; inside, the density is continuous and
+/// piecewise trilinear, and the error is O(h²) ≈ 1e-7 of the optical depth).
+fn quadrature_tr(g: &GridDensityMedium, ray: &Ray, t_max: f32) -> [f64; 3] {
+    let (t0, t1) = clip_to_grid(g, ray, t_max);
     let steps = 20_000;
     let h = (t1 - t0).max(0.0) / steps as f64;
-    let mut tau = 0.0f64;
-    for i in 0..steps {
-        let t = t0 + (i as f64 + 0.5) * h;
-        let p = g.world_to_grid.point(ray.at(t as f32));
-        tau += g.density_at(p) as f64 * h;
-    }
+    let tau: f64 = (0..steps)
+        .map(|i| density_along(g, ray, t0 + (i as f64 + 0.5) * h) * h)
+        .sum();
     [0, 1, 2].map(|c| (-(g.sigma_t[c] as f64) * tau).exp())
 }
 
@@ -312,52 +321,98 @@ fn grid_ratio_tracking_matches_quadrature() {
 
 /// The grid's exact optical depth (two-point Gauss–Legendre per lattice cell) gives the
 /// transmittance of 20 000-step midpoint quadrature to 1e-5 (the quadrature's own error is
-/// ~1e-7), on rays that cross the grid, start or end inside it, run along a lattice plane, or
-/// miss it; and it is additive: the depth to t₁ plus the depth from there on is the whole.
+/// ~1e-7), on an axis-aligned grid and on a rotated one, on rays that cross the grid, start or
+/// end inside it, start on a lattice plane, run along a lattice line, or miss it; and it is
+/// additive: the depth to t₁ plus the depth from there on is the whole. Negative control: the
+/// same two-point rule over the whole segment, without cutting it at the lattice's planes, is
+/// off by more than the tolerance on most rays that cross the grid.
 #[test]
 fn grid_optical_depth_is_exact() {
-    let g = random_grid(3, Rgb::new(0.3, 0.1, 0.6), Rgb::new(0.5, 0.2, 0.9));
+    let (sa, ss) = (Rgb::new(0.3, 0.1, 0.6), Rgb::new(0.5, 0.2, 0.9));
+    let aligned = random_grid(3, sa, ss);
+    let rotated = GridDensityMedium::new(
+        sa,
+        ss,
+        aligned.n,
+        aligned.density.clone(),
+        Transform::new(
+            Mat4::from_translation(Vec3::new(-0.5, -0.2, -1.0))
+                * Mat4::from_rotation_y(0.6)
+                * Mat4::from_rotation_x(0.3)
+                * Mat4::from_scale(Vec3::new(2.0, 1.0, 3.0)),
+        )
+        .unwrap(),
+    )
+    .unwrap();
     let mut rng = Rng::new(21, 0);
-    let mut rays = vec![
-        (Ray::new(Vec3::new(-2.0, 0.1, 0.2), Vec3::X), 4.0f32),
-        (
-            Ray::new(Vec3::new(0.2, 0.1, 0.0), Vec3::new(-1.0, 0.2, 0.3).normalize()),
-            0.8,
-        ),
-        // Along a line of the interpolation lattice (y = z = 0), and missing the grid.
-        (Ray::new(Vec3::new(-1.5, 0.0, 0.0), Vec3::X), 3.0),
-        (Ray::new(Vec3::new(-1.5, 3.0, 0.0), Vec3::X), 3.0),
-    ];
-    // Random rays towards random points of the grid's box ([−1, 1] × [−0.5, 0.5] × [−1.5, 1.5]),
-    // ending before, at or past them.
-    for _ in 0..20 {
-        let mut u = |lo: f32, hi: f32| lo + (hi - lo) * rng.uniform_f32();
-        let o = Vec3::new(u(-2.0, 2.0), u(-1.0, 1.0), u(-2.0, 2.0));
-        let target = Vec3::new(u(-1.0, 1.0), u(-0.5, 0.5), u(-1.5, 1.5));
-        let t = u(0.5, 1.5) * (target - o).length();
-        rays.push((Ray::new(o, (target - o).normalize()), t));
-    }
-    let mut crossed = 0;
-    for (ray, t_max) in &rays {
-        let exact = quadrature_tr(&g, ray, *t_max);
-        let depth = g.optical_depth(ray, *t_max);
-        for (c, quadrature) in exact.iter().enumerate() {
-            let tr = (-(g.sigma_t[c] as f64) * depth as f64).exp();
-            assert!(
-                (tr - quadrature).abs() < 1e-5,
-                "{ray:?} to {t_max}: {tr} against quadrature's {quadrature}"
-            );
+    for (name, g) in [("aligned", &aligned), ("rotated", &rotated)] {
+        let to_world = g.world_to_grid.inverse();
+        let mut rays = vec![
+            (Ray::new(Vec3::new(-2.0, 0.1, 0.2), Vec3::X), 4.0f32),
+            (
+                Ray::new(Vec3::new(0.2, 0.1, 0.0), Vec3::new(-1.0, 0.2, 0.3).normalize()),
+                0.8,
+            ),
+            // Missing the grid.
+            (Ray::new(Vec3::new(-1.5, 3.0, 0.0), Vec3::X), 3.0),
+        ];
+        // Starting on a lattice plane (s = p n − 1/2 = 1 along x), both ways, and along a
+        // lattice line (s = 1 along y and 2 along z).
+        let on_plane = to_world.point(Vec3::new(1.5 / 4.0, 0.4, 0.55));
+        for w in [Vec3::new(1.0, 0.3, -0.2), Vec3::new(-1.0, 0.3, -0.2)] {
+            rays.push((Ray::new(on_plane, to_world.vector(w).normalize()), 1.0));
         }
-        let split = 0.37 * t_max;
-        let rest = Ray::new(ray.at(split), ray.d);
-        let sum = g.optical_depth(ray, split) + g.optical_depth(&rest, t_max - split);
-        assert!(
-            (sum - depth).abs() <= 1e-5 * (1.0 + depth),
-            "additivity: {sum} against {depth}"
+        let line = (
+            to_world.point(Vec3::new(-0.2, 0.5, 0.5)),
+            to_world.point(Vec3::new(1.2, 0.5, 0.5)),
         );
-        crossed += (depth > 0.1) as usize;
+        rays.push((
+            Ray::new(line.0, (line.1 - line.0).normalize()),
+            (line.1 - line.0).length(),
+        ));
+        // Random rays towards random points of the grid's box, ending before, at or past them.
+        for _ in 0..20 {
+            let mut u = |lo: f32, hi: f32| lo + (hi - lo) * rng.uniform_f32();
+            let target = to_world.point(Vec3::new(u(0.0, 1.0), u(0.0, 1.0), u(0.0, 1.0)));
+            let o = target + Vec3::new(u(-2.0, 2.0), u(-2.0, 2.0), u(-2.0, 2.0));
+            let t = u(0.5, 1.5) * (target - o).length();
+            rays.push((Ray::new(o, (target - o).normalize()), t));
+        }
+        let (mut crossed, mut uncut_wrong) = (0, 0);
+        for (ray, t_max) in &rays {
+            let exact = quadrature_tr(g, ray, *t_max);
+            let depth = g.optical_depth(ray, *t_max);
+            for (c, quadrature) in exact.iter().enumerate() {
+                let tr = (-(g.sigma_t[c] as f64) * depth as f64).exp();
+                assert!(
+                    (tr - quadrature).abs() < 1e-5,
+                    "{name}: {ray:?} to {t_max}: {tr} against quadrature's {quadrature}"
+                );
+            }
+            let split = 0.37 * t_max;
+            let rest = Ray::new(ray.at(split), ray.d);
+            let sum = g.optical_depth(ray, split) + g.optical_depth(&rest, t_max - split);
+            assert!(
+                (sum - depth).abs() <= 1e-5 * (1.0 + depth),
+                "{name}: additivity: {sum} against {depth}"
+            );
+            if depth > 0.1 {
+                crossed += 1;
+                let (t0, t1) = clip_to_grid(g, ray, *t_max);
+                let (m, h) = (0.5 * (t0 + t1), t1 - t0);
+                let k = 0.5 / 3f64.sqrt();
+                let uncut = 0.5 * h * (density_along(g, ray, m - k * h) + density_along(g, ray, m + k * h));
+                let tr = (-(g.sigma_t[0] as f64) * uncut).exp();
+                uncut_wrong += ((tr - exact[0]).abs() >= 1e-5) as usize;
+            }
+        }
+        assert!(crossed >= 15, "{name}: only {crossed} rays cross the grid");
+        assert!(
+            uncut_wrong * 2 > crossed,
+            "{name}: Gauss–Legendre without the lattice's cuts passed on {} of {crossed} rays",
+            crossed - uncut_wrong
+        );
     }
-    assert!(crossed >= 15, "only {crossed} rays cross the grid");
 }
 
 /// Delta tracking (with its per-channel weights) is unbiased: E[β · 1(passed)] is the

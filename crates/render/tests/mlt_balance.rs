@@ -9,7 +9,8 @@
 //! densities it reports and its rules together: a T that is not the density of what the
 //! mutation proposes, or a rule applied one way but not the other, unbalances some pair.
 //!
-//! Classes: the path's signature (L, then S for a delta vertex and D for any other, then E) and
+//! Classes: the path's signature (L, then S for a delta vertex, M for a point in a medium and D
+//! for any other, then E) and
 //! the 16×16-pixel quarter of the image it lands in. Error bars: each BDPT sample i gives an
 //! independent term z_i = Σ over its candidates and proposals of w·a·(1[A→B] − 1[B→A]), so the
 //! difference of the flows has standard error sd(z)/√n; the test asks every pair seen in at
@@ -41,6 +42,7 @@ fn class(x: &MltPath, cell: f32) -> String {
         .map(|(i, v)| match () {
             _ if i == 0 => 'L',
             _ if v.kind == VertexKind::Camera => 'E',
+            _ if v.kind == VertexKind::Medium => 'M',
             _ if v.delta => 'S',
             _ => 'D',
         })
@@ -261,6 +263,42 @@ fn the_mutations_balance_their_flows_on_caustics_from_point_and_spot_lights() {
             assert!(
                 pairs.len() >= min_pairs,
                 "{name}, {}: only {} pairs",
+                kind.name(),
+                pairs.len()
+            );
+            assert!(worst < 5.0 && chi < 4.0, "{name}, {}: unbalanced", kind.name());
+        }
+    }
+}
+
+/// In media: the gas box of `medium` (homogeneous gas, a clear glass sphere in it) and the same
+/// with its gas a grid. The bidirectional mutation (free-flight densities in T), the lens and
+/// multi-chain perturbations, which keep a medium vertex's distance (for the multi-chain
+/// perturbation: L S S M E, the gas lit through the sphere, and L D D S S M E, 2-pixel
+/// classes), and the propagation perturbation (a medium vertex moved) balance their flows, and
+/// each exchanges paths between classes with medium vertices. (The caustic perturbation's
+/// paths are too rare here for 40 samples per pair.)
+#[test]
+fn the_mutations_balance_their_flows_in_media() {
+    for (name, scene) in [
+        ("gas box", crate::medium::gas_box_scene(16, false, 1.0)),
+        ("grid gas box", crate::medium::grid_gas_box_scene(16, 1.0)),
+    ] {
+        for (kind, sizes, min_pairs) in [
+            (MutationKind::Bidirectional, (20_000, 2, 8.0, 6), 20),
+            (MutationKind::LensPerturbation, (10_000, 2, 4.0, 6), 40),
+            (MutationKind::MultiChainPerturbation, (80_000, 8, 2.0, 6), 2),
+            (MutationKind::PropagationPerturbation, (10_000, 2, 4.0, 6), 40),
+        ] {
+            let pairs = flows(&scene, kind, sizes, real);
+            let (worst, chi) = report(&format!("{name}, {}", kind.name()), &pairs);
+            let in_media = pairs
+                .iter()
+                .filter(|p| p.from.contains('M') && p.to.contains('M'))
+                .count();
+            assert!(
+                pairs.len() >= min_pairs && in_media * 2 >= min_pairs,
+                "{name}, {}: only {} pairs, {in_media} between classes with medium vertices",
                 kind.name(),
                 pairs.len()
             );

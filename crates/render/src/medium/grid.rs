@@ -113,7 +113,7 @@ impl GridDensityMedium {
     /// direction), exactly: within one cell of the interpolation lattice (between voxel
     /// centres) the trilinear density restricted to a line is a cubic in t, which two-point
     /// Gauss–Legendre quadrature integrates exactly, so the ray is cut at every lattice plane
-    /// it crosses (at most `nx + ny + nz + 3` pieces). Path-space MLT's transmittance and
+    /// it crosses (at most `nx + ny + nz + 1` pieces). Path-space MLT's transmittance and
     /// free-flight densities need it in closed form; delta tracking samples σ̄ρ(t)·exp(−σ̄ ∫ρ)
     /// exactly (σ̄ = avg σt), and this gives that density's value.
     pub fn optical_depth(&self, ray: &Ray, t_max: f32) -> f32 {

@@ -524,12 +524,12 @@ fn render_mlt(job: Job, plumbing: &mut ChainPlumbing, obs: Observers) -> crate::
         )));
     }
     if let Some(kappa) = req.selective {
-        if !scene.media.iter().all(|m| m.is_homogeneous()) {
+        if let Some(grid) = scene.media.iter().position(|m| !m.is_homogeneous()) {
             return Err(crate::error::Error::msg(format!(
                 "{}: --selective is not available with grid (heterogeneous) media yet (BDPT estimates a \
                  grid's transmittance by ratio tracking, and the split of path space needs it exactly): \
                  leave it out",
-                scene.media_loc.as_deref().unwrap_or("the scene")
+                scene.media_locs.get(grid).map_or("the scene", String::as_str)
             )));
         }
         if settings.direct_spp == 0 {

@@ -570,7 +570,7 @@ pub fn build(desc: &SceneDesc, opts: &LoadOptions, name: String) -> Result<Scene
         },
         camera_medium: desc.camera.as_ref().and_then(|c| c.medium).map(|i| i as u32),
         light_media,
-        media_loc: desc.media.first().map(|m| m.loc.to_string()),
+        media_locs: desc.media.iter().map(|m| m.loc.to_string()).collect(),
     })
 }
 

@@ -110,8 +110,8 @@ pub struct Scene {
     pub camera_medium: Option<u32>,
     /// The medium each light is in, indexed as [`Scene::lights`] (`None`: vacuum).
     pub light_media: Vec<Option<u32>>,
-    /// Where the first `MakeNamedMedium` is (`file:line:column`), if the scene has media.
-    pub media_loc: Option<String>,
+    /// Where each medium's `MakeNamedMedium` is (`file:line:column`), indexed as [`Scene::media`].
+    pub media_locs: Vec<String>,
     /// Warnings from loading (unknown parameters, ignored directives, fallbacks).
     pub warnings: Vec<String>,
     /// Name used in stats (the scene file, or "built-in").

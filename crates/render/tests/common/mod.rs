@@ -80,7 +80,6 @@ pub fn render_image(scene: &Scene, integrator: &str, spp: u32, seed: u64, max_de
         .image
 }
 
-/// Mean luminance of an image.
 /// A Metropolis render's image without its chains' part (their splats times b over the
 /// mutations, per pixel): the Monte Carlo pass alone, for negative controls.
 pub fn without_chains(out: &render::run::RenderOutput) -> Image {
@@ -101,6 +100,7 @@ pub fn without_chains(out: &render::run::RenderOutput) -> Image {
     )
 }
 
+/// Mean luminance of an image.
 pub fn mean_lum(img: &Image) -> f64 {
     img.mean_luminance()
 }

@@ -119,8 +119,8 @@ fn retrace_delta(cx: &mut MutationContext, ray: Ray, want: BxdfFlags, mode: Tran
 }
 
 /// A path's vertex x_i in a medium as the perturbations keep it when they move its
-/// neighbours: its distance from neighbour x_n (the lens perturbation: the eye-side one; the
-/// caustic perturbation: the chain's last delta vertex) and its medium. The moved x'_i lies at
+/// neighbours: its distance from neighbour x_n (the lens and multi-chain perturbations: the
+/// eye-side one; the caustic perturbation: the chain's last delta vertex) and its medium. The moved x'_i lies at
 /// that distance along the new ray; a surface in between blocks the edge, and another medium
 /// there makes the path invalid ([`crate::path::full::FullPath::edge_media`]). With the
 /// distance kept, the move is one of the direction alone: the distance is a coordinate of both
@@ -589,8 +589,9 @@ pub const SELECTIVE_SHARE: f64 = 0.5;
 /// Selective MLT's split for `kappa` ([`MltSettings::selective`]): τ = κ · N · L̄, the image's
 /// mean luminance L̄ from [`image_mean_estimate`], N the pass's samples per pixel — with a time
 /// budget, those its share of it is expected to give, at the rate the estimate's BDPT samples
-/// ran at. Returns the split and L̄. (The split's c(x̄) does not count media: the render
-/// refuses selective MLT in scenes with them, and without the pass.)
+/// ran at. Returns the split and L̄. (The split's c(x̄) counts homogeneous media through
+/// [`crate::path::full::PathDensities::with_media`]; the render refuses selective MLT with a
+/// grid medium, and without the pass.)
 fn selective_split(
     scene: &Scene,
     settings: &MltSettings,
