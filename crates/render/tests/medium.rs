@@ -1012,6 +1012,15 @@ fn runs(scene: &Scene, integrator: &str, k: u64, seed0: u64, spp: u32, depth: u3
         .collect()
 }
 
+/// A negative control of [`agreement`]: `a` and `b` must disagree (`missed` says what the test
+/// would have missed otherwise).
+fn assert_disagree(name: &str, a: &[Image], b: &[Image], block: usize, missed: &str) {
+    match agreement(name, a, b, block) {
+        Err(e) => eprintln!("negative control, as it should: {e}"),
+        Ok(account) => panic!("{missed}: {account}"),
+    }
+}
+
 fn assert_agree(name: &str, a: &[Image], b: &[Image], block: usize) {
     match agreement(name, a, b, block) {
         Ok(account) => eprintln!("{account}"),
@@ -1043,10 +1052,13 @@ fn bdpt_agrees_with_the_volumetric_path_tracer() {
     let pt_pane = runs(&pane, "volpath", k, 1500, 64, 6);
     assert_agree("pane without material: bdpt vs volpath", &bd_pane, &pt_pane, 8);
     let darker = runs(&fog_box_scene(16, 1.2), "volpath", k, 1100, 128, 6);
-    match agreement("fog box: bdpt vs volpath with 20% more absorption", &bd, &darker, 8) {
-        Err(e) => eprintln!("negative control, as it should: {e}"),
-        Ok(a) => panic!("the agreement test does not see 20% more absorption (6% darker): {a}"),
-    }
+    assert_disagree(
+        "fog box: bdpt vs volpath with 20% more absorption",
+        &bd,
+        &darker,
+        8,
+        "the agreement test does not see 20% more absorption (6% darker)",
+    );
 }
 
 /// PSSMLT and MMLT, which run on BDPT's path core, agree with BDPT in media (the two scenes of
@@ -1135,6 +1147,29 @@ fn gas_box_with(res: u32, gas: &str, smoke: bool) -> Scene {
     ))
 }
 
+/// `k` runs each of Veach MLT's variants (default, the bidirectional mutation alone, the
+/// propagation and the multi-chain perturbations in 70% of the steps they can take; 256 mutations
+/// per pixel) against `k` BDPT runs (64 spp) of `scene`, depth 6, [`agreement`] with 4×4-pixel
+/// blocks; seeds from `seed0` (BDPT), `seed0 + 100` (MLT), `seed0 + 200` (the negative control:
+/// the last variant against BDPT's image of `darker`, the scene with 3× the absorption).
+fn mlt_variants_agree_with_bdpt(label: &str, scene: &Scene, darker: &Scene, k: u64, seed0: u64) {
+    let bd = runs(scene, "bdpt", k, seed0, 64, 6);
+    let mut last = Vec::new();
+    for integrator in ["mlt", "mlt-bidirectional", "mlt-propagation", "mlt-multichain"] {
+        let img = runs(scene, integrator, k, seed0 + 100, 256, 6);
+        assert_agree(&format!("{label}: {integrator} vs bdpt"), &img, &bd, 4);
+        last = img;
+    }
+    let darker = runs(darker, "bdpt", k, seed0 + 200, 64, 6);
+    assert_disagree(
+        &format!("{label}: mlt vs bdpt with 3× the absorption"),
+        &last,
+        &darker,
+        4,
+        "the agreement test does not see 3× the absorption",
+    );
+}
+
 /// Veach's path-space MLT agrees with BDPT in homogeneous media: the gas box's volumetric
 /// caustic ([`gas_box_scene`]), the same with a smoke-filled sphere (a medium inside glass),
 /// and the fog box (a spot light outside the fog, the camera inside it: [`fog_box_scene`]), with its default
@@ -1148,19 +1183,13 @@ fn gas_box_with(res: u32, gas: &str, smoke: bool) -> Scene {
 #[test]
 fn veach_mlt_agrees_with_bdpt_in_homogeneous_media() {
     let k = 8;
-    let gas = gas_box_scene(16, false, 1.0);
-    let bd = runs(&gas, "bdpt", k, 1600, 64, 6);
-    let mut last = Vec::new();
-    for integrator in ["mlt", "mlt-bidirectional", "mlt-propagation", "mlt-multichain"] {
-        let img = runs(&gas, integrator, k, 1700, 256, 6);
-        assert_agree(&format!("gas box: {integrator} vs bdpt"), &img, &bd, 4);
-        last = img;
-    }
-    let darker = runs(&gas_box_scene(16, false, 3.0), "bdpt", k, 1800, 64, 6);
-    match agreement("gas box: mlt vs bdpt with 3× the absorption", &last, &darker, 4) {
-        Err(e) => eprintln!("negative control, as it should: {e}"),
-        Ok(a) => panic!("the agreement test does not see 3× the absorption: {a}"),
-    }
+    mlt_variants_agree_with_bdpt(
+        "gas box",
+        &gas_box_scene(16, false, 1.0),
+        &gas_box_scene(16, false, 3.0),
+        k,
+        1600,
+    );
     for (name, scene, depth) in [
         ("smoke in glass", gas_box_scene(16, true, 1.0), 6),
         ("fog box", fog_box_scene(16, 1.0), 6),
@@ -1184,20 +1213,13 @@ fn veach_mlt_agrees_with_bdpt_in_homogeneous_media() {
 /// block at 1.001 ± 0.011 of BDPT's.
 #[test]
 fn veach_mlt_agrees_with_bdpt_in_a_grid_medium() {
-    let k = 16;
-    let gas = grid_gas_box_scene(16, 1.0);
-    let bd = runs(&gas, "bdpt", k, 2100, 64, 6);
-    let mut last = Vec::new();
-    for integrator in ["mlt", "mlt-bidirectional", "mlt-propagation", "mlt-multichain"] {
-        let img = runs(&gas, integrator, k, 2200, 256, 6);
-        assert_agree(&format!("grid gas box: {integrator} vs bdpt"), &img, &bd, 4);
-        last = img;
-    }
-    let darker = runs(&grid_gas_box_scene(16, 3.0), "bdpt", k, 2300, 64, 6);
-    match agreement("grid gas box: mlt vs bdpt with 3× the absorption", &last, &darker, 4) {
-        Err(e) => eprintln!("negative control, as it should: {e}"),
-        Ok(a) => panic!("the agreement test does not see 3× the absorption: {a}"),
-    }
+    mlt_variants_agree_with_bdpt(
+        "grid gas box",
+        &grid_gas_box_scene(16, 1.0),
+        &grid_gas_box_scene(16, 3.0),
+        16,
+        2100,
+    );
 }
 
 /// Selective MLT in homogeneous media: the gas box ([`gas_box_scene`]) with τ = 0.01 × 16 spp ×
@@ -1234,10 +1256,13 @@ fn selective_mlt_agrees_with_bdpt_in_homogeneous_media() {
     eprintln!("gas box, selective: the chains' share of the image {share:.3}");
     assert!(share > 0.1 && share < 0.9, "the chains hold {share:.3} of the image");
     assert_agree("gas box: selective mlt vs bdpt", &images, &bd, 4);
-    match agreement("gas box: selective mlt's pass alone vs bdpt", &passes, &bd, 4) {
-        Err(e) => eprintln!("negative control, as it should: {e}"),
-        Ok(a) => panic!("the image without the chains' part went unnoticed: {a}"),
-    }
+    assert_disagree(
+        "gas box: selective mlt's pass alone vs bdpt",
+        &passes,
+        &bd,
+        4,
+        "the image without the chains' part went unnoticed",
+    );
 }
 
 // ------------------------------------------------ the light seen directly (PSSMLT's, MMLT's pass)
@@ -1320,10 +1345,13 @@ fn the_light_seen_directly_agrees_with_the_volumetric_path_tracer() {
     );
     let darker = seen_lights_scene(1.2, BOX);
     let vp: Vec<Image> = (0..8).map(|i| volpath_image(&darker, 1024, 300 + i, 0, true)).collect();
-    match agreement("light seen directly vs volpath with 20% more absorption", &pass, &vp, 4) {
-        Err(e) => eprintln!("negative control, as it should: {e}"),
-        Ok(a) => panic!("the agreement test does not see 20% more absorption: {a}"),
-    }
+    assert_disagree(
+        "light seen directly vs volpath with 20% more absorption",
+        &pass,
+        &vp,
+        4,
+        "the agreement test does not see 20% more absorption",
+    );
 }
 
 /// The pixel filters of [`seen_lights_scene`]: a box of one pixel, and pbrt-v3's triangle of
@@ -1346,8 +1374,11 @@ fn bdpt_sees_lights_through_the_filter_as_the_path_tracer_does() {
     assert_agree("light seen directly: BDPT depth 0 vs volpath depth 0", &bd, &vp, 2);
     let darker = seen_lights_scene(1.2, TRIANGLE);
     let vp: Vec<Image> = (0..8).map(|i| volpath_image(&darker, 1024, 600 + i, 0, true)).collect();
-    match agreement("BDPT depth 0 vs volpath with 20% more absorption", &bd, &vp, 2) {
-        Err(e) => eprintln!("negative control, as it should: {e}"),
-        Ok(a) => panic!("the agreement test does not see 20% more absorption: {a}"),
-    }
+    assert_disagree(
+        "BDPT depth 0 vs volpath with 20% more absorption",
+        &bd,
+        &vp,
+        2,
+        "the agreement test does not see 20% more absorption",
+    );
 }
