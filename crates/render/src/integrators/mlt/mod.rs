@@ -120,9 +120,9 @@ fn retrace_delta(cx: &mut MutationContext, ray: Ray, want: BxdfFlags, mode: Tran
 
 /// A path's vertex x_i in a medium as the perturbations keep it when they move its
 /// neighbours: its distance from neighbour x_n (the lens and multi-chain perturbations: the
-/// eye-side one; the caustic perturbation: the chain's last delta vertex) and its medium. The moved x'_i lies at
-/// that distance along the new ray; a surface in between blocks the edge, and another medium
-/// there makes the path invalid ([`crate::path::full::FullPath::edge_media`]). With the
+/// eye-side one; the caustic perturbation: the chain's last delta vertex) and its medium. The
+/// moved x'_i lies at that distance along the new ray; a surface in between blocks the edge,
+/// and another medium there makes the path invalid ([`crate::path::full::FullPath::edge_media`]). With the
 /// distance kept, the move is one of the direction alone: the distance is a coordinate of both
 /// paths' measure that it does not change, and the perturbations' T keep the form they have
 /// for a surface end (the lens perturbation's `densities().rev[k − 1]` is the direction's
