@@ -507,6 +507,16 @@ pub struct EdgeMedium {
     pub rev: f32,
 }
 
+impl EdgeMedium {
+    /// `f` (a path's unoccluded contribution, per channel) times the transmittance of every
+    /// edge in `media`: f(x̄) in a scene with media.
+    pub fn times_transmittance(f: [f64; 3], media: &[EdgeMedium]) -> [f64; 3] {
+        media.iter().fold(f, |[r, g, b], e| {
+            [r * e.tr.r as f64, g * e.tr.g as f64, b * e.tr.b as f64]
+        })
+    }
+}
+
 /// One piece of an edge between boundaries: its medium and what that does along it.
 #[derive(Clone, Copy, Debug)]
 struct Piece {
@@ -700,11 +710,7 @@ impl SelectiveSplit {
         let mut d = x.reduced_densities_with(scene, &scatters);
         if scene.has_media() {
             let media = x.edge_media(scene, rays)?;
-            for e in &media {
-                f[0] *= e.tr.r as f64;
-                f[1] *= e.tr.g as f64;
-                f[2] *= e.tr.b as f64;
-            }
+            f = EdgeMedium::times_transmittance(f, &media);
             d = d.with_media(&media);
         }
         let luminance = crate::film::image::luminance64(f);

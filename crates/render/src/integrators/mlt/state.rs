@@ -335,23 +335,18 @@ impl MltPath {
         let scatters = SpecularScatters::of(&path)?;
         // f in double precision (it can pass f32's range on long glossy paths; see
         // `unoccluded_contribution_f64`), kept as f/f*, which is bounded.
-        let ([mut r, mut g, mut b], p_raster) = path.unoccluded_contribution_f64(scene, &scatters)?;
+        let (unoccluded, p_raster) = path.unoccluded_contribution_f64(scene, &scatters)?;
         let (lo, hi) = domain.raster;
         let inside = p_raster.x >= lo.x && p_raster.y >= lo.y && p_raster.x < hi.x && p_raster.y < hi.y;
         if !inside {
             return None;
         }
         let media = if scene.has_media() {
-            let media = path.edge_media_keeping(scene, rays, |i| kept.edge(i))?;
-            for e in &media {
-                r *= e.tr.r as f64;
-                g *= e.tr.g as f64;
-                b *= e.tr.b as f64;
-            }
-            media
+            path.edge_media_keeping(scene, rays, |i| kept.edge(i))?
         } else {
             Vec::new()
         };
+        let [r, g, b] = EdgeMedium::times_transmittance(unoccluded, &media);
         let luminance = crate::film::image::luminance64([r, g, b]);
         let fstar = luminance * domain.pilot.as_ref().map_or(1.0, |p| p.weight(p_raster));
         let valid = [r, g, b].iter().all(|v| v.is_finite() && *v >= 0.0);
