@@ -966,18 +966,26 @@ fn pane_scene(res: u32) -> Scene {
 /// `k` independent images of `scene` by `integrator` (seeds from `seed0`): spp per pixel for
 /// BDPT and the path tracer, mutations per pixel for the chains (each run its own bootstrap).
 /// `"mlt-bidirectional"` is Veach MLT with the bidirectional mutation alone and plain f*;
-/// `"mlt-propagation"` and `"mlt-multichain"` give that perturbation 70% of the steps (the
-/// bidirectional mutation the rest, and all of them on paths the perturbation cannot move).
+/// `"mlt-propagation"`, `"mlt-multichain"` and `"mlt-lens-subpath"` give that mutation 70% of
+/// the steps (the bidirectional mutation the rest, and all of them on paths the other cannot
+/// move).
 fn runs(scene: &Scene, integrator: &str, k: u64, seed0: u64, spp: u32, depth: u32) -> Vec<Image> {
     (0..k)
         .map(|i| {
             let chains = matches!(
                 integrator,
-                "pssmlt" | "mmlt" | "mlt" | "mlt-bidirectional" | "mlt-propagation" | "mlt-multichain"
+                "pssmlt"
+                    | "mmlt"
+                    | "mlt"
+                    | "mlt-bidirectional"
+                    | "mlt-propagation"
+                    | "mlt-multichain"
+                    | "mlt-lens-subpath"
             );
             let bidirectional_only = integrator == "mlt-bidirectional";
             let propagation = integrator == "mlt-propagation";
             let multichain = integrator == "mlt-multichain";
+            let lens_subpath = integrator == "mlt-lens-subpath";
             let integrator = if chains && integrator.starts_with("mlt") {
                 "mlt"
             } else {
@@ -996,13 +1004,14 @@ fn runs(scene: &Scene, integrator: &str, k: u64, seed0: u64, spp: u32, depth: u3
                 chains: chains.then_some(if integrator == "mlt" { 512 } else { 128 }),
                 // Veach MLT with its bidirectional mutation alone, or with the propagation
                 // perturbation's points in a medium moved in most steps; plain f*.
-                mutations: match (bidirectional_only, propagation, multichain) {
-                    (true, _, _) => Some("bidirectional=1".to_string()),
-                    (_, true, _) => Some("bidirectional=0.3,propagation_perturbation=0.7".to_string()),
-                    (_, _, true) => Some("bidirectional=0.3,multi_chain_perturbation=0.7".to_string()),
+                mutations: match (bidirectional_only, propagation, multichain, lens_subpath) {
+                    (true, _, _, _) => Some("bidirectional=1".to_string()),
+                    (_, true, _, _) => Some("bidirectional=0.3,propagation_perturbation=0.7".to_string()),
+                    (_, _, true, _) => Some("bidirectional=0.3,multi_chain_perturbation=0.7".to_string()),
+                    (_, _, _, true) => Some("bidirectional=0.3,lens_subpath=0.7".to_string()),
                     _ => None,
                 },
-                two_stage: (bidirectional_only || propagation || multichain).then_some(false),
+                two_stage: (bidirectional_only || propagation || multichain || lens_subpath).then_some(false),
                 ..Default::default()
             };
             render::run::render(scene, &req, &AtomicBool::new(false), &|_, _| {})
@@ -1148,14 +1157,20 @@ fn gas_box_with(res: u32, gas: &str, smoke: bool) -> Scene {
 }
 
 /// `k` runs each of Veach MLT's variants (default, the bidirectional mutation alone, the
-/// propagation and the multi-chain perturbations in 70% of the steps they can take; 256 mutations
-/// per pixel) against `k` BDPT runs (64 spp) of `scene`, depth 6, [`agreement`] with 4×4-pixel
+/// propagation and the multi-chain perturbations and the lens subpath mutation, which draws the
+/// camera ray's free flight, in 70% of the steps they can take; 256 mutations per pixel) against `k` BDPT runs (64 spp) of `scene`, depth 6, [`agreement`] with 4×4-pixel
 /// blocks; seeds from `seed0` (BDPT), `seed0 + 100` (MLT), `seed0 + 200` (the negative control:
 /// the last variant against BDPT's image of `darker`, the scene with 3× the absorption).
 fn mlt_variants_agree_with_bdpt(label: &str, scene: &Scene, darker: &Scene, k: u64, seed0: u64) {
     let bd = runs(scene, "bdpt", k, seed0, 64, 6);
     let mut last = Vec::new();
-    for integrator in ["mlt", "mlt-bidirectional", "mlt-propagation", "mlt-multichain"] {
+    for integrator in [
+        "mlt",
+        "mlt-bidirectional",
+        "mlt-propagation",
+        "mlt-multichain",
+        "mlt-lens-subpath",
+    ] {
         let img = runs(scene, integrator, k, seed0 + 100, 256, 6);
         assert_agree(&format!("{label}: {integrator} vs bdpt"), &img, &bd, 4);
         last = img;
@@ -1177,7 +1192,8 @@ fn mlt_variants_agree_with_bdpt(label: &str, scene: &Scene, darker: &Scene, k: u
 /// sampling, with the propagation perturbation moving points in the gas in 70% of the
 /// steps, and with the multi-chain perturbation in 70% of the steps of the paths it moves (the
 /// gas seen through the sphere and lit through it or by its reflection: L S S M E,
-/// L D S S M E, L M S S M E, with a medium chain end kept at its distance) (8 runs each, [`agreement`] with 4×4-pixel blocks: the image mean is
+/// L D S S M E, L M S S M E, with a medium chain end kept at its distance), and with the lens
+/// subpath mutation in 70% of the steps (8 runs each, [`agreement`] with 4×4-pixel blocks: the image mean is
 /// b, so the blocks are what see a wrong T). Negative control: the comparison fails
 /// against BDPT's image of the gas box with 3× the gas's absorption (σa 0.15 instead of 0.05).
 #[test]
@@ -1204,7 +1220,7 @@ fn veach_mlt_agrees_with_bdpt_in_homogeneous_media() {
 /// ([`grid_gas_box_scene`]), where f takes the transmittance from the grid's exact optical
 /// depth and T the densities of delta tracking (`Medium::free_flight`), with the default
 /// mutations, the bidirectional mutation alone, and the propagation and multi-chain
-/// perturbations in 70% of the steps they can take (16 runs each, [`agreement`] with 4×4-pixel blocks). Negative control: the
+/// perturbations and the lens subpath mutation in 70% of the steps they can take (16 runs each, [`agreement`] with 4×4-pixel blocks). Negative control: the
 /// comparison fails against BDPT's image of the grid gas box with 3× the gas's absorption.
 /// (Before this test, `--integrator mlt` refused scenes with a grid medium.) Why 16 runs: a
 /// block's mean over runs of the propagation-heavy mix is skewed (128 steps per chain, mostly

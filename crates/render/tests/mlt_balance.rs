@@ -286,6 +286,7 @@ fn the_mutations_balance_their_flows_in_media() {
     ] {
         for (kind, sizes, min_pairs) in [
             (MutationKind::Bidirectional, (20_000, 2, 8.0, 6), 20),
+            (MutationKind::LensSubpath, (20_000, 2, 8.0, 6), 20),
             (MutationKind::LensPerturbation, (10_000, 2, 4.0, 6), 40),
             (MutationKind::MultiChainPerturbation, (80_000, 8, 2.0, 6), 2),
             (MutationKind::PropagationPerturbation, (10_000, 2, 4.0, 6), 40),

@@ -345,7 +345,7 @@ pub(super) fn walk(
 /// [`crate::path::full::EdgeMedium`] gives), else the first surface with a material (those
 /// without are passed through, changing the medium), else in radiance mode the escaped ray's
 /// end. A surface vertex keeps the medium of the ray that reached it.
-fn trace_in_media(
+pub(super) fn trace_in_media(
     scene: &Scene,
     mut ray: Ray,
     medium: &mut Option<u32>,

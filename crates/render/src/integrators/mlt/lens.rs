@@ -9,13 +9,13 @@
 //! in which the lens subpath's only free vertex is the one the camera sees: the vertices behind
 //! the delta chain are determined by it.
 
-use super::bidirectional::rng_2d;
+use super::bidirectional::{rng_2d, trace_in_media};
 use super::state::{Kept, MltPath};
 use super::{delta_lobe, MediumEnd, MutationContext, Proposal};
 use crate::bsdf::{BxdfFlags, TransportMode};
 use crate::geometry::{Ray, Vec2};
 use crate::path::full::FullPath;
-use crate::path::{trace_vertex, Vertex, VertexKind};
+use crate::path::{trace_vertex, Vertex};
 use crate::scene::Scene;
 use crate::spectrum::Rgb;
 
@@ -39,11 +39,18 @@ enum Lobes<'a> {
 
 /// Traces the camera ray `ray` through delta vertices as `lobes` says, returning the new lens
 /// subpath in eye → light order (without the camera), its last vertex not flagged `delta`.
+/// `Lobes::Same` retraces surfaces only (a medium end is placed by its [`MediumEnd`]);
+/// `Lobes::Sampled` in a scene with media draws each segment's free flight as the
+/// bidirectional mutation does, so that x_j may be a point in a medium (with the density
+/// [`MltPath::medium_rev`] gives).
 fn trace_lens_subpath(cx: &mut MutationContext, mut ray: Ray, lobes: Lobes) -> Option<Vec<Vertex>> {
     let scene = cx.scene;
     let mut out: Vec<Vertex> = cx.buffers.take(4);
     // The point the ray leaves (its origin is offset off a surface).
     let mut from = ray.o;
+    // The medium the ray travels in (free flights drawn only for `Lobes::Sampled`).
+    let free_flight = matches!(lobes, Lobes::Sampled) && scene.has_media();
+    let mut medium = scene.camera_medium;
     loop {
         if let Lobes::Same(flags, Some(end)) = &lobes {
             if out.len() == flags.len() {
@@ -51,7 +58,10 @@ fn trace_lens_subpath(cx: &mut MutationContext, mut ray: Ray, lobes: Lobes) -> O
                 return Some(out);
             }
         }
-        let mut v = trace_vertex(scene, ray, Rgb::WHITE, TransportMode::Radiance, cx.rays)?;
+        let mut v = match free_flight {
+            true => trace_in_media(scene, ray, &mut medium, TransportMode::Radiance, cx.rng, cx.rays)?,
+            false => trace_vertex(scene, ray, Rgb::WHITE, TransportMode::Radiance, cx.rays)?,
+        };
         let wo = -ray.d;
         let next = match &lobes {
             Lobes::Same(flags, _) => match flags.get(out.len()) {
@@ -79,6 +89,9 @@ fn trace_lens_subpath(cx: &mut MutationContext, mut ray: Ray, lobes: Lobes) -> O
                 v.delta = true;
                 let si = v.si?;
                 out.push(v);
+                if free_flight {
+                    medium = scene.medium_after(&si, s.wi, medium);
+                }
                 ray = Scene::spawn_ray(si.p, si.n, s.wi);
                 from = si.p;
             }
@@ -115,17 +128,18 @@ fn retrace(cx: &mut MutationContext, x: &MltPath, p_raster: Vec2, u_lens: Vec2, 
 }
 
 /// True if the lens subpath mutation applies to `x`: its new lens subpath is joined to
-/// x_{j−1}, which must not be a delta vertex (or, for j = 0, the new one must emit), and x_j is
-/// on a surface (the mutation traces its lens subpath to the first surface: it cannot make,
-/// nor so unmake, an x_j in a medium).
+/// x_{j−1}, which must not be a delta vertex (or, for j = 0, the new one must emit). (x_j may
+/// be a point in a medium: the mutation draws the camera ray's free flight.)
 pub fn lens_subpath_suitable(x: &MltPath) -> bool {
     let j = lens_subpath_start(x);
-    (j == 0 || !x.vertices()[j - 1].delta) && x.vertices()[j].kind != VertexKind::Medium
+    j == 0 || !x.vertices()[j - 1].delta
 }
 
 /// The density of generating the lens subpath of `x` by the lens subpath mutation: the vertex
-/// the camera sees, then every delta vertex's lobe choice (its reduced density). 0 if the lens
-/// subpath is not one the mutation makes (a delta vertex on a surface with non-delta lobes).
+/// the camera sees, then every delta vertex's lobe choice (its reduced density), each with its
+/// edge's free-flight factor in a scene with media (passing the edge, or scattering at a
+/// medium x_j). 0 if the lens subpath is not one the mutation makes (a delta vertex on a
+/// surface with non-delta lobes).
 fn lens_subpath_density(scene: &Scene, x: &MltPath) -> f64 {
     let v = x.vertices();
     let k = v.len() - 1;
@@ -134,12 +148,13 @@ fn lens_subpath_density(scene: &Scene, x: &MltPath) -> f64 {
         return 0.0;
     }
     let d = x.densities();
-    (j..k).map(|i| d.rev[i] as f64).product()
+    (j..k).map(|i| d.rev[i] as f64 * x.medium_rev(i) as f64).product()
 }
 
 /// The lens subpath mutation: a new image point (`u_image`, uniform over the raster), a fresh
 /// lens sample, the camera ray traced through surfaces with only delta lobes (sampling them)
-/// to the first other vertex, which is joined to x_{j−1}.
+/// to the first other vertex (in a scene with media, possibly a point where a free flight
+/// ends), which is joined to x_{j−1}.
 pub fn propose_lens_subpath(cx: &mut MutationContext, x: &MltPath, u_image: Vec2) -> Option<Proposal> {
     let (w, h) = cx.scene.camera.resolution;
     let p = Vec2::new(u_image.x * w as f32, u_image.y * h as f32);
