@@ -150,7 +150,41 @@ pub struct LightLeSample {
     pub pdf_dir: f32,
 }
 
+/// Points per side of the grid on which [`Light::pixels_covered`] evaluates the camera's density.
+const COVERAGE_GRID: usize = 8;
+
 impl Light {
+    /// About how many of `camera`'s pixels an area light covers, occlusion aside: P · ∫ p dA
+    /// over the light, p being the camera strategy's density per unit area there (the
+    /// direction density of a uniform raster point, p_we(ω) |cos θ| / d², seen from the lens
+    /// centre, on the side the light emits from; P the image's pixels), integrated from the
+    /// shape's own area sampling on a fixed 8 × 8 grid of points. 0 for other lights.
+    pub fn pixels_covered(&self, meshes: &[TriangleMesh], camera: &crate::camera::Camera) -> f32 {
+        let Light::Area { shape, two_sided, .. } = self else {
+            return 0.0;
+        };
+        let eye = camera.camera_to_world.point(Vec3::ZERO);
+        let n = COVERAGE_GRID;
+        let mut sum = 0.0f64;
+        for i in 0..n * n {
+            let u = Vec2::new(((i % n) as f32 + 0.5) / n as f32, ((i / n) as f32 + 0.5) / n as f32);
+            let ss = shape.sample_area(meshes, u);
+            let d = ss.p - eye;
+            let d2 = d.length_squared();
+            if !(ss.pdf_area > 0.0) || !(d2 > 0.0) {
+                continue;
+            }
+            let w = d / d2.sqrt();
+            // Emission towards the camera: the normal faces it (or either side does).
+            let cos = -ss.n.dot(w);
+            let cos = if *two_sided { cos.abs() } else { cos.max(0.0) };
+            let pdf_dir = camera.pdf_we(&Ray::new(eye, w)).1;
+            sum += (pdf_dir * cos / d2) as f64 / ss.pdf_area as f64;
+        }
+        let (w, h) = camera.resolution;
+        (sum / (n * n) as f64 * w as f64 * h as f64) as f32
+    }
+
     /// Sets the scene's bounding sphere (distant and infinite lights need it).
     pub fn preprocess(&mut self, center: Vec3, radius: f32) {
         match self {

@@ -157,3 +157,51 @@ fn sphere_light_sampling() {
         })
     });
 }
+
+/// `Light::pixels_covered` (which lights the light-point strategy serves at depth 0): a sphere
+/// light of radius 0.1 five units ahead of a 90° camera at 64 × 64 subtends Ω = 2π(1 − cos α),
+/// sin α = 0.02, i.e. Ω / (2/64)² = 1.287 pixels at the image's centre; a 0.5 × 0.5 one-sided
+/// quad two units ahead covers (0.5/2)² / (2/64)² = 64 pixels with its emitting side towards
+/// the camera and none turned the other way; a light behind the camera none. (The sphere's estimate comes from 64 points
+/// on its area, half of them on its far side: 5% allowed; the quad's is exact up to the
+/// density's variation over it, 1%.)
+#[test]
+fn lights_know_how_many_pixels_they_cover() {
+    let scene = |shapes: &str| {
+        common::scene_from_str(&format!(
+            "LookAt 0 0 0 0 0 1 0 1 0\nCamera \"perspective\" \"float fov\" 90\n\
+             Film \"image\" \"integer xresolution\" 64 \"integer yresolution\" 64\n\
+             WorldBegin\n{shapes}WorldEnd\n"
+        ))
+    };
+    let light = |at: &str, shape: &str| {
+        format!("AttributeBegin\n{at}\nAreaLightSource \"diffuse\" \"rgb L\" [1 1 1]\n{shape}\nAttributeEnd\n")
+    };
+    let sphere = "Shape \"sphere\" \"float radius\" 0.1";
+    let s = scene(&(light("Translate 0 0 5", sphere) + &light("Translate 0 0 -5", sphere)));
+    let alpha = 0.02f64.asin();
+    let expected = 2.0 * std::f64::consts::PI * (1.0 - alpha.cos()) / (2.0f64 / 64.0).powi(2);
+    let ahead = s.light_pixels[0] as f64;
+    assert!(
+        (ahead / expected - 1.0).abs() < 0.05,
+        "sphere ahead: {ahead} pixels, expected {expected}"
+    );
+    assert_eq!(s.light_pixels[1], 0.0, "a sphere behind the camera covers no pixel");
+    // The same quad wound both ways: one of them emits towards the camera.
+    let quad = |z: f32, towards: bool| {
+        let (a, b) = if towards { (-0.25f32, 0.25f32) } else { (0.25, -0.25) };
+        format!(
+            "Shape \"trianglemesh\" \"integer indices\" [0 1 2 0 2 3] \"point P\" [{a} -0.25 {z} {b} -0.25 {z} {b} 0.25 {z} {a} 0.25 {z}]"
+        )
+    };
+    let s = scene(&(light("", &quad(2.0, true)) + &light("", &quad(2.0, false))));
+    // Two triangles each.
+    let facing: f64 = s.light_pixels[..2].iter().map(|&p| p as f64).sum();
+    let away: f64 = s.light_pixels[2..].iter().map(|&p| p as f64).sum();
+    let (facing, away) = if facing > away { (facing, away) } else { (away, facing) };
+    assert!(
+        (facing / 64.0 - 1.0).abs() < 0.01,
+        "quad facing the camera: {facing} pixels, expected 64"
+    );
+    assert_eq!(away, 0.0, "a one-sided quad facing away covers no pixel");
+}

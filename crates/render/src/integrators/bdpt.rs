@@ -14,7 +14,6 @@ use super::{SampleIntegrator, TileContext};
 use crate::chain::seeds::SeedReservoir;
 use crate::film::Film;
 use crate::geometry::{Ray, Vec2};
-use crate::light::Light;
 use crate::path::full::{FullPath, SelectiveSplit};
 use crate::path::{camera_subpath_in, connect_value, light_subpath_in, strategies, MisHeuristic};
 use crate::sampler::primary::{CONNECTION_STREAM, LIGHT_STREAM};
@@ -84,8 +83,9 @@ pub struct BdptIntegrator {
     /// Which light-tracing (t = 1) splats count and their factor ([`LightSplats::of`] the
     /// film; every splat, unscaled, by default).
     pub light: LightSplats,
-    /// Whether depth 0 has the strategy (s = 1, t = 1) beside the camera ray (the module docs;
-    /// on by default, for [`Strategies::All`] when depth 0 is rendered).
+    /// Whether depth 0 has the strategy (s = 1, t = 1) beside the camera ray for the lights
+    /// smaller than a pixel (the module docs, [`emitted::LIGHT_POINT_PIXELS`]; on by default,
+    /// for [`Strategies::All`] when depth 0 is rendered).
     pub light_to_lens: bool,
     /// Selective MLT's Monte Carlo pass: the paths its split gives the chains are left out,
     /// and offered to its reservoir as chain seeds (None: every path counts).
@@ -266,10 +266,11 @@ impl SampleIntegrator for BdptIntegrator {
             }
         }
         if light_to_lens && !light.is_empty() {
-            // (s = 1, t = 1): the light subpath's origin, if it is on an area light.
+            // (s = 1, t = 1): the light subpath's origin, if it is on an area light small
+            // enough on the image for the strategy (drawing no lens sample otherwise).
             let y0 = &light[0];
             if let Some(li) = y0.light_index(scene) {
-                if matches!(scene.lights[li as usize], Light::Area { .. }) {
+                if emitted::joins_to_lens(scene, li) {
                     let point = LightPoint {
                         light: li,
                         p: y0.p,

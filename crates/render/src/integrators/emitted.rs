@@ -9,10 +9,11 @@
 //!   through the pixel filter like the camera rays it is weighed against): the light chosen by
 //!   power as BDPT's light subpaths choose it, the point uniform on its area. pbrt-v3's BDPT
 //!   leaves this strategy out; ours has it at depth 0 through this module's `camera_ray_weight`
-//!   and `splat_light_point`. For a light much smaller than a pixel it is the only one that
-//!   finds it: the 5 × 4 mm light of `../shared/scenes/volumetric-caustic` covers 3% of a
-//!   pixel, so 16 camera samples per pixel meet it ~0.5 times per render, every light sample
-//!   does.
+//!   and `splat_light_point`, for the lights smaller than a pixel on the image
+//!   ([`LIGHT_POINT_PIXELS`]; the camera rays alone see the others). For such a light it is
+//!   the only one that finds it: the 5 × 4 mm light of `../shared/scenes/volumetric-caustic`
+//!   covers 3% of a pixel, so 16 camera samples per pixel meet it ~0.5 times per render, every
+//!   light sample does.
 //!
 //! Both evaluate the transmittance of the media on the way instead of sampling it (a
 //! homogeneous medium's in closed form, a grid's by ratio tracking): free-flight sampling would
@@ -123,6 +124,28 @@ impl EmittedIntegrator {
     }
 }
 
+/// The light-point strategy is used for the area lights that cover less than this many pixels
+/// ([`Scene::light_pixels`]): lights smaller than a pixel, which most camera rays miss (the
+/// 5 × 4 mm light of volumetric-caustic covers 0.016 of one at 256²). The camera rays alone see
+/// the others: a camera ray that meets such a light has the value of the part of the pixel it
+/// covers, and inside its silhouette no noise at all, while light points splat it at random
+/// places (the power heuristic weighs by density, and the light points' is the higher wherever
+/// a light is small against the whole image, so it gives them most of the weight there and
+/// adds noise). The strategy cost a lens connection per sample: 11% of BDPT's time on
+/// veach-mis, whose three lights cover 2.6, 260 and 1000 pixels at 320 × 180, with no change
+/// in the error of the lights' pixels (bench/README.md, 2026-12-24).
+pub const LIGHT_POINT_PIXELS: f32 = 1.0;
+
+/// True if the light seen directly is sampled by light points joined to the lens for `light`
+/// (an area light covering fewer than [`LIGHT_POINT_PIXELS`]), as well as by camera rays.
+pub(crate) fn joins_to_lens(scene: &Scene, light: u32) -> bool {
+    matches!(scene.lights[light as usize], Light::Area { .. })
+        && scene
+            .light_pixels
+            .get(light as usize)
+            .is_some_and(|&px| px < LIGHT_POINT_PIXELS)
+}
+
 /// A point on an area light, as the light-point strategy (s = 1, t = 1) samples it.
 pub(crate) struct LightPoint {
     /// The light.
@@ -138,6 +161,9 @@ pub(crate) struct LightPoint {
 /// The MIS weight (power heuristic) of the camera-ray strategy for the camera ray from `origin`
 /// that met area light `light` at `p` (normal `n`), against the light-point strategy.
 pub(crate) fn camera_ray_weight(scene: &Scene, origin: Vec3, light: u32, p: Vec3, n: Vec3) -> f32 {
+    if !joins_to_lens(scene, light) {
+        return 1.0;
+    }
     let from_lens = Ray::new(origin, (p - origin).normalize_or_zero());
     camera_share(EmittedIntegrator::densities(scene, &from_lens, light, p, n))
 }
@@ -164,7 +190,7 @@ pub(crate) fn splat_light_point(
 ) -> Option<(Vec2, Rgb, Rgb)> {
     let (p, n) = (point.p, point.n);
     let light = &scene.lights[point.light as usize];
-    if !(point.pdf > 0.0) {
+    if !(point.pdf > 0.0) || !joins_to_lens(scene, point.light) {
         return None;
     }
     let cs = scene.camera.sample_wi(p, u_lens)?;
