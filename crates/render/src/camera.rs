@@ -176,6 +176,13 @@ impl Camera {
         )
     }
 
+    /// The density per unit area, at the point `p` with normal `n` that the camera ray `ray`
+    /// (unit direction) meets, of the camera rays through uniform raster points (the camera
+    /// strategy's area density there): p_we(ω) |cos θ| / d², zero outside the film.
+    pub fn area_density(&self, ray: &Ray, p: Vec3, n: Vec3) -> f32 {
+        self.pdf_we(ray).1 * n.dot(ray.d).abs() / (p - ray.o).length_squared()
+    }
+
     /// Samples a lens point as seen from the world point `p_ref` (pbrt-v3's Sample_Wi); the
     /// caller tests visibility.
     pub fn sample_wi(&self, p_ref: Vec3, u: Vec2) -> Option<CameraWiSample> {

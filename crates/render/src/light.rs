@@ -169,17 +169,13 @@ impl Light {
         for i in 0..n * n {
             let u = Vec2::new(((i % n) as f32 + 0.5) / n as f32, ((i / n) as f32 + 0.5) / n as f32);
             let ss = shape.sample_area(meshes, u);
-            let d = ss.p - eye;
-            let d2 = d.length_squared();
-            if !(ss.pdf_area > 0.0) || !(d2 > 0.0) {
+            let w = (ss.p - eye).normalize_or_zero();
+            // Emission towards the camera: the normal faces it (or either side emits).
+            let emits = *two_sided || ss.n.dot(w) < 0.0;
+            if !(ss.pdf_area > 0.0) || w == Vec3::ZERO || !emits {
                 continue;
             }
-            let w = d / d2.sqrt();
-            // Emission towards the camera: the normal faces it (or either side does).
-            let cos = -ss.n.dot(w);
-            let cos = if *two_sided { cos.abs() } else { cos.max(0.0) };
-            let pdf_dir = camera.pdf_we(&Ray::new(eye, w)).1;
-            sum += (pdf_dir * cos / d2) as f64 / ss.pdf_area as f64;
+            sum += camera.area_density(&Ray::new(eye, w), ss.p, ss.n) as f64 / ss.pdf_area as f64;
         }
         let (w, h) = camera.resolution;
         (sum / (n * n) as f64 * w as f64 * h as f64) as f32

@@ -892,7 +892,7 @@ fn haze_scene(res: u32, smoke_scale: f32) -> Scene {
 /// boundary. (A point or spot light *inside* a medium gives the path tracer's light sampling
 /// infinite variance near the light, ∫ dV / d⁴: its images of such a scene cannot serve as a
 /// reference at a few runs.) `absorption` scales σa.
-fn fog_box_scene(res: u32, absorption: f32) -> Scene {
+pub(crate) fn fog_box_scene(res: u32, absorption: f32) -> Scene {
     scene_from_str(&fog_box_scene_text(res, absorption))
 }
 
@@ -1284,9 +1284,7 @@ fn selective_mlt_agrees_with_bdpt_in_homogeneous_media() {
 // ------------------------------------------------ the light seen directly (PSSMLT's, MMLT's pass)
 
 /// Two area lights seen directly through a gas ball (bounded by a sphere without material, in
-/// front of the camera): a 0.6 m quad (two triangles of ~9 pixels each: the camera rays alone
-/// see them, `LIGHT_POINT_PIXELS`) and a 5 cm one (a sixth of a pixel: camera rays and light
-/// points joined to the lens), both inside the gas,
+/// front of the camera): a 0.6 m quad and a 5 cm one (a sixth of a pixel), both inside the gas,
 /// a one-sided quad light turned away (never seen), and a constant infinite light around the
 /// ball. `absorption` scales the gas's chromatic σa.
 fn seen_lights_scene(absorption: f32, filter: &str) -> Scene {

@@ -275,8 +275,10 @@ fn the_mutations_balance_their_flows_on_caustics_from_point_and_spot_lights() {
 /// with its gas a grid. The bidirectional mutation (free-flight densities in T), the lens and
 /// multi-chain perturbations, which keep a medium vertex's distance (for the multi-chain
 /// perturbation: L S S M E, the gas lit through the sphere, and L D D S S M E, 2-pixel
-/// classes), and the propagation perturbation (a medium vertex moved) balance their flows, and
-/// each exchanges paths between classes with medium vertices. (The caustic perturbation's
+/// classes), the propagation perturbation (a medium vertex moved) and the lens subpath
+/// mutation (the camera ray's free flight drawn; also in the fog box, whose camera is inside a
+/// chromatic medium, and in the smoke-filled glass sphere) balance their flows, and each
+/// exchanges paths between classes with medium vertices. (The caustic perturbation's
 /// paths are too rare here for 40 samples per pair.)
 #[test]
 fn the_mutations_balance_their_flows_in_media() {
@@ -305,5 +307,25 @@ fn the_mutations_balance_their_flows_in_media() {
             );
             assert!(worst < 5.0 && chi < 4.0, "{name}, {}: unbalanced", kind.name());
         }
+    }
+    // The lens subpath mutation's free flights from a camera inside a chromatic medium, and
+    // through glass between smoke and gas (a delta surface between two media).
+    for (name, scene) in [
+        ("fog box", crate::medium::fog_box_scene(16, 1.0)),
+        ("smoke in glass", crate::medium::gas_box_scene(16, true, 1.0)),
+    ] {
+        let kind = MutationKind::LensSubpath;
+        let pairs = flows(&scene, kind, (20_000, 2, 8.0, 6), real);
+        let (worst, chi) = report(&format!("{name}, {}", kind.name()), &pairs);
+        let in_media = pairs
+            .iter()
+            .filter(|p| p.from.contains('M') && p.to.contains('M'))
+            .count();
+        assert!(
+            pairs.len() >= 20 && in_media >= 10,
+            "{name}, lens subpath: only {} pairs, {in_media} between classes with medium vertices",
+            pairs.len()
+        );
+        assert!(worst < 5.0 && chi < 4.0, "{name}, lens subpath: unbalanced");
     }
 }

@@ -3,9 +3,10 @@
 //! importance sampling. Light-tracing strategies (t = 1) splat onto the film unfiltered, as
 //! pbrt-v3 does, so renders compare directly with pbrt-v3's.
 //!
-//! Unlike pbrt-v3, the light seen directly (depth 0) has both of its strategies: the camera ray
-//! (s = 0, t = 2) and the light subpath's origin joined to the lens (s = 1, t = 1), weighted as
-//! [`super::emitted`] weighs them. With the camera ray alone, a light much smaller than a pixel
+//! Unlike pbrt-v3, the light seen directly (depth 0) has both of its strategies for the lights
+//! smaller than a pixel and in scenes with media: the camera ray (s = 0, t = 2) and the light
+//! subpath's origin joined to the lens (s = 1, t = 1), weighted as [`super::emitted`] weighs
+//! them (which says when). With the camera ray alone, a light much smaller than a pixel
 //! is a rare, very bright sample (`../shared/scenes/volumetric-caustic`'s 5 × 4 mm light, 3% of
 //! a pixel, made BDPT's image mean 1.16 of the reference in one 60 s render).
 

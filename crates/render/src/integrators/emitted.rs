@@ -10,7 +10,8 @@
 //!   power as BDPT's light subpaths choose it, the point uniform on its area. pbrt-v3's BDPT
 //!   leaves this strategy out; ours has it at depth 0 through this module's `camera_ray_weight`
 //!   and `splat_light_point`, for the lights smaller than a pixel on the image
-//!   ([`LIGHT_POINT_PIXELS`]; the camera rays alone see the others). For such a light it is
+//!   ([`LIGHT_POINT_PIXELS`]) and for every area light in a scene with media (the camera
+//!   rays alone see the others). For a light smaller than a pixel it is
 //!   the only one that finds it: the 5 × 4 mm light of `../shared/scenes/volumetric-caustic`
 //!   covers 3% of a pixel, so 16 camera samples per pixel meet it ~0.5 times per render, every
 //!   light sample does.
@@ -46,10 +47,7 @@ impl EmittedIntegrator {
     /// direction density (over the whole image, whose every sample is one of the pass's)
     /// converted to area, and the light's choice times its area density.
     fn densities(scene: &Scene, ray: &Ray, light: u32, p: Vec3, n: Vec3) -> (f32, f32) {
-        let d = p - ray.o;
-        let d2 = d.length_squared();
-        let cos = n.dot(ray.d).abs();
-        let camera = scene.camera.pdf_we(ray).1 * cos / d2;
+        let camera = scene.camera.area_density(ray, p, n);
         let l = &scene.lights[light as usize];
         let area = match l {
             Light::Area { .. } => l.pdf_le(&scene.meshes, &Ray::new(p, -ray.d), n).0,
@@ -108,7 +106,7 @@ impl EmittedIntegrator {
             return;
         }
         let (i, pick, _) = scene.light_distribution.sample_discrete(u_pick);
-        if !matches!(scene.lights[i], Light::Area { .. }) || !(pick > 0.0) {
+        if !joins_to_lens(scene, i as u32) || !(pick > 0.0) {
             return;
         }
         let Some(ls) = scene.lights[i].sample_le(&scene.meshes, u_pos, u_dir) else {
@@ -125,25 +123,43 @@ impl EmittedIntegrator {
 }
 
 /// The light-point strategy is used for the area lights that cover less than this many pixels
-/// ([`Scene::light_pixels`]): lights smaller than a pixel, which most camera rays miss (the
-/// 5 × 4 mm light of volumetric-caustic covers 0.016 of one at 256²). The camera rays alone see
-/// the others: a camera ray that meets such a light has the value of the part of the pixel it
-/// covers, and inside its silhouette no noise at all, while light points splat it at random
-/// places (the power heuristic weighs by density, and the light points' is the higher wherever
-/// a light is small against the whole image, so it gives them most of the weight there and
-/// adds noise). The strategy cost a lens connection per sample: 11% of BDPT's time on
-/// veach-mis, whose three lights cover 2.6, 260 and 1000 pixels at 320 × 180, with no change
-/// in the error of the lights' pixels (bench/README.md, 2026-12-24).
+/// ([`Scene::light_pixels`], per shape: each triangle of a mesh light is a light) in a scene
+/// without media: lights smaller than a pixel, which most camera rays miss (the 5 × 4 mm
+/// light of volumetric-caustic covers 0.03 of one at 256², in two triangles of 0.016). The
+/// camera rays alone see the others: a camera ray that meets such a light has the value of
+/// the part of the pixel it covers, and inside its silhouette no noise at all, while light
+/// points splat it at random places (the power heuristic weighs by density, and the light
+/// points' is the higher wherever a light is small against the whole image, so it gives them
+/// most of the weight there and adds noise). The strategy cost a lens connection per sample:
+/// 6.5% of BDPT's samples per second on veach-mis, whose three lights cover 2.6, 263 and 1052
+/// pixels at 320 × 180, with no change in the error of the lights' pixels (bench/README.md,
+/// 2026-12-24).
 pub const LIGHT_POINT_PIXELS: f32 = 1.0;
 
-/// True if the light seen directly is sampled by light points joined to the lens for `light`
-/// (an area light covering fewer than [`LIGHT_POINT_PIXELS`]), as well as by camera rays.
+/// True if the light seen directly is sampled by light points joined to the lens for `light`,
+/// as well as by camera rays: an area light (on a shape with a material) covering less than
+/// [`LIGHT_POINT_PIXELS`], or any in a scene with media. (BDPT's camera ray, s = 0, draws its free flight: through
+/// gas it reaches even a large light only with probability Tr, and the light point, which
+/// evaluates Tr, is the better strategy there. Without it, a 0.6 m light in a gas ball gave
+/// BDPT's depth 0 at 16 spp image means 16× as spread out (8 seeds): `tests/medium.rs`,
+/// `bdpt_sees_lights_through_the_filter_as_the_path_tracer_does`, 2026-12-24.)
 pub(crate) fn joins_to_lens(scene: &Scene, light: u32) -> bool {
-    matches!(scene.lights[light as usize], Light::Area { .. })
-        && scene
+    let small = || {
+        scene
             .light_pixels
             .get(light as usize)
             .is_some_and(|&px| px < LIGHT_POINT_PIXELS)
+    };
+    // An area light on a shape without a surface (material "none", "" or "interface") is a
+    // boundary BDPT's camera rays pass through, never counting its emission: the light points
+    // leave it out too.
+    let seen = match scene.lights[light as usize] {
+        Light::Area { prim, .. } => scene.prims[prim as usize]
+            .material
+            .is_some_and(|m| scene.materials[m as usize].has_surface()),
+        _ => false,
+    };
+    seen && (scene.has_media() || small())
 }
 
 /// A point on an area light, as the light-point strategy (s = 1, t = 1) samples it.

@@ -201,7 +201,6 @@ fn density_of(
     domain: &PathDomain,
     total: f64,
 ) -> f64 {
-    let dy = y.densities();
     let pinhole = scene.camera.lens_radius == 0.0;
     let k = x.edges();
     let m = (l + kd as isize) as usize;
@@ -227,10 +226,10 @@ fn density_of(
         // (In media, each new vertex's density includes its distance sampling.)
         let mut ps = 1.0f64;
         for i in first..first + la {
-            ps *= dy.fwd[i] as f64 * y.medium_fwd(i) as f64;
+            ps *= y.fwd_with_medium(i);
         }
         for i in first + la..end {
-            ps *= dy.rev[i] as f64 * y.medium_rev(i) as f64;
+            ps *= y.rev_with_medium(i);
         }
         sum += ps;
     }
@@ -299,12 +298,7 @@ pub(super) fn walk(
     out: &mut Vec<Vertex>,
 ) -> bool {
     for j in 0..n {
-        let v = if scene.has_media() {
-            trace_in_media(scene, ray, &mut medium, mode, rng, rays)
-        } else {
-            trace_vertex(scene, ray, Rgb::WHITE, mode, rays)
-        };
-        let Some(v) = v else {
+        let Some(v) = next_vertex(scene, ray, &mut medium, mode, rng, rays) else {
             return false;
         };
         let escaped = matches!(v.kind, VertexKind::Light { light: None });
@@ -339,13 +333,31 @@ pub(super) fn walk(
     true
 }
 
+/// The next vertex a random walk finds along `ray`, leaving its origin in `medium` (updated to
+/// the medium the vertex is in): [`trace_in_media`] in a scene with media, else the first
+/// surface with a material ([`trace_vertex`]).
+pub(super) fn next_vertex(
+    scene: &Scene,
+    ray: Ray,
+    medium: &mut Option<u32>,
+    mode: TransportMode,
+    rng: &mut Rng,
+    rays: &mut LocalRayCount,
+) -> Option<Vertex> {
+    if scene.has_media() {
+        trace_in_media(scene, ray, medium, mode, rng, rays)
+    } else {
+        trace_vertex(scene, ray, Rgb::WHITE, mode, rays)
+    }
+}
+
 /// The next vertex along `ray` in a scene with media, the ray leaving its origin in `medium`
 /// (updated to the medium the vertex is in): a scattering point drawn by the media's
 /// free-flight sampling ([`crate::medium::Medium::sample`], whose densities
 /// [`crate::path::full::EdgeMedium`] gives), else the first surface with a material (those
 /// without are passed through, changing the medium), else in radiance mode the escaped ray's
 /// end. A surface vertex keeps the medium of the ray that reached it.
-pub(super) fn trace_in_media(
+fn trace_in_media(
     scene: &Scene,
     mut ray: Ray,
     medium: &mut Option<u32>,

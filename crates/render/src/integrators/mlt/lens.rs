@@ -7,9 +7,11 @@
 //!
 //! Densities are those of the eye-direction reduced measure (`FullPath::reduced_densities`),
 //! in which the lens subpath's only free vertex is the one the camera sees: the vertices behind
-//! the delta chain are determined by it.
+//! the delta chain are determined by it. In a scene with media the lens subpath mutation draws
+//! the camera ray's free flight, and its T has each edge's free-flight factor
+//! (`MltPath::medium_rev`) as well.
 
-use super::bidirectional::{rng_2d, trace_in_media};
+use super::bidirectional::{next_vertex, rng_2d};
 use super::state::{Kept, MltPath};
 use super::{delta_lobe, MediumEnd, MutationContext, Proposal};
 use crate::bsdf::{BxdfFlags, TransportMode};
@@ -49,7 +51,6 @@ fn trace_lens_subpath(cx: &mut MutationContext, mut ray: Ray, lobes: Lobes) -> O
     // The point the ray leaves (its origin is offset off a surface).
     let mut from = ray.o;
     // The medium the ray travels in (free flights drawn only for `Lobes::Sampled`).
-    let free_flight = matches!(lobes, Lobes::Sampled) && scene.has_media();
     let mut medium = scene.camera_medium;
     loop {
         if let Lobes::Same(flags, Some(end)) = &lobes {
@@ -58,9 +59,9 @@ fn trace_lens_subpath(cx: &mut MutationContext, mut ray: Ray, lobes: Lobes) -> O
                 return Some(out);
             }
         }
-        let mut v = match free_flight {
-            true => trace_in_media(scene, ray, &mut medium, TransportMode::Radiance, cx.rng, cx.rays)?,
-            false => trace_vertex(scene, ray, Rgb::WHITE, TransportMode::Radiance, cx.rays)?,
+        let mut v = match lobes {
+            Lobes::Sampled => next_vertex(scene, ray, &mut medium, TransportMode::Radiance, cx.rng, cx.rays)?,
+            Lobes::Same(..) => trace_vertex(scene, ray, Rgb::WHITE, TransportMode::Radiance, cx.rays)?,
         };
         let wo = -ray.d;
         let next = match &lobes {
@@ -89,7 +90,7 @@ fn trace_lens_subpath(cx: &mut MutationContext, mut ray: Ray, lobes: Lobes) -> O
                 v.delta = true;
                 let si = v.si?;
                 out.push(v);
-                if free_flight {
+                if scene.has_media() {
                     medium = scene.medium_after(&si, s.wi, medium);
                 }
                 ray = Scene::spawn_ray(si.p, si.n, s.wi);
@@ -147,8 +148,7 @@ fn lens_subpath_density(scene: &Scene, x: &MltPath) -> f64 {
     if v[j + 1..k].iter().any(|w| w.is_connectible(scene)) || (j > 0 && !v[j].is_connectible(scene)) {
         return 0.0;
     }
-    let d = x.densities();
-    (j..k).map(|i| d.rev[i] as f64 * x.medium_rev(i) as f64).product()
+    (j..k).map(|i| x.rev_with_medium(i)).product()
 }
 
 /// The lens subpath mutation: a new image point (`u_image`, uniform over the raster), a fresh

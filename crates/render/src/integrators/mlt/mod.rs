@@ -11,7 +11,7 @@
 //!
 //! The Monte Carlo part (§11.5): direct lighting (paths of one or two edges) is rendered by a
 //! path tracer of depth 1 when `direct_spp > 0` (the light seen directly by
-//! [`super::emitted`]'s two strategies), and with it the paths that see a light
+//! [`super::emitted`]'s strategies), and with it the paths that see a light
 //! through delta vertices only (L S⁺ E) for the lights not much brighter than the image
 //! (`state::MonteCarloLights`: the chains would hold each of their glints as an island),
 //! which it traces on through specular bounces; the chains sample the rest. Paths through

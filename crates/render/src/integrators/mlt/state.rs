@@ -254,8 +254,8 @@ pub struct MltPath {
     /// state keeps it across its rejected proposals).
     deletions_total: std::sync::OnceLock<f64>,
     /// In a scene with media, what the media along each edge do (empty otherwise): f
-    /// includes their transmittance, and the bidirectional mutation's T their distance
-    /// sampling ([`Self::medium_fwd`], [`Self::medium_rev`]).
+    /// includes their transmittance, and the bidirectional and lens subpath mutations' T their
+    /// distance sampling ([`Self::medium_fwd`], [`Self::medium_rev`]).
     media: Vec<EdgeMedium>,
 }
 
@@ -293,6 +293,16 @@ impl MltPath {
     /// The same for x_i sampled from x_{i+1} (`densities().rev[i]`).
     pub fn medium_rev(&self, i: usize) -> f32 {
         self.media.get(i).map_or(1.0, |e| e.rev)
+    }
+    /// The density of x_i sampled from x_{i−1}, its free flight included:
+    /// `densities().fwd[i]` × [`Self::medium_fwd`].
+    pub fn fwd_with_medium(&self, i: usize) -> f64 {
+        self.densities.fwd[i] as f64 * self.medium_fwd(i) as f64
+    }
+    /// The density of x_i sampled from x_{i+1}, its free flight included:
+    /// `densities().rev[i]` × [`Self::medium_rev`].
+    pub fn rev_with_medium(&self, i: usize) -> f64 {
+        self.densities.rev[i] as f64 * self.medium_rev(i) as f64
     }
     /// True if a vertex of the path scatters in a medium.
     pub fn has_medium_vertex(&self) -> bool {
