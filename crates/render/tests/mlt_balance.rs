@@ -282,17 +282,27 @@ fn the_mutations_balance_their_flows_on_caustics_from_point_and_spot_lights() {
 /// paths are too rare here for 40 samples per pair.)
 #[test]
 fn the_mutations_balance_their_flows_in_media() {
-    for (name, scene) in [
-        ("gas box", crate::medium::gas_box_scene(16, false, 1.0)),
-        ("grid gas box", crate::medium::grid_gas_box_scene(16, 1.0)),
+    let all = [
+        (MutationKind::Bidirectional, (20_000, 2, 8.0, 6), 20),
+        (MutationKind::LensSubpath, (20_000, 2, 8.0, 6), 20),
+        (MutationKind::LensPerturbation, (10_000, 2, 4.0, 6), 40),
+        (MutationKind::MultiChainPerturbation, (80_000, 8, 2.0, 6), 2),
+        (MutationKind::PropagationPerturbation, (10_000, 2, 4.0, 6), 40),
+    ];
+    // The lens subpath mutation's free flights also from a camera inside a chromatic medium,
+    // and through glass between smoke and gas (a delta surface between two media).
+    let lens_subpath = &all[1..2];
+    for (name, scene, kinds) in [
+        ("gas box", crate::medium::gas_box_scene(16, false, 1.0), &all[..]),
+        ("grid gas box", crate::medium::grid_gas_box_scene(16, 1.0), &all[..]),
+        ("fog box", crate::medium::fog_box_scene(16, 1.0), lens_subpath),
+        (
+            "smoke in glass",
+            crate::medium::gas_box_scene(16, true, 1.0),
+            lens_subpath,
+        ),
     ] {
-        for (kind, sizes, min_pairs) in [
-            (MutationKind::Bidirectional, (20_000, 2, 8.0, 6), 20),
-            (MutationKind::LensSubpath, (20_000, 2, 8.0, 6), 20),
-            (MutationKind::LensPerturbation, (10_000, 2, 4.0, 6), 40),
-            (MutationKind::MultiChainPerturbation, (80_000, 8, 2.0, 6), 2),
-            (MutationKind::PropagationPerturbation, (10_000, 2, 4.0, 6), 40),
-        ] {
+        for &(kind, sizes, min_pairs) in kinds {
             let pairs = flows(&scene, kind, sizes, real);
             let (worst, chi) = report(&format!("{name}, {}", kind.name()), &pairs);
             let in_media = pairs
@@ -307,25 +317,5 @@ fn the_mutations_balance_their_flows_in_media() {
             );
             assert!(worst < 5.0 && chi < 4.0, "{name}, {}: unbalanced", kind.name());
         }
-    }
-    // The lens subpath mutation's free flights from a camera inside a chromatic medium, and
-    // through glass between smoke and gas (a delta surface between two media).
-    for (name, scene) in [
-        ("fog box", crate::medium::fog_box_scene(16, 1.0)),
-        ("smoke in glass", crate::medium::gas_box_scene(16, true, 1.0)),
-    ] {
-        let kind = MutationKind::LensSubpath;
-        let pairs = flows(&scene, kind, (20_000, 2, 8.0, 6), real);
-        let (worst, chi) = report(&format!("{name}, {}", kind.name()), &pairs);
-        let in_media = pairs
-            .iter()
-            .filter(|p| p.from.contains('M') && p.to.contains('M'))
-            .count();
-        assert!(
-            pairs.len() >= 20 && in_media >= 10,
-            "{name}, lens subpath: only {} pairs, {in_media} between classes with medium vertices",
-            pairs.len()
-        );
-        assert!(worst < 5.0 && chi < 4.0, "{name}, lens subpath: unbalanced");
     }
 }
