@@ -181,6 +181,35 @@ impl Light {
         (sum / (n * n) as f64 * w as f64 * h as f64) as f32
     }
 
+    /// [`Self::pixels_covered`] of every light in `lights`, except that the triangles of one
+    /// mesh light each get the mesh's total: they are one emitter on the image, and a camera
+    /// ray inside its silhouette sees it whatever triangle it meets.
+    pub fn pixels_covered_by_emitters(
+        lights: &[Light],
+        meshes: &[TriangleMesh],
+        camera: &crate::camera::Camera,
+    ) -> Vec<f32> {
+        let mesh_of = |l: &Light| match l {
+            Light::Area {
+                shape: Shape::Triangle { mesh, .. },
+                ..
+            } => Some(*mesh),
+            _ => None,
+        };
+        let own: Vec<f32> = lights.iter().map(|l| l.pixels_covered(meshes, camera)).collect();
+        let mut per_mesh = std::collections::HashMap::new();
+        for (l, px) in lights.iter().zip(&own) {
+            if let Some(m) = mesh_of(l) {
+                *per_mesh.entry(m).or_insert(0.0f32) += px;
+            }
+        }
+        lights
+            .iter()
+            .zip(own)
+            .map(|(l, px)| mesh_of(l).map_or(px, |m| per_mesh[&m]))
+            .collect()
+    }
+
     /// Sets the scene's bounding sphere (distant and infinite lights need it).
     pub fn preprocess(&mut self, center: Vec3, radius: f32) {
         match self {

@@ -158,13 +158,14 @@ fn sphere_light_sampling() {
     });
 }
 
-/// `Light::pixels_covered` (which lights the light-point strategy serves at depth 0): a sphere
-/// light of radius 0.1 five units ahead of a 90° camera at 64 × 64 subtends Ω = 2π(1 − cos α),
-/// sin α = 0.02, i.e. Ω / (2/64)² = 1.287 pixels at the image's centre; a 0.5 × 0.5 one-sided
-/// quad two units ahead covers (0.5/2)² / (2/64)² = 64 pixels with its emitting side towards
-/// the camera and none turned the other way; a light behind the camera none. (The sphere's estimate comes from 64 points
-/// on its area, half of them on its far side: 5% allowed; the quad's is exact up to the
-/// density's variation over it, 1%.)
+/// `Light::pixels_covered_by_emitters` (which lights the light-point strategy serves at depth
+/// 0): a sphere light of radius 0.1 five units ahead of a 90° camera at 64 × 64 subtends
+/// Ω = 2π(1 − cos α), sin α = 0.02, i.e. Ω / (2/64)² = 1.287 pixels at the image's centre; a
+/// 0.5 × 0.5 one-sided quad two units ahead covers (0.5/2)² / (2/64)² = 64 pixels with its
+/// emitting side towards the camera (each of its two triangles is given the quad's total) and
+/// none turned the other way; a light behind the camera none. (The sphere's estimate comes from
+/// 64 points on its area, half of them on its far side: 5% allowed; the quad's is exact up to
+/// the density's variation over it, 1%.)
 #[test]
 fn lights_know_how_many_pixels_they_cover() {
     let scene = |shapes: &str| {
@@ -195,13 +196,18 @@ fn lights_know_how_many_pixels_they_cover() {
         )
     };
     let s = scene(&(light("", &quad(2.0, true)) + &light("", &quad(2.0, false))));
-    // Two triangles each.
-    let facing: f64 = s.light_pixels[..2].iter().map(|&p| p as f64).sum();
-    let away: f64 = s.light_pixels[2..].iter().map(|&p| p as f64).sum();
-    let (facing, away) = if facing > away { (facing, away) } else { (away, facing) };
-    assert!(
-        (facing / 64.0 - 1.0).abs() < 0.01,
-        "quad facing the camera: {facing} pixels, expected 64"
-    );
-    assert_eq!(away, 0.0, "a one-sided quad facing away covers no pixel");
+    // Two triangles each, each given its mesh's total (one emitter on the image).
+    let px = &s.light_pixels;
+    let (facing, away) = if px[0] > px[2] {
+        (&px[..2], &px[2..])
+    } else {
+        (&px[2..], &px[..2])
+    };
+    for &p in facing {
+        assert!(
+            (p / 64.0 - 1.0).abs() < 0.01,
+            "quad facing the camera: {p} pixels, expected 64"
+        );
+    }
+    assert_eq!(away, [0.0, 0.0], "a one-sided quad facing away covers no pixel");
 }

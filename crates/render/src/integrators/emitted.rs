@@ -123,7 +123,7 @@ impl EmittedIntegrator {
 }
 
 /// The light-point strategy is used for the area lights that cover less than this many pixels
-/// ([`Scene::light_pixels`], per shape: each triangle of a mesh light is a light) in a scene
+/// ([`Scene::light_pixels`]: a mesh light's triangles count as the whole mesh) in a scene
 /// without media: lights smaller than a pixel, which most camera rays miss (the 5 × 4 mm
 /// light of volumetric-caustic covers 0.03 of one at 256², in two triangles of 0.016). The
 /// camera rays alone see the others: a camera ray that meets such a light has the value of

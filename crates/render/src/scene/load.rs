@@ -536,7 +536,7 @@ pub fn build(desc: &SceneDesc, opts: &LoadOptions, name: String) -> Result<Scene
     };
 
     let pass_through = prims.iter().any(|p| p.material.is_none());
-    let light_pixels = lights.iter().map(|l| l.pixels_covered(&meshes, &camera)).collect();
+    let light_pixels = Light::pixels_covered_by_emitters(&lights, &meshes, &camera);
     Ok(Scene {
         light_pixels,
         meshes,

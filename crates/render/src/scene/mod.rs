@@ -110,8 +110,9 @@ pub struct Scene {
     pub camera_medium: Option<u32>,
     /// The medium each light is in, indexed as [`Scene::lights`] (`None`: vacuum).
     pub light_media: Vec<Option<u32>>,
-    /// Per light, about how many of the camera's pixels it covers
-    /// ([`crate::light::Light::pixels_covered`]; 0 for lights without a surface).
+    /// Per light, about how many of the camera's pixels its emitter covers (a mesh light's
+    /// triangles the whole mesh's: [`crate::light::Light::pixels_covered_by_emitters`]; 0 for
+    /// lights without a surface).
     pub light_pixels: Vec<f32>,
     /// Where each medium's `MakeNamedMedium` is (`file:line:column`), indexed as [`Scene::media`].
     pub media_locs: Vec<String>,
