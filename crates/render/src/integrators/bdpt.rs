@@ -84,9 +84,10 @@ pub struct BdptIntegrator {
     /// Which light-tracing (t = 1) splats count and their factor ([`LightSplats::of`] the
     /// film; every splat, unscaled, by default).
     pub light: LightSplats,
-    /// Whether depth 0 has the strategy (s = 1, t = 1) beside the camera ray for the lights
-    /// smaller than a pixel (the module docs, [`emitted::LIGHT_POINT_PIXELS`]; on by default,
-    /// for [`Strategies::All`] when depth 0 is rendered).
+    /// Whether depth 0 has the strategy (s = 1, t = 1) beside the camera ray, for the lights
+    /// smaller than a pixel and in scenes with media (the module docs,
+    /// [`emitted::LIGHT_POINT_PIXELS`]; on by default, for [`Strategies::All`] when depth 0 is
+    /// rendered).
     pub light_to_lens: bool,
     /// Selective MLT's Monte Carlo pass: the paths its split gives the chains are left out,
     /// and offered to its reservoir as chain seeds (None: every path counts).

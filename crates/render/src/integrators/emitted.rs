@@ -138,11 +138,12 @@ pub const LIGHT_POINT_PIXELS: f32 = 1.0;
 
 /// True if the light seen directly is sampled by light points joined to the lens for `light`,
 /// as well as by camera rays: an area light (on a shape with a material) covering less than
-/// [`LIGHT_POINT_PIXELS`], or any in a scene with media. (BDPT's camera ray, s = 0, draws its free flight: through
-/// gas it reaches even a large light only with probability Tr, and the light point, which
-/// evaluates Tr, is the better strategy there. Without it, a 0.6 m light in a gas ball gave
-/// BDPT's depth 0 at 16 spp image means 16× as spread out (8 seeds): `tests/medium.rs`,
-/// `bdpt_sees_lights_through_the_filter_as_the_path_tracer_does`, 2026-12-24.)
+/// [`LIGHT_POINT_PIXELS`], or any in a scene with media. (BDPT's camera ray, s = 0, draws its
+/// free flight: through gas it reaches even a large light only with probability Tr, and the
+/// light point, which evaluates Tr, is the better strategy there. Without it, a 0.6 m light in
+/// a gas ball gave BDPT's depth 0 at 16 spp image means 15× as spread out over 8 seeds:
+/// `tests/medium.rs`, `bdpt_sees_lights_through_the_filter_as_the_path_tracer_does`,
+/// 2026-12-24.)
 pub(crate) fn joins_to_lens(scene: &Scene, light: u32) -> bool {
     let small = || {
         scene
