@@ -38,13 +38,11 @@ impl PathDensities {
     /// path's strategies in a scene with media.
     pub fn with_media(&self, media: &[EdgeMedium]) -> PathDensities {
         let mut d = self.clone();
-        for (e, m) in media.iter().enumerate() {
-            if let Some(f) = d.fwd.get_mut(e + 1) {
-                *f *= m.fwd;
-            }
-            if let Some(r) = d.rev.get_mut(e) {
-                *r *= m.rev;
-            }
+        for (i, f) in d.fwd.iter_mut().enumerate() {
+            *f *= EdgeMedium::fwd_factor(media, i);
+        }
+        for (i, r) in d.rev.iter_mut().enumerate() {
+            *r *= EdgeMedium::rev_factor(media, i);
         }
         d
     }
@@ -508,6 +506,18 @@ pub struct EdgeMedium {
 }
 
 impl EdgeMedium {
+    /// The factor free-flight sampling puts into the density of x_i sampled from x_{i−1}
+    /// (edge i − 1's `fwd`; 1 for x₀ and without media), `media` one entry per edge.
+    pub fn fwd_factor(media: &[EdgeMedium], i: usize) -> f32 {
+        i.checked_sub(1).and_then(|e| media.get(e)).map_or(1.0, |e| e.fwd)
+    }
+
+    /// The same for x_i sampled from x_{i+1} (edge i's `rev`; 1 for the last vertex and
+    /// without media).
+    pub fn rev_factor(media: &[EdgeMedium], i: usize) -> f32 {
+        media.get(i).map_or(1.0, |e| e.rev)
+    }
+
     /// `f` (a path's unoccluded contribution, per channel) times the transmittance of every
     /// edge in `media`: f(x̄) in a scene with media.
     pub fn times_transmittance(f: [f64; 3], media: &[EdgeMedium]) -> [f64; 3] {

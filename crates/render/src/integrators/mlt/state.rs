@@ -285,14 +285,11 @@ impl MltPath {
     /// The factor free-flight sampling puts into the density of x_i sampled from x_{i−1}
     /// (`densities().fwd[i]` leaves it out): 1 without media and for x₀.
     pub fn medium_fwd(&self, i: usize) -> f32 {
-        match i.checked_sub(1).and_then(|e| self.media.get(e)) {
-            Some(e) => e.fwd,
-            None => 1.0,
-        }
+        EdgeMedium::fwd_factor(&self.media, i)
     }
     /// The same for x_i sampled from x_{i+1} (`densities().rev[i]`).
     pub fn medium_rev(&self, i: usize) -> f32 {
-        self.media.get(i).map_or(1.0, |e| e.rev)
+        EdgeMedium::rev_factor(&self.media, i)
     }
     /// The density of x_i sampled from x_{i−1}, its free flight included:
     /// `densities().fwd[i]` × [`Self::medium_fwd`].
