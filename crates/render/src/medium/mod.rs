@@ -128,9 +128,9 @@ impl FreeFlight {
 impl Medium {
     /// [`FreeFlight`] along the piece of `ray` (unit direction) of length `len`; a homogeneous
     /// medium's transmittance is taken up to `t` (the ray's parameter of the piece's end: `len`
-    /// but for the ray offsets at a surface, as before grids were rendered), a grid's over
-    /// `len`, like its densities (one optical depth serves both). Homogeneous: pbrt-v3's
-    /// free-flight sampling (see [`HomogeneousMedium::scatter_density`]). Grid: delta tracking draws the analogue
+    /// but for the ray offsets at a surface), a grid's over `len`, like its densities (one
+    /// optical depth serves both). Homogeneous: pbrt-v3's free-flight sampling (see
+    /// [`HomogeneousMedium::scatter_density`]). Grid: delta tracking draws the analogue
     /// process of extinction σ̄ρ (σ̄ = avg σt, ρ the density scale), so with the exact optical
     /// depth D ([`GridDensityMedium::optical_depth`]) a piece is passed with probability
     /// exp(−σ̄D) and an end is scattered at with density σ̄ρ(end) exp(−σ̄D).
