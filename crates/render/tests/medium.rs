@@ -647,8 +647,10 @@ fn white_furnace_with_the_camera_inside_the_medium() {
     assert_furnace("camera in the medium", &volpath_image(&scene, 32, 4, 10_000, true));
 }
 
-/// The camera in an absorbing medium with no boundary at all: every camera ray is absorbed
-/// (σt > 0 out to infinity), so the image is black although the environment shines.
+/// The camera in an absorbing medium with no boundary at all: the medium fills
+/// [`Scene::media_sphere`] (radius 8 here: twice the camera's distance), whose optical depth of
+/// at least 4 absorbs all but e⁻⁴–e⁻¹² of the environment's light; at 4 spp no camera ray of
+/// this seed gets through, so the image is black although the environment shines.
 #[test]
 fn camera_in_an_unbounded_absorbing_medium_sees_nothing() {
     let absorbing =
@@ -664,6 +666,57 @@ fn camera_in_an_unbounded_absorbing_medium_sees_nothing() {
     assert!(
         volpath_image(&vacuum, 4, 5, 100, true).mean_luminance() > 0.5,
         "the medium is unused"
+    );
+}
+
+/// A 16×16 view of a matte unit sphere from distance 4, the camera in fog with no boundary
+/// anywhere, under a constant environment of radiance 1 declared in the fog (lights take the
+/// current outside medium). The fog's blue channel does not interact (σt = 0), its red and green
+/// scatter and absorb (σa 0.02 × `absorption`); it fills [`Scene::media_sphere`] and no more.
+fn unbounded_fog_scene(absorption: f32) -> Scene {
+    let a = 0.02 * absorption;
+    scene_from_str(&format!(
+        "MediumInterface \"fog\"\nLookAt 0 0 -4 0 0 0 0 1 0\nCamera \"perspective\" \"float fov\" 40\n\
+         Sampler \"random\"\nPixelFilter \"box\" \"float xwidth\" 0.5 \"float ywidth\" 0.5\n\
+         Film \"image\" \"integer xresolution\" 16 \"integer yresolution\" 16\n\
+         WorldBegin\nMakeNamedMedium \"fog\" \"string type\" \"homogeneous\" \"rgb sigma_a\" [{a} {a} 0] \
+         \"rgb sigma_s\" [0.1 0.05 0] \"float g\" 0.3\n\
+         MediumInterface \"\" \"fog\"\nLightSource \"infinite\" \"rgb L\" [1 1 1]\n\
+         MediumInterface \"\" \"\"\nMaterial \"matte\" \"rgb Kd\" [0.5 0.5 0.5]\nShape \"sphere\"\nWorldEnd\n"
+    ))
+}
+
+/// Light from infinity through a medium with no boundary: every estimator takes the medium to
+/// end where [`Scene::media_sphere`] ends, so the path tracer with light sampling (its shadow
+/// rays to the environment's far point) and without (its escaping rays' free flights), BDPT
+/// (the environment's emitted rays start where the fog ends, and their first vertices'
+/// densities assume it) and Veach MLT (the walks' escaping free flights, and T) agree: 8 runs
+/// each, [`agreement`] with 4×4-pixel blocks. Before the media sphere, shadow rays crossed the
+/// fog to a finite far point while escaping rays' free flights ran to infinity (where every
+/// channel with σt > 0 scatters), so the path tracer without light sampling lost the red and
+/// green of the environment that the one with it saw. Negative control: the path tracer's
+/// image of the scene with 3× the absorption disagrees.
+#[test]
+fn light_from_infinity_crosses_an_unbounded_medium_alike_in_every_estimator() {
+    let scene = unbounded_fog_scene(1.0);
+    assert_eq!(scene.camera_medium, Some(0));
+    let k = 8;
+    let nee: Vec<Image> = (0..k).map(|i| volpath_image(&scene, 64, 2100 + i, 6, true)).collect();
+    let escapes: Vec<Image> = (0..k).map(|i| volpath_image(&scene, 64, 2200 + i, 6, false)).collect();
+    assert_agree("volpath with light sampling vs without", &nee, &escapes, 4);
+    let bdpt = runs(&scene, "bdpt", k, 2300, 32, 6);
+    assert_agree("bdpt vs volpath", &bdpt, &nee, 4);
+    let mlt = runs(&scene, "mlt", k, 2400, 256, 6);
+    assert_agree("mlt vs bdpt", &mlt, &bdpt, 4);
+    let darker: Vec<Image> = (0..k)
+        .map(|i| volpath_image(&unbounded_fog_scene(3.0), 64, 2500 + i, 6, true))
+        .collect();
+    assert_disagree(
+        "volpath vs volpath with 3× the absorption",
+        &nee,
+        &darker,
+        4,
+        "the agreement test does not see 3× the absorption",
     );
 }
 

@@ -65,7 +65,7 @@ impl EmittedIntegrator {
             ctx.rays.intersect += 1;
             let hit = scene.intersect(&ray);
             if let Some(m) = medium {
-                let t = hit.as_ref().map_or(f32::INFINITY, |si| si.t);
+                let t = hit.as_ref().map_or_else(|| scene.media_exit(&ray), |si| si.t);
                 tr *= scene.media[m as usize].tr(&ray, t, &mut || sampler.get_1d());
                 if tr.is_black() {
                     return Rgb::BLACK;

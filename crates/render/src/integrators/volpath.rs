@@ -93,9 +93,14 @@ where
     if f.is_black() {
         return Rgb::BLACK;
     }
+    // A light at infinity: its light crosses the media to where they end.
+    let to = match light.is_infinite() || light.is_delta_direction() {
+        true => scene.far_point(p, ls.wi),
+        false => ls.p,
+    };
     let tr = scene.tr(
         (p, n),
-        (ls.p, ls.n),
+        (to, ls.n),
         medium_of(ls.wi),
         &mut || sampler.get_1d(),
         &mut ctx.rays,

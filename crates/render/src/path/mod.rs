@@ -367,7 +367,7 @@ impl Vertex {
         let inv = 1.0 / d2;
         let w = w * inv.sqrt();
         let mut pdf = if self.is_infinite_light(scene) {
-            let r = scene.world_radius;
+            let r = scene.infinity_disk_radius;
             1.0 / (std::f32::consts::PI * r * r)
         } else {
             let Some(l) = self.light_index(scene) else { return 0.0 };
@@ -754,7 +754,8 @@ fn random_walk_in_media(
 
 /// The transmittance between two vertices of a connection (black if a surface with a material
 /// is in the way), leaving `a` in the medium on the side of `b`: [`Scene::tr`]. A light vertex
-/// at infinity stands for the direction towards it, followed past the scene's bounds.
+/// at infinity stands for the direction towards it, followed to where media end
+/// ([`Scene::far_point`]).
 pub fn connection_tr(scene: &Scene, a: &Vertex, b: &Vertex, sampler: &mut Sampler, rays: &mut LocalRayCount) -> Rgb {
     let (pa, pb) = connection_ends(scene, a, b);
     let (from, to) = if a.is_infinite_light(scene) { (b, a) } else { (a, b) };
@@ -764,12 +765,9 @@ pub fn connection_tr(scene: &Scene, a: &Vertex, b: &Vertex, sampler: &mut Sample
 
 /// The two ends (point, geometric normal) of the segment between `a` and `b` as [`Scene::tr`]
 /// takes them, from the finite end first: a light vertex at infinity stands for the direction
-/// towards it, followed past the scene's bounds.
+/// towards it, followed to where media end ([`Scene::far_point`]).
 fn connection_ends(scene: &Scene, a: &Vertex, b: &Vertex) -> ((Vec3, Vec3), (Vec3, Vec3)) {
-    let far = |from: &Vertex, to: &Vertex| {
-        let d = (to.p - from.p).normalize_or_zero();
-        from.p + d * (2.0 * scene.world_radius + (from.p - scene.bounds.center()).length())
-    };
+    let far = |from: &Vertex, to: &Vertex| scene.far_point(from.p, (to.p - from.p).normalize_or_zero());
     if b.is_infinite_light(scene) {
         ((a.p, a.ng), (far(a, b), Vec3::ZERO))
     } else if a.is_infinite_light(scene) {
@@ -994,7 +992,14 @@ fn sample_light_emission(scene: &Scene, u: f32, u1: Vec2, u2: Vec2) -> Option<(L
         le.n.dot(le.ray.d).abs()
     };
     let beta = le.le * (cos / (light_pdf * le.pdf_pos * le.pdf_dir));
-    let ray = Ray::new(crate::geometry::offset_ray_origin(le.ray.o, le.n, le.ray.d), le.ray.d);
+    let mut ray = Ray::new(crate::geometry::offset_ray_origin(le.ray.o, le.n, le.ray.d), le.ray.d);
+    let light = &scene.lights[li];
+    if scene.has_media() && (light.is_infinite() || light.is_delta_direction()) {
+        // Light from infinity enters the media where they end (`Scene::media_sphere`), as
+        // the densities of its first vertex assume: start the ray there (no surface lies
+        // between it and the disk).
+        ray.o = ray.at(scene.media_span(&ray).0);
+    }
     Some((origin, ray, beta))
 }
 

@@ -484,9 +484,23 @@ pub fn build(desc: &SceneDesc, opts: &LoadOptions, name: String) -> Result<Scene
             light_media.push(ld.medium.map(|i| i as u32));
         }
     }
+    // --- Camera (before the lights at infinity, whose disk in a medium depends on it).
+    let camera = build_camera(desc, resolution, crop_window, &mut warnings)?;
     let (center, radius) = bounds.bounding_sphere();
+    let media_sphere = super::media_sphere_of(&bounds, radius.max(1e-3), &camera);
+    // A light at infinity in a medium lights all of it, out to where media end: then every
+    // light at infinity emits through the media sphere's disk (escaped rays stand for them all).
+    let in_medium = lights
+        .iter()
+        .zip(&light_media)
+        .any(|(l, m)| m.is_some() && (l.is_infinite() || l.is_delta_direction()));
+    let disk = if in_medium {
+        media_sphere
+    } else {
+        (center, radius.max(1e-3))
+    };
     for l in &mut lights {
-        l.preprocess(center, radius);
+        l.preprocess(disk.0, disk.1);
     }
     let powers: Vec<f32> = lights.iter().map(|l| l.power().luminance()).collect();
     if lights.is_empty() {
@@ -511,9 +525,6 @@ pub fn build(desc: &SceneDesc, opts: &LoadOptions, name: String) -> Result<Scene
         .filter(|(_, l)| l.is_infinite())
         .map(|(i, _)| i as u32)
         .collect();
-
-    // --- Camera.
-    let camera = build_camera(desc, resolution, crop_window, &mut warnings)?;
 
     let accel: Box<dyn RayCaster> = match opts.accel {
         AccelKind::Bvh => Box::new(Bvh::build(
@@ -550,6 +561,7 @@ pub fn build(desc: &SceneDesc, opts: &LoadOptions, name: String) -> Result<Scene
         accel,
         bounds,
         world_radius: radius.max(1e-3),
+        infinity_disk_radius: disk.1,
         settings: SceneSettings {
             integrator,
             max_depth,

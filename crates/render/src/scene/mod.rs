@@ -90,9 +90,11 @@ pub struct Scene {
     pub accel: Box<dyn RayCaster>,
     /// World bounds.
     pub bounds: Bounds3,
-    /// Radius of the world's bounding sphere (at least 1e-3): the disk through which lights at
-    /// infinity emit.
+    /// Radius of the world's bounding sphere (at least 1e-3).
     pub world_radius: f32,
+    /// Radius of the disk through which lights at infinity emit: the world's radius, or
+    /// [`Self::media_sphere`]'s when a light at infinity is in a medium.
+    pub infinity_disk_radius: f32,
     /// What the file asked for.
     pub settings: SceneSettings,
     /// Participating media (indexed by [`MediumInterface`]s), in `MakeNamedMedium` order.
@@ -166,6 +168,43 @@ impl Scene {
     pub fn has_media(&self) -> bool {
         !self.media.is_empty()
     }
+    /// The sphere at which media end (centre, radius): centred on the world's bounds, of twice
+    /// the larger of the world's radius and the camera's distance from the centre. The medium
+    /// outside every boundary (the camera's, say, with no boundary around it) fills this sphere
+    /// and no more, so light from infinity crosses a finite stretch of it, as pbrt-v3's light
+    /// sampling has it (its far point lies two world radii out). Every estimator and density
+    /// takes that end from here: the far point of a connection to a light at infinity
+    /// ([`Self::far_point`]), the end of an escaping ray's free flight ([`Self::media_exit`]), and
+    /// the start of a light at infinity's emitted ray in a medium. A light at infinity that is
+    /// itself in a medium emits through a disk as wide as this sphere (its light reaches every
+    /// point of the medium, and BDPT's densities assume so).
+    pub fn media_sphere(&self) -> (Vec3, f32) {
+        media_sphere_of(&self.bounds, self.world_radius, &self.camera)
+    }
+    /// The ray parameters (t_in, t_out) at which `ray`'s line enters and leaves
+    /// [`Self::media_sphere`] (t_in < 0 when the origin is inside; (0, 0) if the line misses it).
+    pub fn media_span(&self, ray: &Ray) -> (f32, f32) {
+        let (c, r) = self.media_sphere();
+        let oc = ray.o - c;
+        let a = ray.d.length_squared();
+        let b = oc.dot(ray.d);
+        let disc = b * b - a * (oc.length_squared() - r * r);
+        if !(a > 0.0) || !(disc >= 0.0) {
+            return (0.0, 0.0);
+        }
+        let q = disc.sqrt();
+        ((-b - q) / a, ((-b + q) / a).max(0.0))
+    }
+    /// Where the free flight of a ray that leaves the scene ends: the ray parameter at which it
+    /// leaves [`Self::media_sphere`].
+    pub fn media_exit(&self, ray: &Ray) -> f32 {
+        self.media_span(ray).1
+    }
+    /// The point a light at infinity in direction `d` (unit) stands for, seen from `p`: where
+    /// the line leaves [`Self::media_sphere`] (beyond every surface).
+    pub fn far_point(&self, p: Vec3, d: Vec3) -> Vec3 {
+        p + d * self.media_exit(&Ray::new(p, d))
+    }
     /// The medium light `i` is in (`None`: vacuum).
     #[inline]
     pub fn light_medium(&self, i: u32) -> Option<u32> {
@@ -187,7 +226,7 @@ impl Scene {
         }
     }
     /// Free-flight (or delta-tracking) sampling of medium `m` along `ray` up to the surface it
-    /// hits (`hit`; `None`: to infinity), with the sample's weight multiplied into `beta`;
+    /// hits (`hit`; `None`: to where media end, [`Self::media_exit`]), with the sample's weight multiplied into `beta`;
     /// `None` if the throughput is then black or not finite (the path ends).
     #[inline]
     pub fn sample_medium(
@@ -198,7 +237,7 @@ impl Scene {
         beta: &mut Rgb,
         u: &mut impl FnMut() -> f32,
     ) -> Option<crate::medium::MediumSample> {
-        let t_hit = hit.map_or(f32::INFINITY, |si| si.t);
+        let t_hit = hit.map_or_else(|| self.media_exit(ray), |si| si.t);
         let ms = self.media[m as usize].sample(ray, t_hit, u);
         *beta *= ms.beta;
         (!beta.is_black() && beta.is_finite()).then_some(ms)
@@ -323,4 +362,12 @@ impl Fnv {
             self.0 = (self.0 ^ b as u64).wrapping_mul(0x0100_0000_01b3);
         }
     }
+}
+
+/// [`Scene::media_sphere`] for a scene of `bounds`, bounding-sphere radius `world_radius` and
+/// `camera`: centred on the bounds, of twice the larger of that radius and the camera's distance.
+pub fn media_sphere_of(bounds: &Bounds3, world_radius: f32, camera: &Camera) -> (Vec3, f32) {
+    let c = bounds.center();
+    let eye = camera.camera_to_world.point(Vec3::ZERO);
+    (c, 2.0 * world_radius.max((eye - c).length()))
 }

@@ -369,7 +369,7 @@ fn trace_in_media(
         rays.intersect += 1;
         let hit = scene.intersect(&ray);
         if let Some(m) = *medium {
-            let t_hit = hit.as_ref().map_or(f32::INFINITY, |si| si.t);
+            let t_hit = hit.as_ref().map_or_else(|| scene.media_exit(&ray), |si| si.t);
             let medium_m = &scene.media[m as usize];
             let ms = medium_m.sample(&ray, t_hit, &mut || rng.uniform_f32());
             if ms.scattered {
