@@ -99,7 +99,8 @@ pub struct RenderArgs {
     /// Metropolis integrators: samples per pixel of the Monte Carlo pass (default 16; 0 hands
     /// all of it to the chains). MLT: direct lighting and lights seen through glass or in
     /// mirrors that are not far brighter than the image; with --time the pass gets a quarter
-    /// of the budget instead (as many samples as fit). PSSMLT, MMLT: the light seen directly
+    /// of the budget instead (as many samples as fit), less when its paths hold under 10% of
+    /// the light (at least one sample per pixel). PSSMLT, MMLT: the light seen directly
     /// (depth 0), transmittance evaluated through media; with --time at most a quarter of it.
     #[arg(long = "direct-spp")]
     pub direct_spp: Option<u32>,

@@ -221,6 +221,54 @@ fn selective_mlt_without_time_for_its_chains_keeps_the_pass_estimate_of_their_pa
     );
 }
 
+/// Plain MLT with a time budget gives its Monte Carlo pass (direct light, glints) a quarter of
+/// it only where the pass's paths hold at least 10% of the light, less in proportion below,
+/// and at least one sample per pixel. Class scene (e) lamp without its dim environment: the
+/// point light is inside glass, so no path of at most two edges carries light and none is seen
+/// through the glass; the pass's share of the light is exactly 0, and it renders one pass. Before,
+/// it rendered for a quarter of the budget an image of nothing (on veach-ajar, whose direct
+/// light is 0.5% of the image, that quarter's return to the chains lowered relMSE by 17–22% at
+/// 60 s, bench/README.md). Control: on the spot scene the pass holds the floor's direct light
+/// and keeps its quarter.
+#[test]
+fn plain_mlt_gives_its_monte_carlo_pass_time_for_the_light_it_holds() {
+    let path = std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("../../scenes/caustics/lamp.pbrt");
+    let text = std::fs::read_to_string(path).expect("lamp.pbrt");
+    let dark: Vec<&str> = text.lines().filter(|l| !l.contains("\"infinite\"")).collect();
+    assert!(
+        dark.len() < text.lines().count(),
+        "lamp.pbrt has no environment to remove"
+    );
+    let dark = dark.join("\n").replace("[ 128 ]", "[ 32 ]").replace("[ 96 ]", "[ 24 ]");
+    let req = |seed| RenderRequest {
+        integrator: Some("mlt".parse().unwrap()),
+        seed,
+        max_depth: Some(MAX_DEPTH),
+        time: Some(1.0),
+        chains: Some(256),
+        ..Default::default()
+    };
+    let out = render(&scene_from_str(&dark), &req(3), &AtomicBool::new(false), &|_, _| {}).expect("render");
+    let st = &out.integrator_stats;
+    assert_eq!(st["monte_carlo_light_share"].as_f64(), Some(0.0), "{st}");
+    assert_eq!(st["monte_carlo_time_share"].as_f64(), Some(0.0));
+    assert_eq!(
+        out.samples.expect("the pass's samples").done,
+        1,
+        "the pass took more than one pass"
+    );
+    assert!(st["total_mutations"].as_u64().unwrap_or(0) > 0 && mean_lum(&out.image) > 0.0);
+    let out = render(&class_scene("spot"), &req(4), &AtomicBool::new(false), &|_, _| {}).expect("render");
+    let st = &out.integrator_stats;
+    let share = st["monte_carlo_light_share"].as_f64().unwrap_or(0.0);
+    assert!(
+        share > 0.1 && share < 1.0,
+        "the spot scene's pass holds {share} of the light"
+    );
+    assert_eq!(st["monte_carlo_time_share"].as_f64(), Some(0.25));
+    assert!(out.samples.expect("the pass's samples").done > 1);
+}
+
 #[test]
 fn selective_mlt_agrees_with_bdpt_on_caustics_from_a_spot_light() {
     check_selective("spot");

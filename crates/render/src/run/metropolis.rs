@@ -634,6 +634,8 @@ fn render_mlt(job: Job, plumbing: &mut ChainPlumbing, obs: Observers) -> crate::
         "b": stats.b,
         "b_std_error": stats.b_std_error,
         "selective_tau": stats.selective_tau,
+        "monte_carlo_light_share": stats.monte_carlo_share.map(|s| s.0),
+        "monte_carlo_time_share": stats.monte_carlo_share.map(|s| s.1),
         "bootstrap_samples": stats.bootstrap_samples,
         "bootstrap_requested": stats.bootstrap_requested,
         "bootstrap_truncated": stats.bootstrap_truncated,

@@ -252,7 +252,7 @@ pub struct MltSettings {
     /// sample would add more than κ × the image's mean luminance to their pixel at the Monte
     /// Carlo pass's samples per pixel (c(x̄) > τ = κ · spp · mean, [`SelectiveSplit`]); the
     /// pass is a full BDPT render of the others, given [`SELECTIVE_SHARE`] of a time budget
-    /// first and then what the chains do not need of the rest ([`CHAINS_FULL_SHARE`]). None
+    /// first and then what the chains do not need of the rest ([`FULL_SHARE_OF_LIGHT`]). None
     /// (the default): the chains take every path but direct lighting.
     pub selective: Option<f64>,
     /// Two-stage MLT: divide f* by a pilot image's brightness (None: plain f*). On by default:
@@ -563,12 +563,23 @@ const BRIGHTNESS_SAMPLES: usize = 8192;
 /// `domain.max_edges`): [`BRIGHTNESS_SAMPLES`] BDPT samples, summed in index order (the same
 /// whatever the threads). It only sets which lights' L S⁺ E paths the Monte Carlo pass takes.
 fn image_mean_estimate(scene: &Scene, settings: &MltSettings, domain: &PathDomain, film: &Film) -> f64 {
-    use rayon::prelude::*;
     let all = PathDomain {
         min_edges: 1,
+        specular_in_monte_carlo: Default::default(),
+        ..domain.clone()
+    };
+    light_estimate(scene, settings, &all, film)
+}
+
+/// The mean luminance of the paths of `domain` (the chains' paths, or with
+/// [`image_mean_estimate`]'s domain every path) over the image, from the same
+/// [`BRIGHTNESS_SAMPLES`] BDPT samples as [`image_mean_estimate`] (so that the two are
+/// compared sample by sample), summed in index order.
+fn light_estimate(scene: &Scene, settings: &MltSettings, domain: &PathDomain, film: &Film) -> f64 {
+    use rayon::prelude::*;
+    let all = PathDomain {
         pilot: None,
         selective: None,
-        specular_in_monte_carlo: Default::default(),
         ..domain.clone()
     };
     let sums: Vec<f64> = (0..BRIGHTNESS_SAMPLES)
@@ -619,9 +630,11 @@ fn selective_split(
     (split, mean)
 }
 
-/// Selective MLT's chains get the whole rest of a time budget after the pass's share once they
-/// hold this share of the light (b over the image's mean), less in proportion below it.
-pub const CHAINS_FULL_SHARE: f64 = 0.1;
+/// A part of the image gets its whole share of a time budget once it holds this share of the
+/// light, less in proportion below it: selective MLT's chains (b over the image's mean) the rest
+/// after the pass's share, plain MLT's Monte Carlo pass its [`MONTE_CARLO_SHARE`] (its paths'
+/// share of the light from the same 8192 BDPT samples that estimate the image's mean).
+pub const FULL_SHARE_OF_LIGHT: f64 = 0.1;
 
 /// Selective MLT's start-up, from its Monte Carlo pass of `samples` pixel samples: b = the
 /// Σ w of the paths they left to the chains over `samples` (the estimate the bootstrap makes
@@ -1009,6 +1022,9 @@ pub struct MltStats {
     pub b: f64,
     /// Selective MLT's threshold τ on the paths' BDPT value (None: not selective).
     pub selective_tau: Option<f64>,
+    /// Plain MLT with a time budget: the Monte Carlo pass's estimated share of the light and
+    /// the share of the budget it got for it ([`FULL_SHARE_OF_LIGHT`]; None: not measured).
+    pub monte_carlo_share: Option<(f64, f64)>,
     /// Standard error of b.
     pub b_std_error: f64,
     /// Bootstrap candidates (BDPT samples) used.
@@ -1171,6 +1187,8 @@ pub fn render_mlt_job(
     let mut domain = settings.domain(film);
     let start = std::time::Instant::now();
     let mut image_mean = 0.0;
+    // The Monte Carlo pass's share of the light (plain MLT with a time budget; 1: not measured).
+    let mut pass_light = 1.0;
     if let Some(kappa) = settings.selective {
         let (split, mean) = selective_split(scene, settings, &domain, film, kappa, time);
         domain.selective = Some(split);
@@ -1179,16 +1197,23 @@ pub fn render_mlt_job(
     } else if settings.direct_spp > 0 && !scene.has_media() {
         // (In media the pass is the volumetric path tracer, which has no specular tail: the
         // chains keep every L S⁺ E path.)
+        let mean = image_mean_estimate(scene, settings, &domain, film);
         domain.specular_in_monte_carlo = MonteCarloLights::choose(
             scene,
-            image_mean_estimate(scene, settings, &domain, film),
+            mean,
             settings.direct_spp as f64,
             film.pixel_bounds().area() as f64,
             settings.chains as f64,
         );
+        if time.is_some() && mean > 0.0 {
+            pass_light = (1.0 - light_estimate(scene, settings, &domain, film) / mean).clamp(0.0, 1.0);
+            let budget = MONTE_CARLO_SHARE * (pass_light / FULL_SHARE_OF_LIGHT).min(1.0);
+            stats.monte_carlo_share = Some((pass_light, budget));
+        }
     }
     // The Monte Carlo pass: direct lighting (paths of at most two edges) and L S⁺ E by a depth-1 path
-    // tracer. With a time budget, it gets a quarter of it (whole passes), the pilot and the
+    // tracer. With a time budget, it gets a quarter of it (whole passes; less when its paths
+    // hold little of the light, below), the pilot and the
     // bootstrap at most `START_UP_SHARE`, the chains the rest. Selective MLT's pass is BDPT,
     // with `SELECTIVE_SHARE` of the budget first (below).
     // Depth 1, and on through specular bounces: the paths outside the chains' domain.
@@ -1232,9 +1257,15 @@ pub fn render_mlt_job(
         leave_to_chains: left.clone(),
         ..super::bdpt::BdptIntegrator::new(settings.max_depth)
     };
+    // (Plain MLT: the pass's share in proportion to its share of the light below
+    // `FULL_SHARE_OF_LIGHT`, at least one pass: where its paths hold no light, as with a
+    // light inside glass, a quarter of the budget would go to an image of nothing.)
     let (integrator, share): (&dyn super::SampleIntegrator, f64) = match domain.selective {
         Some(_) => (&bdpt, SELECTIVE_SHARE),
-        None => (&with_emitted, MONTE_CARLO_SHARE),
+        None => (
+            &with_emitted,
+            MONTE_CARLO_SHARE * (pass_light / FULL_SHARE_OF_LIGHT).clamp(0.0, 1.0),
+        ),
     };
     let plan = MonteCarloPlan {
         spp: settings.direct_spp,
@@ -1246,7 +1277,7 @@ pub fn render_mlt_job(
     };
     let (mut dstats, mut samples) = monte_carlo_pass(scene, integrator, plan, (direct_film, film), job, stop);
     // Selective MLT with a time budget: the chains get the rest of it in proportion to their
-    // share of the light, all of it from `CHAINS_FULL_SHARE` on, at least 1%; the pass
+    // share of the light, all of it from `FULL_SHARE_OF_LIGHT` on, at least 1%; the pass
     // continues for the remainder. If it left no path to them so far, it continues as plain
     // BDPT (its film then holds BDPT samples only, and the chains get nothing).
     if let (Some(side), Some(t)) = (&left, time) {
@@ -1256,7 +1287,7 @@ pub fn render_mlt_job(
         // (At least 1% when they have paths: chains that make no mutation leave their part
         // of the image out.)
         let chains = match total > 0.0 {
-            true => (share / CHAINS_FULL_SHARE).clamp(0.01, 1.0),
+            true => (share / FULL_SHARE_OF_LIGHT).clamp(0.01, 1.0),
             false => 0.0,
         };
         let rest = (t - start.elapsed().as_secs_f64()) * (1.0 - chains);
