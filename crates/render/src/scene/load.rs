@@ -562,6 +562,7 @@ pub fn build(desc: &SceneDesc, opts: &LoadOptions, name: String) -> Result<Scene
         bounds,
         world_radius: radius.max(1e-3),
         infinity_disk_radius: disk.1,
+        media_end: media_sphere,
         settings: SceneSettings {
             integrator,
             max_depth,

@@ -95,6 +95,8 @@ pub struct Scene {
     /// Radius of the disk through which lights at infinity emit: the world's radius, or
     /// [`Self::media_sphere`]'s when a light at infinity is in a medium.
     pub infinity_disk_radius: f32,
+    /// [`Self::media_sphere`] (centre, radius), computed at load ([`media_sphere_of`]).
+    pub media_end: (Vec3, f32),
     /// What the file asked for.
     pub settings: SceneSettings,
     /// Participating media (indexed by [`MediumInterface`]s), in `MakeNamedMedium` order.
@@ -179,7 +181,7 @@ impl Scene {
     /// itself in a medium emits through a disk as wide as this sphere (its light reaches every
     /// point of the medium, and BDPT's densities assume so).
     pub fn media_sphere(&self) -> (Vec3, f32) {
-        media_sphere_of(&self.bounds, self.world_radius, &self.camera)
+        self.media_end
     }
     /// The ray parameters (t_in, t_out) at which `ray`'s line enters and leaves
     /// [`Self::media_sphere`] (t_in < 0 when the origin is inside; (0, 0) if the line misses it).

@@ -1187,8 +1187,10 @@ pub fn render_mlt_job(
     let mut domain = settings.domain(film);
     let start = std::time::Instant::now();
     let mut image_mean = 0.0;
-    // The Monte Carlo pass's share of the light (plain MLT with a time budget; 1: not measured).
-    let mut pass_light = 1.0;
+    // Plain MLT: the Monte Carlo pass's share of a time budget, less than a quarter when its
+    // paths hold under `FULL_SHARE_OF_LIGHT` of the light: where they hold none, as with a
+    // light inside glass, a quarter of the budget would go to an image of nothing.
+    let mut pass_share = MONTE_CARLO_SHARE;
     if let Some(kappa) = settings.selective {
         let (split, mean) = selective_split(scene, settings, &domain, film, kappa, time);
         domain.selective = Some(split);
@@ -1206,9 +1208,9 @@ pub fn render_mlt_job(
             settings.chains as f64,
         );
         if time.is_some() && mean > 0.0 {
-            pass_light = (1.0 - light_estimate(scene, settings, &domain, film) / mean).clamp(0.0, 1.0);
-            let budget = MONTE_CARLO_SHARE * (pass_light / FULL_SHARE_OF_LIGHT).min(1.0);
-            stats.monte_carlo_share = Some((pass_light, budget));
+            let light = (1.0 - light_estimate(scene, settings, &domain, film) / mean).clamp(0.0, 1.0);
+            pass_share = MONTE_CARLO_SHARE * (light / FULL_SHARE_OF_LIGHT).min(1.0);
+            stats.monte_carlo_share = Some((light, pass_share));
         }
     }
     // The Monte Carlo pass: direct lighting (paths of at most two edges) and L S⁺ E by a depth-1 path
@@ -1257,15 +1259,10 @@ pub fn render_mlt_job(
         leave_to_chains: left.clone(),
         ..super::bdpt::BdptIntegrator::new(settings.max_depth)
     };
-    // (Plain MLT: the pass's share in proportion to its share of the light below
-    // `FULL_SHARE_OF_LIGHT`, at least one pass: where its paths hold no light, as with a
-    // light inside glass, a quarter of the budget would go to an image of nothing.)
+    // (At least one pass whatever its share: `monte_carlo_pass`.)
     let (integrator, share): (&dyn super::SampleIntegrator, f64) = match domain.selective {
         Some(_) => (&bdpt, SELECTIVE_SHARE),
-        None => (
-            &with_emitted,
-            MONTE_CARLO_SHARE * (pass_light / FULL_SHARE_OF_LIGHT).clamp(0.0, 1.0),
-        ),
+        None => (&with_emitted, pass_share),
     };
     let plan = MonteCarloPlan {
         spp: settings.direct_spp,
