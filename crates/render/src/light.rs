@@ -233,6 +233,11 @@ impl Light {
     pub fn is_infinite(&self) -> bool {
         matches!(self, Light::Infinite { .. })
     }
+    /// True for the lights at infinity, infinite and distant (pbrt-v3's `IsInfiniteLight`):
+    /// they emit through the disk of [`Light::preprocess`].
+    pub fn is_at_infinity(&self) -> bool {
+        matches!(self, Light::Infinite { .. } | Light::Distant { .. })
+    }
 
     /// The largest luminance of the radiance this light sends along a ray (an area light's
     /// emitted radiance, an infinite light's brightest texel; 0 for point, spot and distant

@@ -94,7 +94,7 @@ where
         return Rgb::BLACK;
     }
     // A light at infinity: its light crosses the media to where they end.
-    let to = match light.is_infinite() || light.is_delta_direction() {
+    let to = match light.is_at_infinity() {
         true => scene.far_point(p, ls.wi),
         false => ls.p,
     };

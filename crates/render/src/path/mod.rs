@@ -222,10 +222,7 @@ impl Vertex {
     pub fn is_infinite_light(&self, scene: &Scene) -> bool {
         match self.kind {
             VertexKind::Light { light: None } => true,
-            VertexKind::Light { light: Some(l) } => {
-                let light = &scene.lights[l as usize];
-                light.is_infinite() || light.is_delta_direction()
-            }
+            VertexKind::Light { light: Some(l) } => scene.lights[l as usize].is_at_infinity(),
             _ => false,
         }
     }
@@ -994,7 +991,7 @@ fn sample_light_emission(scene: &Scene, u: f32, u1: Vec2, u2: Vec2) -> Option<(L
     let beta = le.le * (cos / (light_pdf * le.pdf_pos * le.pdf_dir));
     let mut ray = Ray::new(crate::geometry::offset_ray_origin(le.ray.o, le.n, le.ray.d), le.ray.d);
     let light = &scene.lights[li];
-    if scene.has_media() && (light.is_infinite() || light.is_delta_direction()) {
+    if scene.has_media() && light.is_at_infinity() {
         // Light from infinity enters the media where they end (`Scene::media_sphere`), as
         // the densities of its first vertex assume: start the ray there (no surface lies
         // between it and the disk).
@@ -1266,7 +1263,7 @@ pub(crate) fn connect_value(
         let v = Vertex::emplace(sampled, kind, ls.p, ls.n, ls.li / (ls.pdf * light_pdf), 0.0);
         v.medium = scene.light_medium(li as u32);
         used = true;
-        if scene.lights[li].is_infinite() || scene.lights[li].is_delta_direction() {
+        if scene.lights[li].is_at_infinity() {
             // Store the direction's far point so that `p − pt.p` points at the light.
             v.p = pt.p + ls.wi;
             v.ng = -ls.wi;

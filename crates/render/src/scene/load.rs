@@ -493,7 +493,7 @@ pub fn build(desc: &SceneDesc, opts: &LoadOptions, name: String) -> Result<Scene
     let in_medium = lights
         .iter()
         .zip(&light_media)
-        .any(|(l, m)| m.is_some() && (l.is_infinite() || l.is_delta_direction()));
+        .any(|(l, m)| m.is_some() && l.is_at_infinity());
     let disk = if in_medium {
         media_sphere
     } else {

@@ -561,7 +561,8 @@ const BRIGHTNESS_SAMPLES: usize = 8192;
 
 /// A quick estimate of the image's mean luminance, every path length counted (k = 1 …
 /// `domain.max_edges`): [`BRIGHTNESS_SAMPLES`] BDPT samples, summed in index order (the same
-/// whatever the threads). It only sets which lights' L S⁺ E paths the Monte Carlo pass takes.
+/// whatever the threads). It sets which lights' L S⁺ E paths the Monte Carlo pass takes,
+/// selective MLT's τ, and with [`light_estimate`] plain MLT's pass's share of a time budget.
 fn image_mean_estimate(scene: &Scene, settings: &MltSettings, domain: &PathDomain, film: &Film) -> f64 {
     let all = PathDomain {
         min_edges: 1,
