@@ -154,14 +154,40 @@ pub struct ChainArgs {
         default_missing_value = "true"
     )]
     pub two_stage: Option<bool>,
-    /// MLT: selective Metropolis (Bitterli and Jarosz 2019) with threshold K: the chains
-    /// render only the paths that one BDPT sample would add more than K × the image's mean
-    /// to their pixel (BDPT's fireflies), and the Monte Carlo pass, a full BDPT render, renders
-    /// every other path; with --time the pass gets half of it first and the part of the rest
-    /// the chains do not need (they get it in proportion to their share of the light). Off by
-    /// default. Not with grid media, checkpoints or --shard.
-    #[arg(long, value_name = "K")]
-    pub selective: Option<f64>,
+    /// MLT: selective Metropolis (Bitterli and Jarosz 2019): `auto` (the default), `off`, or a
+    /// threshold K. With K the chains render only the paths that one BDPT sample would add more
+    /// than K × the image's mean to their pixel (BDPT's fireflies), and the Monte Carlo pass, a
+    /// full BDPT render, renders every other path; with --time the pass gets half of it first
+    /// and the part of the rest the chains do not need. `auto`: with --time and without
+    /// --two-stage, two BDPT images of one sample per pixel forecast BDPT's error in the
+    /// budget, and K = 1 is chosen where it is small (BDPT alone would converge: glossy and
+    /// caustic scenes lit directly), the chains over the whole image otherwise (light through
+    /// an opening); --stats says which (`mode`, `bdpt_forecast`). Not with grid media,
+    /// checkpoints or --shard (`auto` then keeps the chains over the whole image).
+    #[arg(long, value_name = "auto|off|K", value_parser = parse_selective)]
+    pub selective: Option<Selective>,
+}
+
+/// `--selective`'s value.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub enum Selective {
+    /// Chosen from a forecast of BDPT's error ([`render::integrators::mlt::choice`]).
+    Auto,
+    /// The chains over the whole image.
+    Off,
+    /// Selective MLT with this threshold κ.
+    Threshold(f64),
+}
+
+fn parse_selective(s: &str) -> std::result::Result<Selective, String> {
+    match s {
+        "auto" => Ok(Selective::Auto),
+        "off" => Ok(Selective::Off),
+        k => k
+            .parse()
+            .map(Selective::Threshold)
+            .map_err(|_| format!("expected auto, off or a number K > 0, got \"{k}\"")),
+    }
 }
 
 impl ChainArgs {
@@ -183,7 +209,11 @@ impl ChainArgs {
             sigma: self.sigma,
             mutations: self.mutations.clone(),
             two_stage: self.two_stage,
-            selective: self.selective,
+            selective: match self.selective {
+                Some(Selective::Threshold(k)) => Some(k),
+                _ => None,
+            },
+            auto_selective: matches!(self.selective, None | Some(Selective::Auto)),
             ..req
         }
     }

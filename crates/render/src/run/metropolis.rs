@@ -560,9 +560,27 @@ fn render_mlt(job: Job, plumbing: &mut ChainPlumbing, obs: Observers) -> crate::
         }),
         false => None,
     };
+    let start = std::time::Instant::now();
+    // The default with a time budget: selective MLT where BDPT alone is forecast to converge
+    // in it (`mlt::choice`), where selective MLT can run and nothing else was asked for.
+    let forecast = match req.time {
+        Some(t) if req.auto_selective && req.selective.is_none() && req.two_stage.is_none() => {
+            let can = scene.media.iter().all(|m| m.is_homogeneous())
+                && settings.direct_spp > 0
+                && !req.checkpoints
+                && plumbing.resume.is_none()
+                && plumbing.shard.count <= 1;
+            let budget = (t - plumbing.prior.elapsed_seconds).max(0.0);
+            can.then(|| mlt::choice::forecast_bdpt(&scene, max_depth, &film, req.seed, budget, stop))
+                .flatten()
+        }
+        _ => None,
+    };
+    if forecast.is_some_and(|f| f.prefers_selective()) {
+        settings.selective = Some(1.0);
+    }
     // The Monte Carlo pass's sums; its sample range must be this shard's.
     resume_sample_part(plumbing, settings.direct_spp, &direct_film)?;
-    let start = std::time::Instant::now();
     // The preview is the Monte Carlo pass's image plus the chains' so far.
     let mut direct_image: Option<crate::film::image::Image> = None;
     let mut preview = |f: &Film, scale: f64| {
@@ -634,6 +652,18 @@ fn render_mlt(job: Job, plumbing: &mut ChainPlumbing, obs: Observers) -> crate::
         "b": stats.b,
         "b_std_error": stats.b_std_error,
         "selective_tau": stats.selective_tau,
+        "mode": match (settings.selective, &settings.two_stage) {
+            (Some(_), _) => "selective",
+            (None, Some(_)) => "two-stage",
+            (None, None) => "plain",
+        },
+        "bdpt_forecast": forecast.map(|f| serde_json::json!({
+            "rel_mse": f.rel_mse,
+            "relative_variance_per_sample": f.per_sample,
+            "spp": f.spp,
+            "pilot_seconds": f.seconds,
+            "chose_selective": f.prefers_selective(),
+        })),
         "monte_carlo_light_share": stats.monte_carlo_share.map(|s| s.0),
         "monte_carlo_time_share": stats.monte_carlo_share.map(|s| s.1),
         "bootstrap_samples": stats.bootstrap_samples,

@@ -78,6 +78,11 @@ pub struct RenderRequest {
     /// MLT: selective mode's κ ([`crate::integrators::mlt::MltSettings::selective`]); default
     /// off.
     pub selective: Option<f64>,
+    /// MLT with a time budget and neither `selective` nor `two_stage` given: choose selective
+    /// MLT (κ = 1) where BDPT alone is forecast to converge in the budget
+    /// ([`crate::integrators::mlt::choice`]), else the default chains. Off by default here; the
+    /// command line turns it on unless told otherwise.
+    pub auto_selective: bool,
     /// Write the image so far about every this many seconds (Metropolis integrators between
     /// rounds; sample integrators with a time budget in time slices) to `preview_path` and to
     /// [`render_with_preview`]'s callback …

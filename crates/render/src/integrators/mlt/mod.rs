@@ -30,6 +30,7 @@
 pub mod bidirectional;
 pub mod caustic;
 pub mod checkpoint;
+pub mod choice;
 pub mod diagnostics;
 pub mod lens;
 pub mod multichain;

@@ -1,0 +1,199 @@
+//! The default mode of a time-budgeted Veach MLT render: selective MLT where BDPT alone is
+//! forecast to converge in the budget, the chains over the whole image otherwise.
+//!
+//! Where BDPT is good but for rare bright samples (caustics from point and spot lights that
+//! light tracing renders well, glossy scenes such as pbrt-v3's coffee maker), chains over the
+//! whole image spend their mutations on paths BDPT renders better, and come out 4–30× noisier
+//! than BDPT; selective MLT there is BDPT with chains for its fireflies. Where BDPT's noise is
+//! everywhere (light through a door ajar), the chains over the whole image are the better
+//! estimator. [`forecast_bdpt`] tells the two apart before the render: two independent BDPT
+//! images of one sample per pixel give each pixel's variance per sample, and so the relMSE a
+//! BDPT render of the budget would reach. The pilot's samples are not used by the render (a
+//! choice made from samples that then also enter the image would bias it), and its seeds are
+//! not the render's.
+
+use super::super::bdpt::{BdptIntegrator, LightSplats};
+use super::super::passes::{render_samples, RenderOptions};
+use crate::film::image::Image;
+use crate::film::Film;
+use crate::sampler::{Sampler, SamplerConfig};
+use crate::scene::Scene;
+use std::sync::atomic::AtomicBool;
+use std::time::Instant;
+
+/// Selective MLT is the default when BDPT's forecast relMSE for the budget is at most this:
+/// a per-pixel relative error of about 10% (on the shared and class scenes the forecasts at
+/// 60 s are 2e-5–4e-3 where selective MLT is as good as BDPT or better, and 0.05–0.09 on
+/// veach-ajar, where the chains over the whole image halve BDPT's error).
+pub const SELECTIVE_WHEN_BDPT_REL_MSE: f64 = 0.01;
+
+/// The pilot is given up (the render keeps the chains over the whole image) when its first
+/// image took more than half this share of the budget.
+pub const PILOT_SHARE: f64 = 0.05;
+
+/// Dark pixels count in the forecast as if they had this share of the image's mean luminance
+/// (as `mlt diff`'s relMSE adds 0.01 to the reference's square, relative to the image here).
+const DARK: f64 = 0.1;
+
+/// What [`forecast_bdpt`] measured.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct BdptForecast {
+    /// The relMSE a BDPT render of the rest of the budget would have: [`Self::per_sample`]
+    /// over [`Self::spp`].
+    pub rel_mse: f64,
+    /// BDPT's variance of one sample per pixel over the pixel's squared mean, averaged over
+    /// pixels and channels (pixels darker than a tenth of the image's mean count as that
+    /// bright).
+    pub per_sample: f64,
+    /// The samples per pixel BDPT would take in the rest of the budget, at the pilot's rate.
+    pub spp: f64,
+    /// The pilot's seconds.
+    pub seconds: f64,
+}
+
+impl BdptForecast {
+    /// Whether selective MLT is the better default ([`SELECTIVE_WHEN_BDPT_REL_MSE`]).
+    pub fn prefers_selective(&self) -> bool {
+        self.rel_mse <= SELECTIVE_WHEN_BDPT_REL_MSE
+    }
+}
+
+/// BDPT's forecast error for a render of `budget` seconds of `film` (its resolution, crop and
+/// filter), from two BDPT images of one sample per pixel with seeds derived from `seed` (none
+/// of the render's own). `None` when the first image took more than half of [`PILOT_SHARE`]
+/// of the budget, when interrupted, or when the image is black.
+pub fn forecast_bdpt(
+    scene: &Scene,
+    max_depth: u32,
+    film: &Film,
+    seed: u64,
+    budget: f64,
+    stop: &AtomicBool,
+) -> Option<BdptForecast> {
+    let start = Instant::now();
+    let bdpt = BdptIntegrator {
+        light: LightSplats::of(film),
+        ..BdptIntegrator::new(max_depth)
+    };
+    let config = SamplerConfig::random(1);
+    let opts = RenderOptions {
+        spp: 1,
+        time: None,
+        first_sample: 0,
+        max_spp: None,
+    };
+    let pixels = film.pixel_bounds().area() as u64;
+    let mut images: Vec<Image> = Vec::with_capacity(2);
+    for k in 0..2u64 {
+        if k == 1 && start.elapsed().as_secs_f64() > 0.5 * PILOT_SHARE * budget {
+            return None;
+        }
+        let f = film.blank();
+        let sampler = Sampler::new(
+            &config,
+            f.sample_bounds().min,
+            f.sample_bounds().max,
+            pilot_seed(seed, k),
+        );
+        let st = render_samples(scene, &bdpt, &sampler, &f, &opts, stop, &|_, _| {});
+        if st.interrupted || st.samples == 0 {
+            return None;
+        }
+        images.push(f.image(st.splat_scale(pixels)));
+    }
+    let seconds = start.elapsed().as_secs_f64();
+    let per_sample = relative_variance(&images[0], &images[1])?;
+    let rate = 2.0 * pixels as f64 / seconds.max(1e-9);
+    let spp = ((budget - seconds) * rate / pixels.max(1) as f64).max(1.0);
+    Some(BdptForecast {
+        rel_mse: per_sample / spp,
+        per_sample,
+        spp,
+        seconds,
+    })
+}
+
+/// The pilot's k-th seed: apart from the render's seeds (`seed` itself and the streams derived
+/// from it), so that the choice and the render's samples are independent.
+fn pilot_seed(seed: u64, k: u64) -> u64 {
+    (seed ^ 0x9E37_79B9_7F4A_7C15)
+        .wrapping_mul(0xD1B5_4A32_D192_ED03)
+        .wrapping_add(k)
+}
+
+/// The mean over pixels and channels of Var / (μ² + (0.1 L̄)²) for two independent estimates
+/// `a`, `b` of one image: (a − b)²/2 estimates each pixel's variance, a 3×3 box blur of
+/// (a + b)/2 its mean μ (a pixel's own two samples would make μ² as noisy as the variance), L̄
+/// the image's mean luminance. `None` for a black or non-finite image.
+pub fn relative_variance(a: &Image, b: &Image) -> Option<f64> {
+    let (w, h) = (a.width, a.height);
+    debug_assert_eq!((w, h), (b.width, b.height));
+    let channels = |p: crate::spectrum::Rgb| [p.r as f64, p.g as f64, p.b as f64];
+    let mean: Vec<[f64; 3]> = a
+        .pixels
+        .iter()
+        .zip(&b.pixels)
+        .map(|(&x, &y)| {
+            let (x, y) = (channels(x), channels(y));
+            [0.5 * (x[0] + y[0]), 0.5 * (x[1] + y[1]), 0.5 * (x[2] + y[2])]
+        })
+        .collect();
+    let n = (w * h) as f64;
+    let image_mean = mean.iter().map(|&m| crate::film::image::luminance64(m)).sum::<f64>() / n;
+    if !(image_mean > 0.0) || !image_mean.is_finite() {
+        return None;
+    }
+    let floor = (DARK * image_mean).powi(2);
+    let mut sum = 0.0;
+    for y in 0..h {
+        for x in 0..w {
+            let mut mu = [0.0; 3];
+            let mut count = 0.0;
+            for yy in y.saturating_sub(1)..(y + 2).min(h) {
+                for xx in x.saturating_sub(1)..(x + 2).min(w) {
+                    let m = mean[yy * w + xx];
+                    (0..3).for_each(|c| mu[c] += m[c]);
+                    count += 1.0;
+                }
+            }
+            let i = y * w + x;
+            let (p, q) = (channels(a.pixels[i]), channels(b.pixels[i]));
+            for c in 0..3 {
+                let variance = 0.5 * (p[c] - q[c]).powi(2);
+                sum += variance / ((mu[c] / count).powi(2) + floor);
+            }
+        }
+    }
+    let v = sum / (3.0 * n);
+    v.is_finite().then_some(v)
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::spectrum::Rgb;
+
+    #[test]
+    fn relative_variance_of_two_images_is_their_half_squared_difference_over_the_mean() {
+        // Flat images 1 ± d in every channel: Var = d², μ = 1, floor (0.1)².
+        let d = 0.3f32;
+        let a = Image::from_pixels(4, 3, vec![Rgb::splat(1.0 + d); 12]);
+        let b = Image::from_pixels(4, 3, vec![Rgb::splat(1.0 - d); 12]);
+        let v = relative_variance(&a, &b).unwrap();
+        let want = (0.5 * (2.0 * d as f64).powi(2)) / (1.0 + 0.01);
+        assert!((v - want).abs() < 1e-6, "{v} vs {want}");
+        // Equal images: no variance; a black image: nothing to forecast.
+        assert_eq!(relative_variance(&a, &a), Some(0.0));
+        let black = Image::new(4, 3);
+        assert_eq!(relative_variance(&black, &black), None);
+    }
+
+    #[test]
+    fn the_pilot_seeds_are_not_the_renders() {
+        for seed in [0, 1, 2, 1234] {
+            let (s0, s1) = (pilot_seed(seed, 0), pilot_seed(seed, 1));
+            assert_ne!(s0, s1);
+            assert!([s0, s1].iter().all(|&s| s != seed && s != seed + 1));
+        }
+    }
+}
