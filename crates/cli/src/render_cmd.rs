@@ -159,10 +159,11 @@ pub struct ChainArgs {
     /// than K × the image's mean to their pixel (BDPT's fireflies), and the Monte Carlo pass, a
     /// full BDPT render, renders every other path; with --time the pass gets half of it first
     /// and the part of the rest the chains do not need. `auto`: with --time and without
-    /// --two-stage, two BDPT images of one sample per pixel forecast BDPT's error in the
-    /// budget, and K = 1 is chosen where it is small (BDPT alone would converge: glossy and
-    /// caustic scenes lit directly), the chains over the whole image otherwise (light through
-    /// an opening); --stats says which (`mode`, `bdpt_forecast`). Not with grid media,
+    /// --two-stage, a BDPT pilot (5% of the budget) forecasts BDPT's error in the budget
+    /// and the light of its rare samples above K = 1; K = 1 is chosen where both are small
+    /// (BDPT alone would converge: glossy and caustic scenes lit directly), the chains over
+    /// the whole image otherwise (light through an opening, glints of a tiny light seen
+    /// through glass); --stats says which (`mode`, `bdpt_forecast`). Not with grid media,
     /// checkpoints or --shard (`auto` then keeps the chains over the whole image).
     #[arg(long, value_name = "auto|off|K", value_parser = parse_selective)]
     pub selective: Option<Selective>,

@@ -577,7 +577,7 @@ fn render_mlt(job: Job, plumbing: &mut ChainPlumbing, obs: Observers) -> crate::
         _ => None,
     };
     if forecast.is_some_and(|f| f.prefers_selective()) {
-        settings.selective = Some(1.0);
+        settings.selective = Some(mlt::choice::AUTO_KAPPA);
     }
     // The Monte Carlo pass's sums; its sample range must be this shard's.
     resume_sample_part(plumbing, settings.direct_spp, &direct_film)?;
@@ -661,6 +661,8 @@ fn render_mlt(job: Job, plumbing: &mut ChainPlumbing, obs: Observers) -> crate::
             "rel_mse": f.rel_mse,
             "relative_variance_per_sample": f.per_sample,
             "spp": f.spp,
+            "chains_share": f.chains_share,
+            "pilot_spp": f.pilot_spp,
             "pilot_seconds": f.seconds,
             "chose_selective": f.prefers_selective(),
         })),

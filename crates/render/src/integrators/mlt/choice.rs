@@ -7,9 +7,12 @@
 //! than BDPT; selective MLT there is BDPT with chains for its fireflies. Where BDPT's noise is
 //! everywhere (light through a door ajar), the chains over the whole image are the better
 //! estimator. [`forecast_bdpt`] tells the two apart before the render: two independent BDPT
-//! images of one sample per pixel give each pixel's variance per sample, and so the relMSE a
-//! BDPT render of the budget would reach. The pilot's samples are not used by the render (a
-//! choice made from samples that then also enter the image would bias it), and its seeds are
+//! images give each pixel's variance per sample, and so the relMSE a BDPT render of the budget
+//! would reach. They also give the light in rare samples above selective MLT's threshold: where
+//! that is much of the image (glints of a millimetre-sized light seen through glass), selective
+//! MLT's chains stand still on its few bright islands and the chains over the whole image are
+//! better, however good BDPT looks in the pilot. The pilot's samples are not used by the render
+//! (a choice made from samples that then also enter the image would bias it), and its seeds are
 //! not the render's.
 
 use super::super::bdpt::{BdptIntegrator, LightSplats};
@@ -27,9 +30,22 @@ use std::time::Instant;
 /// veach-ajar, where the chains over the whole image halve BDPT's error).
 pub const SELECTIVE_WHEN_BDPT_REL_MSE: f64 = 0.01;
 
-/// The pilot is given up (the render keeps the chains over the whole image) when its first
-/// image took more than half this share of the budget.
+/// … and when the pilot's samples above selective MLT's threshold τ, the light its chains
+/// would render, hold at most this share of the image's light. Above it the chains' domain is
+/// a few very bright islands (glints of a millimetre-sized light seen through glass) on which
+/// chains confined to it stand still, while chains over the whole image move on and off them.
+pub const SELECTIVE_WHEN_CHAINS_SHARE: f64 = 0.01;
+
+/// The threshold κ of the selective MLT that `auto` chooses ([`super::MltSettings::selective`]).
+pub const AUTO_KAPPA: f64 = 1.0;
+
+/// The pilot takes about this share of the budget; it is given up (the render keeps the chains
+/// over the whole image) when its first image of one sample per pixel took more than a third
+/// of it.
 pub const PILOT_SHARE: f64 = 0.05;
+
+/// The most samples per pixel of each of the pilot's two images.
+const MAX_PILOT_SPP: u32 = 256;
 
 /// Dark pixels count in the forecast as if they had this share of the image's mean luminance
 /// (as `mlt diff`'s relMSE adds 0.01 to the reference's square, relative to the image here).
@@ -47,21 +63,29 @@ pub struct BdptForecast {
     pub per_sample: f64,
     /// The samples per pixel BDPT would take in the rest of the budget, at the pilot's rate.
     pub spp: f64,
+    /// The share of the pilot's light in samples above selective MLT's τ for the budget
+    /// ([`firefly_share`]): the light its chains would render.
+    pub chains_share: f64,
+    /// Samples per pixel of each of the pilot's two images.
+    pub pilot_spp: u32,
     /// The pilot's seconds.
     pub seconds: f64,
 }
 
 impl BdptForecast {
-    /// Whether selective MLT is the better default ([`SELECTIVE_WHEN_BDPT_REL_MSE`]).
+    /// Whether selective MLT is the better default ([`SELECTIVE_WHEN_BDPT_REL_MSE`],
+    /// [`SELECTIVE_WHEN_CHAINS_SHARE`]).
     pub fn prefers_selective(&self) -> bool {
-        self.rel_mse <= SELECTIVE_WHEN_BDPT_REL_MSE
+        self.rel_mse <= SELECTIVE_WHEN_BDPT_REL_MSE && self.chains_share <= SELECTIVE_WHEN_CHAINS_SHARE
     }
 }
 
-/// BDPT's forecast error for a render of `budget` seconds of `film` (its resolution, crop and
-/// filter), from two BDPT images of one sample per pixel with seeds derived from `seed` (none
-/// of the render's own). `None` when the first image took more than half of [`PILOT_SHARE`]
-/// of the budget, when interrupted, or when the image is black.
+/// BDPT's forecast for a render of `budget` seconds of `film` (its resolution, crop and
+/// filter): a probe image of one sample per pixel gives the rate, then two independent images
+/// of n samples per pixel (n such that the pilot takes about [`PILOT_SHARE`] of the budget)
+/// give each pixel's variance and the light in rare bright samples; seeds derived from `seed`
+/// (none of the render's own). `None` when the probe took more than a third of
+/// [`PILOT_SHARE`] of the budget, when interrupted, or when the image is black.
 pub fn forecast_bdpt(
     scene: &Scene,
     max_depth: u32,
@@ -75,19 +99,15 @@ pub fn forecast_bdpt(
         light: LightSplats::of(film),
         ..BdptIntegrator::new(max_depth)
     };
-    let config = SamplerConfig::random(1);
-    let opts = RenderOptions {
-        spp: 1,
-        time: None,
-        first_sample: 0,
-        max_spp: None,
-    };
-    let pixels = film.pixel_bounds().area() as u64;
-    let mut images: Vec<Image> = Vec::with_capacity(2);
-    for k in 0..2u64 {
-        if k == 1 && start.elapsed().as_secs_f64() > 0.5 * PILOT_SHARE * budget {
-            return None;
-        }
+    let pixels = film.pixel_bounds().area().max(1) as u64;
+    let render = |spp: u32, k: u64| -> Option<Image> {
+        let config = SamplerConfig::random(spp.into());
+        let opts = RenderOptions {
+            spp,
+            time: None,
+            first_sample: 0,
+            max_spp: None,
+        };
         let f = film.blank();
         let sampler = Sampler::new(
             &config,
@@ -96,21 +116,57 @@ pub fn forecast_bdpt(
             pilot_seed(seed, k),
         );
         let st = render_samples(scene, &bdpt, &sampler, &f, &opts, stop, &|_, _| {});
-        if st.interrupted || st.samples == 0 {
-            return None;
-        }
-        images.push(f.image(st.splat_scale(pixels)));
+        (!st.interrupted && st.samples > 0).then(|| f.image(st.splat_scale(pixels)))
+    };
+    render(1, 0)?;
+    let probe = start.elapsed().as_secs_f64();
+    if probe > PILOT_SHARE * budget / 3.0 {
+        return None;
     }
+    let n = ((PILOT_SHARE * budget - probe) / (2.0 * probe.max(1e-9))).clamp(1.0, MAX_PILOT_SPP as f64) as u32;
+    let (a, b) = (render(n, 1)?, render(n, 2)?);
     let seconds = start.elapsed().as_secs_f64();
-    let per_sample = relative_variance(&images[0], &images[1])?;
-    let rate = 2.0 * pixels as f64 / seconds.max(1e-9);
-    let spp = ((budget - seconds) * rate / pixels.max(1) as f64).max(1.0);
+    let per_sample = n as f64 * relative_variance(&a, &b)?;
+    let rate = (1 + 2 * n as u64) as f64 * pixels as f64 / seconds.max(1e-9);
+    let spp = ((budget - seconds) * rate / pixels as f64).max(1.0);
+    // Selective MLT's τ = κ N L̄ with N its pass's samples per pixel in its first share of the
+    // budget (`selective_split`).
+    let tau = AUTO_KAPPA * (super::SELECTIVE_SHARE * spp).max(1.0) * mean_luminance(&a, &b);
     Some(BdptForecast {
         rel_mse: per_sample / spp,
         per_sample,
         spp,
+        chains_share: firefly_share(&a, &b, n, tau),
+        pilot_spp: n,
         seconds,
     })
+}
+
+/// The mean luminance of the average of `a` and `b`.
+fn mean_luminance(a: &Image, b: &Image) -> f64 {
+    let sum: f64 = a.pixels.iter().chain(&b.pixels).map(|p| p.luminance() as f64).sum();
+    sum / (a.pixels.len() + b.pixels.len()).max(1) as f64
+}
+
+/// The share of the light of two independent images of `n` samples per pixel that is in
+/// samples of luminance above `tau`: where a pixel of one image exceeds the same pixel of the
+/// other by more than τ / n, the excess counts as one such sample (light seen directly, as
+/// bright in both images, does not). 0 for a black image.
+pub fn firefly_share(a: &Image, b: &Image, n: u32, tau: f64) -> f64 {
+    let (mut above, mut total) = (0.0, 0.0);
+    for (p, q) in a.pixels.iter().zip(&b.pixels) {
+        let (p, q) = (p.luminance() as f64, q.luminance() as f64);
+        total += p + q;
+        let excess = (p - q).abs();
+        if excess * n as f64 > tau {
+            above += excess;
+        }
+    }
+    if total > 0.0 {
+        above / total
+    } else {
+        0.0
+    }
 }
 
 /// The pilot's k-th seed: apart from the render's seeds (`seed` itself and the streams derived
@@ -189,11 +245,28 @@ mod tests {
     }
 
     #[test]
+    fn a_firefly_is_the_excess_over_the_other_image_above_tau_over_n() {
+        // Two images of 4 spp: pixel 0 is a light seen directly (10 in both), pixel 1 holds
+        // one sample of 40 in `a` (10 in the 4-spp mean) over 1 in `b`.
+        let mut a = Image::from_pixels(2, 1, vec![Rgb::splat(10.0), Rgb::splat(10.0)]);
+        let b = Image::from_pixels(2, 1, vec![Rgb::splat(10.0), Rgb::splat(1.0)]);
+        let total = 31.0;
+        // τ = 30: the excess 9 × 4 = 36 is above it; τ = 40 is not.
+        assert!((firefly_share(&a, &b, 4, 30.0) - 9.0 / total).abs() < 1e-6);
+        assert_eq!(firefly_share(&a, &b, 4, 40.0), 0.0);
+        // Either image may hold it.
+        assert!((firefly_share(&b, &a, 4, 30.0) - 9.0 / total).abs() < 1e-6);
+        a.pixels[1] = Rgb::splat(1.0);
+        assert_eq!(firefly_share(&a, &b, 4, 0.5), 0.0);
+        assert_eq!(firefly_share(&Image::new(2, 1), &Image::new(2, 1), 4, 1.0), 0.0);
+    }
+
+    #[test]
     fn the_pilot_seeds_are_not_the_renders() {
         for seed in [0, 1, 2, 1234] {
-            let (s0, s1) = (pilot_seed(seed, 0), pilot_seed(seed, 1));
-            assert_ne!(s0, s1);
-            assert!([s0, s1].iter().all(|&s| s != seed && s != seed + 1));
+            let s = [0, 1, 2].map(|k| pilot_seed(seed, k));
+            assert!(s[0] != s[1] && s[1] != s[2] && s[0] != s[2]);
+            assert!(s.iter().all(|&s| s != seed && s != seed + 1));
         }
     }
 }
