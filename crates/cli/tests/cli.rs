@@ -707,6 +707,75 @@ fn time_with_spp_ends_at_whichever_comes_first_and_mutations_name_the_only_ones_
     );
 }
 
+/// `--selective auto`, the default with `--time`: the BDPT pilot's forecast is in the stats and
+/// decides the mode (the Cornell box at 16×16 in 3 s: BDPT converges, selective MLT); `off`,
+/// `--two-stage` and a threshold K are obeyed without a pilot; without `--time` nothing is
+/// forecast (the mode stays two-stage).
+#[test]
+fn mlt_chooses_its_mode_from_a_bdpt_forecast_with_a_time_budget() {
+    let mode = |extra: &[&str]| -> serde_json::Value {
+        let stats = tmp(&format!("mode{}.json", extra.join("_").replace(['-', '='], "")));
+        let out = tmp("mode.pfm");
+        let mut args = vec![
+            "render",
+            CORNELL,
+            "--integrator",
+            "mlt",
+            "--resolution",
+            "16x16",
+            "--threads",
+            "2",
+            "-q",
+            "-o",
+            out.to_str().unwrap(),
+            "--stats",
+            stats.to_str().unwrap(),
+        ];
+        args.extend(extra);
+        run_ok(&args);
+        let json: serde_json::Value = serde_json::from_str(&std::fs::read_to_string(&stats).unwrap()).unwrap();
+        json["mlt"].clone()
+    };
+    let auto = mode(&["--time", "3"]);
+    let forecast = &auto["bdpt_forecast"];
+    assert_eq!(auto["mode"], "selective", "{auto}");
+    assert_eq!(forecast["chose_selective"], true, "{forecast}");
+    let rel_mse = forecast["rel_mse"].as_f64().unwrap();
+    assert!(rel_mse > 0.0 && rel_mse <= 0.01, "{forecast}");
+    assert!(forecast["pilot_spp"].as_u64().unwrap() >= 1, "{forecast}");
+    assert!(forecast["pilot_seconds"].as_f64().unwrap() < 0.1 * 3.0, "{forecast}");
+    assert_eq!(auto["selective_tau"].is_number(), true, "{auto}");
+    for (extra, want) in [
+        (&["--time", "3", "--selective", "auto"][..], "selective"),
+        (&["--time", "1", "--selective", "off"][..], "two-stage"),
+        (&["--time", "1", "--two-stage"][..], "two-stage"),
+        (&["--time", "1", "--two-stage=false"][..], "plain"),
+        (&["--time", "1", "--selective", "2"][..], "selective"),
+        (&["--mpp", "1"][..], "two-stage"),
+    ] {
+        let m = mode(extra);
+        assert_eq!(m["mode"], want, "{extra:?}: {m}");
+        let forecast_expected = extra.contains(&"auto");
+        assert_eq!(!m["bdpt_forecast"].is_null(), forecast_expected, "{extra:?}: {m}");
+    }
+    // A value that is none of these is a usage error (clap's status 2).
+    let out = mlt()
+        .args([
+            "render",
+            CORNELL,
+            "--integrator",
+            "mlt",
+            "--selective",
+            "sometimes",
+            "-q",
+        ])
+        .output()
+        .unwrap();
+    let stderr = String::from_utf8_lossy(&out.stderr);
+    assert_eq!(out.status.code(), Some(2), "{stderr}");
+    assert!(stderr.contains("expected auto, off or a number"), "{stderr}");
+}
+
 /// `--selective` says what it cannot do yet, before rendering: grid media, a threshold that is not
 /// positive, no Monte Carlo pass to hand the other paths to.
 #[test]
