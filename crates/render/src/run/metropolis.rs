@@ -571,7 +571,7 @@ fn render_mlt(job: Job, plumbing: &mut ChainPlumbing, obs: Observers) -> crate::
                 && plumbing.resume.is_none()
                 && plumbing.shard.count <= 1;
             let budget = (t - plumbing.prior.elapsed_seconds).max(0.0);
-            can.then(|| mlt::choice::forecast_bdpt(&scene, max_depth, &film, req.seed, budget, stop))
+            can.then(|| mlt::choice::forecast_bdpt(scene, max_depth, &film, req.seed, budget, stop))
                 .flatten()
         }
         _ => None,
