@@ -744,7 +744,7 @@ fn mlt_chooses_its_mode_from_a_bdpt_forecast_with_a_time_budget() {
     assert!(rel_mse > 0.0 && rel_mse <= 0.01, "{forecast}");
     assert!(forecast["pilot_spp"].as_u64().unwrap() >= 1, "{forecast}");
     assert!(forecast["pilot_seconds"].as_f64().unwrap() < 0.1 * 3.0, "{forecast}");
-    assert_eq!(auto["selective_tau"].is_number(), true, "{auto}");
+    assert!(auto["selective_tau"].is_number(), "{auto}");
     for (extra, want) in [
         (&["--time", "3", "--selective", "auto"][..], "selective"),
         (&["--time", "1", "--selective", "off"][..], "two-stage"),
