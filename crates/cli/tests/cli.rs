@@ -707,18 +707,70 @@ fn time_with_spp_ends_at_whichever_comes_first_and_mutations_name_the_only_ones_
     );
 }
 
+/// Direct light from a large area light on a matte floor: BDPT converges at once (forecast
+/// relMSE ~4e-5 at 16×16 in 3 s, 250 times below the threshold; no light above τ).
+const EASY_LIGHT: &str = r#"# Direct light from a large area light on a matte floor: BDPT converges in a fraction of a second.
+LookAt 0 -3 2  0 0 0  0 0 1
+Camera "perspective" "float fov" [ 40 ]
+Film "image" "integer xresolution" [ 16 ] "integer yresolution" [ 16 ]
+Integrator "bdpt" "integer maxdepth" [ 2 ]
+WorldBegin
+AttributeBegin
+  AreaLightSource "diffuse" "rgb L" [ 2 2 2 ]
+  Shape "trianglemesh" "integer indices" [ 0 1 2 0 2 3 ] "point P" [ -2 -2 3  -2 2 3  2 2 3  2 -2 3 ]
+AttributeEnd
+Material "matte" "rgb Kd" [ 0.5 0.5 0.5 ]
+Shape "trianglemesh" "integer indices" [ 0 1 2 0 2 3 ] "point P" [ -4 -4 0  4 -4 0  4 4 0  -4 4 0 ]
+WorldEnd
+"#;
+
+/// A closed room lit through a 4 cm hole in its ceiling: BDPT's forecast relMSE is ~0.1 at
+/// 16×16 in 3 s (ten times the threshold) and a third of the pilot's light is above τ.
+const LIGHT_THROUGH_A_HOLE: &str = r#"# A closed room lit only through a 4 cm hole in its ceiling by a light above it: the camera
+# sees walls lit by light that has entered through the hole and bounced (L D D E and longer).
+LookAt 0 -0.9 0.5  0 1 0.5  0 0 1
+Camera "perspective" "float fov" [ 70 ]
+Film "image" "integer xresolution" [ 16 ] "integer yresolution" [ 16 ]
+Integrator "bdpt" "integer maxdepth" [ 5 ]
+WorldBegin
+AttributeBegin
+  AreaLightSource "diffuse" "rgb L" [ 50 50 50 ]
+  Shape "trianglemesh" "integer indices" [ 0 2 1 0 3 2 ] "point P" [ -1 -1 1.5  1 -1 1.5  1 1 1.5  -1 1 1.5 ]
+AttributeEnd
+Material "matte" "rgb Kd" [ 0.7 0.7 0.7 ]
+# Floor, walls
+Shape "trianglemesh" "integer indices" [ 0 1 2 0 2 3 ] "point P" [ -1 -1 0  1 -1 0  1 1 0  -1 1 0 ]
+Shape "trianglemesh" "integer indices" [ 0 1 2 0 2 3 ] "point P" [ -1 -1 0  -1 1 0  -1 1 1  -1 -1 1 ]
+Shape "trianglemesh" "integer indices" [ 0 1 2 0 2 3 ] "point P" [ 1 -1 0  1 1 0  1 1 1  1 -1 1 ]
+Shape "trianglemesh" "integer indices" [ 0 1 2 0 2 3 ] "point P" [ -1 1 0  1 1 0  1 1 1  -1 1 1 ]
+Shape "trianglemesh" "integer indices" [ 0 1 2 0 2 3 ] "point P" [ -1 -1 0  1 -1 0  1 -1 1  -1 -1 1 ]
+# Ceiling at z = 1 with a hole |x|,|y| < 0.02 at its centre (four quads around it)
+Shape "trianglemesh" "integer indices" [ 0 1 2 0 2 3 ] "point P" [ -1 -1 1  1 -1 1  1 -0.02 1  -1 -0.02 1 ]
+Shape "trianglemesh" "integer indices" [ 0 1 2 0 2 3 ] "point P" [ -1 0.02 1  1 0.02 1  1 1 1  -1 1 1 ]
+Shape "trianglemesh" "integer indices" [ 0 1 2 0 2 3 ] "point P" [ -1 -0.02 1  -0.02 -0.02 1  -0.02 0.02 1  -1 0.02 1 ]
+Shape "trianglemesh" "integer indices" [ 0 1 2 0 2 3 ] "point P" [ 0.02 -0.02 1  1 -0.02 1  1 0.02 1  0.02 0.02 1 ]
+WorldEnd
+"#;
+
 /// `--selective auto`, the default with `--time`: the BDPT pilot's forecast is in the stats and
-/// decides the mode (the Cornell box at 16×16 in 3 s: BDPT converges, selective MLT); `off`,
-/// `--two-stage` and a threshold K are obeyed without a pilot; without `--time` nothing is
-/// forecast (the mode stays two-stage).
+/// decides the mode (selective MLT where BDPT converges, the chains over the whole image where
+/// the light comes through a small hole; the margins are ten times or more, so a machine
+/// several times slower or faster chooses the same); `off`, `--two-stage` and a threshold K
+/// are obeyed without a pilot; without `--time` nothing is forecast (the mode stays two-stage).
 #[test]
 fn mlt_chooses_its_mode_from_a_bdpt_forecast_with_a_time_budget() {
-    let mode = |extra: &[&str]| -> serde_json::Value {
+    let scenes = [("easy", EASY_LIGHT), ("hole", LIGHT_THROUGH_A_HOLE)].map(|(name, text)| {
+        let path = tmp(&format!("mode-{name}.pbrt"));
+        std::fs::write(&path, text).unwrap();
+        path
+    });
+    let [easy, hole] = scenes.each_ref().map(|p| p.to_str().unwrap());
+    let mode_of = |scene: &str, extra: &[&str]| -> serde_json::Value {
         let stats = tmp(&format!("mode{}.json", extra.join("_").replace(['-', '='], "")));
         let out = tmp("mode.pfm");
         let mut args = vec![
             "render",
-            CORNELL,
+            scene,
             "--integrator",
             "mlt",
             "--resolution",
@@ -736,6 +788,7 @@ fn mlt_chooses_its_mode_from_a_bdpt_forecast_with_a_time_budget() {
         let json: serde_json::Value = serde_json::from_str(&std::fs::read_to_string(&stats).unwrap()).unwrap();
         json["mlt"].clone()
     };
+    let mode = |extra: &[&str]| mode_of(easy, extra);
     let auto = mode(&["--time", "3"]);
     let forecast = &auto["bdpt_forecast"];
     assert_eq!(auto["mode"], "selective", "{auto}");
@@ -745,6 +798,12 @@ fn mlt_chooses_its_mode_from_a_bdpt_forecast_with_a_time_budget() {
     assert!(forecast["pilot_spp"].as_u64().unwrap() >= 1, "{forecast}");
     assert!(forecast["pilot_seconds"].as_f64().unwrap() < 0.1 * 3.0, "{forecast}");
     assert!(auto["selective_tau"].is_number(), "{auto}");
+    // Light through a hole: BDPT's forecast is poor, the chains go over the whole image.
+    let hard = mode_of(hole, &["--time", "3"]);
+    let forecast = &hard["bdpt_forecast"];
+    assert_eq!(hard["mode"], "two-stage", "{hard}");
+    assert_eq!(forecast["chose_selective"], false, "{forecast}");
+    assert!(forecast["rel_mse"].as_f64().unwrap() > 0.01, "{forecast}");
     for (extra, want) in [
         (&["--time", "3", "--selective", "auto"][..], "selective"),
         (&["--time", "1", "--selective", "off"][..], "two-stage"),

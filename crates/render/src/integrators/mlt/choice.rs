@@ -21,8 +21,8 @@ use crate::film::image::Image;
 use crate::film::Film;
 use crate::sampler::{Sampler, SamplerConfig};
 use crate::scene::Scene;
-use std::sync::atomic::AtomicBool;
-use std::time::Instant;
+use std::sync::atomic::{AtomicBool, Ordering};
+use std::time::{Duration, Instant};
 
 /// Selective MLT is the default when BDPT's forecast relMSE for the budget is at most this:
 /// a per-pixel relative error of about 10% (on the shared and class scenes the forecasts at
@@ -84,8 +84,9 @@ impl BdptForecast {
 /// filter): a probe image of one sample per pixel gives the rate, then two independent images
 /// of n samples per pixel (n such that the pilot takes about [`PILOT_SHARE`] of the budget)
 /// give each pixel's variance and the light in rare bright samples; seeds derived from `seed`
-/// (none of the render's own). `None` when the probe took more than a third of
-/// [`PILOT_SHARE`] of the budget, when interrupted, or when the image is black.
+/// (none of the render's own). `None` when the probe takes more than a third of
+/// [`PILOT_SHARE`] of the budget (it is stopped there) or either image more than the share,
+/// when interrupted, or when the image is black.
 pub fn forecast_bdpt(
     scene: &Scene,
     max_depth: u32,
@@ -100,7 +101,9 @@ pub fn forecast_bdpt(
         ..BdptIntegrator::new(max_depth)
     };
     let pixels = film.pixel_bounds().area().max(1) as u64;
-    let render = |spp: u32, k: u64| -> Option<Image> {
+    // Each image is interrupted (and the pilot given up) when it runs past `limit` seconds:
+    // on a slow machine or a heavy scene the probe itself could otherwise eat the budget.
+    let render = |spp: u32, k: u64, limit: f64| -> Option<Image> {
         let config = SamplerConfig::random(spp.into());
         let opts = RenderOptions {
             spp,
@@ -115,16 +118,21 @@ pub fn forecast_bdpt(
             f.sample_bounds().max,
             pilot_seed(seed, k),
         );
-        let st = render_samples(scene, &bdpt, &sampler, &f, &opts, stop, &|_, _| {});
+        let st = with_deadline(stop, limit, |stop| {
+            render_samples(scene, &bdpt, &sampler, &f, &opts, stop, &|_, _| {})
+        });
         (!st.interrupted && st.samples > 0).then(|| f.image(st.splat_scale(pixels)))
     };
-    render(1, 0)?;
+    let probe_limit = PILOT_SHARE * budget / 3.0;
+    render(1, 0, probe_limit)?;
     let probe = start.elapsed().as_secs_f64();
-    if probe > PILOT_SHARE * budget / 3.0 {
+    if probe > probe_limit {
         return None;
     }
     let n = ((PILOT_SHARE * budget - probe) / (2.0 * probe.max(1e-9))).clamp(1.0, MAX_PILOT_SPP as f64) as u32;
-    let (a, b) = (render(n, 1)?, render(n, 2)?);
+    // (Each image is forecast to take half of the rest of the pilot's share: twice that at most.)
+    let limit = PILOT_SHARE * budget;
+    let (a, b) = (render(n, 1, limit)?, render(n, 2, limit)?);
     let seconds = start.elapsed().as_secs_f64();
     let per_sample = n as f64 * relative_variance(&a, &b)?;
     let rate = (1 + 2 * n as u64) as f64 * pixels as f64 / seconds.max(1e-9);
@@ -139,6 +147,26 @@ pub fn forecast_bdpt(
         chains_share: firefly_share(&a, &b, n, tau),
         pilot_spp: n,
         seconds,
+    })
+}
+
+/// Runs `f` with a stop flag raised when `stop` is, or once `seconds` have passed.
+fn with_deadline<T>(stop: &AtomicBool, seconds: f64, f: impl FnOnce(&AtomicBool) -> T) -> T {
+    let (raised, done) = (AtomicBool::new(false), AtomicBool::new(false));
+    let end = Instant::now() + Duration::from_secs_f64(seconds.max(0.0));
+    std::thread::scope(|s| {
+        s.spawn(|| {
+            while !done.load(Ordering::Relaxed) {
+                if stop.load(Ordering::Relaxed) || Instant::now() >= end {
+                    raised.store(true, Ordering::Relaxed);
+                    return;
+                }
+                std::thread::sleep(Duration::from_millis(1));
+            }
+        });
+        let result = f(&raised);
+        done.store(true, Ordering::Relaxed);
+        result
     })
 }
 
