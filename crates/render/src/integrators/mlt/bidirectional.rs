@@ -93,6 +93,108 @@ fn split_allowed(l: isize, m: usize, k: usize, la: usize, ma: usize, pinhole: bo
     !((l == 0 && la > 0) || (m == k && ma > 0 && !pinhole))
 }
 
+/// The share of a deletion's proposals that go to the splits x̄ finds unpromising
+/// ([`SplitChoice`]) when some are promising and some are not.
+const UNPROMISING_SHARE: f64 = 0.25;
+
+/// P(split | x̄, l, kd, ka): how the ka − 1 new vertices are shared between the light end and
+/// the eye end. Veach draws the split uniformly (§11.4.2); but on a caustic the connection can
+/// join only non-specular vertices, which the uniform choice learns only after tracing: from a
+/// point light in glass, L S D E, one split in four regenerates a path. So the splits are
+/// weighted by x̄ itself: a split is *promising* if x̄ could be joined where it joins ȳ
+/// ([`split_promising`]), and the promising splits share 1 − [`UNPROMISING_SHARE`] of the
+/// probability, the others the rest (uniform when all or none are promising). Every allowed
+/// split keeps a positive probability, so the chains reach every path they reached before, and
+/// T(x̄→ȳ) weights its splits by x̄'s choice and T(ȳ→x̄) by ȳ's, each a function of one path.
+struct SplitChoice {
+    l: isize,
+    m: usize,
+    ka: usize,
+    /// How many of the allowed splits are promising, and how many are not.
+    promising: usize,
+    other: usize,
+    pinhole: bool,
+}
+
+impl SplitChoice {
+    /// Counts the allowed splits of the deletion (l, m) with ka added edges from `x`.
+    fn new(scene: &Scene, x: &FullPath, l: isize, m: usize, ka: usize, pinhole: bool) -> SplitChoice {
+        let mut choice = SplitChoice {
+            l,
+            m,
+            ka,
+            promising: 0,
+            other: 0,
+            pinhole,
+        };
+        let promising = choice
+            .allowed(x)
+            .filter(|&la| choice.is_promising(scene, x, la))
+            .count();
+        let allowed = choice.allowed(x).count();
+        (choice.promising, choice.other) = (promising, allowed - promising);
+        choice
+    }
+
+    /// The allowed splits, by the number la of new vertices from the light end.
+    fn allowed(&self, x: &FullPath) -> impl Iterator<Item = usize> + Clone {
+        let (l, m, ka, k, pinhole) = (self.l, self.m, self.ka, x.edges(), self.pinhole);
+        (0..ka).filter(move |&la| split_allowed(l, m, k, la, ka - 1 - la, pinhole))
+    }
+
+    /// [`split_promising`] for the split with la new vertices from the light end.
+    fn is_promising(&self, scene: &Scene, x: &FullPath, la: usize) -> bool {
+        split_promising(scene, x, self.l, self.m, la, self.ka - 1 - la)
+    }
+
+    /// The probability of the split la, P(la | x̄, l, kd, ka) (0 if it is not allowed).
+    fn probability(&self, scene: &Scene, x: &FullPath, la: usize) -> f64 {
+        let promising = self.is_promising(scene, x, la);
+        let n = if promising { self.promising } else { self.other };
+        if n == 0 || !split_allowed(self.l, self.m, x.edges(), la, self.ka - 1 - la, self.pinhole) {
+            return 0.0;
+        }
+        let share = match (self.promising, self.other) {
+            (0, _) | (_, 0) => 1.0,
+            _ if promising => 1.0 - UNPROMISING_SHARE,
+            _ => UNPROMISING_SHARE,
+        };
+        share / n as f64
+    }
+
+    /// Draws a split: its kind with the shares of [`SplitChoice::probability`], then uniformly
+    /// among the allowed splits of that kind.
+    fn draw(&self, scene: &Scene, x: &FullPath, rng: &mut Rng) -> Option<usize> {
+        let promising = match (self.promising, self.other) {
+            (0, 0) => return None,
+            (0, _) => false,
+            (_, 0) => true,
+            _ => rng.uniform_f64() >= UNPROMISING_SHARE,
+        };
+        let n = if promising { self.promising } else { self.other };
+        let nth = rng.below(n as u32) as usize;
+        self.allowed(x)
+            .filter(|&la| self.is_promising(scene, x, la) == promising)
+            .nth(nth)
+    }
+}
+
+/// True if x̄ could itself be joined where the split (la from the light end, ma from the eye
+/// end) of the deletion (l, m) joins ȳ: the connection's two ends stand for x̄[l + la], counted
+/// from the light end, and x̄[m − ma], from the eye end (one edge apart when ka = kd, where
+/// this is x̄'s own strategy s = l + la + 1), and neither is a delta vertex. With no light
+/// vertex (l + la = −1) the eye subpath must reach the light: x̄'s x₀ must be a light it can hit.
+fn split_promising(scene: &Scene, x: &FullPath, l: isize, m: usize, la: usize, ma: usize) -> bool {
+    let i = l + la as isize;
+    if i < 0 {
+        return x.strategy_possible(scene, 0);
+    }
+    let (i, j) = ((i as usize).min(m), (m as isize - ma as isize).max(l.max(0)) as usize);
+    // x₀ joins as a light point (strategy s = 1, which light sampling makes for any light).
+    let joinable = |v: usize| v == 0 || !x.vertices[v].delta;
+    joinable(i) && joinable(j)
+}
+
 /// True if the mutation may delete the kd edges after x_l (l = −1: the light end too) from `x`:
 /// a rule on x̄ alone. The deletion must start where the kept light end keeps its measure
 /// (`keeps_measure`, `deletion_allowed`) and end at the camera or at a kept x_m that can be
@@ -187,7 +289,7 @@ fn choice_probability_given(scene: &Scene, x: &FullPath, l: isize, kd: usize, do
     deletion_weight_at(x.edges(), kd) / total
 }
 
-/// T restricted to one deletion: P(kd, l | x̄) · P_a · Σ_splits P(split) · p_split(ȳ), for the
+/// T restricted to one deletion: P(kd, l | x̄) · P_a · Σ_splits P(split | x̄) · p_split(ȳ), for the
 /// path `y` whose new vertices are y[l+1 .. l+ka] (indices in ȳ), made from `x`.
 /// `total` is the normaliser of `x`'s deletions ([`deletions_total`]).
 #[allow(clippy::too_many_arguments)]
@@ -209,15 +311,11 @@ fn density_of(
     if p == 0.0 {
         return 0.0;
     }
-    let splits = (0..ka).filter(|&la| split_allowed(l, m, k, la, ka - 1 - la, pinhole));
-    let n_splits = splits.clone().count();
-    if n_splits == 0 {
-        return 0.0;
-    }
+    let choice = SplitChoice::new(scene, x, l, m, ka, pinhole);
     let first = (l + 1) as usize; // first new vertex in ȳ
     let end = first + ka - 1; // one past the last new vertex
     let mut sum = 0.0f64;
-    for la in splits {
+    for la in choice.allowed(x) {
         // The connection joins ȳ[c] and ȳ[c+1], c = l + la: strategy s = c + 1.
         let s = (l + la as isize + 1) as usize;
         if !y.path.strategy_possible(scene, s) {
@@ -231,9 +329,9 @@ fn density_of(
         for i in first + la..end {
             ps *= y.rev_with_medium(i);
         }
-        sum += ps;
+        sum += choice.probability(scene, x, la) * ps;
     }
-    p * sum / n_splits as f64
+    p * sum
 }
 
 /// True if the kept light end x₀ … x_l carries the same reduced measure in a path as in the
@@ -443,12 +541,7 @@ pub fn propose(cx: &mut MutationContext, x: &MltPath) -> Option<Proposal> {
         // Deleting one edge and adding it back is the null move: ȳ = x̄.
         return None;
     }
-    let splits = (0..ka).filter(|&la| split_allowed(l, m, k, la, ka - 1 - la, pinhole));
-    let n_splits = splits.clone().count();
-    if n_splits == 0 {
-        return None;
-    }
-    let la = splits.clone().nth(rng.below(n_splits as u32) as usize)?;
+    let la = SplitChoice::new(scene, &x.path, l, m, ka, pinhole).draw(scene, &x.path, rng)?;
     let ma = ka - 1 - la;
 
     // The light end: kept x₀ … x_l, then la new vertices. A kept end vertex that is joined
