@@ -82,6 +82,20 @@ fn flows(
     (n, r, cell, max_edges): (usize, usize, f32, usize),
     distort: fn(&MltPath, &MltPath) -> f64,
 ) -> Vec<Pair> {
+    flows_seen_both_ways(scene, kind, (n, r, cell, max_edges), distort, 0)
+}
+
+/// [`flows`], keeping only the pairs whose flow each way is made of at least `min_each_way`
+/// BDPT samples: a flow seen in one or two samples is a heavy-tailed sum with no usable error
+/// bar (its standard error comes out far too small), and a rare direction beside a common one
+/// gives large |z| in balance.
+fn flows_seen_both_ways(
+    scene: &Scene,
+    kind: MutationKind,
+    (n, r, cell, max_edges): (usize, usize, f32, usize),
+    distort: fn(&MltPath, &MltPath) -> f64,
+    min_each_way: usize,
+) -> Vec<Pair> {
     let film = Film::new(scene.settings.resolution, [0.0, 1.0, 0.0, 1.0], Default::default(), 1.0);
     let domain = whole_domain(&film, max_edges);
     let mut settings = MltSettings::new(max_edges as u32 - 1, scene.settings.resolution);
@@ -141,6 +155,11 @@ fn flows(
             .map(|m| m.get(&ab).copied().unwrap_or(0.0) - m.get(&ba).copied().unwrap_or(0.0))
             .collect();
         if z.iter().filter(|v| **v != 0.0).count() < 40 {
+            continue;
+        }
+        // Both ways seen often enough for an error bar (`signatures_only`'s rule; else 0).
+        let seen = |k: &(String, String)| per_sample.iter().filter(|m| m.contains_key(k)).count();
+        if seen(&ab).min(seen(&ba)) < min_each_way {
             continue;
         }
         let mean = z.iter().sum::<f64>() / n as f64;
@@ -421,5 +440,28 @@ fn the_mutations_balance_their_flows_in_media() {
             );
             assert!(worst < 5.0 && chi < 4.0, "{name}, {}: unbalanced", kind.name());
         }
+    }
+}
+
+/// The bidirectional mutation's split is weighted by the path it mutates (`SplitChoice`): the
+/// weights of x̄ and ȳ differ only where the two paths differ in signature, so only moves
+/// between signatures can show a T that does not weight its splits as the proposal draws them
+/// (the cell tests above, with their 16-pixel cells, see too few such moves). Here the classes
+/// are signatures alone, on scenes where caustics (L S⁺ D E), paths lit by the sky and diffuse
+/// paths exchange often: a point light in a glass ball under a dim sky (lamp) and a spot light
+/// over glass (spot); pairs count when each way is made of at least 10 samples. Tried by hand:
+/// a T with Veach's uniform split instead of the proposal's weights fails here (lamp's omnibus
+/// 26), and so does the mutation before two fixes to paths lit from infinity (omnibus 3.5,
+/// L D E ⇄ L D S S E at z = −5.2: T counted fresh light points on the sky, which `propose`
+/// never makes, and a kept x₀ on the sky, a direction, was kept as a point).
+#[test]
+fn the_bidirectional_split_balances_its_flows_between_signatures() {
+    for name in ["lamp", "spot"] {
+        let scene = common::class_scene(name);
+        let sizes = (400_000, 4, 1.0e6, 7);
+        let pairs = flows_seen_both_ways(&scene, MutationKind::Bidirectional, sizes, real, 10);
+        let (worst, chi) = report(&format!("{name}, bidirectional, by signature"), &pairs);
+        assert!(pairs.len() >= 6, "{name}: only {} pairs", pairs.len());
+        assert!(worst < 5.0 && chi < 4.0, "{name}: unbalanced");
     }
 }

@@ -81,9 +81,13 @@ pub fn addition_probability(ka: usize, kd: usize, kept: isize, domain: &PathDoma
 /// True if the deletion may start at `l` in a path whose first vertex is `x0`. A point or spot
 /// light's position is fixed, so a fresh light point on it (l = −1) lands on x₀ again whenever
 /// the same light is chosen: keeping x₀ (l = 0) would be a second way of making the same move,
-/// which T would have to add up. Deleting from l = −1 instead is the one way.
+/// which T would have to add up. Deleting from l = −1 instead is the one way. A light at
+/// infinity is not kept alone either: its x₀ is a direction in the paths' measure (no 1/d² or
+/// cosine at it), but kept alone it would be kept as a point, whose direction from the new
+/// x₁ differs from the old one's by a Jacobian that T does not have (the flows between L D E
+/// and L D S S E under a sky were 5 standard errors apart with it).
 fn deletion_allowed(scene: &Scene, x0: &Vertex, l: isize) -> bool {
-    !(l == 0 && x0.is_delta_light(scene))
+    !(l == 0 && (x0.is_delta_light(scene) || x0.is_infinite_light(scene)))
 }
 
 /// True if the split with `la` new vertices from the light end and `ma` from the eye end may be
@@ -319,6 +323,11 @@ fn density_of(
         // The connection joins ȳ[c] and ȳ[c+1], c = l + la: strategy s = c + 1.
         let s = (l + la as isize + 1) as usize;
         if !y.path.strategy_possible(scene, s) {
+            continue;
+        }
+        if l < 0 && la > 0 && y.vertices()[0].is_infinite_light(scene) {
+            // A fresh light point is never on an infinite light (`propose`): light from
+            // infinity is found only by the eye end's walk escaping (la = 0).
             continue;
         }
         // (In media, each new vertex's density includes its distance sampling.)
@@ -635,7 +644,8 @@ pub fn propose(cx: &mut MutationContext, x: &MltPath) -> Option<Proposal> {
 /// exactly and its new ones differ from the deleted ones almost surely, so a deletion that keeps
 /// fewer — x₀ resampled onto an area light's same point, say — is a different, singular
 /// component of the kernel and contributes nothing to the density). The exception is a point or
-/// spot light's x₀, which every fresh light point on that light equals: it is never kept alone. Used by the tests to check the proposal's bookkeeping.
+/// spot light's x₀, which every fresh light point on that light equals: it is never kept alone
+/// (nor is a light at infinity's, see `deletion_allowed`). Used by the tests to check the proposal's bookkeeping.
 pub fn density(scene: &Scene, x: &MltPath, y: &MltPath, domain: &PathDomain) -> f64 {
     let (xv, yv) = (x.vertices(), y.vertices());
     let (k, ky) = (x.edges(), y.edges());
