@@ -81,13 +81,16 @@ pub fn addition_probability(ka: usize, kd: usize, kept: isize, domain: &PathDoma
 /// True if the deletion may start at `l` in a path whose first vertex is `x0`. A point or spot
 /// light's position is fixed, so a fresh light point on it (l = −1) lands on x₀ again whenever
 /// the same light is chosen: keeping x₀ (l = 0) would be a second way of making the same move,
-/// which T would have to add up. Deleting from l = −1 instead is the one way. A light at
-/// infinity is not kept alone either: its x₀ is a direction in the paths' measure (no 1/d² or
-/// cosine at it), but kept alone it would be kept as a point, whose direction from the new
-/// x₁ differs from the old one's by a Jacobian that T does not have (the flows between L D E
-/// and L D S S E under a sky were 5 standard errors apart with it).
+/// which T would have to add up. Deleting from l = −1 instead is the one way. The sky (an
+/// infinite light a ray can hit) is not kept alone either: its x₀ is a direction in the paths'
+/// measure (no 1/d² or cosine at it), but kept alone it would be kept as a point, whose
+/// direction from the new x₁ differs from the old one's by a Jacobian that T does not have (the
+/// flows between L D E and L D S S E under a sky were 5 standard errors apart with it); the eye
+/// end's walk finds the sky again from l = −1. (A distant light's direction is its own, and an
+/// escaping walk never finds it: its x₀ is still kept alone.)
 fn deletion_allowed(scene: &Scene, x0: &Vertex, l: isize) -> bool {
-    !(l == 0 && (x0.is_delta_light(scene) || x0.is_infinite_light(scene)))
+    let sky = x0.is_infinite_light(scene) && x0.can_be_hit(scene);
+    !(l == 0 && (x0.is_delta_light(scene) || sky))
 }
 
 /// True if the split with `la` new vertices from the light end and `ma` from the eye end may be
@@ -645,7 +648,7 @@ pub fn propose(cx: &mut MutationContext, x: &MltPath) -> Option<Proposal> {
 /// fewer — x₀ resampled onto an area light's same point, say — is a different, singular
 /// component of the kernel and contributes nothing to the density). The exception is a point or
 /// spot light's x₀, which every fresh light point on that light equals: it is never kept alone
-/// (nor is a light at infinity's, see `deletion_allowed`). Used by the tests to check the proposal's bookkeeping.
+/// (nor is the sky's, see `deletion_allowed`). Used by the tests to check the proposal's bookkeeping.
 pub fn density(scene: &Scene, x: &MltPath, y: &MltPath, domain: &PathDomain) -> f64 {
     let (xv, yv) = (x.vertices(), y.vertices());
     let (k, ky) = (x.edges(), y.edges());
