@@ -465,3 +465,20 @@ fn the_bidirectional_split_balances_its_flows_between_signatures() {
         assert!(worst < 5.0 && chi < 4.0, "{name}: unbalanced");
     }
 }
+
+/// Known to fail (issue 15, 2026-12-25): the lens mutations keep x₀ … x_{j−1}, and with j = 1
+/// on a path lit by the sky they keep the sky's x₀ as a point, while the paths' measure takes
+/// it as a direction (the bidirectional mutation's `deletion_allowed` has the same rule for
+/// it). On lamp the lens subpath mutation's flows come out at omnibus 14, L D E ⇄ L D S S E
+/// at z = 5.1; on spot, whose L D E paths are lit by the spot, they balance (omnibus −0.7).
+/// The fix to make: keep the direction (the new x₀ at x'₁ + d·R).
+#[test]
+#[ignore = "known imbalance (issue 15): the lens subpath mutation keeps the sky's x0 as a point"]
+fn the_lens_subpath_mutation_balances_its_flows_between_signatures_under_a_sky() {
+    let scene = common::class_scene("lamp");
+    let sizes = (200_000, 4, 1.0e6, 7);
+    let pairs = flows_seen_both_ways(&scene, MutationKind::LensSubpath, sizes, real, 10);
+    let (worst, chi) = report("lamp, lens_subpath, by signature", &pairs);
+    assert!(pairs.len() >= 6, "lamp: only {} pairs", pairs.len());
+    assert!(worst < 5.0 && chi < 4.0, "lamp, lens subpath: unbalanced");
+}
