@@ -453,7 +453,8 @@ fn the_mutations_balance_their_flows_in_media() {
 /// a T with Veach's uniform split instead of the proposal's weights fails here (lamp's omnibus
 /// 26), and so does the mutation before two fixes to paths lit from infinity (omnibus 3.5,
 /// L D E ⇄ L D S S E at z = −5.2: T counted fresh light points on the sky, which `propose`
-/// never makes, and a kept x₀ on the sky, a direction, was kept as a point).
+/// never makes, and a kept x₀ on the sky, a direction, was kept as a point; it is now kept as
+/// its direction, and deletions from l = 0 keep it).
 #[test]
 fn the_bidirectional_split_balances_its_flows_between_signatures() {
     for name in ["lamp", "spot"] {
@@ -466,14 +467,12 @@ fn the_bidirectional_split_balances_its_flows_between_signatures() {
     }
 }
 
-/// Known to fail (issue 15, 2026-12-25): the lens mutations keep x₀ … x_{j−1}, and with j = 1
-/// on a path lit by the sky they keep the sky's x₀ as a point, while the paths' measure takes
-/// it as a direction (the bidirectional mutation's `deletion_allowed` has the same rule for
-/// it). On lamp the lens subpath mutation's flows come out at omnibus 14, L D E ⇄ L D S S E
-/// at z = 5.1; on spot, whose L D E paths are lit by the spot, they balance (omnibus −0.7).
-/// The fix to make: keep the direction (the new x₀ at x'₁ + d·R).
+/// The lens subpath mutation between signatures under a sky (lamp): with j = 1 it keeps x₀,
+/// and the sky's x₀ is a direction in the paths' measure. Kept as a point (before
+/// `keep_direction_at_infinity`), it was seen from the new x'₁ in another direction, with a
+/// Jacobian T lacked: the flows came out at omnibus 14, L D E ⇄ L D S S E at z = 5.1 (on spot,
+/// whose L D E paths are lit by the spot, they balanced, omnibus −0.7).
 #[test]
-#[ignore = "known imbalance (issue 15): the lens subpath mutation keeps the sky's x0 as a point"]
 fn the_lens_subpath_mutation_balances_its_flows_between_signatures_under_a_sky() {
     let scene = common::class_scene("lamp");
     let sizes = (200_000, 4, 1.0e6, 7);

@@ -10,7 +10,7 @@
 //! starts with a fresh light point). The camera vertex is always kept (m ≤ k).
 
 use super::state::{Kept, MltPath, PathDomain};
-use super::{MutationContext, Proposal};
+use super::{keep_direction_at_infinity, MutationContext, Proposal};
 use crate::bsdf::TransportMode;
 use crate::geometry::{Ray, Vec2};
 use crate::path::full::FullPath;
@@ -81,16 +81,10 @@ pub fn addition_probability(ka: usize, kd: usize, kept: isize, domain: &PathDoma
 /// True if the deletion may start at `l` in a path whose first vertex is `x0`. A point or spot
 /// light's position is fixed, so a fresh light point on it (l = −1) lands on x₀ again whenever
 /// the same light is chosen: keeping x₀ (l = 0) would be a second way of making the same move,
-/// which T would have to add up. Deleting from l = −1 instead is the one way. The sky (an
-/// infinite light a ray can hit) is not kept alone either: its x₀ is a direction in the paths'
-/// measure (no 1/d² or cosine at it), but kept alone it would be kept as a point, whose
-/// direction from the new x₁ differs from the old one's by a Jacobian that T does not have (the
-/// flows between L D E and L D S S E under a sky were 5 standard errors apart with it); the eye
-/// end's walk finds the sky again from l = −1. (A distant light's direction is its own, and an
-/// escaping walk never finds it: its x₀ is still kept alone.)
+/// which T would have to add up. Deleting from l = −1 instead is the one way. (A light at
+/// infinity kept alone is kept as its direction: `keep_direction_at_infinity`.)
 fn deletion_allowed(scene: &Scene, x0: &Vertex, l: isize) -> bool {
-    let sky = x0.is_infinite_light(scene) && x0.can_be_hit(scene);
-    !(l == 0 && (x0.is_delta_light(scene) || sky))
+    !(l == 0 && x0.is_delta_light(scene))
 }
 
 /// True if the split with `la` new vertices from the light end and `ma` from the eye end may be
@@ -619,6 +613,10 @@ pub fn propose(cx: &mut MutationContext, x: &MltPath) -> Option<Proposal> {
         return None;
     }
     vertices[x_m].delta = false;
+    if l == 0 {
+        // The sky's x₀ kept alone is kept as a direction.
+        keep_direction_at_infinity(scene, [&xv[0], &xv[1]], &mut vertices);
+    }
     let y = FullPath { vertices };
     if l >= 0 && !keeps_measure(&y, l as usize) {
         return None;
@@ -648,13 +646,27 @@ pub fn propose(cx: &mut MutationContext, x: &MltPath) -> Option<Proposal> {
 /// fewer — x₀ resampled onto an area light's same point, say — is a different, singular
 /// component of the kernel and contributes nothing to the density). The exception is a point or
 /// spot light's x₀, which every fresh light point on that light equals: it is never kept alone
-/// (nor is the sky's, see `deletion_allowed`). Used by the tests to check the proposal's bookkeeping.
+/// (`deletion_allowed`). A light at infinity is the same in both when its direction from x₁ is.
+/// Used by the tests to check the proposal's bookkeeping.
 pub fn density(scene: &Scene, x: &MltPath, y: &MltPath, domain: &PathDomain) -> f64 {
     let (xv, yv) = (x.vertices(), y.vertices());
     let (k, ky) = (x.edges(), y.edges());
     let same = |a: &Vertex, b: &Vertex| a.p == b.p && a.kind == b.kind;
+    // A light at infinity is kept as its direction from x₁ (`keep_direction_at_infinity`).
+    let same_x0 = || {
+        let dir = |v: &[Vertex]| (v[0].p - v[1].p).normalize_or_zero();
+        if xv[0].is_infinite_light(scene) && yv[0].kind == xv[0].kind {
+            dir(xv).cross(dir(yv)).length() < 1e-5
+        } else {
+            same(&xv[0], &yv[0])
+        }
+    };
     let n = (k + 1).min(ky + 1);
-    let prefix = (0..n).take_while(|&i| same(&xv[i], &yv[i])).count();
+    let prefix = if same_x0() {
+        1 + (1..n).take_while(|&i| same(&xv[i], &yv[i])).count()
+    } else {
+        0
+    };
     let suffix = (0..n - prefix.min(n))
         .take_while(|&i| same(&xv[k - i], &yv[ky - i]))
         .count();

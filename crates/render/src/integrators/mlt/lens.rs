@@ -3,7 +3,8 @@
 //! not one. The lens subpath mutation (thesis §11.4.4) replaces it by a fresh one through a new
 //! image point; the lens perturbation (§11.4.3) moves the image point by a small random offset
 //! and retraces it through the same lobes. Both keep x₀ … x_{j−1} and join the new x'_j to
-//! x_{j−1} (or, when j = 0, require x'_0 to be on a light).
+//! x_{j−1} (or, when j = 0, require x'_0 to be on a light); a kept x₀ at infinity is kept as
+//! its direction.
 //!
 //! Densities are those of the eye-direction reduced measure (`FullPath::reduced_densities`),
 //! in which the lens subpath's only free vertex is the one the camera sees: the vertices behind
@@ -13,7 +14,7 @@
 
 use super::bidirectional::{next_vertex, rng_2d};
 use super::state::{Kept, MltPath};
-use super::{delta_lobe, MediumEnd, MutationContext, Proposal};
+use super::{delta_lobe, keep_direction_at_infinity, MediumEnd, MutationContext, Proposal};
 use crate::bsdf::{BxdfFlags, TransportMode};
 use crate::geometry::{Ray, Vec2};
 use crate::path::full::FullPath;
@@ -112,6 +113,10 @@ fn retrace(cx: &mut MutationContext, x: &MltPath, p_raster: Vec2, u_lens: Vec2, 
     vertices.extend(new.drain(..).rev());
     cx.buffers.give(new);
     vertices.push(Vertex::camera(ray.o, Rgb::WHITE));
+    if j == 1 {
+        // The sky's x₀ is kept as a direction.
+        keep_direction_at_infinity(scene, [&x.vertices()[0], &x.vertices()[1]], &mut vertices);
+    }
     let y = FullPath { vertices };
     // Traced edges are unblocked; only the join x_{j−1} — x'_j is new (none when j = 0, where
     // x'_0 must emit).

@@ -119,6 +119,24 @@ fn retrace_delta(cx: &mut MutationContext, ray: Ray, want: BxdfFlags, mode: Tran
     Some((v, Scene::spawn_ray(si.p, si.n, s.wi)))
 }
 
+/// Keeps a light at infinity, x₀, as what it is in the paths' measure, a direction, when a
+/// mutation keeps x₀ and replaces x₁ (the lens subpath mutation and the lens and multi-chain
+/// perturbations with j = 1, the bidirectional mutation deleting from l = 0): `y`'s x₀ is put
+/// one unit from its new x₁ in the direction x̄'s x₀ had from x̄'s x₁ (`old`), as an escaping
+/// ray leaves it. Kept as a point instead, x₀ would be seen from the new x₁ in another
+/// direction, with a Jacobian (|x₀ − y₁|² / |x₀ − x₁|², no cosine) that no T has: under a sky
+/// the flows between L D E and L D S S E were 5 standard errors apart. A vertex not at
+/// infinity is left as it is.
+fn keep_direction_at_infinity(scene: &Scene, old: [&Vertex; 2], y: &mut [Vertex]) {
+    if y.len() < 2 || !y[0].is_infinite_light(scene) {
+        return;
+    }
+    let d = (old[0].p - old[1].p).normalize_or_zero();
+    y[0].p = y[1].p + d;
+    y[0].ng = -d;
+    y[0].ns = -d;
+}
+
 /// A path's vertex x_i in a medium as the perturbations keep it when they move its
 /// neighbours: its distance from neighbour x_n (the lens and multi-chain perturbations: the
 /// eye-side one; the caustic perturbation: the chain's last delta vertex) and its medium. The

@@ -21,7 +21,7 @@
 use super::caustic::CausticPerturbation;
 use super::lens::{lens_subpath_start, LensPerturbation};
 use super::state::MltPath;
-use super::{retrace_delta, MediumEnd, MutationContext, Proposal};
+use super::{keep_direction_at_infinity, retrace_delta, MediumEnd, MutationContext, Proposal};
 use crate::bsdf::{BxdfFlags, TransportMode};
 use crate::geometry::{Ray, Vec2};
 use crate::path::full::FullPath;
@@ -144,6 +144,10 @@ impl MultiChainPerturbation {
             from = to;
         }
         let last = *ends.last()?;
+        if last == 1 {
+            // The sky's x₀ is kept as a direction.
+            keep_direction_at_infinity(scene, [&v[0], &v[1]], &mut y);
+        }
         let y = FullPath { vertices: y };
         if !y.strategy_possible(scene, last) {
             return None;
