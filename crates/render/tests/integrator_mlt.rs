@@ -124,6 +124,49 @@ fn mlt_agrees_with_bdpt_with_every_mutation_mix() {
     agree("mlt (two-stage) vs bdpt", &m, &bd);
 }
 
+/// Lit by the sky alone: a diffuse ground, a diffuse ball and a glass ball under a uniform
+/// `infinite` light, so that most paths end at a light at infinity, whose x₀ the paths' measure
+/// takes as a direction.
+const SKY: &str = r#"LookAt 0 3 -6  0 0.5 0  0 1 0
+Camera "perspective" "float fov" [40]
+Sampler "random" "integer pixelsamples" [16]
+WorldBegin
+LightSource "infinite" "rgb L" [1 1 1]
+Material "matte" "rgb Kd" [0.5 0.5 0.5]
+Shape "trianglemesh" "integer indices" [0 1 2 0 2 3] "point P" [-5 0 -5 5 0 -5 5 0 5 -5 0 5]
+AttributeBegin
+  Translate 0 1 0
+  Material "glass"
+  Shape "sphere" "float radius" [0.8]
+AttributeEnd
+AttributeBegin
+  Translate 1.5 0.5 0.5
+  Shape "sphere" "float radius" [0.5]
+AttributeEnd
+WorldEnd
+"#;
+
+/// Under a sky: the mutations that keep x₀ and move x₁ (the lens subpath mutation and the lens
+/// perturbation with j = 1, the bidirectional mutation deleting from l = 0) must keep the sky's
+/// x₀ as its direction. Kept as a point one unit from the old x₁ (main before 2026-12-25), the
+/// sky was seen from the new x₁ in another direction, with a Jacobian no T had: here the
+/// default mix put a block at 0.581 ± 0.009 against BDPT's 0.645 ± 0.001 (7σ), and at 10 s
+/// its image had 9 times the relMSE it has now.
+#[test]
+fn mlt_agrees_with_bdpt_under_a_sky() {
+    let scene = box_filtered_32(SKY, "sky.pbrt");
+    let bd = bdpt_images(&scene);
+    let mixes: [(&str, MutationWeights); 3] = [
+        ("all mutations", MltSettings::new(DEPTH, (32, 32)).weights),
+        ("bidirectional + lens subpath", [0.2, 0.8, 0.0, 0.0, 0.0, 0.0]),
+        ("bidirectional + lens perturbation", [0.2, 0.0, 0.8, 0.0, 0.0, 0.0]),
+    ];
+    for (name, w) in mixes {
+        let m = mlt_images(&scene, w, Acceptance::MetropolisHastings);
+        agree(&format!("mlt (sky, {name}) vs bdpt"), &m, &bd);
+    }
+}
+
 /// Glass and a mirror: chains whose states pass through delta vertices (reduced measure).
 #[test]
 fn mlt_agrees_with_bdpt_through_glass_and_mirrors() {

@@ -194,13 +194,13 @@ pub fn agree(name: &str, a: &[Image], b: &[Image]) {
 /// camera samples are blurred over a pixel more than pbrt-v3's unfiltered splats, which moves
 /// block means near high-contrast edges by several percent at this resolution).
 pub fn cornell() -> Scene {
-    cornell_32(CORNELL, "cornell.pbrt")
+    box_filtered_32(CORNELL, "cornell.pbrt")
 }
 
 const CORNELL: &str = include_str!("../../../cli/scenes/cornell-box/scene.pbrt");
 
-/// A Cornell-box text at 32×32 with the box filter of [`cornell`].
-fn cornell_32(text: &str, name: &str) -> Scene {
+/// A scene's text at 32×32 with the box filter of [`cornell`].
+pub fn box_filtered_32(text: &str, name: &str) -> Scene {
     let mut scene = load_scene_str(
         text,
         std::path::Path::new(name),
@@ -223,5 +223,5 @@ pub fn cornell_glass() -> Scene {
          AttributeBegin Material \"mirror\" Translate -0.55 0.25 0.45 Shape \"sphere\" \"float radius\" 0.25 AttributeEnd
          WorldEnd",
     );
-    cornell_32(&text, "cornell-glass.pbrt")
+    box_filtered_32(&text, "cornell-glass.pbrt")
 }
