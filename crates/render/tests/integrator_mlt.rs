@@ -156,10 +156,13 @@ WorldEnd
 fn mlt_agrees_with_bdpt_under_a_sky() {
     let scene = box_filtered_32(SKY, "sky.pbrt");
     let bd = bdpt_images(&scene);
-    let mixes: [(&str, MutationWeights); 3] = [
+    let mixes: [(&str, MutationWeights); 4] = [
         ("all mutations", MltSettings::new(DEPTH, (32, 32)).weights),
         ("bidirectional + lens subpath", [0.2, 0.8, 0.0, 0.0, 0.0, 0.0]),
         ("bidirectional + lens perturbation", [0.2, 0.0, 0.8, 0.0, 0.0, 0.0]),
+        // The ground seen through the glass ball, L D S S E, moved with j = 1 (its moves are
+        // small: with the sky's x₀ kept as a point it passed here too).
+        ("bidirectional + multi-chain perturbation", [0.2, 0.0, 0.0, 0.0, 0.8, 0.0]),
     ];
     for (name, w) in mixes {
         let m = mlt_images(&scene, w, Acceptance::MetropolisHastings);
