@@ -170,6 +170,22 @@ fn mlt_agrees_with_bdpt_under_a_sky() {
     }
 }
 
+/// Depth of field: the glass Cornell box through a thin lens, where only the bidirectional and
+/// lens subpath mutations apply (the perturbations need a pinhole).
+#[test]
+fn mlt_agrees_with_bdpt_through_a_thin_lens() {
+    let scene = cornell_glass_thin_lens();
+    let bd = bdpt_images(&scene);
+    let mixes: [(&str, MutationWeights); 2] = [
+        ("all mutations", MltSettings::new(DEPTH, (32, 32)).weights),
+        ("bidirectional + lens subpath", [0.5, 0.5, 0.0, 0.0, 0.0, 0.0]),
+    ];
+    for (name, w) in mixes {
+        let m = mlt_images(&scene, w, Acceptance::MetropolisHastings);
+        agree(&format!("mlt (thin lens, {name}) vs bdpt"), &m, &bd);
+    }
+}
+
 /// Glass and a mirror: chains whose states pass through delta vertices (reduced measure).
 #[test]
 fn mlt_agrees_with_bdpt_through_glass_and_mirrors() {

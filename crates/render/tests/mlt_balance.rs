@@ -481,3 +481,45 @@ fn the_lens_subpath_mutation_balances_its_flows_between_signatures_under_a_sky()
     assert!(pairs.len() >= 6, "lamp: only {} pairs", pairs.len());
     assert!(worst < 5.0 && chi < 4.0, "lamp, lens subpath: unbalanced");
 }
+
+/// Through a thin lens (`cornell_glass_thin_lens`): the lens point is a vertex of its own, the
+/// perturbations do not apply, and the bidirectional mutation may not re-aim a kept lens point.
+/// The bidirectional and lens subpath mutations balance between 16-pixel cells. (By signature
+/// the bidirectional mutation shows the glass box's imbalance into L S S D E, pinhole or not:
+/// see the ignored test below.)
+#[test]
+fn the_mutations_balance_their_flows_through_a_thin_lens() {
+    let scene = cornell_glass_thin_lens();
+    for (kind, sizes, cell_pairs) in [
+        (MutationKind::Bidirectional, (60_000, 2, 16.0, 5), 60),
+        (MutationKind::LensSubpath, (30_000, 2, 16.0, 5), 30),
+    ] {
+        let pairs = flows(&scene, kind, sizes, real);
+        let (worst, chi) = report(&format!("thin lens, {}", kind.name()), &pairs);
+        assert!(pairs.len() >= cell_pairs, "{}: only {} pairs", kind.name(), pairs.len());
+        assert!(worst < 5.0 && chi < 4.0, "thin lens, {}: unbalanced", kind.name());
+    }
+    let pairs = flows_seen_both_ways(&scene, MutationKind::LensSubpath, (30_000, 2, 1.0e6, 5), real, 10);
+    let (worst, chi) = report("thin lens, lens_subpath, by signature", &pairs);
+    assert!(pairs.len() >= 4, "only {} signature pairs", pairs.len());
+    assert!(worst < 5.0 && chi < 4.0, "thin lens, lens subpath: unbalanced by signature");
+}
+
+/// Open (issue 15, 2026-12-25): on the glass Cornell box (an area light, a glass and a mirror
+/// ball), the bidirectional mutation's flows between signatures are unbalanced into the glass
+/// ball's caustic L S S D E: with 1.6 M samples, L D E ⇄ L S S D E 1.61e-6 vs 6.0e-7 (z = 6.8),
+/// L D D E and L D D D E likewise (z 6.7, 6.3), omnibus 11. The same with Veach's uniform
+/// split (z 8.1, 6.6), and with a thin lens. It may be the test's and not the mutation's: the
+/// L S S D E candidates' weights are heavy-tailed (the top 100 of 47 k hold 60% of their sum),
+/// the backward flows grew by a third from 400 k to 1.6 M samples, and MLT's images agree
+/// with BDPT's in 4×4-pixel blocks (and the chains' share of time on L S S D E, 1.13%, is
+/// near BDPT's 0.97%). Not settled.
+#[test]
+#[ignore = "open (issue 15): flows into the glass ball's caustic L S S D E, 130 s"]
+fn the_bidirectional_mutation_balances_its_flows_between_signatures_on_the_glass_box() {
+    let scene = cornell_glass();
+    let pairs = flows_seen_both_ways(&scene, MutationKind::Bidirectional, (1_600_000, 2, 1.0e6, 5), real, 10);
+    let (worst, chi) = report("glass box, bidirectional, by signature", &pairs);
+    assert!(worst < 5.0 && chi < 4.0, "glass box, bidirectional: unbalanced");
+}
+

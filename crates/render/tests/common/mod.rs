@@ -214,14 +214,28 @@ pub fn box_filtered_32(text: &str, name: &str) -> Scene {
     scene
 }
 
+/// [`cornell_glass`] through a thin lens (radius 5 cm, focused on the glass sphere): depth of
+/// field, where the camera's lens point is a vertex of its own.
+pub fn cornell_glass_thin_lens() -> Scene {
+    let text = cornell_glass_text().replace(
+        "Camera \"perspective\" \"float fov\" [ 19.500000 ]",
+        "Camera \"perspective\" \"float fov\" [ 19.500000 ] \"float lensradius\" [ 0.05 ] \"float focaldistance\" [ 6.4 ]",
+    );
+    assert!(text.contains("lensradius"));
+    box_filtered_32(&text, "cornell-glass-thin-lens.pbrt")
+}
+
 /// [`cornell`] with a glass sphere on the short box and a mirror sphere on the floor: paths
 /// with delta vertices (caustics, reflections, refraction chains) in a small scene.
 pub fn cornell_glass() -> Scene {
-    let text = CORNELL.replace(
+    box_filtered_32(&cornell_glass_text(), "cornell-glass.pbrt")
+}
+
+fn cornell_glass_text() -> String {
+    CORNELL.replace(
         "WorldEnd",
         "AttributeBegin Material \"glass\" \"float index\" 1.5 Translate 0.33 0.85 0.37 Shape \"sphere\" \"float radius\" 0.25 AttributeEnd
          AttributeBegin Material \"mirror\" Translate -0.55 0.25 0.45 Shape \"sphere\" \"float radius\" 0.25 AttributeEnd
          WorldEnd",
-    );
-    box_filtered_32(&text, "cornell-glass.pbrt")
+    )
 }
