@@ -126,6 +126,22 @@ impl Camera {
         )
     }
 
+    /// The world-space ray from the lens point `p_lens` (world; on the lens) through raster
+    /// point `p_film`: towards the point of the plane in focus that `p_film` images (for a
+    /// pinhole, `p_lens` is the camera's position and this is [`Self::generate_ray`]). The
+    /// mutations that move the image point of a path keep its lens point with it; for a fixed
+    /// lens point, a uniform raster point gives the ray direction the density of
+    /// [`Self::pdf_we`].
+    pub fn ray_through_lens_point(&self, p_film: Vec2, p_lens: Vec3) -> Ray {
+        if self.lens_radius <= 0.0 {
+            return self.generate_ray(p_film, Vec2::splat(0.5));
+        }
+        let p_camera = self.raster_to_camera.point(Vec3::new(p_film.x, p_film.y, 0.0));
+        let d = p_camera.normalize();
+        let p_focus = self.camera_to_world.point(d * (self.focal_distance / d.z));
+        Ray::new(p_lens, (p_focus - p_lens).normalize())
+    }
+
     /// The angle between the rays through the full image's centre and one pixel beside it
     /// (radians): a pixel's angular size there.
     pub fn pixel_angle(&self) -> f32 {

@@ -162,7 +162,10 @@ fn mlt_agrees_with_bdpt_under_a_sky() {
         ("bidirectional + lens perturbation", [0.2, 0.0, 0.8, 0.0, 0.0, 0.0]),
         // The ground seen through the glass ball, L D S S E, moved with j = 1 (its moves are
         // small: with the sky's x₀ kept as a point it passed here too).
-        ("bidirectional + multi-chain perturbation", [0.2, 0.0, 0.0, 0.0, 0.8, 0.0]),
+        (
+            "bidirectional + multi-chain perturbation",
+            [0.2, 0.0, 0.0, 0.0, 0.8, 0.0],
+        ),
     ];
     for (name, w) in mixes {
         let m = mlt_images(&scene, w, Acceptance::MetropolisHastings);
@@ -170,15 +173,23 @@ fn mlt_agrees_with_bdpt_under_a_sky() {
     }
 }
 
-/// Depth of field: the glass Cornell box through a thin lens, where only the bidirectional and
-/// lens subpath mutations apply (the perturbations need a pinhole).
+/// Depth of field: the glass Cornell box through a thin lens. The lens point is a vertex of its
+/// own; the perturbations and the bidirectional mutation's re-aimed camera keep it
+/// (`Camera::ray_through_lens_point`), the lens subpath mutation draws a new one.
 #[test]
 fn mlt_agrees_with_bdpt_through_a_thin_lens() {
     let scene = cornell_glass_thin_lens();
     let bd = bdpt_images(&scene);
-    let mixes: [(&str, MutationWeights); 2] = [
+    let mixes: [(&str, MutationWeights); 6] = [
         ("all mutations", MltSettings::new(DEPTH, (32, 32)).weights),
+        ("bidirectional alone", [1.0, 0.0, 0.0, 0.0, 0.0, 0.0]),
         ("bidirectional + lens subpath", [0.5, 0.5, 0.0, 0.0, 0.0, 0.0]),
+        ("bidirectional + lens perturbation", [0.3, 0.0, 0.7, 0.0, 0.0, 0.0]),
+        ("bidirectional + caustic perturbation", [0.3, 0.0, 0.0, 0.7, 0.0, 0.0]),
+        (
+            "bidirectional + multi-chain perturbation",
+            [0.3, 0.0, 0.0, 0.0, 0.7, 0.0],
+        ),
     ];
     for (name, w) in mixes {
         let m = mlt_images(&scene, w, Acceptance::MetropolisHastings);

@@ -100,6 +100,19 @@ fn flows_seen_both_ways(
     let domain = whole_domain(&film, max_edges);
     let mut settings = MltSettings::new(max_edges as u32 - 1, scene.settings.resolution);
     settings.seed = 11;
+    // Through a thin lens, the classes also tell the lens's inner half (by area) from its outer
+    // one: a mutation that moved the lens point without counting it in T shows there.
+    let lens = scene.camera.lens_radius;
+    let centre = scene.camera.camera_to_world.point(render::geometry::Vec3::ZERO);
+    let class = |x: &MltPath, cell: f32| {
+        let c = class(x, cell);
+        if lens > 0.0 {
+            let inner = (x.vertices()[x.edges()].p - centre).length() < lens * std::f32::consts::FRAC_1_SQRT_2;
+            format!("{c}{}", if inner { "i" } else { "o" })
+        } else {
+            c
+        }
+    };
     let per_sample: Vec<Flows> = (0..n)
         .into_par_iter()
         .map(|i| {
@@ -482,9 +495,12 @@ fn the_lens_subpath_mutation_balances_its_flows_between_signatures_under_a_sky()
     assert!(worst < 5.0 && chi < 4.0, "lamp, lens subpath: unbalanced");
 }
 
-/// Through a thin lens (`cornell_glass_thin_lens`): the lens point is a vertex of its own, the
-/// perturbations do not apply, and the bidirectional mutation may not re-aim a kept lens point.
-/// The bidirectional and lens subpath mutations balance between 16-pixel cells. (By signature
+/// Through a thin lens (`cornell_glass_thin_lens`): the lens point is a vertex of its own,
+/// which the perturbations and the bidirectional mutation's re-aimed camera keep
+/// (`Camera::ray_through_lens_point`) and the lens subpath mutation draws anew. Every mutation
+/// balances between cells, as on the pinhole box (`every_mutation_balances_…`), the classes
+/// here telling the lens's inner half from its outer half too (a lens perturbation that
+/// retraced from the lens's centre instead of the path's lens point failed, omnibus 991). (By signature
 /// the bidirectional mutation shows the glass box's imbalance into L S S D E, pinhole or not:
 /// see the ignored test below.)
 #[test]
@@ -493,6 +509,9 @@ fn the_mutations_balance_their_flows_through_a_thin_lens() {
     for (kind, sizes, cell_pairs) in [
         (MutationKind::Bidirectional, (60_000, 2, 16.0, 5), 60),
         (MutationKind::LensSubpath, (30_000, 2, 16.0, 5), 30),
+        (MutationKind::LensPerturbation, (30_000, 2, 4.0, 5), 150),
+        (MutationKind::CausticPerturbation, (200_000, 16, 4.0, 5), 40),
+        (MutationKind::MultiChainPerturbation, (200_000, 16, 4.0, 7), 30),
     ] {
         let pairs = flows(&scene, kind, sizes, real);
         let (worst, chi) = report(&format!("thin lens, {}", kind.name()), &pairs);
@@ -502,7 +521,10 @@ fn the_mutations_balance_their_flows_through_a_thin_lens() {
     let pairs = flows_seen_both_ways(&scene, MutationKind::LensSubpath, (30_000, 2, 1.0e6, 5), real, 10);
     let (worst, chi) = report("thin lens, lens_subpath, by signature", &pairs);
     assert!(pairs.len() >= 4, "only {} signature pairs", pairs.len());
-    assert!(worst < 5.0 && chi < 4.0, "thin lens, lens subpath: unbalanced by signature");
+    assert!(
+        worst < 5.0 && chi < 4.0,
+        "thin lens, lens subpath: unbalanced by signature"
+    );
 }
 
 /// Open (issue 15, 2026-12-25): on the glass Cornell box (an area light, a glass and a mirror
@@ -522,4 +544,3 @@ fn the_bidirectional_mutation_balances_its_flows_between_signatures_on_the_glass
     let (worst, chi) = report("glass box, bidirectional, by signature", &pairs);
     assert!(worst < 5.0 && chi < 4.0, "glass box, bidirectional: unbalanced");
 }
-

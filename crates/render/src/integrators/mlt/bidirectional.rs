@@ -12,7 +12,7 @@
 use super::state::{Kept, MltPath, PathDomain};
 use super::{keep_direction_at_infinity, MutationContext, Proposal};
 use crate::bsdf::TransportMode;
-use crate::geometry::{Ray, Vec2};
+use crate::geometry::{Ray, Vec2, Vec3};
 use crate::path::full::FullPath;
 use crate::path::{sample_light_origin, trace_vertex, Vertex, VertexKind};
 use crate::scene::{LocalRayCount, Scene};
@@ -87,11 +87,11 @@ fn deletion_allowed(scene: &Scene, x0: &Vertex, l: isize) -> bool {
     !(l == 0 && x0.is_delta_light(scene))
 }
 
-/// True if the split with `la` new vertices from the light end and `ma` from the eye end may be
-/// chosen: a kept light vertex x₀ cannot emit a new direction by itself (no light-side
-/// extension from l = 0), and a thin-lens camera cannot be re-aimed from its kept lens point.
-fn split_allowed(l: isize, m: usize, k: usize, la: usize, ma: usize, pinhole: bool) -> bool {
-    !((l == 0 && la > 0) || (m == k && ma > 0 && !pinhole))
+/// True if the split with `la` new vertices from the light end may be chosen: a kept light
+/// vertex x₀ cannot emit a new direction by itself (no light-side extension from l = 0). (A
+/// kept camera vertex is re-aimed from its own lens point, through a thin lens too.)
+fn split_allowed(l: isize, la: usize) -> bool {
+    !(l == 0 && la > 0)
 }
 
 /// The share of a deletion's proposals that go to the splits x̄ finds unpromising
@@ -114,33 +114,28 @@ struct SplitChoice {
     /// How many of the allowed splits are promising, and how many are not.
     promising: usize,
     other: usize,
-    pinhole: bool,
 }
 
 impl SplitChoice {
     /// Counts the allowed splits of the deletion (l, m) with ka added edges from `x`.
-    fn new(scene: &Scene, x: &FullPath, l: isize, m: usize, ka: usize, pinhole: bool) -> SplitChoice {
+    fn new(scene: &Scene, x: &FullPath, l: isize, m: usize, ka: usize) -> SplitChoice {
         let mut choice = SplitChoice {
             l,
             m,
             ka,
             promising: 0,
             other: 0,
-            pinhole,
         };
-        let promising = choice
-            .allowed(x)
-            .filter(|&la| choice.is_promising(scene, x, la))
-            .count();
-        let allowed = choice.allowed(x).count();
+        let promising = choice.allowed().filter(|&la| choice.is_promising(scene, x, la)).count();
+        let allowed = choice.allowed().count();
         (choice.promising, choice.other) = (promising, allowed - promising);
         choice
     }
 
     /// The allowed splits, by the number la of new vertices from the light end.
-    fn allowed(&self, x: &FullPath) -> impl Iterator<Item = usize> + Clone {
-        let (l, m, ka, k, pinhole) = (self.l, self.m, self.ka, x.edges(), self.pinhole);
-        (0..ka).filter(move |&la| split_allowed(l, m, k, la, ka - 1 - la, pinhole))
+    fn allowed(&self) -> impl Iterator<Item = usize> + Clone {
+        let l = self.l;
+        (0..self.ka).filter(move |&la| split_allowed(l, la))
     }
 
     /// [`split_promising`] for the split with la new vertices from the light end.
@@ -152,7 +147,7 @@ impl SplitChoice {
     fn probability(&self, scene: &Scene, x: &FullPath, la: usize) -> f64 {
         let promising = self.is_promising(scene, x, la);
         let n = if promising { self.promising } else { self.other };
-        if n == 0 || !split_allowed(self.l, self.m, x.edges(), la, self.ka - 1 - la, self.pinhole) {
+        if n == 0 || !split_allowed(self.l, la) {
             return 0.0;
         }
         let share = match (self.promising, self.other) {
@@ -174,7 +169,7 @@ impl SplitChoice {
         };
         let n = if promising { self.promising } else { self.other };
         let nth = rng.below(n as u32) as usize;
-        self.allowed(x)
+        self.allowed()
             .filter(|&la| self.is_promising(scene, x, la) == promising)
             .nth(nth)
     }
@@ -304,7 +299,6 @@ fn density_of(
     domain: &PathDomain,
     total: f64,
 ) -> f64 {
-    let pinhole = scene.camera.lens_radius == 0.0;
     let k = x.edges();
     let m = (l + kd as isize) as usize;
     let p = choice_probability_given(scene, x, l, kd, domain, total)
@@ -312,11 +306,11 @@ fn density_of(
     if p == 0.0 {
         return 0.0;
     }
-    let choice = SplitChoice::new(scene, x, l, m, ka, pinhole);
+    let choice = SplitChoice::new(scene, x, l, m, ka);
     let first = (l + 1) as usize; // first new vertex in ȳ
     let end = first + ka - 1; // one past the last new vertex
     let mut sum = 0.0f64;
-    for la in choice.allowed(x) {
+    for la in choice.allowed() {
         // The connection joins ȳ[c] and ȳ[c+1], c = l + la: strategy s = c + 1.
         let s = (l + la as isize + 1) as usize;
         if !y.path.strategy_possible(scene, s) {
@@ -506,12 +500,12 @@ pub(super) fn rng_2d(rng: &mut Rng) -> Vec2 {
     Vec2::new(rng.uniform_f32(), rng.uniform_f32())
 }
 
-/// The camera ray through a uniformly chosen point of the whole raster (the density the
-/// path densities assume for the vertex the camera sees).
-pub(super) fn camera_ray(scene: &Scene, rng: &mut Rng) -> (Ray, Vec2) {
+/// The camera ray from the lens point `p_lens` through a uniformly chosen point of the whole
+/// raster (the density the path densities assume for the vertex the camera sees).
+fn camera_ray(scene: &Scene, p_lens: Vec3, rng: &mut Rng) -> Ray {
     let (w, h) = scene.camera.resolution;
     let p = Vec2::new(rng.uniform_f32() * w as f32, rng.uniform_f32() * h as f32);
-    (scene.camera.generate_ray(p, rng_2d(rng)), p)
+    scene.camera.ray_through_lens_point(p, p_lens)
 }
 
 /// Proposes ȳ from x̄ by a bidirectional mutation, with T(x̄→ȳ) and T(ȳ→x̄).
@@ -520,7 +514,6 @@ pub fn propose(cx: &mut MutationContext, x: &MltPath) -> Option<Proposal> {
     let (rng, rays, buffers) = (&mut *cx.rng, &mut *cx.rays, &mut *cx.buffers);
     let xv = x.vertices();
     let k = x.edges();
-    let pinhole = scene.camera.lens_radius == 0.0;
     // Deletion: kd edges after x_l, among those the rules allow from x̄.
     // (Two passes over the deletions instead of collecting them: no allocation.)
     let total_x = x.deletions_total(|| deletions_total(scene, &x.path, domain));
@@ -547,7 +540,7 @@ pub fn propose(cx: &mut MutationContext, x: &MltPath) -> Option<Proposal> {
         // Deleting one edge and adding it back is the null move: ȳ = x̄.
         return None;
     }
-    let la = SplitChoice::new(scene, &x.path, l, m, ka, pinhole).draw(scene, &x.path, rng)?;
+    let la = SplitChoice::new(scene, &x.path, l, m, ka).draw(scene, &x.path, rng)?;
     let ma = ka - 1 - la;
 
     // The light end: kept x₀ … x_l, then la new vertices. A kept end vertex that is joined
@@ -593,7 +586,8 @@ pub fn propose(cx: &mut MutationContext, x: &MltPath) -> Option<Proposal> {
     let mut m_delta = false;
     if ma > 0 {
         let ray = if m == k {
-            (camera_ray(scene, rng).0, scene.camera_medium)
+            // The kept camera vertex re-aimed from its lens point.
+            (camera_ray(scene, xv[k].p, rng), scene.camera_medium)
         } else {
             let (ray, delta) = scatter(&xv[m], &xv[m + 1], TransportMode::Radiance, rng_2d(rng))?;
             m_delta = delta;

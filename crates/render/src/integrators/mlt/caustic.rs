@@ -42,11 +42,12 @@ pub struct CausticPerturbation {
 /// The largest turn a path's matched angles may take (radians).
 const MAX_TURN: f32 = std::f32::consts::FRAC_PI_2;
 
-/// The vertex x_j the chain leaves from, if `x` ends in …x_j S⁺ D E (a pinhole camera).
+/// The vertex x_j the chain leaves from, if `x` ends in …x_j S⁺ D E (the new x'_{k−1} is
+/// joined to the kept lens point, through a thin lens too).
 fn chain_start(scene: &Scene, x: &MltPath) -> Option<usize> {
     let v = x.vertices();
     let k = v.len() - 1;
-    if k < 3 || scene.camera.lens_radius > 0.0 || v[k - 1].delta || !v[k - 2].delta {
+    if k < 3 || v[k - 1].delta || !v[k - 2].delta {
         return None;
     }
     let j = (0..k - 2).rev().find(|&i| !v[i].delta)?;

@@ -101,12 +101,11 @@ fn trace_lens_subpath(cx: &mut MutationContext, mut ray: Ray, lobes: Lobes) -> O
     }
 }
 
-/// Replaces the lens subpath x_j … x_k of `x` by the one traced through raster point
-/// `p_raster` (lens sample `u_lens`), joined to x_{j−1}; evaluates the path.
-fn retrace(cx: &mut MutationContext, x: &MltPath, p_raster: Vec2, u_lens: Vec2, lobes: Lobes) -> Option<MltPath> {
+/// Replaces the lens subpath x_j … x_k of `x` by the one traced along the camera ray `ray`
+/// (from its lens point), joined to x_{j−1}; evaluates the path.
+fn retrace(cx: &mut MutationContext, x: &MltPath, ray: Ray, lobes: Lobes) -> Option<MltPath> {
     let scene = cx.scene;
     let j = lens_subpath_start(x);
-    let ray = scene.camera.generate_ray(p_raster, u_lens);
     let mut new = trace_lens_subpath(cx, ray, lobes)?;
     let mut vertices: Vec<Vertex> = cx.buffers.take(j + new.len() + 1);
     vertices.extend_from_slice(&x.vertices()[..j]);
@@ -163,8 +162,8 @@ fn lens_subpath_density(scene: &Scene, x: &MltPath) -> f64 {
 pub fn propose_lens_subpath(cx: &mut MutationContext, x: &MltPath, u_image: Vec2) -> Option<Proposal> {
     let (w, h) = cx.scene.camera.resolution;
     let p = Vec2::new(u_image.x * w as f32, u_image.y * h as f32);
-    let u_lens = rng_2d(cx.rng);
-    let y = retrace(cx, x, p, u_lens, Lobes::Sampled)?;
+    let ray = cx.scene.camera.generate_ray(p, rng_2d(cx.rng));
+    let y = retrace(cx, x, ray, Lobes::Sampled)?;
     let forward = lens_subpath_density(cx.scene, &y);
     let backward = lens_subpath_density(cx.scene, x);
     Some(Proposal { y, forward, backward })
@@ -198,18 +197,19 @@ impl LensPerturbation {
         Vec2::new(r * phi.cos(), r * phi.sin())
     }
 
-    /// True if the perturbation applies: a pinhole camera (a thin lens would need its lens
-    /// sample kept too), and the lens subpath's end can be joined to its light-side neighbour
-    /// (not a delta vertex: those paths are the multi-chain perturbation's).
-    pub fn suitable(scene: &Scene, x: &MltPath) -> bool {
+    /// True if the perturbation applies: the lens subpath's end can be joined to its
+    /// light-side neighbour (not a delta vertex: those paths are the multi-chain
+    /// perturbation's). Through a thin lens the move keeps the path's lens point.
+    pub fn suitable(x: &MltPath) -> bool {
         let j = lens_subpath_start(x);
-        scene.camera.lens_radius == 0.0 && x.edges() >= 1 && (j == 0 || !x.vertices()[j - 1].delta)
+        x.edges() >= 1 && (j == 0 || !x.vertices()[j - 1].delta)
     }
 
     /// Proposes ȳ by moving the image point of x̄ and retracing its lens subpath through the
-    /// same lobes. T(x̄→ȳ) = p(Δ) · |dA_raster/dA(y_{k−1})|, written p(Δ) · A_raster ·
-    /// p_rev(y_{k−1}) since p_rev is the density of a uniform raster point carried to the
-    /// vertex; the delta vertices behind it are determined.
+    /// same lobes, from the same lens point. T(x̄→ȳ) = p(Δ) · |dA_raster/dA(y_{k−1})|, written
+    /// p(Δ) · A_raster · p_rev(y_{k−1}) since p_rev is the density of a uniform raster point
+    /// carried to the vertex from that lens point; the delta vertices behind it are
+    /// determined.
     pub fn propose(&self, cx: &mut MutationContext, x: &MltPath) -> Option<Proposal> {
         let d = self.sample_offset(cx.rng);
         let p = x.p_raster + d;
@@ -227,7 +227,8 @@ impl LensPerturbation {
         }
         // x_j in a medium keeps its distance from its eye-side neighbour.
         let end = MediumEnd::of(x, j, j + 1);
-        let y = retrace(cx, x, p, Vec2::splat(0.5), Lobes::Same(&flags, end))?;
+        let ray = cx.scene.camera.ray_through_lens_point(p, v[k].p);
+        let y = retrace(cx, x, ray, Lobes::Same(&flags, end))?;
         if y.edges() != k {
             return None;
         }

@@ -405,7 +405,7 @@ fn suitable(scene: &Scene, kind: MutationKind, x: &MltPath) -> bool {
     match kind {
         MutationKind::Bidirectional => true,
         MutationKind::LensSubpath => lens::lens_subpath_suitable(x),
-        MutationKind::LensPerturbation => LensPerturbation::suitable(scene, x),
+        MutationKind::LensPerturbation => LensPerturbation::suitable(x),
         MutationKind::CausticPerturbation => caustic::CausticPerturbation::suitable(scene, x),
         MutationKind::MultiChainPerturbation => multichain::MultiChainPerturbation::suitable(scene, x),
         MutationKind::PropagationPerturbation => propagation::PropagationPerturbation::suitable(scene, x),

@@ -23,7 +23,7 @@ use super::lens::{lens_subpath_start, LensPerturbation};
 use super::state::MltPath;
 use super::{keep_direction_at_infinity, retrace_delta, MediumEnd, MutationContext, Proposal};
 use crate::bsdf::{BxdfFlags, TransportMode};
-use crate::geometry::{Ray, Vec2};
+use crate::geometry::Ray;
 use crate::path::full::FullPath;
 use crate::path::{trace_vertex, Vertex};
 use crate::scene::Scene;
@@ -46,7 +46,7 @@ pub struct MultiChainPerturbation {
 fn chain_ends(scene: &Scene, x: &MltPath) -> Option<Vec<usize>> {
     let v = x.vertices();
     let k = v.len() - 1;
-    if scene.camera.lens_radius > 0.0 || k < 3 {
+    if k < 3 {
         return None;
     }
     let j = lens_subpath_start(x);
@@ -72,7 +72,7 @@ fn chain_ends(scene: &Scene, x: &MltPath) -> Option<Vec<usize>> {
 }
 
 impl MultiChainPerturbation {
-    /// True if the perturbation applies to `x`: a pinhole camera, and a delta vertex on the
+    /// True if the perturbation applies to `x`: a delta vertex on the
     /// light side of the lens subpath's end.
     pub fn suitable(scene: &Scene, x: &MltPath) -> bool {
         chain_ends(scene, x).is_some()
@@ -107,7 +107,8 @@ impl MultiChainPerturbation {
         // The new vertices, indexed as in x̄ (the path length is kept).
         let mut y: Vec<Vertex> = cx.buffers.take(v.len());
         y.extend_from_slice(v);
-        let camera_ray = scene.camera.generate_ray(p, Vec2::splat(0.5));
+        // (Through a thin lens, from the path's lens point.)
+        let camera_ray = scene.camera.ray_through_lens_point(p, v[k].p);
         y[k] = Vertex::camera(camera_ray.o, Rgb::WHITE);
         // Each chain: from the vertex `from` along `ray`, through the delta vertices `from−1`
         // … `to+1` with x̄'s lobes, to the non-delta `to`.
