@@ -246,6 +246,9 @@ fn plain_mlt_gives_its_monte_carlo_pass_time_for_the_light_it_holds() {
         max_depth: Some(MAX_DEPTH),
         time: Some(1.0),
         chains: Some(256),
+        // (A small bootstrap: under load the default one took the whole second, and no
+        // chain ran.)
+        bootstrap: Some(20_000),
         ..Default::default()
     };
     let out = render(&scene_from_str(&dark), &req(3), &AtomicBool::new(false), &|_, _| {}).expect("render");
