@@ -48,6 +48,34 @@ fn projection_inverts_generate_ray() {
     }
 }
 
+/// The ray through a raster point from a given lens point (the perturbations keep a path's lens
+/// point): from the lens point `generate_ray` drew, it is `generate_ray`'s ray, and it lands on
+/// its raster point; from the lens centre, and for a pinhole, it is the centre ray.
+#[test]
+fn the_ray_through_a_lens_point_is_the_generated_one() {
+    for lens in [0.0, 0.2] {
+        let cam = camera(lens);
+        let mut g = Gen(7);
+        for _ in 0..1000 {
+            let p = Vec2::new(g.next() * 64.0, g.next() * 48.0);
+            let ray = cam.generate_ray(p, g.v2());
+            let again = cam.ray_through_lens_point(p, ray.o);
+            assert!(
+                (again.o - ray.o).length() < 1e-5 && (again.d - ray.d).length() < 1e-4,
+                "lens {lens}: {ray:?} vs {again:?}"
+            );
+            let q = cam.raster_of_ray(&again).expect("on film");
+            assert!((p - q).length() < 2e-3, "lens {lens}: {p} vs {q}");
+            let centre = cam.ray_through_lens_point(p, cam.camera_to_world.point(Vec3::ZERO));
+            let pinhole = camera(0.0).generate_ray(p, Vec2::splat(0.5));
+            assert!(
+                (centre.d - pinhole.d).length() < 1e-4,
+                "lens {lens}: {centre:?} vs {pinhole:?}"
+            );
+        }
+    }
+}
+
 #[test]
 fn direction_density_integrates_to_one() {
     for lens in [0.0, 0.2] {
