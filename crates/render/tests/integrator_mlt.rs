@@ -99,6 +99,26 @@ fn default_mix_images(scene: &Scene, seed: u64, change: impl Fn(&mut MltSettings
         .collect()
 }
 
+/// Asserts that K MLT renders with each of `mixes` agree with the BDPT renders `bd`.
+fn agree_with_each_mix(scene: &Scene, label: &str, bd: &[Image], mixes: &[(&str, MutationWeights)]) {
+    for &(name, w) in mixes {
+        let m = mlt_images(scene, w, Acceptance::MetropolisHastings);
+        agree(&format!("mlt ({label}{name}) vs bdpt"), &m, bd);
+    }
+}
+
+/// The glass Cornell box's mixes: every mutation, and each perturbation or the lens subpath
+/// mutation beside the bidirectional one.
+const GLASS_MIXES: [(&str, MutationWeights); 4] = [
+    ("bidirectional + lens subpath", [0.5, 0.5, 0.0, 0.0, 0.0, 0.0]),
+    ("bidirectional + lens perturbation", [0.3, 0.0, 0.7, 0.0, 0.0, 0.0]),
+    ("bidirectional + caustic perturbation", [0.3, 0.0, 0.0, 0.7, 0.0, 0.0]),
+    (
+        "bidirectional + multi-chain perturbation",
+        [0.3, 0.0, 0.0, 0.0, 0.7, 0.0],
+    ),
+];
+
 #[test]
 fn mlt_agrees_with_bdpt_with_every_mutation_mix() {
     let scene = cornell();
@@ -109,10 +129,7 @@ fn mlt_agrees_with_bdpt_with_every_mutation_mix() {
         ("bidirectional + lens subpath", [0.5, 0.5, 0.0, 0.0, 0.0, 0.0]),
         ("bidirectional + lens perturbation", [0.3, 0.0, 0.7, 0.0, 0.0, 0.0]),
     ];
-    for (name, w) in mixes {
-        let m = mlt_images(&scene, w, Acceptance::MetropolisHastings);
-        agree(&format!("mlt ({name}) vs bdpt"), &m, &bd);
-    }
+    agree_with_each_mix(&scene, "", &bd, &mixes);
     // Two-stage MLT: f* divided by a pilot image of 4×4-pixel tiles; the image is the same.
     let m = default_mix_images(&scene, 3000, |s| {
         s.two_stage = Some(TwoStage {
@@ -167,10 +184,7 @@ fn mlt_agrees_with_bdpt_under_a_sky() {
             [0.2, 0.0, 0.0, 0.0, 0.8, 0.0],
         ),
     ];
-    for (name, w) in mixes {
-        let m = mlt_images(&scene, w, Acceptance::MetropolisHastings);
-        agree(&format!("mlt (sky, {name}) vs bdpt"), &m, &bd);
-    }
+    agree_with_each_mix(&scene, "sky, ", &bd, &mixes);
 }
 
 /// Depth of field: the glass Cornell box through a thin lens. The lens point is a vertex of its
@@ -180,21 +194,15 @@ fn mlt_agrees_with_bdpt_under_a_sky() {
 fn mlt_agrees_with_bdpt_through_a_thin_lens() {
     let scene = cornell_glass_thin_lens();
     let bd = bdpt_images(&scene);
-    let mixes: [(&str, MutationWeights); 6] = [
-        ("all mutations", MltSettings::new(DEPTH, (32, 32)).weights),
-        ("bidirectional alone", [1.0, 0.0, 0.0, 0.0, 0.0, 0.0]),
-        ("bidirectional + lens subpath", [0.5, 0.5, 0.0, 0.0, 0.0, 0.0]),
-        ("bidirectional + lens perturbation", [0.3, 0.0, 0.7, 0.0, 0.0, 0.0]),
-        ("bidirectional + caustic perturbation", [0.3, 0.0, 0.0, 0.7, 0.0, 0.0]),
-        (
-            "bidirectional + multi-chain perturbation",
-            [0.3, 0.0, 0.0, 0.0, 0.7, 0.0],
-        ),
-    ];
-    for (name, w) in mixes {
-        let m = mlt_images(&scene, w, Acceptance::MetropolisHastings);
-        agree(&format!("mlt (thin lens, {name}) vs bdpt"), &m, &bd);
-    }
+    let default = MltSettings::new(DEPTH, (32, 32)).weights;
+    let alone = [1.0, 0.0, 0.0, 0.0, 0.0, 0.0];
+    agree_with_each_mix(
+        &scene,
+        "thin lens, ",
+        &bd,
+        &[("all mutations", default), ("bidirectional alone", alone)],
+    );
+    agree_with_each_mix(&scene, "thin lens, ", &bd, &GLASS_MIXES);
 }
 
 /// Glass and a mirror: chains whose states pass through delta vertices (reduced measure).
@@ -202,20 +210,9 @@ fn mlt_agrees_with_bdpt_through_a_thin_lens() {
 fn mlt_agrees_with_bdpt_through_glass_and_mirrors() {
     let scene = cornell_glass();
     let bd = bdpt_images(&scene);
-    let mixes: [(&str, MutationWeights); 5] = [
-        ("all mutations", MltSettings::new(DEPTH, (32, 32)).weights),
-        ("bidirectional + lens subpath", [0.5, 0.5, 0.0, 0.0, 0.0, 0.0]),
-        ("bidirectional + lens perturbation", [0.3, 0.0, 0.7, 0.0, 0.0, 0.0]),
-        ("bidirectional + caustic perturbation", [0.3, 0.0, 0.0, 0.7, 0.0, 0.0]),
-        (
-            "bidirectional + multi-chain perturbation",
-            [0.3, 0.0, 0.0, 0.0, 0.7, 0.0],
-        ),
-    ];
-    for (name, w) in mixes {
-        let m = mlt_images(&scene, w, Acceptance::MetropolisHastings);
-        agree(&format!("mlt (glass, {name}) vs bdpt"), &m, &bd);
-    }
+    let default = MltSettings::new(DEPTH, (32, 32)).weights;
+    agree_with_each_mix(&scene, "glass, ", &bd, &[("all mutations", default)]);
+    agree_with_each_mix(&scene, "glass, ", &bd, &GLASS_MIXES);
     // With direct lighting by the depth-1 path tracer and the chains covering paths of 3+ edges.
     let m = default_mix_images(&scene, 2000, |s| s.direct_spp = 16);
     agree("mlt (glass, direct lighting apart) vs bdpt", &m, &bd);
