@@ -220,37 +220,35 @@ fn favours_longer_paths(x: &MltPath, y: &MltPath) -> f64 {
 
 #[test]
 fn every_mutation_balances_its_flows_between_classes_of_paths() {
-    let scene = cornell_glass();
-    // (mutation, (BDPT samples, proposals per candidate, cell size, longest path), pairs
-    // expected at least): the perturbations move paths by a few pixels, so their classes are
-    // smaller cells; the paths they apply to are rarer, so they get more proposals; the
-    // multi-chain perturbation's L S⁺ D S⁺ E needs six edges.
-    let runs = [
-        (MutationKind::Bidirectional, (60_000, 2, 16.0, 5), 60),
-        (MutationKind::LensSubpath, (30_000, 2, 16.0, 5), 30),
-        (MutationKind::LensPerturbation, (30_000, 2, 4.0, 5), 150),
-        (MutationKind::CausticPerturbation, (200_000, 16, 4.0, 5), 40),
-        (MutationKind::MultiChainPerturbation, (200_000, 16, 4.0, 7), 30),
-    ];
-    for (kind, sizes, min_pairs) in runs {
-        let pairs = flows(&scene, kind, sizes, real);
-        let (worst, chi) = report(kind.name(), &pairs);
+    every_mutation_balances_between_cells(&cornell_glass(), "");
+}
+
+/// (mutation, (BDPT samples, proposals per candidate, cell size, longest path), pairs expected
+/// at least) on the glass Cornell box: the perturbations move paths by a few pixels, so their
+/// classes are smaller cells; the paths they apply to are rarer, so they get more proposals;
+/// the multi-chain perturbation's L S⁺ D S⁺ E needs six edges.
+const GLASS_BOX_RUNS: [(MutationKind, (usize, usize, f32, usize), usize); 5] = [
+    (MutationKind::Bidirectional, (60_000, 2, 16.0, 5), 60),
+    (MutationKind::LensSubpath, (30_000, 2, 16.0, 5), 30),
+    (MutationKind::LensPerturbation, (30_000, 2, 4.0, 5), 150),
+    (MutationKind::CausticPerturbation, (200_000, 16, 4.0, 5), 40),
+    (MutationKind::MultiChainPerturbation, (200_000, 16, 4.0, 7), 30),
+];
+
+/// Asserts that each of [`GLASS_BOX_RUNS`]' mutations balances its flows between cells on
+/// `scene` (a glass Cornell box), with enough pairs of classes.
+fn every_mutation_balances_between_cells(scene: &Scene, label: &str) {
+    for (kind, sizes, min_pairs) in GLASS_BOX_RUNS {
+        let name = format!("{label}{}", kind.name());
+        let pairs = flows(scene, kind, sizes, real);
+        let (worst, chi) = report(&name, &pairs);
         assert!(
             pairs.len() >= min_pairs,
-            "{}: only {} pairs of classes exchange paths",
-            kind.name(),
+            "{name}: only {} pairs of classes exchange paths",
             pairs.len()
         );
-        assert!(
-            worst < 5.0,
-            "{}: flows unbalanced by {worst:.1} standard errors",
-            kind.name()
-        );
-        assert!(
-            chi < 4.0,
-            "{}: the flows are unbalanced overall (omnibus {chi:.1})",
-            kind.name()
-        );
+        assert!(worst < 5.0, "{name}: flows unbalanced by {worst:.1} standard errors");
+        assert!(chi < 4.0, "{name}: the flows are unbalanced overall (omnibus {chi:.1})");
     }
 }
 
@@ -506,18 +504,7 @@ fn the_lens_subpath_mutation_balances_its_flows_between_signatures_under_a_sky()
 #[test]
 fn the_mutations_balance_their_flows_through_a_thin_lens() {
     let scene = cornell_glass_thin_lens();
-    for (kind, sizes, cell_pairs) in [
-        (MutationKind::Bidirectional, (60_000, 2, 16.0, 5), 60),
-        (MutationKind::LensSubpath, (30_000, 2, 16.0, 5), 30),
-        (MutationKind::LensPerturbation, (30_000, 2, 4.0, 5), 150),
-        (MutationKind::CausticPerturbation, (200_000, 16, 4.0, 5), 40),
-        (MutationKind::MultiChainPerturbation, (200_000, 16, 4.0, 7), 30),
-    ] {
-        let pairs = flows(&scene, kind, sizes, real);
-        let (worst, chi) = report(&format!("thin lens, {}", kind.name()), &pairs);
-        assert!(pairs.len() >= cell_pairs, "{}: only {} pairs", kind.name(), pairs.len());
-        assert!(worst < 5.0 && chi < 4.0, "thin lens, {}: unbalanced", kind.name());
-    }
+    every_mutation_balances_between_cells(&scene, "thin lens, ");
     let pairs = flows_seen_both_ways(&scene, MutationKind::LensSubpath, (30_000, 2, 1.0e6, 5), real, 10);
     let (worst, chi) = report("thin lens, lens_subpath, by signature", &pairs);
     assert!(pairs.len() >= 4, "only {} signature pairs", pairs.len());
