@@ -223,11 +223,14 @@ fn every_mutation_balances_its_flows_between_classes_of_paths() {
     every_mutation_balances_between_cells(&cornell_glass(), "");
 }
 
+/// A flow test's (BDPT samples, proposals per candidate, cell size, longest path).
+type FlowSizes = (usize, usize, f32, usize);
+
 /// (mutation, (BDPT samples, proposals per candidate, cell size, longest path), pairs expected
 /// at least) on the glass Cornell box: the perturbations move paths by a few pixels, so their
 /// classes are smaller cells; the paths they apply to are rarer, so they get more proposals;
 /// the multi-chain perturbation's L S⁺ D S⁺ E needs six edges.
-const GLASS_BOX_RUNS: [(MutationKind, (usize, usize, f32, usize), usize); 5] = [
+const GLASS_BOX_RUNS: [(MutationKind, FlowSizes, usize); 5] = [
     (MutationKind::Bidirectional, (60_000, 2, 16.0, 5), 60),
     (MutationKind::LensSubpath, (30_000, 2, 16.0, 5), 30),
     (MutationKind::LensPerturbation, (30_000, 2, 4.0, 5), 150),
