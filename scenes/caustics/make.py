@@ -111,3 +111,9 @@ write("lamp", "(e) A point light inside a glass ball: every light path leaves th
       "connections from light subpaths that have left the glass; the bidirectional mutation only\n"
       "by regenerating the light side past the glass, and the caustic perturbation moves them.",
       'AttributeBegin\n  LightSource "point" "point from" [ -0.55 0.1 0.45 ] "rgb I" [ 3 3 3 ]\nAttributeEnd\n')
+
+write("sun", "(f) Caustics from the sun: a distant light through closed glass solids.",
+      "Scene (a) lit by a distant light (a sun, from high on the right) instead of the spot. A distant\n"
+      "light's x0 is a direction, fixed like a point light's position: its caustics L S S D E, as\n"
+      "from a point light, are made by BDPT only by light tracing (t = 1), and the shadows are sharp.",
+      'AttributeBegin\n  LightSource "distant" "point from" [ 1.2 1.6 3.4 ] "point to" [ 0 0.2 0.3 ] "rgb L" [ 3 3 3 ]\nAttributeEnd\n')

@@ -225,6 +225,14 @@ impl Light {
     pub fn is_delta_direction(&self) -> bool {
         matches!(self, Light::Distant { .. })
     }
+    /// A distant light's direction towards the light and its radiance (pbrt-v3's `L`, the
+    /// irradiance it gives a surface facing it); None for other lights.
+    pub fn distant(&self) -> Option<(Vec3, Rgb)> {
+        match self {
+            Light::Distant { w, l, .. } => Some((*w, *l)),
+            _ => None,
+        }
+    }
     /// True for lights that cannot be hit by rays (point, spot, distant).
     pub fn is_delta(&self) -> bool {
         self.is_delta_position() || self.is_delta_direction()

@@ -40,10 +40,22 @@ fn furnace(integrator: &str) {
 }
 
 fn furnace_with(integrator: &str, render: impl Fn(&render::scene::Scene, u64) -> render::film::image::Image) {
-    let scene = scene_from_str(SCENE);
     let rho: f64 = 0.5;
     let depth = 10;
     let expected = (1.0 - rho.powi(depth + 1)) / (1.0 - rho);
+    closed_form(integrator, SCENE, (expected, 1e-4), render);
+}
+
+/// Asserts that `integrator`'s images of `text`, rendered by `render` with 16 seeds, have
+/// `expected` as every pixel's luminance and as their mean, within the bounds of the module
+/// docs, with a systematic allowance of `relative` × `expected`.
+fn closed_form(
+    integrator: &str,
+    text: &str,
+    (expected, relative): (f64, f64),
+    render: impl Fn(&render::scene::Scene, u64) -> render::film::image::Image,
+) {
+    let scene = scene_from_str(text);
     // 16 runs of 256 samples per pixel: enough for the per-run means of a Russian-roulette
     // estimator (skewed by rare long paths) to be close to normal, so that the spread of the
     // runs is a fair standard error.
@@ -51,7 +63,7 @@ fn furnace_with(integrator: &str, render: impl Fn(&render::scene::Scene, u64) ->
     let imgs: Vec<_> = (0..k).map(|seed| render(&scene, seed)).collect();
     let means: Vec<f64> = imgs.iter().map(mean_lum).collect();
     let (m, se) = mean_se(&means);
-    let systematic = 1e-4 * expected;
+    let systematic = relative * expected;
     assert!(
         (m - expected).abs() < 4.0 * se + systematic,
         "{integrator}: image mean {m} ± {se}, expected {expected}"
@@ -94,4 +106,32 @@ fn white_furnace_mlt() {
             .expect("render")
             .image
     });
+}
+
+/// A diffuse plane (albedo ρ) under a distant light of radiance L from an angle θ, seen from
+/// above: every pixel's radiance is ρ/π · L cos θ (one bounce; nothing else in the scene).
+/// Here cos θ = 3/√11. Distant lights cannot be hit by rays; BDPT's MIS counted the s = 0
+/// strategy for them anyway (only a delta position was tested), which took weight from the
+/// possible strategies: BDPT, PSSMLT and MMLT came out 7.4% dark. (Systematic allowance 1e-3:
+/// the pixels BDPT estimates by light sampling alone get the same value from every sample,
+/// exact but for f32 rounding, 1.4e-4 relative.)
+const SUN_ON_A_PLANE: &str = r#"
+LookAt 0 -1 3  0 0 0  0 0 1
+Camera "perspective" "float fov" [30]
+Film "image" "integer xresolution" [8] "integer yresolution" [8]
+WorldBegin
+LightSource "distant" "point from" [1 1 3] "point to" [0 0 0] "rgb L" [3 3 3]
+Material "matte" "rgb Kd" [0.5 0.5 0.5]
+Shape "trianglemesh" "integer indices" [0 1 2 0 2 3] "point P" [-6 -6 0 6 -6 0 6 6 0 -6 6 0]
+WorldEnd
+"#;
+
+#[test]
+fn a_plane_under_a_distant_light_has_its_closed_form() {
+    let expected = 0.5 / std::f64::consts::PI * 3.0 * 3.0 / 11f64.sqrt();
+    for integrator in ["path", "bdpt", "pssmlt", "mmlt", "mlt"] {
+        closed_form(integrator, SUN_ON_A_PLANE, (expected, 1e-3), |scene, seed| {
+            render_image(scene, integrator, 16, seed, None)
+        });
+    }
 }

@@ -187,6 +187,34 @@ fn mlt_agrees_with_bdpt_under_a_sky() {
     agree_with_each_mix(&scene, "sky, ", &bd, &mixes);
 }
 
+/// [`SKY`] with a sun: a distant light from high on the left, whose caustic through the glass
+/// ball (L S S D E) BDPT makes by light tracing alone.
+fn sun_scene() -> Scene {
+    let text = SKY.replace(
+        "LightSource \"infinite\" \"rgb L\" [1 1 1]",
+        "LightSource \"infinite\" \"rgb L\" [0.1 0.1 0.1]\nLightSource \"distant\" \"point from\" [-2 5 -1] \"point to\" [0 0 0] \"rgb L\" [4 4 4]",
+    );
+    assert!(text.contains("distant"));
+    box_filtered_32(&text, "sun.pbrt")
+}
+
+/// Under a sun: a distant light's x₀ is its direction, fixed as a point light's position is
+/// (`FullPath::place_distant_light`): the bidirectional mutation regenerates it with the light
+/// end, and the mutations that keep x₀ and move x₁ keep it as that direction. (Before
+/// 2026-12-25 `mlt` refused distant lights, and BDPT's MIS lost 7.4% of their light.)
+#[test]
+fn mlt_agrees_with_bdpt_under_a_sun() {
+    let scene = sun_scene();
+    let bd = bdpt_images(&scene);
+    let mixes: [(&str, MutationWeights); 4] = [
+        ("all mutations", MltSettings::new(DEPTH, (32, 32)).weights),
+        ("bidirectional alone", [1.0, 0.0, 0.0, 0.0, 0.0, 0.0]),
+        ("bidirectional + lens subpath", [0.3, 0.7, 0.0, 0.0, 0.0, 0.0]),
+        ("bidirectional + lens perturbation", [0.3, 0.0, 0.7, 0.0, 0.0, 0.0]),
+    ];
+    agree_with_each_mix(&scene, "sun, ", &bd, &mixes);
+}
+
 /// Depth of field: the glass Cornell box through a thin lens. The lens point is a vertex of its
 /// own; the perturbations and the bidirectional mutation's re-aimed camera keep it
 /// (`Camera::ray_through_lens_point`), the lens subpath mutation draws a new one.

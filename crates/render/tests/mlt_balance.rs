@@ -517,15 +517,19 @@ fn the_mutations_balance_their_flows_through_a_thin_lens() {
 
 /// True if the bidirectional proposal `y` regenerated all of `x` but its camera vertex (the
 /// deletion l = −1, m = k): it shares no other vertex with x̄. A point or spot light's x₀ is
-/// the same point in every path and is never kept alone (`deletion_allowed`); the sky's x₀ kept
-/// alone is kept as its direction from x₁ (`keep_direction_at_infinity`).
+/// the same point in every path, and a distant light's the same direction, and neither is
+/// ever kept alone (`deletion_allowed`); the sky's x₀ kept alone is kept as its direction from
+/// x₁ (`keep_direction_at_infinity`).
 fn regenerated(scene: &Scene, x: &MltPath, y: &MltPath) -> bool {
     let (xv, yv) = (x.vertices(), y.vertices());
     let dir = |v: &[render::path::Vertex]| (v[0].p - v[1].p).normalize_or_zero();
-    let keeps_x0 = if xv[0].is_infinite_light(scene) && yv[0].is_infinite_light(scene) {
+    let fixed = xv[0].is_delta_light(scene) || xv[0].distant_light(scene).is_some();
+    let keeps_x0 = if fixed {
+        false
+    } else if xv[0].is_infinite_light(scene) && yv[0].is_infinite_light(scene) {
         dir(xv).cross(dir(yv)).length() < 1e-5
     } else {
-        xv[0].p == yv[0].p && !xv[0].is_delta_light(scene)
+        xv[0].p == yv[0].p
     };
     !keeps_x0 && yv[1].p != xv[1].p && yv[yv.len() - 2].p != xv[xv.len() - 2].p
 }
@@ -680,4 +684,41 @@ fn the_bidirectional_mutations_regenerations_integrate_f_star_by_signature() {
     let rows = regeneration_integrals(&cornell_glass(), (200_000, 8, 5), favours_longer_paths);
     let (_, _, chi) = compare_integrals("glass box, T 1.5× for longer proposals", &rows);
     assert!(chi > 8.0, "the wrong T went unnoticed: omnibus {chi:.1}");
+}
+
+/// Under a sun (class scene (f): a distant light, glass solids, a dim sky): a distant light's
+/// x₀ is its direction, fixed as a point light's position is (`FullPath::place_distant_light`):
+/// the bidirectional mutation regenerates it with the light end (never keeps it alone), and
+/// the mutations that keep x₀ and move x₁ keep it as that direction. Every mutation balances
+/// between cells, the bidirectional and lens subpath mutations between signatures too, and
+/// the bidirectional mutation's regenerations integrate f* by signature.
+#[test]
+fn the_mutations_balance_their_flows_under_a_sun() {
+    let scene = common::class_scene("sun");
+    for (kind, sizes, min_pairs) in [
+        (MutationKind::Bidirectional, (60_000, 2, 16.0, 7), 6),
+        (MutationKind::LensSubpath, (30_000, 2, 16.0, 7), 6),
+        (MutationKind::LensPerturbation, (30_000, 2, 4.0, 7), 30),
+        (MutationKind::MultiChainPerturbation, (60_000, 8, 4.0, 7), 4),
+    ] {
+        let name = format!("sun, {}", kind.name());
+        let pairs = flows(&scene, kind, sizes, real);
+        let (worst, chi) = report(&name, &pairs);
+        assert!(pairs.len() >= min_pairs, "{name}: only {} pairs", pairs.len());
+        assert!(worst < 5.0 && chi < 4.0, "{name}: unbalanced");
+    }
+    for kind in [MutationKind::Bidirectional, MutationKind::LensSubpath] {
+        let name = format!("sun, {}, by signature", kind.name());
+        let pairs = flows_seen_both_ways(&scene, kind, (200_000, 4, 1.0e6, 7), real, 10);
+        let (worst, chi) = report(&name, &pairs);
+        assert!(pairs.len() >= 4, "{name}: only {} pairs", pairs.len());
+        assert!(worst < 5.0 && chi < 4.0, "{name}: unbalanced");
+    }
+    let rows = regeneration_integrals(&scene, (400_000, 8, 7), real);
+    let (count, worst, chi) = compare_integrals("sun, bidirectional regenerations", &rows);
+    assert!(count >= 4, "sun: only {count} signatures");
+    assert!(
+        worst < 5.0 && chi < 4.0,
+        "sun: the regenerations' integrals disagree with BDPT's"
+    );
 }

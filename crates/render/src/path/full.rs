@@ -90,6 +90,24 @@ impl SpecularScatters {
 }
 
 impl FullPath {
+    /// Puts a distant light's x₀ where the paths' measure has it: one unit from x₁ towards
+    /// the light. Its direction is the light's whatever point of the light's disk a light
+    /// subpath left from, or whichever x₁ a mutation joined it to; f and the densities take it
+    /// as that direction (`Vertex::le`, `Vertex::pdf_light`), and the edge is tested for
+    /// visibility towards infinity. Other paths are left as they are.
+    pub fn place_distant_light(&mut self, scene: &Scene) {
+        if self.vertices.len() < 2 {
+            return;
+        }
+        if let Some((w, _)) = self.vertices[0].distant_light(scene) {
+            let p1 = self.vertices[1].p;
+            let x0 = &mut self.vertices[0];
+            x0.p = p1 + w;
+            x0.ng = -w;
+            x0.ns = -w;
+        }
+    }
+
     /// The path of strategy (s, t): `light[..s]` followed by `camera[..t]` reversed.
     pub fn from_subpaths(light: &[Vertex], camera: &[Vertex], s: usize, t: usize) -> FullPath {
         let mut vertices = Vec::with_capacity(s + t);
@@ -143,8 +161,10 @@ impl FullPath {
         // rest by BSDF sampling. A point or spot light's position is a Dirac distribution that
         // the path measure leaves out (its f has the light's intensity, `Vertex::le`), so its
         // x₀ has the density of choosing the light alone, as BDPT's light subpaths give it.
+        // So is a distant light's direction (light sampling finds it with the light's choice
+        // alone, and a light subpath's x₁ has the disk's density, `Vertex::pdf_light`).
         fwd[0] = match x[0].light_index(scene) {
-            Some(l) if x[0].is_delta_light(scene) => scene.light_pdf(l),
+            Some(l) if x[0].is_delta_light(scene) || x[0].distant_light(scene).is_some() => scene.light_pdf(l),
             _ => x[0].pdf_light_origin(scene, &x[1]),
         };
         fwd[1] = x[0].pdf_light(scene, &x[1]);
@@ -255,7 +275,8 @@ impl FullPath {
             return false;
         }
         if s == 0 {
-            return !x[0].is_delta_light(scene) && x[0].is_light(scene);
+            // (Not a point, spot or distant light.)
+            return x[0].can_be_hit(scene);
         }
         // Connection edge x_{s−1} — x_s.
         let a = &x[s - 1];

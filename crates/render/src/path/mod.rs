@@ -217,6 +217,15 @@ impl Vertex {
             _ => false,
         }
     }
+    /// The direction towards the light and the radiance of a distant light's vertex (its x₀
+    /// is a direction: the path measure fixes it, as it fixes a point light's position);
+    /// None for other vertices.
+    pub fn distant_light(&self, scene: &Scene) -> Option<(Vec3, Rgb)> {
+        match self.kind {
+            VertexKind::Light { light: Some(l) } => scene.lights[l as usize].distant(),
+            _ => None,
+        }
+    }
     /// True for lights "at infinity": escaped rays, infinite and distant lights (pbrt-v3's
     /// `IsInfiniteLight`).
     pub fn is_infinite_light(&self, scene: &Scene) -> bool {
@@ -403,6 +412,10 @@ impl Vertex {
         let w = (v.p - self.p).normalize_or_zero();
         if w == Vec3::ZERO {
             return Rgb::BLACK;
+        }
+        if let Some((_, l)) = self.distant_light(scene) {
+            // The direction is the light's by construction (`FullPath::place_distant_light`).
+            return l;
         }
         if self.is_infinite_light(scene) {
             let mut l = Rgb::BLACK;
@@ -1125,10 +1138,14 @@ fn mis_weight_ref(
     ri = 1.0;
     for i in (0..s).rev() {
         ri *= remap(light_rev(i)) / remap(light_at(i).pdf_fwd);
+        // (i = 0: the strategy s = 0, impossible unless a ray can hit the light: not a point,
+        // spot or distant light. Counting it for a distant light, as when only a delta
+        // position was tested, took the weight of the others: a plane under a distant light
+        // came out 7.4% dark, and under a sun and a sky the sun's light was gone.)
         let delta_prev = if i > 0 {
             light_delta(i - 1)
         } else {
-            light_at(0).is_delta_light(scene)
+            !light_at(0).can_be_hit(scene)
         };
         if !light_delta(i) && !delta_prev {
             sum += h(ri);

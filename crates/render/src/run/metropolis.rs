@@ -516,14 +516,6 @@ fn render_mlt(job: Job, plumbing: &mut ChainPlumbing, obs: Observers) -> crate::
     if let Some(spec) = &req.mutations {
         settings.set_weights(spec).map_err(crate::error::Error::msg)?;
     }
-    if let Some(l) = scene.lights.iter().position(|l| l.is_delta_direction()) {
-        // Paths from a distant light are not chain states yet (their x₀ is a direction that a
-        // mutation would have to re-derive from x₁): the bootstrap's b would count them and
-        // the chains could not hold them, so their share of the image would go elsewhere.
-        return Err(crate::error::Error::msg(format!(
-            "--integrator mlt does not support distant lights yet (light {l} of the scene is one): use bdpt, pssmlt or mmlt"
-        )));
-    }
     if let Some(kappa) = req.selective {
         if let Some(grid) = scene.media.iter().position(|m| !m.is_homogeneous()) {
             return Err(crate::error::Error::msg(format!(

@@ -81,10 +81,24 @@ pub fn addition_probability(ka: usize, kd: usize, kept: isize, domain: &PathDoma
 /// True if the deletion may start at `l` in a path whose first vertex is `x0`. A point or spot
 /// light's position is fixed, so a fresh light point on it (l = −1) lands on x₀ again whenever
 /// the same light is chosen: keeping x₀ (l = 0) would be a second way of making the same move,
-/// which T would have to add up. Deleting from l = −1 instead is the one way. (A light at
-/// infinity kept alone is kept as its direction: `keep_direction_at_infinity`.)
+/// which T would have to add up. Deleting from l = −1 instead is the one way. So for a distant
+/// light, whose x₀ is its fixed direction (`FullPath::place_distant_light`). (The sky kept
+/// alone is kept as its direction: `keep_direction_at_infinity`.)
 fn deletion_allowed(scene: &Scene, x0: &Vertex, l: isize) -> bool {
-    !(l == 0 && x0.is_delta_light(scene))
+    !(l == 0 && fixed_light_end(scene, x0))
+}
+
+/// True if every fresh light point on x₀'s light is x₀ again in the paths' measure: a point or
+/// spot light (its position) or a distant light (its direction).
+fn fixed_light_end(scene: &Scene, x0: &Vertex) -> bool {
+    x0.is_delta_light(scene) || x0.distant_light(scene).is_some()
+}
+
+/// True for a fresh light point the mutation never makes: on the sky, whose paths an escaping
+/// eye walk finds (la = 0) and `sample_light_origin` would place on a disk the measure does
+/// not have. (A distant light's fresh point is its direction, as a light subpath starts.)
+fn never_fresh(scene: &Scene, x0: &Vertex) -> bool {
+    x0.is_infinite_light(scene) && x0.can_be_hit(scene)
 }
 
 /// True if the split with `la` new vertices from the light end may be chosen: a kept light
@@ -316,9 +330,9 @@ fn density_of(
         if !y.path.strategy_possible(scene, s) {
             continue;
         }
-        if l < 0 && la > 0 && y.vertices()[0].is_infinite_light(scene) {
-            // A fresh light point is never on an infinite light (`propose`): light from
-            // infinity is found only by the eye end's walk escaping (la = 0).
+        if l < 0 && la > 0 && never_fresh(scene, &y.vertices()[0]) {
+            // A fresh light point is never on the sky (`propose`): its light is found only by
+            // the eye end's walk escaping (la = 0).
             continue;
         }
         // (In media, each new vertex's density includes its distance sampling.)
@@ -560,7 +574,7 @@ pub fn propose(cx: &mut MutationContext, x: &MltPath) -> Option<Proposal> {
     if la > 0 {
         let ray = if l < 0 {
             let (origin, ray, _) = sample_light_origin(scene, rng.uniform_f32(), rng_2d(rng), rng_2d(rng))?;
-            if origin.is_infinite_light(scene) {
+            if never_fresh(scene, &origin) {
                 return None;
             }
             let medium = origin.medium;
@@ -667,7 +681,8 @@ pub fn density(scene: &Scene, x: &MltPath, y: &MltPath, domain: &PathDomain) -> 
     if suffix == 0 || prefix + suffix > n {
         return 0.0;
     }
-    // A fresh light point on a point or spot light is x₀ again (see `deletion_allowed`).
+    // A fresh light point on a point, spot or distant light is x₀ again (see
+    // `deletion_allowed`).
     let prefix = if prefix == 1 && !deletion_allowed(scene, &xv[0], 0) {
         0
     } else {

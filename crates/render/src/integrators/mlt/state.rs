@@ -334,11 +334,12 @@ impl MltPath {
         rays: &mut LocalRayCount,
         kept: Kept,
     ) -> Option<MltPath> {
+        let mut path = path;
+        path.place_distant_light(scene);
         let x = &path.vertices;
         if x.len() < 2 || !domain.contains(scene, x) || x[x.len() - 1].kind != VertexKind::Camera {
             return None;
         }
-        let mut path = path;
         let scatters = SpecularScatters::of(&path)?;
         // f in double precision (it can pass f32's range on long glossy paths; see
         // `unoccluded_contribution_f64`), kept as f/f*, which is bounded.
