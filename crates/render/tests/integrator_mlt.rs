@@ -141,28 +141,6 @@ fn mlt_agrees_with_bdpt_with_every_mutation_mix() {
     agree("mlt (two-stage) vs bdpt", &m, &bd);
 }
 
-/// Lit by the sky alone: a diffuse ground, a diffuse ball and a glass ball under a uniform
-/// `infinite` light, so that most paths end at a light at infinity, whose x₀ the paths' measure
-/// takes as a direction.
-const SKY: &str = r#"LookAt 0 3 -6  0 0.5 0  0 1 0
-Camera "perspective" "float fov" [40]
-Sampler "random" "integer pixelsamples" [16]
-WorldBegin
-LightSource "infinite" "rgb L" [1 1 1]
-Material "matte" "rgb Kd" [0.5 0.5 0.5]
-Shape "trianglemesh" "integer indices" [0 1 2 0 2 3] "point P" [-5 0 -5 5 0 -5 5 0 5 -5 0 5]
-AttributeBegin
-  Translate 0 1 0
-  Material "glass"
-  Shape "sphere" "float radius" [0.8]
-AttributeEnd
-AttributeBegin
-  Translate 1.5 0.5 0.5
-  Shape "sphere" "float radius" [0.5]
-AttributeEnd
-WorldEnd
-"#;
-
 /// Under a sky: the mutations that keep x₀ and move x₁ (the lens subpath mutation and the lens
 /// perturbation with j = 1, the bidirectional mutation deleting from l = 0) must keep the sky's
 /// x₀ as its direction. Kept as a point one unit from the old x₁ (main before 2026-12-25), the
@@ -187,17 +165,6 @@ fn mlt_agrees_with_bdpt_under_a_sky() {
     agree_with_each_mix(&scene, "sky, ", &bd, &mixes);
 }
 
-/// [`SKY`] with a sun: a distant light from high on the left, whose caustic through the glass
-/// ball (L S S D E) BDPT makes by light tracing alone.
-fn sun_scene() -> Scene {
-    let text = SKY.replace(
-        "LightSource \"infinite\" \"rgb L\" [1 1 1]",
-        "LightSource \"infinite\" \"rgb L\" [0.1 0.1 0.1]\nLightSource \"distant\" \"point from\" [-2 5 -1] \"point to\" [0 0 0] \"rgb L\" [4 4 4]",
-    );
-    assert!(text.contains("distant"));
-    box_filtered_32(&text, "sun.pbrt")
-}
-
 /// Under a sun: a distant light's x₀ is its direction, fixed as a point light's position is
 /// (`FullPath::place_distant_light`): the bidirectional mutation regenerates it with the light
 /// end, and the mutations that keep x₀ and move x₁ keep it as that direction. (Before
@@ -206,11 +173,12 @@ fn sun_scene() -> Scene {
 fn mlt_agrees_with_bdpt_under_a_sun() {
     let scene = sun_scene();
     let bd = bdpt_images(&scene);
-    let mixes: [(&str, MutationWeights); 4] = [
+    let mixes: [(&str, MutationWeights); 5] = [
         ("all mutations", MltSettings::new(DEPTH, (32, 32)).weights),
         ("bidirectional alone", [1.0, 0.0, 0.0, 0.0, 0.0, 0.0]),
         ("bidirectional + lens subpath", [0.3, 0.7, 0.0, 0.0, 0.0, 0.0]),
         ("bidirectional + lens perturbation", [0.3, 0.0, 0.7, 0.0, 0.0, 0.0]),
+        ("bidirectional + caustic perturbation", [0.3, 0.0, 0.0, 0.7, 0.0, 0.0]),
     ];
     agree_with_each_mix(&scene, "sun, ", &bd, &mixes);
 }

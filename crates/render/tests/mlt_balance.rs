@@ -705,8 +705,27 @@ fn the_mutations_balance_their_flows_under_a_sun() {
         let pairs = flows(&scene, kind, sizes, real);
         let (worst, chi) = report(&name, &pairs);
         assert!(pairs.len() >= min_pairs, "{name}: only {} pairs", pairs.len());
+
         assert!(worst < 5.0 && chi < 4.0, "{name}: unbalanced");
     }
+    // The caustic perturbation shifts the sun's beam across itself (its x₀ is a direction:
+    // there is no direction to turn): on the glass ball under a sun (`sun_scene`), whose
+    // caustic covers a few pixels, with cells of one pixel. (Like every flow test, this one sees
+    // a T whose ratio is wrong by g(ȳ)/g(x̄) for a smooth g only as a change of target, small
+    // over moves of a few pixels: a |cos θ'₁| taken as its square root passed.)
+    let ball = common::sun_scene();
+    let pairs = flows(&ball, MutationKind::CausticPerturbation, (200_000, 8, 1.0, 7), real);
+    let (worst, chi) = report("sun on a ball, caustic_perturbation", &pairs);
+    let sunlit = pairs.iter().filter(|p| p.from.starts_with("LS")).count();
+    eprintln!("  of which {sunlit} between the sun's caustics L S⁺ D E");
+    assert!(
+        sunlit >= 6,
+        "caustic perturbation: only {sunlit} pairs of the sun's caustics"
+    );
+    assert!(
+        worst < 5.0 && chi < 4.0,
+        "sun on a ball, caustic perturbation: unbalanced"
+    );
     for kind in [MutationKind::Bidirectional, MutationKind::LensSubpath] {
         let name = format!("sun, {}, by signature", kind.name());
         let pairs = flows_seen_both_ways(&scene, kind, (200_000, 4, 1.0e6, 7), real, 10);

@@ -239,3 +239,36 @@ fn cornell_glass_text() -> String {
          WorldEnd",
     )
 }
+
+/// Lit by the sky alone: a diffuse ground, a diffuse ball and a glass ball under a uniform
+/// `infinite` light, so that most paths end at a light at infinity, whose x₀ the paths' measure
+/// takes as a direction.
+pub const SKY: &str = r#"LookAt 0 3 -6  0 0.5 0  0 1 0
+Camera "perspective" "float fov" [40]
+Sampler "random" "integer pixelsamples" [16]
+WorldBegin
+LightSource "infinite" "rgb L" [1 1 1]
+Material "matte" "rgb Kd" [0.5 0.5 0.5]
+Shape "trianglemesh" "integer indices" [0 1 2 0 2 3] "point P" [-5 0 -5 5 0 -5 5 0 5 -5 0 5]
+AttributeBegin
+  Translate 0 1 0
+  Material "glass"
+  Shape "sphere" "float radius" [0.8]
+AttributeEnd
+AttributeBegin
+  Translate 1.5 0.5 0.5
+  Shape "sphere" "float radius" [0.5]
+AttributeEnd
+WorldEnd
+"#;
+
+/// [`SKY`] with a sun: a distant light from high on the left, whose caustic through the glass
+/// ball (L S S D E) BDPT makes by light tracing alone.
+pub fn sun_scene() -> Scene {
+    let text = SKY.replace(
+        "LightSource \"infinite\" \"rgb L\" [1 1 1]",
+        "LightSource \"infinite\" \"rgb L\" [0.1 0.1 0.1]\nLightSource \"distant\" \"point from\" [-2 5 -1] \"point to\" [0 0 0] \"rgb L\" [4 4 4]",
+    );
+    assert!(text.contains("distant"));
+    box_filtered_32(&text, "sun.pbrt")
+}

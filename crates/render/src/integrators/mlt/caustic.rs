@@ -13,6 +13,10 @@
 //! a pixel to a few pixels on a 64-pixel image of a caustic 1 m from its light and 4 m from the
 //! camera, accepted 98% of the time. T(x̄→ȳ) takes the angles of x̄, T(ȳ→x̄) those of ȳ.
 //!
+//! From a distant light (x_j = x₀, a fixed direction), there is no direction to turn: the beam
+//! is shifted across itself instead, by a distance r (density ∝ 1/r between r₁ and r₂, matched
+//! to the image steps as θ is), and retraced from beyond the scene.
+//!
 //! It generates the path in the light direction, so its densities are those of the light
 //! direction's reduced measure (x_{j+1} has the area density of the turned direction, the rest
 //! of the chain is determined); `FullPath::light_measure_factor` carries them and f̃ over to the
@@ -21,7 +25,7 @@
 use super::state::{Kept, MltPath};
 use super::{retrace_delta, MediumEnd, MutationContext, Proposal};
 use crate::bsdf::{BxdfFlags, TransportMode};
-use crate::geometry::{Frame, Vec3};
+use crate::geometry::{Frame, Ray, Vec3};
 use crate::path::full::FullPath;
 use crate::path::{trace_vertex, Vertex};
 use crate::scene::Scene;
@@ -51,8 +55,9 @@ fn chain_start(scene: &Scene, x: &MltPath) -> Option<usize> {
         return None;
     }
     let j = (0..k - 2).rev().find(|&i| !v[i].delta)?;
-    // A light at infinity has no direction to turn.
-    (!v[j].is_infinite_light(scene)).then_some(j)
+    // The sky's x₀ is a direction of the measure with no direction to turn; a distant light's
+    // beam is shifted instead (`CausticPerturbation::shift`).
+    (!v[j].is_infinite_light(scene) || v[j].distant_light(scene).is_some()).then_some(j)
 }
 
 impl CausticPerturbation {
@@ -99,7 +104,47 @@ impl CausticPerturbation {
         (dir, theta)
     }
 
-    /// Proposes ȳ by turning the direction x_j → x_{j+1} and retracing the chain.
+    /// The radii r₁, r₂ by which a distant light's beam is shifted on a path `v` it lights
+    /// (`shift`): those that move the image point by the image steps' r₁ to r₂ pixels, as a
+    /// shift r moves x_{k−1} by about r (the chain images a parallel beam; at distance d from
+    /// the camera that is r / (α d) pixels). With fixed angles, the turn at x₁ that moves x_{k−1}
+    /// as far. (Returned as a perturbation whose θ₁, θ₂ are the radii.)
+    fn radii_for(&self, scene: &Scene, v: &[Vertex]) -> CausticPerturbation {
+        let k = v.len() - 1;
+        let scale = match self.image_steps {
+            Some(_) => scene.camera.pixel_angle() * (v[k].p - v[k - 1].p).length(),
+            None => (1..k - 1).map(|i| (v[i + 1].p - v[i].p).length()).sum(),
+        };
+        let (r1, r2) = self.image_steps.unwrap_or((self.theta1, self.theta2));
+        let r2 = (r2 * scale).min(0.5 * scene.world_radius);
+        CausticPerturbation {
+            theta1: (r1 * scale).min(0.5 * r2),
+            theta2: r2,
+            image_steps: None,
+        }
+    }
+
+    /// The density of shifting a beam by r, per unit area of the plane across it:
+    /// p(r) / (2π r) with p(r) = 1 / (r ln(r₂/r₁)) on [r₁, r₂] (θ₁, θ₂ being the radii).
+    fn shift_density(&self, r: f32) -> f64 {
+        if r < self.theta1 || r > self.theta2 {
+            return 0.0;
+        }
+        let r = r as f64;
+        1.0 / (r * (self.theta2 as f64 / self.theta1 as f64).ln() * 2.0 * std::f64::consts::PI * r)
+    }
+
+    /// A shift across the beam of direction `w`: length r with density ∝ 1/r on [r₁, r₂] (θ₁,
+    /// θ₂ being the radii), in a uniformly chosen direction; and r.
+    fn shift(&self, w: Vec3, rng: &mut mcmc::Rng) -> (Vec3, f32) {
+        let r = self.theta2 * (self.theta1 / self.theta2).powf(rng.uniform_f32());
+        let phi = 2.0 * std::f32::consts::PI * rng.uniform_f32();
+        let frame = Frame::from_normal(w);
+        (frame.to_world(Vec3::new(r * phi.cos(), r * phi.sin(), 0.0)), r)
+    }
+
+    /// Proposes ȳ by turning the direction x_j → x_{j+1} (from a distant light, x₀: shifting
+    /// its beam across itself) and retracing the chain.
     pub fn propose(&self, cx: &mut MutationContext, x: &MltPath) -> Option<Proposal> {
         let scene = cx.scene;
         let j = chain_start(scene, x)?;
@@ -110,16 +155,80 @@ impl CausticPerturbation {
         for i in j + 1..k - 1 {
             flags.push(x.scatter(i)?.flags);
         }
+        // A distant light's x₀ is its direction (`FullPath::place_distant_light`): the beam
+        // through x₁ is shifted by r across itself, and x'₁ is where the shifted ray, coming
+        // from beyond the scene, first hits (the reverse shift by r leads back to x₁). x'₁ then
+        // has the shift's density per unit area across the beam times |cos θ'₁|, as a light
+        // subpath's x₁ has the disk's (`Vertex::pdf_light`).
+        if let Some((w, _)) = v[j].distant_light(scene) {
+            let radii = self.radii_for(scene, v);
+            if !(radii.theta1 > 0.0 && radii.theta1 < radii.theta2) {
+                return None;
+            }
+            let (offset, r) = radii.shift(w, cx.rng);
+            let o = v[1].p + offset;
+            let far = 3.0 * scene.world_radius + (o - scene.bounds.center()).length();
+            let ray = Ray::new(o + w * far, -w);
+            let y = self.retrace(cx, x, j, &flags, ray)?;
+            let yv = y.vertices();
+            let across = |p: Vertex| p.ng.dot(w).abs() as f64;
+            let forward = radii.shift_density(r) * across(yv[1]);
+            let backward = self.radii_for(scene, yv).shift_density(r) * across(v[1]);
+            return self.in_the_chains_measure(scene, x, y, forward, backward);
+        }
         let old = (v[j + 1].p - v[j].p).normalize_or_zero();
         let angles = self.angles_for(scene, v, j);
         if !(angles.theta1 > 0.0 && angles.theta1 < angles.theta2) {
             return None;
         }
         let (dir, theta) = angles.turn(old, cx.rng);
-        let mut ray = Scene::spawn_ray(v[j].p, v[j].ng, dir);
+        let ray = Scene::spawn_ray(v[j].p, v[j].ng, dir);
+        let y = self.retrace(cx, x, j, &flags, ray)?;
+        let yv = y.vertices();
+        let back = self.angles_for(scene, yv, j).turn_density(theta);
+        let t_forward_light = angles.turn_density(theta) * v[j].convert_density(1.0, &yv[j + 1], scene) as f64;
+        let t_backward_light = back * v[j].convert_density(1.0, &v[j + 1], scene) as f64;
+        self.in_the_chains_measure(scene, x, y, t_forward_light, t_backward_light)
+    }
+
+    /// The proposal ȳ with T(x̄→ȳ) and T(ȳ→x̄) from their densities in the light direction's
+    /// reduced measure (`forward` of ȳ's x_{j+1}, `backward` of x̄'s), each divided by
+    /// dν_E/dν_L of its target path.
+    fn in_the_chains_measure(
+        &self,
+        scene: &Scene,
+        x: &MltPath,
+        y: MltPath,
+        forward: f64,
+        backward: f64,
+    ) -> Option<Proposal> {
+        let (ly, lx) = (y.light_measure_factor(scene), x.light_measure_factor(scene));
+        if !(ly > 0.0 && lx > 0.0) {
+            return None;
+        }
+        Some(Proposal {
+            y,
+            forward: forward / ly,
+            backward: backward / lx,
+        })
+    }
+
+    /// ȳ: x̄'s vertices up to x_j, then the chain retraced from `ray` through the lobes
+    /// `flags`, its last vertex x'_{k−1} and x̄'s camera vertex; evaluated.
+    fn retrace(
+        &self,
+        cx: &mut MutationContext,
+        x: &MltPath,
+        j: usize,
+        flags: &[BxdfFlags],
+        mut ray: Ray,
+    ) -> Option<MltPath> {
+        let scene = cx.scene;
+        let v = x.vertices();
+        let k = v.len() - 1;
         let mut vertices: Vec<Vertex> = cx.buffers.take(k + 1);
         vertices.extend_from_slice(&v[..=j]);
-        for &want in &flags {
+        for &want in flags {
             let (w, next) = retrace_delta(cx, ray, want, TransportMode::Importance)?;
             vertices.push(w);
             ray = next;
@@ -145,20 +254,6 @@ impl CausticPerturbation {
             from: Some(x),
             runs: [(0, 0, j), (0, 0, 0)],
         };
-        let y = MltPath::evaluate_keeping(scene, y, cx.domain, &[k - 1], cx.rays, kept)?;
-        let yv = y.vertices();
-        let back = self.angles_for(scene, yv, j).turn_density(theta);
-        let t_forward_light = angles.turn_density(theta) * v[j].convert_density(1.0, &yv[j + 1], scene) as f64;
-        let t_backward_light = back * v[j].convert_density(1.0, &v[j + 1], scene) as f64;
-        // Light-direction densities divided by dν_E/dν_L of their target path.
-        let (ly, lx) = (y.light_measure_factor(scene), x.light_measure_factor(scene));
-        if !(ly > 0.0 && lx > 0.0) {
-            return None;
-        }
-        Some(Proposal {
-            y,
-            forward: t_forward_light / ly,
-            backward: t_backward_light / lx,
-        })
+        MltPath::evaluate_keeping(scene, y, cx.domain, &[k - 1], cx.rays, kept)
     }
 }
