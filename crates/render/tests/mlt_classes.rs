@@ -244,10 +244,10 @@ fn plain_mlt_gives_its_monte_carlo_pass_time_for_the_light_it_holds() {
         integrator: Some("mlt".parse().unwrap()),
         seed,
         max_depth: Some(MAX_DEPTH),
-        time: Some(1.0),
+        // (3 s and a small bootstrap: with 1 s, under the test suite's load on 2 cores the
+        // bootstrap and the pass took the whole budget twice, and no chain ran.)
+        time: Some(3.0),
         chains: Some(256),
-        // (A small bootstrap: under load the default one took the whole second, and no
-        // chain ran.)
         bootstrap: Some(20_000),
         ..Default::default()
     };
