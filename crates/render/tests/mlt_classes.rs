@@ -1,7 +1,7 @@
 //! Veach's MLT on the classes of light transport it exists for (issue 15), on the in-repo
 //! scenes of `scenes/caustics/`: caustics from a spot light (a), a point light (b) and a tiny
-//! area light (c) through closed glass solids, and a caustic seen in a mirror (d, paths
-//! L S⁺ D S⁺ E). Each is rendered at 32×24 with the scenes' box filter of radius ½ (so that
+//! area light (c) through closed glass solids, a caustic seen in a mirror (d, paths
+//! L S⁺ D S⁺ E), and the caustics of a sun, a distant light (f). Each is rendered at 32×24 with the scenes' box filter of radius ½ (so that
 //! BDPT's filtered camera samples and the chains' unfiltered splats estimate the same pixel
 //! integrals) and maxdepth 8 by MLT, in two-stage mode and with plain f*, and compared with
 //! BDPT references at the same settings: 4 independent runs of 8192 spp each, stored in
@@ -123,6 +123,13 @@ fn mlt_agrees_with_bdpt_on_caustics_from_a_spot_light() {
 #[test]
 fn mlt_agrees_with_bdpt_on_caustics_from_a_point_light() {
     check("point", 1500);
+}
+
+/// A distant light's x₀ is its direction (`FullPath::place_distant_light`); before 2026-12-25
+/// `mlt` refused such scenes, and BDPT's own MIS lost the sun beside a sky.
+#[test]
+fn mlt_agrees_with_bdpt_on_caustics_from_the_sun() {
+    check("sun", 1500);
 }
 
 /// Selective MLT (`--selective`): the chains take the paths whose BDPT value c(x̄) exceeds τ,
@@ -302,7 +309,7 @@ fn mlt_agrees_with_bdpt_on_a_caustic_seen_in_a_mirror() {
 
 #[test]
 fn chains_do_not_stand_still_on_the_class_scenes() {
-    for name in ["spot", "point", "tiny-area", "mirrored"] {
+    for name in ["spot", "point", "tiny-area", "mirrored", "sun"] {
         let scene = class_scene(name);
         // 64 chains × 12 000 steps: 768 pixels × 1000 mutations per pixel.
         let out = mlt(&scene, 11, true, 1000, 64);
