@@ -27,7 +27,7 @@ use mcmc::Rng;
 use rayon::prelude::*;
 use render::film::Film;
 use render::integrators::mlt::state::{MltPath, PathDomain};
-use render::integrators::mlt::{bootstrap_candidates, propose, MltSettings, MutationContext, MutationKind};
+use render::integrators::mlt::{bootstrap_candidates, propose, MltSettings, MutationContext, MutationKind, Proposal};
 use render::path::VertexKind;
 use render::scene::{LocalRayCount, Scene};
 use std::collections::HashMap;
@@ -74,6 +74,48 @@ fn whole_domain(film: &Film, max_edges: usize) -> PathDomain {
     }
 }
 
+/// What the tests propose from: the whole film, its domain of paths of 2 to `max_edges` edges,
+/// and the chains' settings for it (seed 11).
+struct Bench {
+    film: Film,
+    domain: PathDomain,
+    settings: MltSettings,
+}
+
+impl Bench {
+    fn new(scene: &Scene, max_edges: usize) -> Bench {
+        let film = Film::new(scene.settings.resolution, [0.0, 1.0, 0.0, 1.0], Default::default(), 1.0);
+        let domain = whole_domain(&film, max_edges);
+        let mut settings = MltSettings::new(max_edges as u32 - 1, scene.settings.resolution);
+        settings.seed = 11;
+        Bench { film, domain, settings }
+    }
+
+    /// BDPT sample `i`'s candidates, each with its weight.
+    fn candidates(&self, scene: &Scene, i: usize) -> Vec<(f64, MltPath)> {
+        bootstrap_candidates(scene, &self.settings, &self.domain, &self.film, i)
+    }
+
+    /// One proposal of `kind` from `x`, the lens subpath mutation's image point `u`.
+    fn propose(
+        &self,
+        scene: &Scene,
+        kind: MutationKind,
+        x: &MltPath,
+        (rng, rays): (&mut Rng, &mut LocalRayCount),
+        u: render::geometry::Vec2,
+    ) -> Option<Proposal> {
+        let mut cx = MutationContext {
+            scene,
+            domain: &self.domain,
+            rng,
+            rays,
+            buffers: &mut Default::default(),
+        };
+        propose(&mut cx, &self.settings, kind, x, u)
+    }
+}
+
 /// The flows between classes for `kind`, from `n` BDPT samples and `r` proposals per candidate.
 /// `distort` multiplies the acceptance ratio (1 for the real one).
 fn flows(
@@ -96,10 +138,7 @@ fn flows_seen_both_ways(
     distort: fn(&MltPath, &MltPath) -> f64,
     min_each_way: usize,
 ) -> Vec<Pair> {
-    let film = Film::new(scene.settings.resolution, [0.0, 1.0, 0.0, 1.0], Default::default(), 1.0);
-    let domain = whole_domain(&film, max_edges);
-    let mut settings = MltSettings::new(max_edges as u32 - 1, scene.settings.resolution);
-    settings.seed = 11;
+    let bench = Bench::new(scene, max_edges);
     // Through a thin lens, the classes also tell the lens's inner half (by area) from its outer
     // one: a mutation that moved the lens point without counting it in T shows there.
     let lens = scene.camera.lens_radius;
@@ -119,18 +158,11 @@ fn flows_seen_both_ways(
             let mut rng = Rng::new(5, i as u64);
             let mut rays = LocalRayCount::default();
             let mut mine = Flows::new();
-            for (w, x) in bootstrap_candidates(scene, &settings, &domain, &film, i) {
+            for (w, x) in bench.candidates(scene, i) {
                 let cx_class = class(&x, cell);
                 for _ in 0..r {
-                    let mut cx = MutationContext {
-                        scene,
-                        domain: &domain,
-                        rng: &mut rng,
-                        rays: &mut rays,
-                        buffers: &mut Default::default(),
-                    };
-                    let u = render::geometry::Vec2::new(cx.rng.uniform_f32(), cx.rng.uniform_f32());
-                    let Some(p) = propose(&mut cx, &settings, kind, &x, u) else {
+                    let u = render::geometry::Vec2::new(rng.uniform_f32(), rng.uniform_f32());
+                    let Some(p) = bench.propose(scene, kind, &x, (&mut rng, &mut rays), u) else {
                         continue;
                     };
                     let ratio = p.y.fstar * p.backward / (x.fstar * p.forward) * distort(&x, &p.y);
@@ -554,10 +586,7 @@ fn regeneration_integrals(
     (n, r, max_edges): (usize, usize, usize),
     distort: fn(&MltPath, &MltPath) -> f64,
 ) -> Vec<Integral> {
-    let film = Film::new(scene.settings.resolution, [0.0, 1.0, 0.0, 1.0], Default::default(), 1.0);
-    let domain = whole_domain(&film, max_edges);
-    let mut settings = MltSettings::new(max_edges as u32 - 1, scene.settings.resolution);
-    settings.seed = 11;
+    let bench = Bench::new(scene, max_edges);
     let sig = |x: &MltPath| class(x, 1.0e6).split('@').next().unwrap_or_default().to_string();
     // Per BDPT sample: its candidates' weights by signature, and (if it has a candidate) the
     // mutation's estimate by signature. Each is an independent term.
@@ -567,7 +596,7 @@ fn regeneration_integrals(
         .map(|i| {
             let mut rng = Rng::new(7, i as u64);
             let mut rays = LocalRayCount::default();
-            let candidates = bootstrap_candidates(scene, &settings, &domain, &film, i);
+            let candidates = bench.candidates(scene, i);
             let mut bdpt = BySignature::new();
             for (w, x) in &candidates {
                 *bdpt.entry(sig(x)).or_default() += *w;
@@ -575,15 +604,8 @@ fn regeneration_integrals(
             let mutation = candidates.first().map(|(_, x)| {
                 let mut mine = BySignature::new();
                 for _ in 0..r {
-                    let mut cx = MutationContext {
-                        scene,
-                        domain: &domain,
-                        rng: &mut rng,
-                        rays: &mut rays,
-                        buffers: &mut Default::default(),
-                    };
-                    let u = render::geometry::Vec2::ZERO;
-                    let Some(p) = propose(&mut cx, &settings, MutationKind::Bidirectional, x, u) else {
+                    let (kind, u) = (MutationKind::Bidirectional, render::geometry::Vec2::ZERO);
+                    let Some(p) = bench.propose(scene, kind, x, (&mut rng, &mut rays), u) else {
                         continue;
                     };
                     let t = p.forward * distort(x, &p.y);
