@@ -555,7 +555,7 @@ fn the_mutations_balance_their_flows_through_a_thin_lens() {
 fn regenerated(scene: &Scene, x: &MltPath, y: &MltPath) -> bool {
     let (xv, yv) = (x.vertices(), y.vertices());
     let dir = |v: &[render::path::Vertex]| (v[0].p - v[1].p).normalize_or_zero();
-    let fixed = xv[0].is_delta_light(scene) || xv[0].distant_light(scene).is_some();
+    let fixed = xv[0].is_fixed_light(scene);
     let keeps_x0 = if fixed {
         false
     } else if xv[0].is_infinite_light(scene) && yv[0].is_infinite_light(scene) {

@@ -164,7 +164,7 @@ impl FullPath {
         // So is a distant light's direction (light sampling finds it with the light's choice
         // alone, and a light subpath's x₁ has the disk's density, `Vertex::pdf_light`).
         fwd[0] = match x[0].light_index(scene) {
-            Some(l) if x[0].is_delta_light(scene) || x[0].distant_light(scene).is_some() => scene.light_pdf(l),
+            Some(l) if x[0].is_fixed_light(scene) => scene.light_pdf(l),
             _ => x[0].pdf_light_origin(scene, &x[1]),
         };
         fwd[1] = x[0].pdf_light(scene, &x[1]);

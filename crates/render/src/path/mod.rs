@@ -226,6 +226,12 @@ impl Vertex {
             _ => None,
         }
     }
+    /// True for a light vertex whose x₀ the path measure fixes (a Dirac distribution): a point
+    /// or spot light's position, or a distant light's direction. Its density is the light's
+    /// choice probability alone, and every fresh light point on its light is x₀ again.
+    pub fn is_fixed_light(&self, scene: &Scene) -> bool {
+        self.is_delta_light(scene) || self.distant_light(scene).is_some()
+    }
     /// True for lights "at infinity": escaped rays, infinite and distant lights (pbrt-v3's
     /// `IsInfiniteLight`).
     pub fn is_infinite_light(&self, scene: &Scene) -> bool {

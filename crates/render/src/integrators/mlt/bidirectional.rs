@@ -85,13 +85,7 @@ pub fn addition_probability(ka: usize, kd: usize, kept: isize, domain: &PathDoma
 /// light, whose x₀ is its fixed direction (`FullPath::place_distant_light`). (The sky kept
 /// alone is kept as its direction: `keep_direction_at_infinity`.)
 fn deletion_allowed(scene: &Scene, x0: &Vertex, l: isize) -> bool {
-    !(l == 0 && fixed_light_end(scene, x0))
-}
-
-/// True if every fresh light point on x₀'s light is x₀ again in the paths' measure: a point or
-/// spot light (its position) or a distant light (its direction).
-fn fixed_light_end(scene: &Scene, x0: &Vertex) -> bool {
-    x0.is_delta_light(scene) || x0.distant_light(scene).is_some()
+    !(l == 0 && x0.is_fixed_light(scene))
 }
 
 /// True for a fresh light point the mutation never makes: on the sky, whose paths an escaping
