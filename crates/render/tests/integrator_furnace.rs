@@ -135,3 +135,36 @@ fn a_plane_under_a_distant_light_has_its_closed_form() {
         });
     }
 }
+
+/// [`SUN_ON_A_PLANE`] made small (a 1 m square seen from 1 m, which fills the 50° view) and
+/// rendered through pbrt-v3's default Gaussian filter (2 pixels wide) on 8×8 pixels. The
+/// distant light's disk is then small enough that the light-tracing strategy (t = 1) carries
+/// a fifth of BDPT's estimate (`--bdpt-strategies`: s = 2, t = 1 gives 0.086 of 0.431).
+const SMALL_SUN_ON_A_PLANE: &str = r#"
+LookAt 0 0 1  0 0 0  0 1 0
+Camera "perspective" "float fov" [50]
+PixelFilter "gaussian"
+Film "image" "integer xresolution" [8] "integer yresolution" [8]
+WorldBegin
+LightSource "distant" "point from" [1 1 3] "point to" [0 0 0] "rgb L" [3 3 3]
+Material "matte" "rgb Kd" [0.5 0.5 0.5]
+Shape "trianglemesh" "integer indices" [0 1 2 0 2 3] "point P" [-0.5 -0.5 0 0.5 -0.5 0 0.5 0.5 0 -0.5 0.5 0]
+WorldEnd
+"#;
+
+/// [`SMALL_SUN_ON_A_PLANE`]: the image must not depend on the pixel filter's width. pbrt-v3's
+/// BDPT samples camera rays over the filter's sample bounds (here 12×12 pixels) but divides its
+/// light-tracing (t = 1) splats by the samples per pixel alone, as if there were one light
+/// subpath per sample of the image: its t = 1 share comes out too bright by the ratio of the two
+/// areas (2.25 here; 1.031 at 256², where it makes pbrt-v3's BDPT reference of
+/// volumetric-caustic 1.5% too bright). Negative control (by hand): splats 10% too bright fail
+/// BDPT (+2%), PSSMLT and MMLT here.
+#[test]
+fn a_small_plane_under_a_distant_light_has_its_closed_form_through_a_wide_filter() {
+    let expected = 0.5 / std::f64::consts::PI * 3.0 * 3.0 / 11f64.sqrt();
+    for integrator in ["path", "bdpt", "pssmlt", "mmlt", "mlt"] {
+        closed_form(integrator, SMALL_SUN_ON_A_PLANE, (expected, 1e-3), |scene, seed| {
+            render_image(scene, integrator, 16, seed, None)
+        });
+    }
+}
