@@ -17,6 +17,11 @@
 //! few hundred samples per pixel knows them to 2% (the reference's 512 sobol samples give them
 //! 4798 in all; pbrt-v3's volpath at 4096 samples 6225; ours at 8192, 6058). They are zeroed
 //! in the three images, as the rest of the test's logic asks nothing else of them.
+//! The rest of its reference is 1.5% too bright (our BDPT comes out at 0.985 of it): pbrt-v3's
+//! BDPT scales its light-tracing splats as if it traced light subpaths for the image's samples
+//! alone, where it traces them for the sample bounds widened by the Gaussian filter's radius.
+//! A pbrt-v3 BDPT render with a box filter of half a pixel has 0.9854 of the reference's mean
+//! there, and ours 0.9999 of that (bench/README.md).
 //! Skipped when ../shared is absent.
 
 use crate::common;
