@@ -757,6 +757,8 @@ WorldEnd
 /// the light comes through a small hole; the margins are ten times or more, so a machine
 /// several times slower or faster chooses the same); `off`, `--two-stage` and a threshold K
 /// are obeyed without a pilot; without `--time` nothing is forecast (the mode stays two-stage).
+/// A scene with glass and a light whose glints would be islands (class scene (c)) gets the
+/// chains over the whole image whatever the pilot forecasts.
 #[test]
 fn mlt_chooses_its_mode_from_a_bdpt_forecast_with_a_time_budget() {
     let scenes = [("easy", EASY_LIGHT), ("hole", LIGHT_THROUGH_A_HOLE)].map(|(name, text)| {
@@ -804,6 +806,15 @@ fn mlt_chooses_its_mode_from_a_bdpt_forecast_with_a_time_budget() {
     assert_eq!(hard["mode"], "two-stage", "{hard}");
     assert_eq!(forecast["chose_selective"], false, "{forecast}");
     assert!(forecast["rel_mse"].as_f64().unwrap() > 0.01, "{forecast}");
+    assert_eq!(auto["bdpt_forecast"]["glint_lights"], false, "{auto}");
+    // Class scene (c), a 4 mm light through glass: its glints are sub-pixel islands the
+    // pilot does not see (BDPT makes them by s = 0 alone), and selective MLT's chains seeded
+    // on them stand still; the scene's light and glass choose the chains over the whole image
+    // whatever the pilot saw.
+    let tiny = concat!(env!("CARGO_MANIFEST_DIR"), "/../../scenes/caustics/tiny-area.pbrt");
+    let glints = mode_of(tiny, &["--time", "3"]);
+    assert_eq!(glints["bdpt_forecast"]["glint_lights"], true, "{glints}");
+    assert_eq!(glints["mode"], "two-stage", "{glints}");
     for (extra, want) in [
         (&["--time", "3", "--selective", "auto"][..], "selective"),
         (&["--time", "1", "--selective", "off"][..], "two-stage"),

@@ -248,6 +248,33 @@ impl Material {
         }
     }
 
+    /// True if the material may scatter by a delta lobe: a mirror, glass of zero roughness
+    /// (pbrt-v3's smooth dielectric), a metal of zero roughness, `uber`'s specular reflection or
+    /// transmission, either side of a mix. Conservative: a texture counts as possibly zero, or
+    /// possibly not black.
+    pub fn may_be_specular(&self) -> bool {
+        let smooth = |t: &FTex| !matches!(**t, Texture::Constant(v) if v > 0.0);
+        let black = |t: &STex| matches!(**t, Texture::Constant(v) if v.is_black());
+        match self {
+            Material::Mirror { .. } => true,
+            Material::Glass {
+                uroughness, vroughness, ..
+            } => smooth(uroughness) && smooth(vroughness),
+            Material::Metal {
+                roughness,
+                uroughness,
+                vroughness,
+                ..
+            } => match (uroughness, vroughness) {
+                (Some(u), Some(v)) => smooth(u) && smooth(v),
+                _ => smooth(roughness),
+            },
+            Material::Uber { kr, kt, .. } => !black(kr) || !black(kt),
+            Material::Mix { m1, m2, .. } => m1.may_be_specular() || m2.may_be_specular(),
+            _ => false,
+        }
+    }
+
     /// True for the "no surface" material.
     pub fn is_none(&self) -> bool {
         matches!(self, Material::None)

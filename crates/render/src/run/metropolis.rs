@@ -563,8 +563,19 @@ fn render_mlt(job: Job, plumbing: &mut ChainPlumbing, obs: Observers) -> crate::
                 && plumbing.resume.is_none()
                 && plumbing.shard.count <= 1;
             let budget = (t - plumbing.prior.elapsed_seconds).max(0.0);
-            can.then(|| mlt::choice::forecast_bdpt(scene, max_depth, &film, req.seed, budget, stop))
-                .flatten()
+            can.then(|| {
+                mlt::choice::forecast_bdpt(
+                    scene,
+                    max_depth,
+                    &film,
+                    req.seed,
+                    budget,
+                    settings.direct_spp,
+                    settings.chains,
+                    stop,
+                )
+            })
+            .flatten()
         }
         _ => None,
     };
@@ -654,6 +665,7 @@ fn render_mlt(job: Job, plumbing: &mut ChainPlumbing, obs: Observers) -> crate::
             "relative_variance_per_sample": f.per_sample,
             "spp": f.spp,
             "chains_share": f.chains_share,
+            "glint_lights": f.glint_lights,
             "pilot_spp": f.pilot_spp,
             "pilot_seconds": f.seconds,
             "chose_selective": f.prefers_selective(),

@@ -11,7 +11,10 @@
 //! would reach. They also give the light in rare samples above selective MLT's threshold: where
 //! that is much of the image (glints of a millimetre-sized light seen through glass), selective
 //! MLT's chains stand still on its few bright islands and the chains over the whole image are
-//! better, however good BDPT looks in the pilot. The pilot's samples are not used by the render
+//! better, however good BDPT looks in the pilot. Where those glints are too rare for the pilot
+//! to see any, the scene itself tells: glass or mirrors and a light bright enough that MLT's
+//! Monte Carlo pass leaves its glints to the chains ([`has_glint_lights`]). The pilot's samples
+//! are not used by the render
 //! (a choice made from samples that then also enter the image would bias it), and its seeds are
 //! not the render's.
 
@@ -66,6 +69,8 @@ pub struct BdptForecast {
     /// The share of the pilot's light in samples above selective MLT's τ for the budget
     /// ([`firefly_share`]): the light its chains would render.
     pub chains_share: f64,
+    /// True if the scene has glint lights ([`has_glint_lights`], from the pilot's image mean).
+    pub glint_lights: bool,
     /// Samples per pixel of each of the pilot's two images.
     pub pilot_spp: u32,
     /// The pilot's seconds.
@@ -74,9 +79,11 @@ pub struct BdptForecast {
 
 impl BdptForecast {
     /// Whether selective MLT is the better default ([`SELECTIVE_WHEN_BDPT_REL_MSE`],
-    /// [`SELECTIVE_WHEN_CHAINS_SHARE`]).
+    /// [`SELECTIVE_WHEN_CHAINS_SHARE`], and no glint lights).
     pub fn prefers_selective(&self) -> bool {
-        self.rel_mse <= SELECTIVE_WHEN_BDPT_REL_MSE && self.chains_share <= SELECTIVE_WHEN_CHAINS_SHARE
+        self.rel_mse <= SELECTIVE_WHEN_BDPT_REL_MSE
+            && self.chains_share <= SELECTIVE_WHEN_CHAINS_SHARE
+            && !self.glint_lights
     }
 }
 
@@ -86,13 +93,17 @@ impl BdptForecast {
 /// give each pixel's variance and the light in rare bright samples; seeds derived from `seed`
 /// (none of the render's own). `None` when the probe takes more than a third of
 /// [`PILOT_SHARE`] of the budget (it is stopped there) or either image more than the share,
-/// when interrupted, or when the image is black.
+/// when interrupted, or when the image is black. `direct_spp` and `chains` are the MLT
+/// render's, for [`has_glint_lights`].
+#[allow(clippy::too_many_arguments)]
 pub fn forecast_bdpt(
     scene: &Scene,
     max_depth: u32,
     film: &Film,
     seed: u64,
     budget: f64,
+    direct_spp: u32,
+    chains: usize,
     stop: &AtomicBool,
 ) -> Option<BdptForecast> {
     let start = Instant::now();
@@ -139,15 +150,39 @@ pub fn forecast_bdpt(
     let spp = ((budget - seconds) * rate / pixels as f64).max(1.0);
     // Selective MLT's τ = κ N L̄ with N its pass's samples per pixel in its first share of the
     // budget (`selective_split`).
-    let tau = AUTO_KAPPA * (super::SELECTIVE_SHARE * spp).max(1.0) * mean_luminance(&a, &b);
+    let mean = mean_luminance(&a, &b);
+    let tau = AUTO_KAPPA * (super::SELECTIVE_SHARE * spp).max(1.0) * mean;
     Some(BdptForecast {
         rel_mse: per_sample / spp,
         per_sample,
         spp,
         chains_share: firefly_share(&a, &b, n, tau),
+        glint_lights: has_glint_lights(scene, mean, direct_spp, pixels, chains),
         pilot_spp: n,
         seconds,
     })
+}
+
+/// True if the scene, without media and with a material that may scatter by a delta lobe
+/// ([`crate::material::Material::may_be_specular`]), has a light a ray can hit whose L S⁺ E
+/// paths (the light seen through glass or in mirrors) MLT's Monte Carlo pass would leave to
+/// the chains ([`super::state::MonteCarloLights::choose`]: radiance above N·P/M times the
+/// image's mean `mean`, for N = `direct_spp`, P = `pixels`, M = `chains`), such as a light of a few
+/// millimetres 10⁵ times brighter than the image. Its glints are sub-pixel islands that BDPT
+/// makes by s = 0 alone, so the pilot's few million samples see none of them (class scene (c):
+/// none), and selective MLT's chains, seeded on the few its pass finds, stand still on them
+/// (on (c) 19% of their steps in runs over 1000 rejections; relMSE 0.90 against the chains over
+/// the whole image's 3.8e-3, bench/README.md). Infinite lights are not counted.
+pub fn has_glint_lights(scene: &Scene, mean: f64, direct_spp: u32, pixels: u64, chains: usize) -> bool {
+    if scene.has_media() || direct_spp == 0 || !scene.materials.iter().any(|m| m.may_be_specular()) {
+        return false;
+    }
+    let owned = super::state::MonteCarloLights::choose(scene, mean, direct_spp as f64, pixels as f64, chains as f64);
+    scene
+        .lights
+        .iter()
+        .enumerate()
+        .any(|(i, l)| !l.is_delta() && !l.is_at_infinity() && l.peak_radiance() > 0.0 && !owned.owned[i])
 }
 
 /// Runs `f` with a stop flag raised when `stop` is, or once `seconds` have passed.
