@@ -126,14 +126,20 @@ Shape "trianglemesh" "integer indices" [0 1 2 0 2 3] "point P" [-6 -6 0 6 -6 0 6
 WorldEnd
 "#;
 
-#[test]
-fn a_plane_under_a_distant_light_has_its_closed_form() {
+/// Every integrator's image of `text` (a diffuse plane of albedo 0.5 under the distant light of
+/// [`SUN_ON_A_PLANE`]) has the closed form ρ/π · L cos θ in every pixel.
+fn sun_on_a_plane_has_its_closed_form(text: &str) {
     let expected = 0.5 / std::f64::consts::PI * 3.0 * 3.0 / 11f64.sqrt();
     for integrator in ["path", "bdpt", "pssmlt", "mmlt", "mlt"] {
-        closed_form(integrator, SUN_ON_A_PLANE, (expected, 1e-3), |scene, seed| {
+        closed_form(integrator, text, (expected, 1e-3), |scene, seed| {
             render_image(scene, integrator, 16, seed, None)
         });
     }
+}
+
+#[test]
+fn a_plane_under_a_distant_light_has_its_closed_form() {
+    sun_on_a_plane_has_its_closed_form(SUN_ON_A_PLANE);
 }
 
 /// [`SUN_ON_A_PLANE`] made small (a 1 m square seen from 1 m, which fills the 50° view) and
@@ -158,13 +164,9 @@ WorldEnd
 /// subpath per sample of the image: its t = 1 share comes out too bright by the ratio of the two
 /// areas (2.25 here; 1.031 at 256², where it makes pbrt-v3's BDPT reference of
 /// volumetric-caustic 1.5% too bright). Negative control (by hand): splats 10% too bright fail
-/// BDPT (+2%), PSSMLT and MMLT here.
+/// BDPT (+2%) and MMLT here (PSSMLT on [`SUN_ON_A_PLANE`]; Veach MLT's image does not use
+/// that scale).
 #[test]
 fn a_small_plane_under_a_distant_light_has_its_closed_form_through_a_wide_filter() {
-    let expected = 0.5 / std::f64::consts::PI * 3.0 * 3.0 / 11f64.sqrt();
-    for integrator in ["path", "bdpt", "pssmlt", "mmlt", "mlt"] {
-        closed_form(integrator, SMALL_SUN_ON_A_PLANE, (expected, 1e-3), |scene, seed| {
-            render_image(scene, integrator, 16, seed, None)
-        });
-    }
+    sun_on_a_plane_has_its_closed_form(SMALL_SUN_ON_A_PLANE);
 }
