@@ -326,40 +326,46 @@ fn bidirectional_t_matches_enumeration(scene: &Scene) {
     }
 }
 
+/// The offsets' lengths, for ordinary paths (r₁ = 0.1 px) and for glints (down to r₁/1000), in
+/// 24 bins equal in log r, against the reported density (χ²; negative control: ∝ 1/r in the
+/// plane).
 #[test]
 fn lens_perturbation_offsets_follow_the_reported_density() {
-    let lp = LensPerturbation { r1: 0.1, r2: 25.0 };
-    let mut rng = Rng::new(1, 2);
-    let bins = 24;
-    // Bins equal in log r; the probability of each is ∫ p(r) 2πr dr over its annulus.
-    let edge = |i: usize| lp.r1 as f64 * (lp.r2 as f64 / lp.r1 as f64).powf(i as f64 / bins as f64);
-    let prob = |density: &dyn Fn(f64) -> f64| -> Vec<f64> {
-        (0..bins)
-            .map(|i| {
-                let (a, b) = (edge(i), edge(i + 1));
-                let n = 64;
-                (0..n)
-                    .map(|j| {
-                        let r = a + (b - a) * (j as f64 + 0.5) / n as f64;
-                        density(r) * 2.0 * std::f64::consts::PI * r * (b - a) / n as f64
-                    })
-                    .sum()
-            })
-            .collect()
-    };
-    let mut observed = vec![0.0; bins];
-    for _ in 0..100_000 {
-        let d = lp.sample_offset(&mut rng).length() as f64;
-        let i = (((d / lp.r1 as f64).ln() / (lp.r2 as f64 / lp.r1 as f64).ln() * bins as f64) as usize).min(bins - 1);
-        observed[i] += 1.0;
+    let lp = LensPerturbation::new(25.0);
+    for glint in [false, true] {
+        let r1 = lp.smallest(glint) as f64;
+        let r2 = lp.r2 as f64;
+        let mut rng = Rng::new(1, 2);
+        let bins = 24;
+        // Bins equal in log r; the probability of each is ∫ p(r) 2πr dr over its annulus.
+        let edge = |i: usize| r1 * (r2 / r1).powf(i as f64 / bins as f64);
+        let prob = |density: &dyn Fn(f64) -> f64| -> Vec<f64> {
+            (0..bins)
+                .map(|i| {
+                    let (a, b) = (edge(i), edge(i + 1));
+                    let n = 64;
+                    (0..n)
+                        .map(|j| {
+                            let r = a + (b - a) * (j as f64 + 0.5) / n as f64;
+                            density(r) * 2.0 * std::f64::consts::PI * r * (b - a) / n as f64
+                        })
+                        .sum()
+                })
+                .collect()
+        };
+        let mut observed = vec![0.0; bins];
+        for _ in 0..100_000 {
+            let d = lp.sample_offset(&mut rng, glint).length() as f64;
+            let i = (((d / r1).ln() / (r2 / r1).ln() * bins as f64) as usize).min(bins - 1);
+            observed[i] += 1.0;
+        }
+        chi_square_right_and_wrong(
+            &observed,
+            &prob(&|r| lp.offset_density(r as f32, glint)),
+            1e-4,
+            &prob(&|r| 1.0 / r),
+        );
     }
-    // Negative control: a density ∝ 1/r (instead of 1/r²) in the plane is rejected.
-    chi_square_right_and_wrong(
-        &observed,
-        &prob(&|r| lp.offset_density(r as f32)),
-        1e-4,
-        &prob(&|r| 1.0 / r),
-    );
 }
 
 /// χ² of `observed` counts: the reported density's bin probabilities (`right`, which must sum to

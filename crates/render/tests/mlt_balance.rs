@@ -440,6 +440,86 @@ fn the_caustic_perturbation_balances_its_flows_on_a_mirror_caustic() {
     );
 }
 
+/// A mirror ball lit by a sphere light 1 cm across behind the camera: the light's image in the
+/// ball is a glint 0.02 px in radius at the image's centre, and the film is cropped to that
+/// pixel, so every path the bootstrap finds is that glint (L S E).
+const GLINT: &str = r#"
+LookAt 0 -3 0  0 0 0  0 0 1
+Camera "perspective" "float fov" [ 20 ]
+Film "image" "integer xresolution" [ 33 ] "integer yresolution" [ 33 ]
+WorldBegin
+AttributeBegin
+  AreaLightSource "diffuse" "rgb L" [ 1000 1000 1000 ]
+  Translate 0 -4 0
+  Shape "sphere" "float radius" [ 0.005 ]
+AttributeEnd
+Material "mirror" "rgb Kr" [ 1 1 1 ]
+Shape "sphere" "float radius" [ 0.5 ]
+WorldEnd
+"#;
+
+/// A chain seeded on a glint far smaller than a pixel moves within it: the lens perturbation
+/// draws a glint's offsets from r₁/1000 on (`LensPerturbation::glint_r1`) and accepts a third
+/// of its proposals or more there. Negative control: from Veach's r₁ = 0.1 px, every offset
+/// leaves the glint, and nothing is accepted (the chains of issue 15's runs of 9 472 steps).
+#[test]
+fn the_lens_perturbation_moves_a_path_within_a_glint_far_smaller_than_a_pixel() {
+    use render::integrators::mlt::lens::LensPerturbation;
+    let scene = scene_from_str(GLINT);
+    let (w, h) = scene.settings.resolution;
+    let crop = [16.0 / w as f32, 17.0 / w as f32, 16.0 / h as f32, 17.0 / h as f32];
+    let film = Film::new(scene.settings.resolution, crop, Default::default(), 1.0);
+    let domain = whole_domain(&film, 3);
+    let mut glints = MltSettings::new(2, scene.settings.resolution);
+    glints.seed = 11;
+    let veach = MltSettings {
+        lens: LensPerturbation {
+            glint_r1: glints.lens.r1,
+            ..glints.lens
+        },
+        ..glints.clone()
+    };
+    let acceptance = |settings: &MltSettings| -> (usize, f64) {
+        (0..300_000)
+            .into_par_iter()
+            .map(|i| {
+                let mut rng = Rng::new(7, i as u64);
+                let mut rays = LocalRayCount::default();
+                let mut found = (0, 0.0);
+                for (_, x) in bootstrap_candidates(&scene, settings, &domain, &film, i) {
+                    assert_eq!(class(&x, 1e9), "LSE@0,0", "a path other than the glint");
+                    for _ in 0..8 {
+                        let mut cx = MutationContext {
+                            scene: &scene,
+                            domain: &domain,
+                            rng: &mut rng,
+                            rays: &mut rays,
+                            buffers: &mut Default::default(),
+                        };
+                        let u = render::geometry::Vec2::ZERO;
+                        let a = propose(&mut cx, settings, MutationKind::LensPerturbation, &x, u)
+                            .map_or(0.0, |p| (p.y.fstar * p.backward / (x.fstar * p.forward)).min(1.0));
+                        found = (found.0 + 1, found.1 + a);
+                    }
+                }
+                found
+            })
+            .reduce(|| (0, 0.0), |a, b| (a.0 + b.0, a.1 + b.1))
+    };
+    let (n, sum) = acceptance(&glints);
+    eprintln!("glint: {} proposals, acceptance {:.3}", n, sum / n as f64);
+    assert!(n >= 600, "only {n} proposals from glints");
+    assert!(
+        sum / n as f64 > 0.33,
+        "acceptance {:.3} within the glint",
+        sum / n as f64
+    );
+    let (n, sum) = acceptance(&veach);
+    eprintln!("from r1 = 0.1 px: {} proposals, acceptance {:.4}", n, sum / n as f64);
+    let rate = sum / n as f64;
+    assert!(rate < 0.001, "the negative control accepted {rate:.4}");
+}
+
 /// In media: the gas box of `medium` (homogeneous gas, a clear glass sphere in it) and the same
 /// with its gas a grid. The bidirectional mutation (free-flight densities in T), the lens and
 /// multi-chain perturbations, which keep a medium vertex's distance (for the multi-chain

@@ -247,18 +247,26 @@ fn plain_mlt_gives_its_monte_carlo_pass_time_for_the_light_it_holds() {
         "lamp.pbrt has no environment to remove"
     );
     let dark = dark.join("\n").replace("[ 128 ]", "[ 32 ]").replace("[ 96 ]", "[ 24 ]");
-    let req = |seed| RenderRequest {
+    let req = |seed, time| RenderRequest {
         integrator: Some("mlt".parse().unwrap()),
         seed,
         max_depth: Some(MAX_DEPTH),
         // (3 s and a small bootstrap: with 1 s, under the test suite's load on 2 cores the
-        // bootstrap and the pass took the whole budget twice, and no chain ran.)
-        time: Some(3.0),
+        // bootstrap and the pass took the whole budget twice, and no chain ran. 6 s for the
+        // control: its pass's quarter counts from the render's start, the pilot's estimates
+        // included, and under that load a quarter of 3 s held one pass only, twice.)
+        time: Some(time),
         chains: Some(256),
         bootstrap: Some(20_000),
         ..Default::default()
     };
-    let out = render(&scene_from_str(&dark), &req(3), &AtomicBool::new(false), &|_, _| {}).expect("render");
+    let out = render(
+        &scene_from_str(&dark),
+        &req(3, 3.0),
+        &AtomicBool::new(false),
+        &|_, _| {},
+    )
+    .expect("render");
     let st = &out.integrator_stats;
     assert_eq!(st["monte_carlo_light_share"].as_f64(), Some(0.0), "{st}");
     assert_eq!(st["monte_carlo_time_share"].as_f64(), Some(0.0));
@@ -268,7 +276,7 @@ fn plain_mlt_gives_its_monte_carlo_pass_time_for_the_light_it_holds() {
         "the pass took more than one pass"
     );
     assert!(st["total_mutations"].as_u64().unwrap_or(0) > 0 && mean_lum(&out.image) > 0.0);
-    let out = render(&class_scene("spot"), &req(4), &AtomicBool::new(false), &|_, _| {}).expect("render");
+    let out = render(&class_scene("spot"), &req(4, 6.0), &AtomicBool::new(false), &|_, _| {}).expect("render");
     let st = &out.integrator_stats;
     let share = st["monte_carlo_light_share"].as_f64().unwrap_or(0.0);
     assert!(

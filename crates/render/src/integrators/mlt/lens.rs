@@ -30,6 +30,12 @@ pub fn lens_subpath_start(x: &MltPath) -> usize {
     (0..k).rev().find(|&i| !v[i].delta).unwrap_or(0)
 }
 
+/// True if `x` is a glint for the lens perturbation: the camera sees a light that is not at
+/// infinity through delta vertices only (L S⁺ E; [`LensPerturbation::glint_r1`]).
+pub fn is_glint(scene: &Scene, x: &MltPath) -> bool {
+    lens_subpath_start(x) == 0 && !x.vertices()[0].is_infinite_light(scene)
+}
+
 /// How the retraced delta vertices choose their lobe.
 enum Lobes<'a> {
     /// The same kind of lobe as the path being perturbed, vertex by vertex (eye → light),
@@ -171,28 +177,57 @@ pub fn propose_lens_subpath(cx: &mut MutationContext, x: &MltPath, u_image: Vec2
 
 /// Lens perturbation parameters: the image-plane offset has length r ∈ [r₁, r₂] (pixels) with
 /// density ∝ 1/r (Veach: r = r₂ · (r₁/r₂)^u), and a uniform direction.
+///
+/// A path whose move must hit a light not at infinity through delta vertices (a glint: L S⁺ E,
+/// or the last chain of the multi-chain perturbation ending on such a light) draws r from the wider range
+/// [`glint_r1`](Self::glint_r1), r₂] instead: the image of a small light in a curved mirror or
+/// glass is a spot far smaller than a pixel (a 4 mm light in a glass ball 1 m across, seen
+/// from 5 m: 0.05 px at 128 px across), and from r₁ = 0.1 px every step would leave it, so a
+/// chain seeded on it could never move. T(x̄→ȳ) uses x̄'s range and T(ȳ→x̄) ȳ's, so the
+/// acceptance stays exact even where a move changes whether the path is a glint.
 #[derive(Clone, Copy, Debug)]
 pub struct LensPerturbation {
     /// Smallest offset, pixels (Veach: 0.1).
     pub r1: f32,
     /// Largest offset, pixels (Veach: 10% of the image size).
     pub r2: f32,
+    /// Smallest offset for glints, pixels (default r₁/1000).
+    pub glint_r1: f32,
 }
 
 impl LensPerturbation {
+    /// Veach's offsets, r₁ = 0.1 px and r₂ = `r2`, with glints' offsets down to r₁/1000.
+    pub fn new(r2: f32) -> LensPerturbation {
+        LensPerturbation {
+            r1: 0.1,
+            r2,
+            glint_r1: 1e-4,
+        }
+    }
+
+    /// The smallest offset of a path's move: `glint_r1` for a glint, r₁ otherwise.
+    pub fn smallest(&self, glint: bool) -> f32 {
+        if glint {
+            self.glint_r1.min(self.r1)
+        } else {
+            self.r1
+        }
+    }
+
     /// The density of an offset of length r in the image plane (per unit raster area):
-    /// 1 / (2π r² ln(r₂/r₁)) for r₁ ≤ r ≤ r₂.
-    pub fn offset_density(&self, r: f32) -> f64 {
-        if r < self.r1 || r > self.r2 {
+    /// 1 / (2π r² ln(r₂/r₁)) for r₁ ≤ r ≤ r₂ (r₁ = [`smallest`](Self::smallest)).
+    pub fn offset_density(&self, r: f32, glint: bool) -> f64 {
+        let r1 = self.smallest(glint);
+        if r < r1 || r > self.r2 {
             return 0.0;
         }
         let r = r as f64;
-        1.0 / (2.0 * std::f64::consts::PI * r * r * (self.r2 as f64 / self.r1 as f64).ln())
+        1.0 / (2.0 * std::f64::consts::PI * r * r * (self.r2 as f64 / r1 as f64).ln())
     }
 
     /// Draws an offset.
-    pub fn sample_offset(&self, rng: &mut mcmc::Rng) -> Vec2 {
-        let r = self.r2 * (self.r1 / self.r2).powf(rng.uniform_f32());
+    pub fn sample_offset(&self, rng: &mut mcmc::Rng, glint: bool) -> Vec2 {
+        let r = self.r2 * (self.smallest(glint) / self.r2).powf(rng.uniform_f32());
         let phi = 2.0 * std::f32::consts::PI * rng.uniform_f32();
         Vec2::new(r * phi.cos(), r * phi.sin())
     }
@@ -211,7 +246,7 @@ impl LensPerturbation {
     /// carried to the vertex from that lens point; the delta vertices behind it are
     /// determined.
     pub fn propose(&self, cx: &mut MutationContext, x: &MltPath) -> Option<Proposal> {
-        let d = self.sample_offset(cx.rng);
+        let d = self.sample_offset(cx.rng, is_glint(cx.scene, x));
         let p = x.p_raster + d;
         let (w, h) = cx.scene.camera.resolution;
         if !(p.x >= 0.0 && p.y >= 0.0 && p.x < w as f32 && p.y < h as f32) {
@@ -232,9 +267,10 @@ impl LensPerturbation {
         if y.edges() != k {
             return None;
         }
-        let scale = self.offset_density(d.length()) * (w as f64 * h as f64);
-        let forward = scale * y.densities().rev[k - 1] as f64;
-        let backward = scale * x.densities().rev[k - 1] as f64;
+        let raster = w as f64 * h as f64;
+        let (rx, ry) = (x.densities().rev[k - 1] as f64, y.densities().rev[k - 1] as f64);
+        let forward = self.offset_density(d.length(), is_glint(cx.scene, x)) * raster * ry;
+        let backward = self.offset_density(d.length(), is_glint(cx.scene, &y)) * raster * rx;
         Some(Proposal { y, forward, backward })
     }
 }

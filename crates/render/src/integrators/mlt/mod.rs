@@ -305,11 +305,12 @@ impl Default for TwoStage {
 impl MltSettings {
     /// Defaults for an image of `resolution` (r₂ = 10% of its larger side).
     pub fn new(max_depth: u32, resolution: (u32, u32)) -> MltSettings {
-        let (r1, r2) = (0.1, 0.1 * resolution.0.max(resolution.1) as f32);
+        let lens = LensPerturbation::new(0.1 * resolution.0.max(resolution.1) as f32);
+        let (r1, r2) = (lens.r1, lens.r2);
         MltSettings {
             max_depth,
             weights: [0.4, 0.1, 0.3, 0.1, 0.1, 0.1],
-            lens: LensPerturbation { r1, r2 },
+            lens,
             caustic: caustic::CausticPerturbation {
                 theta1: 1e-4,
                 theta2: 0.1,

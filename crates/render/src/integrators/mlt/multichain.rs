@@ -71,6 +71,13 @@ fn chain_ends(scene: &Scene, x: &MltPath) -> Option<Vec<usize>> {
     Some(ends)
 }
 
+/// True if the last chain of a path with chain ends `ends` must hit a light that is not at
+/// infinity: the path is a glint of it, seen from the chain's first vertex
+/// ([`LensPerturbation::glint_r1`]).
+fn ends_on_a_glint(scene: &Scene, ends: &[usize], v: &[Vertex]) -> bool {
+    ends.last() == Some(&0) && !v[0].is_infinite_light(scene)
+}
+
 impl MultiChainPerturbation {
     /// True if the perturbation applies to `x`: a delta vertex on the
     /// light side of the lens subpath's end.
@@ -99,7 +106,8 @@ impl MultiChainPerturbation {
         let v = x.vertices();
         let k = v.len() - 1;
         let (w, h) = scene.camera.resolution;
-        let offset = self.lens.sample_offset(cx.rng);
+        let glint = ends_on_a_glint(scene, &ends, v);
+        let offset = self.lens.sample_offset(cx.rng, glint);
         let p = x.p_raster + offset;
         if !(p.x >= 0.0 && p.y >= 0.0 && p.x < w as f32 && p.y < h as f32) {
             return None;
@@ -158,9 +166,16 @@ impl MultiChainPerturbation {
         let test: &[usize] = if last >= 1 { &join } else { &[] };
         let y = MltPath::evaluate(scene, y, cx.domain, test, cx.rays)?;
         let yv = y.vertices();
-        let scale = self.lens.offset_density(offset.length()) * (w as f64 * h as f64);
-        let forward = scale * y.densities().rev[k - 1] as f64 * self.turns_density(scene, &ends, v, yv);
-        let backward = scale * x.densities().rev[k - 1] as f64 * self.turns_density(scene, &ends, yv, v);
+        let raster = w as f64 * h as f64;
+        let back_glint = chain_ends(scene, &y).is_some_and(|e| ends_on_a_glint(scene, &e, yv));
+        let forward = self.lens.offset_density(offset.length(), glint)
+            * raster
+            * y.densities().rev[k - 1] as f64
+            * self.turns_density(scene, &ends, v, yv);
+        let backward = self.lens.offset_density(offset.length(), back_glint)
+            * raster
+            * x.densities().rev[k - 1] as f64
+            * self.turns_density(scene, &ends, yv, v);
         Some(Proposal { y, forward, backward })
     }
 }
