@@ -10,7 +10,7 @@
 //! images give each pixel's variance per sample, and so the relMSE a BDPT render of the budget
 //! would reach. They also give the light in rare samples above selective MLT's threshold: where
 //! that is much of the image (glints of a millimetre-sized light seen through glass), selective
-//! MLT's chains stand still on its few bright islands and the chains over the whole image are
+//! MLT's chains are confined to its few bright islands and the chains over the whole image are
 //! better, however good BDPT looks in the pilot. Where those glints are too rare for the pilot
 //! to see any, the scene itself tells: glass or mirrors and a light bright enough that MLT's
 //! Monte Carlo pass leaves its glints to the chains ([`has_glint_lights`]). The pilot's samples
@@ -170,9 +170,11 @@ pub fn forecast_bdpt(
 /// image's mean `mean`, for N = `direct_spp`, P = `pixels`, M = `chains`), such as a light of a few
 /// millimetres 10⁵ times brighter than the image. Its glints are sub-pixel islands that BDPT
 /// makes by s = 0 alone, so the pilot's few million samples see none of them (class scene (c):
-/// none), and selective MLT's chains, seeded on the few its pass finds, stand still on them
-/// (on (c) 19% of their steps in runs over 1000 rejections; relMSE 0.90 against the chains over
-/// the whole image's 3.8e-3, bench/README.md). Infinite lights are not counted.
+/// none), and selective MLT's chains, seeded on the few its pass finds, are confined to them
+/// (on (c), relMSE 1.1 against the chains over the whole image's 3.6e-3; they stood still there,
+/// 19% of their steps in runs over 1000 rejections, until the lens perturbation's glint range,
+/// [`super::lens::LensPerturbation::glint_r1`]: 1.2%; bench/README.md). Infinite lights are not
+/// counted.
 pub fn has_glint_lights(scene: &Scene, mean: f64, direct_spp: u32, pixels: u64, chains: usize) -> bool {
     if scene.has_media() || direct_spp == 0 || !scene.materials.iter().any(|m| m.may_be_specular()) {
         return false;
