@@ -246,7 +246,8 @@ impl LensPerturbation {
     /// carried to the vertex from that lens point; the delta vertices behind it are
     /// determined.
     pub fn propose(&self, cx: &mut MutationContext, x: &MltPath) -> Option<Proposal> {
-        let d = self.sample_offset(cx.rng, is_glint(cx.scene, x));
+        let glint = is_glint(cx.scene, x);
+        let d = self.sample_offset(cx.rng, glint);
         let p = x.p_raster + d;
         let (w, h) = cx.scene.camera.resolution;
         if !(p.x >= 0.0 && p.y >= 0.0 && p.x < w as f32 && p.y < h as f32) {
@@ -269,7 +270,7 @@ impl LensPerturbation {
         }
         let raster = w as f64 * h as f64;
         let (rx, ry) = (x.densities().rev[k - 1] as f64, y.densities().rev[k - 1] as f64);
-        let forward = self.offset_density(d.length(), is_glint(cx.scene, x)) * raster * ry;
+        let forward = self.offset_density(d.length(), glint) * raster * ry;
         let backward = self.offset_density(d.length(), is_glint(cx.scene, &y)) * raster * rx;
         Some(Proposal { y, forward, backward })
     }
