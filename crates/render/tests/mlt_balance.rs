@@ -468,36 +468,39 @@ fn the_lens_perturbation_moves_a_path_within_a_glint_far_smaller_than_a_pixel() 
     let scene = scene_from_str(GLINT);
     let (w, h) = scene.settings.resolution;
     let crop = [16.0 / w as f32, 17.0 / w as f32, 16.0 / h as f32, 17.0 / h as f32];
-    let film = Film::new(scene.settings.resolution, crop, Default::default(), 1.0);
-    let domain = whole_domain(&film, 3);
-    let mut glints = MltSettings::new(2, scene.settings.resolution);
-    glints.seed = 11;
-    let veach = MltSettings {
-        lens: LensPerturbation {
-            glint_r1: glints.lens.r1,
-            ..glints.lens
+    let film = || Film::new(scene.settings.resolution, crop, Default::default(), 1.0);
+    let glints = Bench {
+        domain: whole_domain(&film(), 3),
+        film: film(),
+        settings: MltSettings {
+            seed: 11,
+            ..MltSettings::new(2, scene.settings.resolution)
         },
-        ..glints.clone()
     };
-    let acceptance = |settings: &MltSettings| -> (usize, f64) {
+    let veach = Bench {
+        settings: MltSettings {
+            lens: LensPerturbation {
+                glint_r1: glints.settings.lens.r1,
+                ..glints.settings.lens
+            },
+            ..glints.settings.clone()
+        },
+        domain: glints.domain.clone(),
+        film: film(),
+    };
+    let acceptance = |bench: &Bench| -> (usize, f64) {
         (0..300_000)
             .into_par_iter()
             .map(|i| {
                 let mut rng = Rng::new(7, i as u64);
                 let mut rays = LocalRayCount::default();
                 let mut found = (0, 0.0);
-                for (_, x) in bootstrap_candidates(&scene, settings, &domain, &film, i) {
+                for (_, x) in bench.candidates(&scene, i) {
                     assert_eq!(class(&x, 1e9), "LSE@0,0", "a path other than the glint");
                     for _ in 0..8 {
-                        let mut cx = MutationContext {
-                            scene: &scene,
-                            domain: &domain,
-                            rng: &mut rng,
-                            rays: &mut rays,
-                            buffers: &mut Default::default(),
-                        };
                         let u = render::geometry::Vec2::ZERO;
-                        let a = propose(&mut cx, settings, MutationKind::LensPerturbation, &x, u)
+                        let a = bench
+                            .propose(&scene, MutationKind::LensPerturbation, &x, (&mut rng, &mut rays), u)
                             .map_or(0.0, |p| (p.y.fstar * p.backward / (x.fstar * p.forward)).min(1.0));
                         found = (found.0 + 1, found.1 + a);
                     }

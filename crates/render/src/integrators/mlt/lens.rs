@@ -30,10 +30,17 @@ pub fn lens_subpath_start(x: &MltPath) -> usize {
     (0..k).rev().find(|&i| !v[i].delta).unwrap_or(0)
 }
 
+/// True if the chain of delta vertices that a perturbation retraces from the eye side down to
+/// vertex `end` of `v` must hit a light that is not at infinity (`end` = 0): the move keeps a
+/// glint of it ([`LensPerturbation::glint_r1`]).
+pub fn ends_on_a_glint(scene: &Scene, v: &[Vertex], end: usize) -> bool {
+    end == 0 && !v[0].is_infinite_light(scene)
+}
+
 /// True if `x` is a glint for the lens perturbation: the camera sees a light that is not at
 /// infinity through delta vertices only (L S⁺ E; [`LensPerturbation::glint_r1`]).
 pub fn is_glint(scene: &Scene, x: &MltPath) -> bool {
-    lens_subpath_start(x) == 0 && !x.vertices()[0].is_infinite_light(scene)
+    ends_on_a_glint(scene, x.vertices(), lens_subpath_start(x))
 }
 
 /// How the retraced delta vertices choose their lobe.

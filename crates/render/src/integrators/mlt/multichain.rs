@@ -19,7 +19,7 @@
 //! direction carried to it; the other delta vertices are determined by them.
 
 use super::caustic::CausticPerturbation;
-use super::lens::{lens_subpath_start, LensPerturbation};
+use super::lens::{ends_on_a_glint, lens_subpath_start, LensPerturbation};
 use super::state::MltPath;
 use super::{keep_direction_at_infinity, retrace_delta, MediumEnd, MutationContext, Proposal};
 use crate::bsdf::{BxdfFlags, TransportMode};
@@ -71,13 +71,6 @@ fn chain_ends(scene: &Scene, x: &MltPath) -> Option<Vec<usize>> {
     Some(ends)
 }
 
-/// True if the last chain of a path with chain ends `ends` must hit a light that is not at
-/// infinity: the path is a glint of it, seen from the chain's first vertex
-/// ([`LensPerturbation::glint_r1`]).
-fn ends_on_a_glint(scene: &Scene, ends: &[usize], v: &[Vertex]) -> bool {
-    ends.last() == Some(&0) && !v[0].is_infinite_light(scene)
-}
-
 impl MultiChainPerturbation {
     /// True if the perturbation applies to `x`: a delta vertex on the
     /// light side of the lens subpath's end.
@@ -106,7 +99,9 @@ impl MultiChainPerturbation {
         let v = x.vertices();
         let k = v.len() - 1;
         let (w, h) = scene.camera.resolution;
-        let glint = ends_on_a_glint(scene, &ends, v);
+        // The last chain's end decides the offsets' range (`LensPerturbation::glint_r1`).
+        let last = *ends.last()?;
+        let glint = ends_on_a_glint(scene, v, last);
         let offset = self.lens.sample_offset(cx.rng, glint);
         let p = x.p_raster + offset;
         if !(p.x >= 0.0 && p.y >= 0.0 && p.x < w as f32 && p.y < h as f32) {
@@ -152,7 +147,6 @@ impl MultiChainPerturbation {
             };
             from = to;
         }
-        let last = *ends.last()?;
         if last == 1 {
             // The sky's x₀ is kept as a direction.
             keep_direction_at_infinity(scene, [&v[0], &v[1]], &mut y);
@@ -167,7 +161,8 @@ impl MultiChainPerturbation {
         let y = MltPath::evaluate(scene, y, cx.domain, test, cx.rays)?;
         let yv = y.vertices();
         let raster = w as f64 * h as f64;
-        let back_glint = chain_ends(scene, &y).is_some_and(|e| ends_on_a_glint(scene, &e, yv));
+        // (ȳ's chain ends are x̄'s: the same lobes and length; only its x₀ may be another light.)
+        let back_glint = ends_on_a_glint(scene, yv, last);
         let forward = self.lens.offset_density(offset.length(), glint)
             * raster
             * y.densities().rev[k - 1] as f64
