@@ -846,3 +846,116 @@ fn the_mutations_balance_their_flows_under_a_sun() {
         "sun: the regenerations' integrals disagree with BDPT's"
     );
 }
+
+/// A mirror standing on a diffuse floor, a sphere light in front of it, and a telephoto camera
+/// looking at the mirror's foot: in the pixel on the line where they meet, the camera sees in
+/// the mirror floor points a fraction of a millimetre from it, lit by the light's image in the
+/// same mirror (L S D S E), whose floor-to-mirror edge is a few ray offsets long.
+const MIRROR_FOOT: &str = r#"
+LookAt 100 -1 0.3  100 0 0  0 0 1
+Camera "perspective" "float fov" [ 8 ]
+Film "image" "integer xresolution" [ 33 ] "integer yresolution" [ 33 ]
+WorldBegin
+Translate 100 0 0
+AttributeBegin
+  AreaLightSource "diffuse" "rgb L" [ 50 50 50 ]
+  Translate 0 -0.8 1.2
+  Shape "sphere" "float radius" [ 0.15 ]
+AttributeEnd
+AttributeBegin
+  Material "matte" "rgb Kd" [ 0.5 0.5 0.5 ]
+  Shape "trianglemesh" "integer indices" [ 0 1 2 0 2 3 ] "point P" [ -4 -4 0 4 -4 0 4 4 0 -4 4 0 ]
+AttributeEnd
+AttributeBegin
+  Material "mirror" "rgb Kr" [ 0.9 0.9 0.9 ]
+  Shape "trianglemesh" "integer indices" [ 0 1 2 0 2 3 ] "point P" [ -2 0 0 2 0 0 2 0 2 -2 0 2 ]
+AttributeEnd
+WorldEnd
+"#;
+
+/// The multi-chain perturbation moves a path whose floor-to-mirror edge is a few ray offsets
+/// long (a floor point at a mirror's foot, lit by the light's image in it: L S D S E) as well
+/// as the same class elsewhere. The scene stands 100 m from the origin, where a ray leaves a
+/// surface 4e-4 m off it (`geometry::ray_offset`), so such edges are common in one pixel. The
+/// perturbation turns the direction the path's ray left along, from that offset origin
+/// (`Vertex::ray_direction_to`). Negative control, run by hand: turning the direction between
+/// the vertex positions instead (0.3 rad or more away on an edge under 1.5e-3 m, against the
+/// light's 0.09 rad radius) accepted 0.04 there (0.62 on edges over 5e-3 m); selective MLT's
+/// chains of 9 883 rejections on the mirrored class scene sat on such edges (1e-4 m, at 1.6 m
+/// from the origin). Acceptance, 8 proposals from each bootstrap path: asserted above 0.3 on
+/// both kinds of edge, and at the foot above half of that away from it.
+#[test]
+fn the_multi_chain_perturbation_moves_paths_at_a_mirrors_foot() {
+    let scene = scene_from_str(MIRROR_FOOT);
+    let (w, h) = scene.settings.resolution;
+    let crop = [16.0 / w as f32, 17.0 / w as f32, 16.0 / h as f32, 17.0 / h as f32];
+    let film = || Film::new(scene.settings.resolution, crop, Default::default(), 1.0);
+    let bench = Bench {
+        domain: whole_domain(&film(), 4),
+        film: film(),
+        settings: MltSettings {
+            seed: 11,
+            ..MltSettings::new(3, scene.settings.resolution)
+        },
+    };
+    // (proposals, acceptance sum) for edges under 5e-5 m and over 3e-4 m.
+    let (near, far) = (0..1_200_000)
+        .into_par_iter()
+        .map(|i| {
+            let mut rng = Rng::new(7, i as u64);
+            let mut rays = LocalRayCount::default();
+            let mut found = [(0usize, 0.0f64); 2];
+            for (_, x) in bench.candidates(&scene, i) {
+                if x.signature.to_string() != "LSDSE" {
+                    continue;
+                }
+                let v = x.vertices();
+                let edge = (v[2].p - v[1].p).length();
+                let bin = match edge {
+                    e if e < 1.5e-3 => 0,
+                    e if e > 5e-3 => 1,
+                    _ => continue,
+                };
+                for _ in 0..8 {
+                    let u = render::geometry::Vec2::ZERO;
+                    let a = bench
+                        .propose(
+                            &scene,
+                            MutationKind::MultiChainPerturbation,
+                            &x,
+                            (&mut rng, &mut rays),
+                            u,
+                        )
+                        .map_or(0.0, |p| (p.y.fstar * p.backward / (x.fstar * p.forward)).min(1.0));
+                    found[bin] = (found[bin].0 + 1, found[bin].1 + a);
+                }
+            }
+            (found[0], found[1])
+        })
+        .reduce(
+            || ((0, 0.0), (0, 0.0)),
+            |a, b| ((a.0 .0 + b.0 .0, a.0 .1 + b.0 .1), (a.1 .0 + b.1 .0, a.1 .1 + b.1 .1)),
+        );
+    let rate = |(n, sum): (usize, f64)| sum / n.max(1) as f64;
+    eprintln!(
+        "edges < 1.5e-3 m: {} proposals, acceptance {:.3}; > 5e-3 m: {} proposals, acceptance {:.3}",
+        near.0,
+        rate(near),
+        far.0,
+        rate(far)
+    );
+    assert!(
+        near.0 >= 400 && far.0 >= 400,
+        "too few paths at the foot: {} and {}",
+        near.0,
+        far.0
+    );
+    assert!(rate(far) > 0.3, "acceptance {:.3} away from the foot", rate(far));
+    assert!(rate(near) > 0.3, "acceptance {:.3} at the foot", rate(near));
+    assert!(
+        rate(near) > rate(far) / 2.0,
+        "at the foot {:.3}, away {:.3}",
+        rate(near),
+        rate(far)
+    );
+}

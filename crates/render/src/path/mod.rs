@@ -289,6 +289,18 @@ impl Vertex {
         Rgb::splat(phase.p(self.wo, wi))
     }
 
+    /// The direction of the ray that leaves this vertex and hits `next`, as it was traced: from
+    /// the origin [`offset_ray_origin`](crate::geometry::offset_ray_origin) moves off a surface
+    /// (`Scene::spawn_ray`), not from `p`. The two differ little on most edges, but by a large
+    /// angle on an edge a few ray offsets long (a floor point beside the foot of a mirror or of
+    /// a glass standing on it); the perturbations that turn an edge (caustic, multi-chain)
+    /// turn this one, the direction the retraced rays follow.
+    #[inline]
+    pub fn ray_direction_to(&self, next: &Vertex) -> Vec3 {
+        let o = crate::geometry::offset_ray_origin(self.p, self.ng, next.p - self.p);
+        (next.p - o).normalize_or_zero()
+    }
+
     /// Converts a solid-angle density at this vertex towards `next` into an area density at
     /// `next` (thesis eq. 8.10; directions to infinite lights stay in solid angle).
     #[inline]

@@ -176,7 +176,7 @@ impl CausticPerturbation {
             let backward = self.radii_for(scene, yv).shift_density(r) * across(v[1]);
             return self.in_the_chains_measure(scene, x, y, forward, backward);
         }
-        let old = (v[j + 1].p - v[j].p).normalize_or_zero();
+        let old = v[j].ray_direction_to(&v[j + 1]);
         let angles = self.angles_for(scene, v, j);
         if !(angles.theta1 > 0.0 && angles.theta1 < angles.theta2) {
             return None;

@@ -83,8 +83,8 @@ impl MultiChainPerturbation {
     fn turns_density(&self, scene: &Scene, ends: &[usize], x: &[Vertex], y: &[Vertex]) -> f64 {
         let mut p = 1.0f64;
         for &i in &ends[..ends.len() - 1] {
-            let dx = (x[i - 1].p - x[i].p).normalize_or_zero();
-            let dy = (y[i - 1].p - y[i].p).normalize_or_zero();
+            let dx = x[i].ray_direction_to(&x[i - 1]);
+            let dy = y[i].ray_direction_to(&y[i - 1]);
             let theta = dx.dot(dy).clamp(-1.0, 1.0).acos();
             p *= self.turn.turn_density(theta) * y[i].convert_density(1.0, &y[i - 1], scene) as f64;
         }
@@ -139,7 +139,7 @@ impl MultiChainPerturbation {
                 break;
             }
             // Turn the old direction towards the next chain and leave the new vertex along it.
-            let old = (v[to - 1].p - v[to].p).normalize_or_zero();
+            let old = v[to].ray_direction_to(&v[to - 1]);
             let (dir, _) = self.turn.turn(old, cx.rng);
             ray = match y[to].si {
                 Some(si) => Scene::spawn_ray(si.p, si.n, dir),
