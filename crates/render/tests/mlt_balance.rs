@@ -74,6 +74,17 @@ fn whole_domain(film: &Film, max_edges: usize) -> PathDomain {
     }
 }
 
+/// The chains' acceptance probability of the proposal `p` from `x` for a mutation that suits
+/// both (its choice probability cancels): 0 where T(x̄→ȳ) is zero, as in a chain.
+fn acceptance(x: &MltPath, p: &Proposal) -> f64 {
+    let t = mcmc::Tentative::Densities {
+        forward: p.forward,
+        backward: p.backward,
+    };
+    mcmc::metropolis::acceptance_probability(x.fstar, p.y.fstar, t, mcmc::Acceptance::MetropolisHastings, "test")
+        .unwrap_or(0.0)
+}
+
 /// What the tests propose from: the whole film, its domain of paths of 2 to `max_edges` edges,
 /// and the chains' settings for it (seed 11).
 struct Bench {
@@ -501,7 +512,7 @@ fn the_lens_perturbation_moves_a_path_within_a_glint_far_smaller_than_a_pixel() 
                         let u = render::geometry::Vec2::ZERO;
                         let a = bench
                             .propose(&scene, MutationKind::LensPerturbation, &x, (&mut rng, &mut rays), u)
-                            .map_or(0.0, |p| (p.y.fstar * p.backward / (x.fstar * p.forward)).min(1.0));
+                            .map_or(0.0, |p| acceptance(&x, &p));
                         found = (found.0 + 1, found.1 + a);
                     }
                 }
@@ -873,19 +884,11 @@ AttributeEnd
 WorldEnd
 "#;
 
-/// The multi-chain perturbation moves a path whose floor-to-mirror edge is a few ray offsets
-/// long (a floor point at a mirror's foot, lit by the light's image in it: L S D S E) as well
-/// as the same class elsewhere. The scene stands 100 m from the origin, where a ray leaves a
-/// surface 4e-4 m off it (`geometry::ray_offset`), so such edges are common in one pixel. The
-/// perturbation turns the direction the path's ray left along, from that offset origin
-/// (`Vertex::ray_direction_to`). Negative control, run by hand: turning the direction between
-/// the vertex positions instead (0.3 rad or more away on an edge under 1.5e-3 m, against the
-/// light's 0.09 rad radius) accepted 0.04 there (0.62 on edges over 5e-3 m); selective MLT's
-/// chains of 9 883 rejections on the mirrored class scene sat on such edges (1e-4 m, at 1.6 m
-/// from the origin). Acceptance, 8 proposals from each bootstrap path: asserted above 0.3 on
-/// both kinds of edge, and at the foot above half of that away from it.
-#[test]
-fn the_multi_chain_perturbation_moves_paths_at_a_mirrors_foot() {
+/// The multi-chain perturbation's acceptance on [`MIRROR_FOOT`]'s L S D S E paths in the pixel
+/// at the mirror's foot, 8 proposals from each bootstrap path (`samples` BDPT samples), with
+/// `settings`: (proposals, acceptance sum) for floor-to-mirror edges under 1.5e-3 m and over
+/// 5e-3 m.
+fn mirror_foot_acceptance(settings: MltSettings, samples: usize) -> [(usize, f64); 2] {
     let scene = scene_from_str(MIRROR_FOOT);
     let (w, h) = scene.settings.resolution;
     let crop = [16.0 / w as f32, 17.0 / w as f32, 16.0 / h as f32, 17.0 / h as f32];
@@ -893,13 +896,9 @@ fn the_multi_chain_perturbation_moves_paths_at_a_mirrors_foot() {
     let bench = Bench {
         domain: whole_domain(&film(), 4),
         film: film(),
-        settings: MltSettings {
-            seed: 11,
-            ..MltSettings::new(3, scene.settings.resolution)
-        },
+        settings,
     };
-    // (proposals, acceptance sum) for edges under 5e-5 m and over 3e-4 m.
-    let (near, far) = (0..1_200_000)
+    (0..samples)
         .into_par_iter()
         .map(|i| {
             let mut rng = Rng::new(7, i as u64);
@@ -910,33 +909,51 @@ fn the_multi_chain_perturbation_moves_paths_at_a_mirrors_foot() {
                     continue;
                 }
                 let v = x.vertices();
-                let edge = (v[2].p - v[1].p).length();
-                let bin = match edge {
+                let bin = match (v[2].p - v[1].p).length() {
                     e if e < 1.5e-3 => 0,
                     e if e > 5e-3 => 1,
                     _ => continue,
                 };
                 for _ in 0..8 {
                     let u = render::geometry::Vec2::ZERO;
+                    let kind = MutationKind::MultiChainPerturbation;
                     let a = bench
-                        .propose(
-                            &scene,
-                            MutationKind::MultiChainPerturbation,
-                            &x,
-                            (&mut rng, &mut rays),
-                            u,
-                        )
-                        .map_or(0.0, |p| (p.y.fstar * p.backward / (x.fstar * p.forward)).min(1.0));
+                        .propose(&scene, kind, &x, (&mut rng, &mut rays), u)
+                        .map_or(0.0, |p| acceptance(&x, &p));
                     found[bin] = (found[bin].0 + 1, found[bin].1 + a);
                 }
             }
-            (found[0], found[1])
+            found
         })
         .reduce(
-            || ((0, 0.0), (0, 0.0)),
-            |a, b| ((a.0 .0 + b.0 .0, a.0 .1 + b.0 .1), (a.1 .0 + b.1 .0, a.1 .1 + b.1 .1)),
-        );
-    let rate = |(n, sum): (usize, f64)| sum / n.max(1) as f64;
+            || [(0, 0.0); 2],
+            |a, b| [(a[0].0 + b[0].0, a[0].1 + b[0].1), (a[1].0 + b[1].0, a[1].1 + b[1].1)],
+        )
+}
+
+/// The acceptance rate of (proposals, acceptance sum).
+fn rate((n, sum): (usize, f64)) -> f64 {
+    sum / n.max(1) as f64
+}
+
+/// The multi-chain perturbation moves a path whose floor-to-mirror edge is a few ray offsets
+/// long (a floor point at a mirror's foot, lit by the light's image in it: L S D S E) as well
+/// as the same class elsewhere. The scene stands 100 m from the origin, where a ray leaves a
+/// surface 4e-4 m off it (`geometry::ray_offset`), so such edges are common in one pixel. The
+/// perturbation turns the direction the path's ray left along, from that offset origin
+/// (`Vertex::ray_direction_to`). Negative control, run by hand: turning the direction between
+/// the vertex positions instead (0.3 rad or more away on an edge under 1.5e-3 m, against the
+/// light's 0.09 rad radius) accepted 0.016 there (0.61 on edges over 5e-3 m); selective MLT's
+/// chains of 9 883 rejections on the mirrored class scene sat on such edges (1e-4 m, at 1.6 m
+/// from the origin). Acceptance, 8 proposals from each bootstrap path: asserted above 0.3 on
+/// both kinds of edge, and at the foot above half of that away from it.
+#[test]
+fn the_multi_chain_perturbation_moves_paths_at_a_mirrors_foot() {
+    let settings = MltSettings {
+        seed: 11,
+        ..MltSettings::new(3, (33, 33))
+    };
+    let [near, far] = mirror_foot_acceptance(settings, 1_200_000);
     eprintln!(
         "edges < 1.5e-3 m: {} proposals, acceptance {:.3}; > 5e-3 m: {} proposals, acceptance {:.3}",
         near.0,
@@ -944,18 +961,33 @@ fn the_multi_chain_perturbation_moves_paths_at_a_mirrors_foot() {
         far.0,
         rate(far)
     );
-    assert!(
-        near.0 >= 400 && far.0 >= 400,
-        "too few paths at the foot: {} and {}",
-        near.0,
-        far.0
-    );
+    assert!(near.0 >= 400 && far.0 >= 400, "too few paths: {} and {}", near.0, far.0);
     assert!(rate(far) > 0.3, "acceptance {:.3} away from the foot", rate(far));
     assert!(rate(near) > 0.3, "acceptance {:.3} at the foot", rate(near));
-    assert!(
-        rate(near) > rate(far) / 2.0,
-        "at the foot {:.3}, away {:.3}",
-        rate(near),
+    let (near, far) = (rate(near), rate(far));
+    assert!(near > far / 2.0, "at the foot {near:.3}, away {far:.3}");
+}
+
+/// The multi-chain perturbation counts its smallest turns in T: with every turn between 1e-5
+/// and 2e-4 rad (`MltSettings::caustic`'s θ₁ and θ₂, which it takes), it moves [`MIRROR_FOOT`]'s
+/// L S D S E paths (acceptance 0.31, asserted above 0.15, on edges over 5e-3 m). Negative control (the
+/// old rule, run by hand): T's angle taken as acos of the directions' f32 dot product, which
+/// rounds to 1 below 2.4e-4 rad, made T(x̄→ȳ) zero and rejected every such proposal
+/// (acceptance 0), whatever the light's size.
+#[test]
+fn the_multi_chain_perturbation_counts_turns_below_a_milliradian() {
+    let mut settings = MltSettings {
+        seed: 11,
+        ..MltSettings::new(3, (33, 33))
+    };
+    settings.caustic.theta1 = 1e-5;
+    settings.caustic.theta2 = 2e-4;
+    let [_, far] = mirror_foot_acceptance(settings, 300_000);
+    eprintln!(
+        "turns of 1e-5 to 2e-4 rad: {} proposals, acceptance {:.3}",
+        far.0,
         rate(far)
     );
+    assert!(far.0 >= 400, "too few paths: {}", far.0);
+    assert!(rate(far) > 0.15, "acceptance {:.3}", rate(far));
 }

@@ -127,6 +127,15 @@ pub fn spherical_direction(sin_theta: f32, cos_theta: f32, phi: f32) -> Vec3 {
     Vec3::new(sin_theta * phi.cos(), sin_theta * phi.sin(), cos_theta)
 }
 
+/// The angle between unit vectors `a` and `b`, accurate for small angles: 2 asin(|a − b| / 2)
+/// in double precision. (acos of their f32 dot product is 0 below 2.4e-4 rad, where the dot
+/// product rounds to 1, and moves in steps of 1e-4 rad above.)
+#[inline]
+pub fn angle_between(a: Vec3, b: Vec3) -> f64 {
+    let d = (a - b).as_dvec3().length();
+    2.0 * (0.5 * d).min(1.0).asin()
+}
+
 /// Spherical angle θ ∈ [0, π] of a unit vector (about z).
 #[inline]
 pub fn spherical_theta(v: Vec3) -> f32 {

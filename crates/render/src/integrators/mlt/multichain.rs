@@ -85,8 +85,8 @@ impl MultiChainPerturbation {
         for &i in &ends[..ends.len() - 1] {
             let dx = x[i].ray_direction_to(&x[i - 1]);
             let dy = y[i].ray_direction_to(&y[i - 1]);
-            let theta = dx.dot(dy).clamp(-1.0, 1.0).acos();
-            p *= self.turn.turn_density(theta) * y[i].convert_density(1.0, &y[i - 1], scene) as f64;
+            let theta = crate::geometry::angle_between(dx, dy);
+            p *= self.turn.turn_density(theta as f32) * y[i].convert_density(1.0, &y[i - 1], scene) as f64;
         }
         p
     }
