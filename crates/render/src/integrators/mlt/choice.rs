@@ -173,8 +173,9 @@ pub fn forecast_bdpt(
 /// none), and selective MLT's chains, seeded on the few its pass finds, are confined to them
 /// (on (c), relMSE 1.1 against the chains over the whole image's 3.6e-3; they stood still there,
 /// 19% of their steps in runs over 1000 rejections, until the lens perturbation's glint range,
-/// [`super::lens::LensPerturbation::glint_r1`]: 1.2%; bench/README.md). Infinite lights are not
-/// counted.
+/// [`super::lens::LensPerturbation::glint_r1`]: 1.2%; 0.4% since the multi-chain perturbation
+/// turns the direction a path's ray took and counts turns under 2.4e-4 rad; bench/README.md).
+/// Infinite lights are not counted.
 pub fn has_glint_lights(scene: &Scene, mean: f64, direct_spp: u32, pixels: u64, chains: usize) -> bool {
     if scene.has_media() || direct_spp == 0 || !scene.materials.iter().any(|m| m.may_be_specular()) {
         return false;
