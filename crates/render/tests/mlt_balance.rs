@@ -102,6 +102,16 @@ impl Bench {
         Bench { film, domain, settings }
     }
 
+    /// A bench whose film is cropped to pixel (16, 16) (the centre of a 33 × 33 image), with
+    /// `settings`.
+    fn centre_pixel(scene: &Scene, max_edges: usize, settings: MltSettings) -> Bench {
+        let (w, h) = scene.settings.resolution;
+        let crop = [16.0 / w as f32, 17.0 / w as f32, 16.0 / h as f32, 17.0 / h as f32];
+        let film = Film::new(scene.settings.resolution, crop, Default::default(), 1.0);
+        let domain = whole_domain(&film, max_edges);
+        Bench { film, domain, settings }
+    }
+
     /// BDPT sample `i`'s candidates, each with its weight.
     fn candidates(&self, scene: &Scene, i: usize) -> Vec<(f64, MltPath)> {
         bootstrap_candidates(scene, &self.settings, &self.domain, &self.film, i)
@@ -477,28 +487,19 @@ WorldEnd
 fn the_lens_perturbation_moves_a_path_within_a_glint_far_smaller_than_a_pixel() {
     use render::integrators::mlt::lens::LensPerturbation;
     let scene = scene_from_str(GLINT);
-    let (w, h) = scene.settings.resolution;
-    let crop = [16.0 / w as f32, 17.0 / w as f32, 16.0 / h as f32, 17.0 / h as f32];
-    let film = || Film::new(scene.settings.resolution, crop, Default::default(), 1.0);
-    let glints = Bench {
-        domain: whole_domain(&film(), 3),
-        film: film(),
-        settings: MltSettings {
-            seed: 11,
-            ..MltSettings::new(2, scene.settings.resolution)
-        },
+    let settings = MltSettings {
+        seed: 11,
+        ..MltSettings::new(2, scene.settings.resolution)
     };
-    let veach = Bench {
-        settings: MltSettings {
-            lens: LensPerturbation {
-                glint_r1: glints.settings.lens.r1,
-                ..glints.settings.lens
-            },
-            ..glints.settings.clone()
+    let veach = MltSettings {
+        lens: LensPerturbation {
+            glint_r1: settings.lens.r1,
+            ..settings.lens
         },
-        domain: glints.domain.clone(),
-        film: film(),
+        ..settings.clone()
     };
+    let glints = Bench::centre_pixel(&scene, 3, settings);
+    let veach = Bench::centre_pixel(&scene, 3, veach);
     let acceptance = |bench: &Bench| -> (usize, f64) {
         (0..300_000)
             .into_par_iter()
@@ -890,14 +891,7 @@ WorldEnd
 /// 5e-3 m.
 fn mirror_foot_acceptance(settings: MltSettings, samples: usize) -> [(usize, f64); 2] {
     let scene = scene_from_str(MIRROR_FOOT);
-    let (w, h) = scene.settings.resolution;
-    let crop = [16.0 / w as f32, 17.0 / w as f32, 16.0 / h as f32, 17.0 / h as f32];
-    let film = || Film::new(scene.settings.resolution, crop, Default::default(), 1.0);
-    let bench = Bench {
-        domain: whole_domain(&film(), 4),
-        film: film(),
-        settings,
-    };
+    let bench = Bench::centre_pixel(&scene, 4, settings);
     (0..samples)
         .into_par_iter()
         .map(|i| {
