@@ -145,8 +145,17 @@ fn every_integrator_keeps_the_budget_and_its_image_mean() {
         for integrator in ["path", "bdpt", "mlt", "pssmlt", "mmlt"] {
             let tag = format!("{integrator}-{t}");
             let ts = t.to_string();
-            let (_, took, st, out) = render(&scene, integrator, &["--time", &ts, "--resolution", "64x64"], &tag);
+            let args = ["--time", &ts, "--resolution", "64x64"];
+            let (_, mut took, mut st, mut out) = render(&scene, integrator, &args, &tag);
             eprintln!("{tag}: {took:?}");
+            if took > allowed(t) {
+                // Once more: this module's tests run one at a time, but beside the binary's
+                // other tests, whose processes share the 2 cores (CI, 2026-12-25: path-1 took
+                // 1.61 s of its 1.5 s while the others ran). An integrator that overruns its
+                // budget overruns it twice.
+                (_, took, st, out) = render(&scene, integrator, &args, &tag);
+                eprintln!("{tag}, again: {took:?}");
+            }
             assert!(took <= allowed(t), "{tag}: took {took:?}");
             // The time decides, not the scene's pixelsamples: the render uses most of it.
             assert!(
